@@ -1,0 +1,170 @@
+//! The wire of the swarm: every message type, one `encode`/`decode` pair, the protocol
+//! version, and the service names, built in one place.
+//!
+//! Every message is `postcard(version: u16, run: u64, body)`. [`decode`] rejects another
+//! protocol version, another run, and trailing bytes; the caller counts and drops what fails.
+
+pub mod grid;
+pub mod scenario;
+pub mod service;
+pub mod wire;
+
+pub use grid::{Cell, Heading, Rect, TileId, Tiling};
+pub use scenario::{Scenario, ScenarioError, Strategy};
+pub use wire::*;
+
+use serde::{de::DeserializeOwned, Serialize};
+
+/// Bumped whenever any message layout changes.
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Why a message was not accepted.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum WireError {
+    #[error("message does not decode: {0}")]
+    Malformed(String),
+    #[error("message has protocol version {got}, expected {expected}")]
+    Version { got: u16, expected: u16 },
+    #[error("message belongs to run {got:#018x}, not {expected:#018x}")]
+    OtherRun { got: u64, expected: u64 },
+    #[error("message has {0} trailing bytes")]
+    Trailing(usize),
+}
+
+/// Encode `body` for run `run`.
+pub fn encode<T: Serialize>(run: u64, body: &T) -> Vec<u8> {
+    postcard::to_stdvec(&(PROTOCOL_VERSION, run, body)).expect("postcard encoding to a Vec cannot fail")
+}
+
+/// Decode a message of run `run`: version, run and length are all checked.
+pub fn decode<T: DeserializeOwned>(run: u64, bytes: &[u8]) -> Result<T, WireError> {
+    let ((version, got_run), rest): ((u16, u64), &[u8]) =
+        postcard::take_from_bytes(bytes).map_err(|e| WireError::Malformed(e.to_string()))?;
+    if version != PROTOCOL_VERSION {
+        return Err(WireError::Version { got: version, expected: PROTOCOL_VERSION });
+    }
+    if got_run != run {
+        return Err(WireError::OtherRun { got: got_run, expected: run });
+    }
+    let (body, rest): (T, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| WireError::Malformed(e.to_string()))?;
+    if !rest.is_empty() {
+        return Err(WireError::Trailing(rest.len()));
+    }
+    Ok(body)
+}
+
+/// The run id carried by every message: a stable 64-bit FNV-1a hash of the run name.
+pub fn run_id(run_name: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in run_name.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The sensor window: offsets `(dx, dy)` with `dx^2 + dy^2 <= r^2`, `dy` outer, `dx` inner.
+/// A [`Window`] carries the in-map cells of these offsets, in this order.
+pub fn window_offsets(r: i32) -> Vec<(i32, i32)> {
+    let mut v = Vec::new();
+    for dy in -r..=r {
+        for dx in -r..=r {
+            if dx * dx + dy * dy <= r * r {
+                v.push((dx, dy));
+            }
+        }
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::{any, prop_assert_eq, proptest};
+    use proptest::strategy::Strategy as PStrategy;
+
+    #[test]
+    fn golden_bytes_pin_the_format() {
+        let run = 0x0102_0304_0506_0708;
+        let m = UavRequest::Query {
+            step: 300,
+            state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0 },
+        };
+        // version 1, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // y -1 = zigzag 01, heading NW = 3, route 0.
+        assert_eq!(
+            encode(run, &m),
+            vec![0x01, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00]
+        );
+        let c = Control::RunUntil(5);
+        assert_eq!(encode(7, &c), vec![0x01, 0x07, 0x00, 0x05]);
+    }
+
+    #[test]
+    fn rejects_version_run_and_trailing_bytes() {
+        let bytes = encode(7, &Control::Shutdown);
+        assert_eq!(decode::<Control>(7, &bytes), Ok(Control::Shutdown));
+        assert!(matches!(decode::<Control>(8, &bytes), Err(WireError::OtherRun { .. })));
+        let mut v = bytes.clone();
+        v[0] = 9;
+        assert!(matches!(decode::<Control>(7, &v), Err(WireError::Version { got: 9, .. })));
+        let mut t = bytes.clone();
+        t.push(0);
+        assert_eq!(decode::<Control>(7, &t), Err(WireError::Trailing(1)));
+        assert!(matches!(decode::<Control>(7, &bytes[..2]), Err(WireError::Malformed(_))));
+        assert!(matches!(decode::<Window>(7, &[1, 7, 0xff, 0xff]), Err(WireError::Malformed(_))));
+    }
+
+    #[test]
+    fn window_offsets_radius_four() {
+        let w = window_offsets(4);
+        assert_eq!(w.len(), 49);
+        assert_eq!(w[0], (0, -4));
+        assert!(w.contains(&(0, 0)));
+    }
+
+    fn arb_cell() -> impl PStrategy<Value = Cell> {
+        (-1000i32..1000, -1000i32..1000).prop_map(|(x, y)| Cell::new(x, y))
+    }
+
+    fn arb_move() -> impl PStrategy<Value = Move> {
+        (any::<u32>(), any::<u16>(), arb_cell(), arb_cell(), 0i32..8, 0usize..7, any::<u32>()).prop_map(|(step, uav, from, to, h, m, route)| Move {
+            step,
+            uav,
+            from,
+            to,
+            heading: Heading::from_index(h),
+            mode: [Mode::Start, Mode::Info, Mode::Random, Mode::Target, Mode::Escape, Mode::Stay, Mode::Sweep][m],
+            route,
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn moves_round_trip(step in any::<u32>(), moves in proptest::collection::vec(arb_move(), 0..20), run in any::<u64>()) {
+            let m = Moves { step, from: TileId::new(1, 2), moves };
+            let bytes = encode(run, &m);
+            prop_assert_eq!(decode::<Moves>(run, &bytes).unwrap(), m);
+        }
+
+        #[test]
+        fn windows_round_trip_bit_exact(vals in proptest::collection::vec(any::<f64>(), 0..60), run in any::<u64>()) {
+            let w = Window {
+                step: 9, uav: 2, center: Cell::new(3, 4),
+                tau: vals.clone(), eps: vals.iter().map(|v| -v).collect(), sigma: vals.clone(),
+                obstacle: vals.iter().map(|v| *v > 0.0).collect(),
+                targets: vec![SensedTarget { id: 1, cell: Cell::new(5, 5) }],
+            };
+            let back: Window = decode(run, &encode(run, &w)).unwrap();
+            for (a, b) in back.tau.iter().zip(&w.tau) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
+            prop_assert_eq!(back.obstacle, w.obstacle);
+        }
+
+        #[test]
+        fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            let _ = decode::<StepReport>(7, &bytes);
+            let _ = decode::<UavRequest>(7, &bytes);
+            let _ = decode::<Border>(7, &bytes);
+        }
+    }
+}

@@ -1,0 +1,511 @@
+//! Scenarios: every parameter of the paper's Table 1 plus those the paper omits.
+//!
+//! A scenario is a flat TOML document (flat so that any scalar can be named on a command
+//! line, `p_random=0.1`). A file may start from a preset with `base = "paper-50"` and override
+//! keys. Unknown keys and out-of-range values are errors that name the key and the value.
+//! The scenario also travels on the wire (the orchestrator hands it to every agent), which is
+//! why it lives in `msgs`.
+
+use crate::grid::{Cell, Heading, Rect};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// How the UAVs choose their moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Strategy {
+    /// The paper's digital-pheromone detection and revisit (Section 4).
+    Pheromone,
+    /// The exhaustive-search baseline: a fixed boustrophedon route per UAV.
+    Exhaustive,
+}
+
+impl Strategy {
+    pub fn parse(s: &str) -> Option<Strategy> {
+        match s {
+            "pheromone" => Some(Strategy::Pheromone),
+            "exhaustive" => Some(Strategy::Exhaustive),
+            _ => None,
+        }
+    }
+}
+
+/// A rectangular obstacle area `[x, x+w) x [y, y+h)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleArea {
+    pub x: i32,
+    pub y: i32,
+    pub w: i32,
+    pub h: i32,
+}
+
+/// Where a UAV starts and which way it faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavStart {
+    pub x: i32,
+    pub y: i32,
+    pub heading: Heading,
+}
+
+/// Every parameter of a run. Field names are the TOML keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A label for humans; presets use their own name.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Map width W (cells).
+    pub width: i32,
+    /// Map height H (cells).
+    pub height: i32,
+    /// Nc: number of steps.
+    pub steps: u32,
+    /// The scenario seed; every random draw derives from it.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    #[serde(default = "default_strategy")]
+    pub strategy: Strategy,
+    /// SD: sensor radius (cells).
+    pub sd: i32,
+    /// T: revisit period (steps).
+    pub period: u32,
+    /// E_tau, G_tau, d_tau: target pheromone evaporation, diffusion, deposit.
+    pub e_tau: f64,
+    pub g_tau: f64,
+    pub d_tau: f64,
+    /// E_eps, G_eps, d_eps: obstacle pheromone evaporation, diffusion, deposit.
+    pub e_eps: f64,
+    pub g_eps: f64,
+    pub d_eps: f64,
+    /// sigma_0, sigma_min: initial and minimum path pheromone.
+    pub sigma0: f64,
+    pub sigma_min: f64,
+    /// D_0: range of influence of a UAV on the path pheromone; Q: attenuation coefficient.
+    pub d0: f64,
+    pub q: f64,
+    /// Optional recovery of the path pheromone toward sigma_0 per step (0 = off, the paper).
+    #[serde(default)]
+    pub path_recovery: f64,
+    /// lambda_Ta, lambda_Th, lambda_Tr: weights of the three pheromones in Eq. 9.
+    pub lambda_ta: f64,
+    pub lambda_th: f64,
+    pub lambda_tr: f64,
+    /// alpha, beta: exponents of Eq. 9.
+    #[serde(default = "one")]
+    pub alpha: f64,
+    #[serde(default = "one")]
+    pub beta: f64,
+    /// Probability that a UAV is in the random subgroup at a step.
+    #[serde(default = "default_p_random")]
+    pub p_random: f64,
+    /// Target cells `[x, y]`; the id of a target is its index.
+    pub targets: Vec<[i32; 2]>,
+    /// Obstacle areas.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleArea>,
+    /// UAV start cells and headings; the id of a UAV is its index.
+    pub uavs: Vec<UavStart>,
+}
+
+fn default_name() -> String {
+    "custom".to_string()
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_strategy() -> Strategy {
+    Strategy::Pheromone
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_p_random() -> f64 {
+    0.2
+}
+
+/// A scenario that cannot be used, naming the key and the value at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("scenario key `{key}` = {value}: {reason}")]
+    Invalid { key: String, value: String, reason: String },
+    #[error("scenario {source_name}: {message}")]
+    Parse { source_name: String, message: String },
+    #[error("unknown scenario `{0}`: not a preset (paper-50, paper-100) and not a readable file")]
+    Unknown(String),
+}
+
+fn invalid(key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid { key: key.into(), value: value.to_string(), reason: reason.into() }
+}
+
+/// The names of the built-in presets.
+pub const PRESETS: [&str; 2] = ["paper-50", "paper-100"];
+
+impl Scenario {
+    /// A preset by name.
+    pub fn preset(name: &str) -> Option<Scenario> {
+        match name {
+            "paper-50" => Some(paper_50()),
+            "paper-100" => Some(paper_100()),
+            _ => None,
+        }
+    }
+
+    /// A preset name or a path to a TOML file.
+    pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+        if let Some(s) = Scenario::preset(name_or_path) {
+            return Ok(s);
+        }
+        let path = Path::new(name_or_path);
+        let text = std::fs::read_to_string(path).map_err(|_| ScenarioError::Unknown(name_or_path.to_string()))?;
+        Scenario::from_toml(&text, name_or_path)
+    }
+
+    /// Parse and validate a TOML scenario. `base = "<preset>"` starts from that preset.
+    pub fn from_toml(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ScenarioError::Parse { source_name: source_name.to_string(), message: e.to_string() })?;
+        Scenario::from_table(table, source_name)
+    }
+
+    fn from_table(mut table: toml::Table, source_name: &str) -> Result<Scenario, ScenarioError> {
+        let merged = match table.remove("base") {
+            Some(toml::Value::String(base)) => {
+                let preset = Scenario::preset(&base).ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100)"))?;
+                let mut t = preset.to_table();
+                for (k, v) in table {
+                    t.insert(k, v);
+                }
+                t
+            }
+            Some(other) => return Err(invalid("base", other, "must be a preset name in quotes")),
+            None => table,
+        };
+        let s: Scenario = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Parse { source_name: source_name.to_string(), message: e.message().to_string() })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The scenario as a TOML table (for `base` merges and overrides).
+    pub fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(self).expect("a scenario always serialises")
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Set one scalar key from its text form (`--param p_random=0.1`), then re-validate.
+    pub fn with_param(&self, key: &str, value: &str) -> Result<Scenario, ScenarioError> {
+        let mut t = self.to_table();
+        let old = t.get(key).ok_or_else(|| invalid(key, value, "no such scenario key"))?;
+        let new = match old {
+            toml::Value::Integer(_) => value.parse::<i64>().map(toml::Value::Integer).map_err(|_| invalid(key, value, "expected an integer"))?,
+            toml::Value::Float(_) => value.parse::<f64>().map(toml::Value::Float).map_err(|_| invalid(key, value, "expected a number"))?,
+            toml::Value::String(_) => toml::Value::String(value.to_string()),
+            _ => return Err(invalid(key, value, "not a scalar key")),
+        };
+        t.insert(key.to_string(), new);
+        Scenario::from_table(t, "parameter override")
+    }
+
+    /// Check every range; the error names the first bad key and its value.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let s = self;
+        if s.width < 1 {
+            return Err(invalid("width", s.width, "must be at least 1"));
+        }
+        if s.height < 1 {
+            return Err(invalid("height", s.height, "must be at least 1"));
+        }
+        if s.sd < 1 {
+            return Err(invalid("sd", s.sd, "the sensor radius must be at least 1"));
+        }
+        let diameter = 2 * s.sd + 1;
+        if s.width < diameter {
+            return Err(invalid("width", s.width, format!("the map is smaller than the sensor (2*sd+1 = {diameter})")));
+        }
+        if s.height < diameter {
+            return Err(invalid("height", s.height, format!("the map is smaller than the sensor (2*sd+1 = {diameter})")));
+        }
+        if s.steps < 1 {
+            return Err(invalid("steps", s.steps, "must be at least 1"));
+        }
+        if s.period < 1 {
+            return Err(invalid("period", s.period, "the revisit period T must be at least 1"));
+        }
+        let unit = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && (0.0..1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must lie in [0, 1)"))
+            }
+        };
+        unit("e_tau", s.e_tau)?;
+        unit("g_tau", s.g_tau)?;
+        unit("e_eps", s.e_eps)?;
+        unit("g_eps", s.g_eps)?;
+        unit("path_recovery", s.path_recovery)?;
+        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a finite number >= 0"))
+            }
+        };
+        nonneg("d_tau", s.d_tau)?;
+        nonneg("d_eps", s.d_eps)?;
+        nonneg("d0", s.d0)?;
+        nonneg("alpha", s.alpha)?;
+        nonneg("beta", s.beta)?;
+        if !(s.sigma0.is_finite() && s.sigma0 > 0.0) {
+            return Err(invalid("sigma0", s.sigma0, "must be a finite number > 0"));
+        }
+        if !(s.sigma_min.is_finite() && s.sigma_min >= 0.0 && s.sigma_min <= s.sigma0) {
+            return Err(invalid("sigma_min", s.sigma_min, format!("must lie in [0, sigma0 = {}]", s.sigma0)));
+        }
+        if !(s.q.is_finite() && s.q > 0.0) {
+            return Err(invalid("q", s.q, "must be a finite number > 0"));
+        }
+        let closed = |key: &str, v: f64, lo: f64, hi: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(invalid(key, v, format!("must lie in [{lo}, {hi}]")))
+            }
+        };
+        closed("lambda_ta", s.lambda_ta, 0.0, 1.0)?;
+        closed("lambda_th", s.lambda_th, -1.0, 0.0)?;
+        closed("lambda_tr", s.lambda_tr, 0.0, 1.0)?;
+        closed("p_random", s.p_random, 0.0, 1.0)?;
+
+        let map = self.bounds();
+        for (i, o) in s.obstacles.iter().enumerate() {
+            let r = Rect::new(o.x, o.y, o.w, o.h);
+            if o.w < 1 || o.h < 1 || !map.contains(Cell::new(o.x, o.y)) || !map.contains(Cell::new(o.x + o.w - 1, o.y + o.h - 1)) {
+                return Err(invalid(format!("obstacles[{i}]"), format!("{{x = {}, y = {}, w = {}, h = {}}}", r.x0, r.y0, r.w, r.h), "must be a non-empty rectangle inside the map"));
+            }
+        }
+        let obstacle = self.obstacle_mask();
+        if s.targets.is_empty() {
+            return Err(invalid("targets", "[]", "at least one target is needed"));
+        }
+        for (i, t) in s.targets.iter().enumerate() {
+            let c = Cell::new(t[0], t[1]);
+            if !map.contains(c) {
+                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "outside the map"));
+            }
+            if obstacle[map.index(c)] {
+                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "lies on an obstacle"));
+            }
+            if s.targets[..i].contains(t) {
+                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "a second target on the same cell"));
+            }
+        }
+        if s.uavs.is_empty() {
+            return Err(invalid("uavs", "[]", "at least one UAV is needed"));
+        }
+        for (i, u) in s.uavs.iter().enumerate() {
+            let c = Cell::new(u.x, u.y);
+            if !map.contains(c) {
+                return Err(invalid(format!("uavs[{i}]"), format!("{{x = {}, y = {}}}", u.x, u.y), "outside the map"));
+            }
+            if obstacle[map.index(c)] {
+                return Err(invalid(format!("uavs[{i}]"), format!("{{x = {}, y = {}}}", u.x, u.y), "starts on an obstacle"));
+            }
+        }
+        if s.uavs.len() > u16::MAX as usize {
+            return Err(invalid("uavs", s.uavs.len(), "too many UAVs"));
+        }
+        Ok(())
+    }
+
+    /// The whole map as a rectangle.
+    pub fn bounds(&self) -> Rect {
+        Rect::new(0, 0, self.width, self.height)
+    }
+
+    /// Row-major obstacle mask of the whole map.
+    pub fn obstacle_mask(&self) -> Vec<bool> {
+        let map = self.bounds();
+        let mut m = vec![false; map.area()];
+        for o in &self.obstacles {
+            for y in o.y.max(0)..(o.y + o.h).min(self.height) {
+                for x in o.x.max(0)..(o.x + o.w).min(self.width) {
+                    m[map.index(Cell::new(x, y))] = true;
+                }
+            }
+        }
+        m
+    }
+
+    pub fn target_cells(&self) -> Vec<Cell> {
+        self.targets.iter().map(|t| Cell::new(t[0], t[1])).collect()
+    }
+
+    pub fn n_uavs(&self) -> usize {
+        self.uavs.len()
+    }
+}
+
+/// Table 1 values shared by both paper presets.
+#[allow(clippy::too_many_arguments)]
+fn table1(name: &str, size: i32, steps: u32, period: u32, targets: Vec<[i32; 2]>, obstacles: Vec<ObstacleArea>, uavs: Vec<UavStart>) -> Scenario {
+    Scenario {
+        name: name.to_string(),
+        width: size,
+        height: size,
+        steps,
+        seed: 1,
+        strategy: Strategy::Pheromone,
+        sd: 4,
+        period,
+        e_tau: 0.2,
+        g_tau: 0.2,
+        d_tau: 1.0,
+        e_eps: 0.2,
+        g_eps: 0.2,
+        d_eps: 1.0,
+        sigma0: 2.0,
+        sigma_min: 0.1,
+        d0: 4.0,
+        q: 1.0,
+        path_recovery: 0.0,
+        lambda_ta: 1.0,
+        lambda_th: -0.3,
+        lambda_tr: 0.3,
+        alpha: 1.0,
+        beta: 1.0,
+        p_random: 0.2,
+        targets,
+        obstacles,
+        uavs,
+    }
+}
+
+fn area(x: i32, y: i32, w: i32, h: i32) -> ObstacleArea {
+    ObstacleArea { x, y, w, h }
+}
+
+/// `n` UAVs on the southern edge, two cells apart, centred, facing north (a launch line).
+fn launch_line(size: i32, n: i32) -> Vec<UavStart> {
+    let x0 = size / 2 - n;
+    (0..n).map(|k| UavStart { x: x0 + 2 * k, y: 1, heading: Heading::N }).collect()
+}
+
+/// `paper-50`: 50x50, 5 targets, T = 500, Nc = 3000, SD = 4; 8 UAVs, 4 obstacle areas.
+pub fn paper_50() -> Scenario {
+    table1(
+        "paper-50",
+        50,
+        3000,
+        500,
+        vec![[6, 44], [43, 45], [25, 29], [11, 9], [45, 21]],
+        vec![area(8, 30, 6, 8), area(30, 34, 10, 4), area(21, 12, 5, 9), area(37, 8, 4, 10)],
+        launch_line(50, 8),
+    )
+}
+
+/// `paper-100`: 100x100, 20 targets, T = 800, Nc = 10 000, SD = 4; 16 UAVs, 10 obstacle areas.
+pub fn paper_100() -> Scenario {
+    table1(
+        "paper-100",
+        100,
+        10_000,
+        800,
+        vec![
+            [5, 95],
+            [95, 95],
+            [50, 95],
+            [25, 75],
+            [75, 80],
+            [45, 40],
+            [90, 40],
+            [10, 15],
+            [50, 15],
+            [85, 10],
+            [65, 50],
+            [30, 55],
+            [95, 70],
+            [5, 50],
+            [60, 30],
+            [35, 5],
+            [75, 62],
+            [15, 92],
+            [55, 85],
+            [88, 25],
+        ],
+        vec![
+            area(10, 60, 12, 8),
+            area(30, 20, 6, 18),
+            area(55, 70, 18, 5),
+            area(70, 25, 8, 12),
+            area(40, 50, 10, 10),
+            area(85, 55, 6, 15),
+            area(15, 30, 8, 6),
+            area(60, 5, 15, 4),
+            area(20, 85, 10, 6),
+            area(80, 85, 12, 5),
+        ],
+        launch_line(100, 16),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_round_trip_through_toml() {
+        for name in PRESETS {
+            let s = Scenario::preset(name).unwrap();
+            s.validate().unwrap();
+            let back = Scenario::from_toml(&s.to_toml(), name).unwrap();
+            assert_eq!(back, s);
+        }
+    }
+
+    #[test]
+    fn base_and_override() {
+        let s = Scenario::from_toml("base = \"paper-50\"\nsteps = 10\np_random = 0.5\n", "t").unwrap();
+        assert_eq!(s.steps, 10);
+        assert_eq!(s.p_random, 0.5);
+        assert_eq!(s.width, 50);
+    }
+
+    fn err(text: &str) -> String {
+        Scenario::from_toml(text, "t").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_input_names_key_and_value() {
+        let e = err("base = \"paper-50\"\ne_tau = 1.0\n");
+        assert!(e.contains("e_tau") && e.contains('1'), "{e}");
+        let e = err("base = \"paper-50\"\nlambda_th = 0.3\n");
+        assert!(e.contains("lambda_th") && e.contains("0.3"), "{e}");
+        let e = err("base = \"paper-50\"\nbogus = 3\n");
+        assert!(e.contains("bogus"), "{e}");
+        let e = err("base = \"paper-50\"\ntargets = [[8, 30]]\n");
+        assert!(e.contains("targets[0]") && e.contains("obstacle"), "{e}");
+        let e = err("base = \"paper-50\"\nwidth = 8\n");
+        assert!(e.contains("width") && e.contains('8'), "{e}");
+        let e = err("base = \"paper-50\"\nuavs = []\n");
+        assert!(e.contains("uavs"), "{e}");
+        let e = err("base = \"paper-50\"\nsteps = 0\n");
+        assert!(e.contains("steps") && e.contains('0'), "{e}");
+    }
+
+    #[test]
+    fn with_param_sets_and_checks() {
+        let s = paper_50();
+        assert_eq!(s.with_param("p_random", "0.4").unwrap().p_random, 0.4);
+        assert_eq!(s.with_param("sd", "3").unwrap().sd, 3);
+        assert!(s.with_param("p_random", "2").unwrap_err().to_string().contains("p_random"));
+        assert!(s.with_param("nope", "2").is_err());
+    }
+}

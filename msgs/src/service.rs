@@ -1,0 +1,47 @@
+//! Service names, built in one place. Every run has its own iceoryx2 prefix (see
+//! [`iox_prefix`]), so the names themselves need not carry the run.
+
+use crate::grid::TileId;
+
+/// The iceoryx2 file-name prefix of a run: `iox2_<run>_`. Only `[A-Za-z0-9_-]` survive.
+pub fn iox_prefix(run: &str) -> String {
+    let clean: String = run.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    format!("iox2_{clean}_")
+}
+
+/// Request-response: agents ask the orchestrator for the run configuration.
+pub fn config() -> String {
+    "swarm/config".into()
+}
+/// Publish-subscribe: the orchestrator's [`crate::Control`] (history 1).
+pub fn control() -> String {
+    "swarm/control".into()
+}
+/// Publish-subscribe: every place agent's [`crate::StepReport`] to the orchestrator.
+pub fn reports() -> String {
+    "swarm/reports".into()
+}
+/// Event: wakes the orchestrator.
+pub fn orchestrator_event() -> String {
+    "swarm/orchestrator".into()
+}
+/// Request-response: UAVs to the place agent of tile `t`.
+pub fn tile_requests(t: TileId) -> String {
+    format!("swarm/tile/{t}/requests")
+}
+/// Publish-subscribe: tile `t`'s [`crate::Moves`] to its neighbours.
+pub fn tile_moves(t: TileId) -> String {
+    format!("swarm/tile/{t}/moves")
+}
+/// Publish-subscribe: tile `t`'s [`crate::Border`] strips to its neighbours.
+pub fn tile_border(t: TileId) -> String {
+    format!("swarm/tile/{t}/border")
+}
+/// Event: wakes the place agent of tile `t`.
+pub fn tile_event(t: TileId) -> String {
+    format!("swarm/tile/{t}")
+}
+/// Event: wakes UAV `k`.
+pub fn uav_event(k: u16) -> String {
+    format!("swarm/uav/{k}")
+}

@@ -1,0 +1,225 @@
+//! Every message that crosses a process boundary, and the plain data the pure models
+//! exchange in-process (the same types, so the two runs cannot drift apart).
+
+use crate::grid::{Cell, Heading, TileId, Tiling};
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+
+/// How a UAV chose its move at a step (the `mode` column of `trajectories.csv`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Mode {
+    Start,
+    Info,
+    Random,
+    Target,
+    Escape,
+    Stay,
+    /// The exhaustive-search baseline following its fixed route.
+    Sweep,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Start => "start",
+            Mode::Info => "info",
+            Mode::Random => "random",
+            Mode::Target => "target",
+            Mode::Escape => "escape",
+            Mode::Stay => "stay",
+            Mode::Sweep => "sweep",
+        }
+    }
+}
+
+/// A UAV's state between steps: its cell and heading, plus the route index of the
+/// exhaustive baseline (0 for the pheromone strategy).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UavState {
+    pub uav: u16,
+    pub cell: Cell,
+    pub heading: Heading,
+    pub route: u32,
+}
+
+/// One UAV's move at step `step`: from `p(t-1)` to `p(t)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Move {
+    pub step: u32,
+    pub uav: u16,
+    pub from: Cell,
+    pub to: Cell,
+    pub heading: Heading,
+    pub mode: Mode,
+    /// The route index after the move (exhaustive baseline), carried so a restarted UAV
+    /// can resume.
+    pub route: u32,
+}
+
+/// A target the UAV senses and wants (never found, or its revisit signal is on).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SensedTarget {
+    pub id: u16,
+    pub cell: Cell,
+}
+
+/// Everything a UAV needs to decide step `step`: the state `S(t-1)` within radius SD of
+/// its cell, served by the place agent that owns that cell. The cells are the in-map
+/// offsets of [`crate::window_offsets`] in that order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    pub step: u32,
+    pub uav: u16,
+    pub center: Cell,
+    pub tau: Vec<f64>,
+    pub eps: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub obstacle: Vec<bool>,
+    pub targets: Vec<SensedTarget>,
+}
+
+/// A target's record as a place agent keeps it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TargetRecord {
+    pub id: u16,
+    pub cell: Cell,
+    /// First visit step, if found.
+    pub found: Option<u32>,
+    pub last_visit: u32,
+    /// The step at which the revisit signal turned on, while it is on.
+    pub signal: Option<u32>,
+}
+
+impl TargetRecord {
+    pub fn new(id: u16, cell: Cell) -> Self {
+        Self { id, cell, found: None, last_visit: 0, signal: None }
+    }
+
+    /// Wanted: never found, or its revisit signal is on.
+    pub fn wanted(&self) -> bool {
+        self.found.is_none() || self.signal.is_some()
+    }
+}
+
+/// What happened at a step. Sorted by [`Event::order_key`] they give the canonical order of
+/// `events.jsonl` whatever the tiling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Event {
+    ObstacleMarked { uav: u16, cell: Cell },
+    TargetFound { target: u16, uav: u16 },
+    TargetRevisited { target: u16, uav: u16, response: u32 },
+    RevisitSignal { target: u16 },
+}
+
+impl Event {
+    /// (phase, uav, kind, y, x, target): marks and visits in UAV id order (a UAV's obstacle
+    /// marks in row-major cell order, then its visit), then revisit signals by target id.
+    pub fn order_key(&self) -> (u8, u16, u8, i32, i32, u16) {
+        match *self {
+            Event::ObstacleMarked { uav, cell } => (0, uav, 0, cell.y, cell.x, 0),
+            Event::TargetFound { target, uav } | Event::TargetRevisited { target, uav, .. } => (0, uav, 1, 0, 0, target),
+            Event::RevisitSignal { target } => (1, 0, 0, 0, 0, target),
+        }
+    }
+}
+
+/// One cell's fields, in a dump.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CellFields {
+    pub tau: f64,
+    pub eps: f64,
+    pub sigma: f64,
+}
+
+/// A place agent's account of one step, sent to the orchestrator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    pub step: u32,
+    pub tile: TileId,
+    /// Moves reported to this tile at this step (by the owner of `from`).
+    pub moves: Vec<Move>,
+    pub events: Vec<Event>,
+    /// Covered free cells of this tile after the step.
+    pub covered_free: u32,
+    /// Targets of this tile found at least once.
+    pub found: u32,
+    /// The tile's cells in row-major order, at the steps asked for.
+    pub fields: Option<Vec<CellFields>>,
+    /// Messages this agent has dropped since it started (cumulative).
+    pub dropped: u32,
+}
+
+/// One rectangle of a tile's cells that a neighbour needs: `S(t)` over the part of the
+/// sender's tile within the halo radius of the receiver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Strip {
+    pub to: TileId,
+    pub rect: crate::grid::Rect,
+    pub tau: Vec<f64>,
+    pub eps: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub known: Vec<bool>,
+    pub targets: Vec<TargetRecord>,
+}
+
+/// Border exchange after the field update of `step`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Border {
+    pub step: u32,
+    pub from: TileId,
+    pub strips: Vec<Strip>,
+}
+
+/// The moves a tile received at `step`, passed on to its neighbours (for sensing, visits
+/// and Eq. 7 across the border).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Moves {
+    pub step: u32,
+    pub from: TileId,
+    pub moves: Vec<Move>,
+}
+
+/// What a UAV sends to a place agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum UavRequest {
+    /// The move of a step, sent to the place agent that served that step's window.
+    Report(Move),
+    /// Ask for the window of `step` at `state.cell` (sent to the owner of that cell).
+    Query { step: u32, state: UavState },
+}
+
+/// Who says hello to the orchestrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Role {
+    Place(TileId),
+    Uav(u16),
+}
+
+/// An agent's first words: it asks for the run's configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    pub role: Role,
+    pub pid: u32,
+}
+
+/// The run's configuration, handed to every agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    pub scenario: Scenario,
+    pub tiling: Tiling,
+    pub steps: u32,
+    pub dump_steps: Vec<u32>,
+    /// How many steps place agents may run ahead of the last step the orchestrator recorded.
+    pub lookahead: u32,
+    /// Where a UAV resumes (its state before `resume_step`), when it is (re)started.
+    pub resume: Option<(u32, UavState)>,
+}
+
+/// The orchestrator's word to the agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Control {
+    /// Place agents may run up to and including this step.
+    RunUntil(u32),
+    /// The run is over (or aborted): exit.
+    Shutdown,
+}
