@@ -1,1 +1,129 @@
-fn main(){}
+//! `orchestrator`: parse the command line, set up tracing, call the library.
+
+use clap::{Parser, Subcommand};
+use orchestrator::config::RawRunOptions;
+use orchestrator::UsageError;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "orchestrator", version, about = "Step clock, supervisor and recorder of a pheromone swarm run")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario and write its run folder.
+    Run(RunArgs),
+    /// Print a preset (or check a scenario file) as TOML.
+    Scenario {
+        /// A preset name (paper-50, paper-100) or a TOML file.
+        name: String,
+    },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Preset name (paper-50, paper-100) or a TOML scenario file.
+    #[arg(long, default_value = "paper-50")]
+    scenario: String,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override the number of steps (Nc).
+    #[arg(long)]
+    steps: Option<u32>,
+    /// The run folder to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Steps whose fields to dump, e.g. 1,50,185.
+    #[arg(long)]
+    dump_fields: Option<String>,
+    /// Run every agent in this process (the reference run).
+    #[arg(long)]
+    in_process: bool,
+    /// Tiling AxB (default 2x2 multi-process, 1x1 in-process).
+    #[arg(long)]
+    tiles: Option<String>,
+    /// pheromone (the paper) or exhaustive (the boustrophedon baseline).
+    #[arg(long)]
+    strategy: Option<String>,
+    /// Override any scalar scenario key: --param p_random=0.1 (repeatable).
+    #[arg(long = "param")]
+    params: Vec<String>,
+    /// Overwrite a non-empty run folder.
+    #[arg(long)]
+    force: bool,
+    /// Steps the place agents may run ahead of the recorder (multi-process).
+    #[arg(long, default_value_t = 4)]
+    lookahead: u32,
+    /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
+    #[arg(long)]
+    run_name: Option<String>,
+    /// Folder of the place-agent and uav-agent binaries (default: beside this one).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+    /// No progress bar even on a terminal.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Scenario { name } => match msgs::Scenario::load(&name) {
+            Ok(s) => {
+                print!("{}", s.to_toml());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::Run(a) => {
+            let raw = RawRunOptions {
+                scenario: a.scenario,
+                seed: a.seed,
+                steps: a.steps,
+                out: a.out,
+                dump_fields: a.dump_fields,
+                tiles: a.tiles,
+                strategy: a.strategy,
+                params: a.params,
+                in_process: a.in_process,
+                force: a.force,
+                lookahead: a.lookahead,
+                run_name: a.run_name,
+                bin_dir: a.bin_dir,
+                progress: !a.quiet,
+            };
+            let opts = match raw.check() {
+                Ok(o) => o,
+                Err(e) => return usage(e),
+            };
+            let result = if opts.in_process { orchestrator::run::run_in_process(&opts) } else { orchestrator::run::run_multi_process(&opts) };
+            match result {
+                Ok(summary) => {
+                    println!("{}", orchestrator::run::short_summary(&summary, &opts.out));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+    }
+}
+
+fn usage(e: UsageError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}

@@ -1,0 +1,309 @@
+//! The pheromone field equations as plain functions over plain arrays (no IPC, no state).
+//!
+//! * Eqs. (1)-(4): target and obstacle pheromones, deposit + evaporation + diffusion:
+//!   `new_i = (1-E) * ((1-G) * pre_i + sum_{j in N(i)} G/|N(j)| * pre_j)`, `pre_j = old_j + k_j*d`.
+//! * Eqs. (5)-(8): path pheromone, lowered around every UAV and clamped to `[sigma_min, sigma0]`.
+//!
+//! Arrays are row-major over a [`Rect`]; the functions take the rectangle of their input and
+//! of their output, so one code path serves the whole map and any tile of it alike.
+
+use msgs::{Cell, Rect};
+
+/// Evaporation, diffusion and deposit of one semantic pheromone (Eqs. 1-4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Diffusion {
+    /// E: evaporation coefficient in [0, 1).
+    pub e: f64,
+    /// G: diffusion coefficient in [0, 1).
+    pub g: f64,
+    /// d: concentration deposited by a source in one step.
+    pub d: f64,
+}
+
+/// The path pheromone parameters (Eqs. 5-8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathParams {
+    pub sigma0: f64,
+    pub sigma_min: f64,
+    /// D_0: range of influence.
+    pub d0: f64,
+    /// Q: attenuation coefficient.
+    pub q: f64,
+    /// Optional per-step recovery toward sigma0 (0 = the paper: no recovery).
+    pub recovery: f64,
+}
+
+/// The Moore neighbourhood offsets in the fixed summation order: `dy` outer, `dx` inner,
+/// from south-west to north-east. Every implementation must sum in this order to get the
+/// same bits.
+pub const NEIGHBOUR_ORDER: [(i32, i32); 8] = [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)];
+
+/// `|N(c)|`: the number of Moore neighbours of `c` inside the map (3 at a corner, 5 on an
+/// edge, 8 inside).
+pub fn neighbour_count(map: &Rect, c: Cell) -> u32 {
+    NEIGHBOUR_ORDER.iter().filter(|&&(dx, dy)| map.contains(c.offset(dx, dy))).count() as u32
+}
+
+/// `pre_j = old_j + k_j * d`: the value a cell holds after this step's deposit.
+#[inline]
+pub fn deposit(old: f64, source: bool, d: f64) -> f64 {
+    if source {
+        old + d
+    } else {
+        old
+    }
+}
+
+/// Eqs. (1)-(4) for the cells of `out_rect`, from `pre` laid out over `pre_rect`.
+/// `pre_rect` must hold every in-map neighbour of every cell of `out_rect`.
+pub fn diffuse(map: &Rect, pre_rect: &Rect, pre: &[f64], out_rect: &Rect, p: Diffusion, out: &mut [f64]) {
+    Diffuser::new(map, pre_rect, out_rect, p).apply(pre, out);
+}
+
+/// [`diffuse`] with the per-cell shares `G/|N(j)|` computed once, for a fixed layout.
+#[derive(Debug, Clone)]
+pub struct Diffuser {
+    pre_rect: Rect,
+    out_rect: Rect,
+    map: Rect,
+    keep: f64,
+    scale: f64,
+    /// `G/|N(j)|` for every cell of `pre_rect`.
+    share: Vec<f64>,
+}
+
+impl Diffuser {
+    pub fn new(map: &Rect, pre_rect: &Rect, out_rect: &Rect, p: Diffusion) -> Diffuser {
+        let share = pre_rect.cells().map(|c| p.g / neighbour_count(map, c) as f64).collect();
+        Diffuser { pre_rect: *pre_rect, out_rect: *out_rect, map: *map, keep: 1.0 - p.g, scale: 1.0 - p.e, share }
+    }
+
+    /// `out_i = (1-E) * ((1-G) * pre_i + sum_{j in N(i)} G/|N(j)| * pre_j)`, the neighbours
+    /// summed in [`NEIGHBOUR_ORDER`].
+    pub fn apply(&self, pre: &[f64], out: &mut [f64]) {
+        let (pr, or, map) = (&self.pre_rect, &self.out_rect, &self.map);
+        debug_assert_eq!(pre.len(), pr.area());
+        debug_assert_eq!(out.len(), or.area());
+        let stride = pr.w as isize;
+        let (mx0, my0, mx1, my1) = (map.x0, map.y0, map.x0 + map.w, map.y0 + map.h);
+        let mut k = 0;
+        for y in or.y0..or.y0 + or.h {
+            for x in or.x0..or.x0 + or.w {
+                let i = ((y - pr.y0) as isize) * stride + (x - pr.x0) as isize;
+                let mut sum = 0.0;
+                for &(dx, dy) in &NEIGHBOUR_ORDER {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1 {
+                        continue;
+                    }
+                    let j = (i + dy as isize * stride + dx as isize) as usize;
+                    sum += self.share[j] * pre[j];
+                }
+                out[k] = self.scale * (self.keep * pre[i as usize] + sum);
+                k += 1;
+            }
+        }
+    }
+}
+
+/// Eq. (7): the decrease of path pheromone at distance `dist` from a UAV.
+/// `delta(0) = 0.9*sigma0`; `sigma0 * exp(-((Q/D)^2)/2) / (2*sqrt(2*pi))` for `0 < D <= D0`;
+/// 0 beyond. As printed, with Q = 1 it *grows* with D (kept as printed; see docs/MODEL.md).
+pub fn path_delta(dist: f64, p: &PathParams) -> f64 {
+    if dist == 0.0 {
+        0.9 * p.sigma0
+    } else if dist <= p.d0 {
+        let r = p.q / dist;
+        p.sigma0 * (-(r * r) / 2.0).exp() / (2.0 * (2.0 * std::f64::consts::PI).sqrt())
+    } else {
+        0.0
+    }
+}
+
+/// Eqs. (5), (6), (8) for the cells of `rect`: `sigma_i = clamp(sigma_i - Delta_i, sigma_min,
+/// sigma0)`, `Delta_i` the sum of Eq. (7) over the UAV cells `uavs`, which must be given in
+/// UAV id order (the summation order). `sigma` is laid out over `rect` and updated in place.
+pub fn path_update(rect: &Rect, sigma: &mut [f64], uavs: &[Cell], p: &PathParams) {
+    debug_assert_eq!(sigma.len(), rect.area());
+    let reach = p.d0.floor() as i32;
+    let mut delta = vec![0.0f64; rect.area()];
+    // Each UAV adds to the cells within D0 of it; visiting UAVs in id order makes every
+    // cell's sum run in id order, exactly as `sum over k` does.
+    for &u in uavs {
+        for dy in -reach..=reach {
+            for dx in -reach..=reach {
+                let c = u.offset(dx, dy);
+                if !rect.contains(c) {
+                    continue;
+                }
+                let dist = ((dx * dx + dy * dy) as f64).sqrt();
+                let d = path_delta(dist, p);
+                if d != 0.0 {
+                    delta[rect.index(c)] += d;
+                }
+            }
+        }
+    }
+    for (s, d) in sigma.iter_mut().zip(&delta) {
+        let mut v = *s;
+        if p.recovery > 0.0 {
+            v += p.recovery * (p.sigma0 - v);
+        }
+        v -= d;
+        *s = v.clamp(p.sigma_min, p.sigma0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const MAP3: Rect = Rect::new(0, 0, 3, 3);
+    const P: Diffusion = Diffusion { e: 0.2, g: 0.2, d: 1.0 };
+
+    fn step(map: &Rect, old: &[f64], sources: &[bool], p: Diffusion) -> Vec<f64> {
+        let pre: Vec<f64> = old.iter().zip(sources).map(|(&o, &s)| deposit(o, s, p.d)).collect();
+        let mut out = vec![0.0; map.area()];
+        diffuse(map, map, &pre, map, p, &mut out);
+        out
+    }
+
+    #[test]
+    fn neighbour_counts_corner_edge_inside() {
+        let map = Rect::new(0, 0, 5, 4);
+        assert_eq!(neighbour_count(&map, Cell::new(0, 0)), 3);
+        assert_eq!(neighbour_count(&map, Cell::new(4, 3)), 3);
+        assert_eq!(neighbour_count(&map, Cell::new(2, 0)), 5);
+        assert_eq!(neighbour_count(&map, Cell::new(0, 2)), 5);
+        assert_eq!(neighbour_count(&map, Cell::new(2, 2)), 8);
+    }
+
+    /// A single deposit in the centre of a 3x3 map, by hand.
+    /// Step 1: centre pre = 1, everything else 0.
+    ///   centre: 0.8 * (0.8 * 1) = 0.64
+    ///   corner (|N(centre)| = 8): 0.8 * (0.2/8 * 1) = 0.02; edges the same.
+    #[test]
+    fn single_deposit_one_step() {
+        let mut src = vec![false; 9];
+        src[4] = true;
+        let t1 = step(&MAP3, &[0.0; 9], &src, P);
+        assert_eq!(t1[4], 0.8 * (0.8 * 1.0));
+        for i in [0, 1, 2, 3, 5, 6, 7, 8] {
+            assert_eq!(t1[i], 0.8 * (0.2 / 8.0 * 1.0), "cell {i}");
+        }
+    }
+
+    /// Step 2 with the source switched off, by hand:
+    ///   centre: 0.8 * (0.8*0.64 + 4 * 0.2/3 * 0.02 + 4 * 0.2/5 * 0.02)
+    ///   corner (0,0): 0.8 * (0.8*0.02 + 0.2/5*0.02 [edge (1,0)] + 0.2/5*0.02 [edge (0,1)] + 0.2/8*0.64)
+    ///   edge (1,0): 0.8 * (0.8*0.02 + 2 * 0.2/3 * 0.02 [corners] + 2*0.2/5*0.02 [edges] + 0.2/8*0.64)
+    #[test]
+    fn single_deposit_two_steps() {
+        let mut src = vec![false; 9];
+        src[4] = true;
+        let t1 = step(&MAP3, &[0.0; 9], &src, P);
+        let t2 = step(&MAP3, &t1, &[false; 9], P);
+        let (c, e, m) = (0.02f64, 0.02f64, 0.64f64);
+        let centre = 0.8 * (0.8 * m + 4.0 * (0.2 / 3.0 * c) + 4.0 * (0.2 / 5.0 * e));
+        let corner = 0.8 * (0.8 * c + 2.0 * (0.2 / 5.0 * e) + 0.2 / 8.0 * m);
+        let edge = 0.8 * (0.8 * e + 2.0 * (0.2 / 3.0 * c) + 2.0 * (0.2 / 5.0 * e) + 0.2 / 8.0 * m);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+        assert!(close(t2[4], centre), "{} {}", t2[4], centre);
+        for i in [0, 2, 6, 8] {
+            assert!(close(t2[i], corner), "corner {i}: {} {}", t2[i], corner);
+        }
+        for i in [1, 3, 5, 7] {
+            assert!(close(t2[i], edge), "edge {i}: {} {}", t2[i], edge);
+        }
+    }
+
+    #[test]
+    fn a_kept_source_keeps_emitting() {
+        let mut src = vec![false; 9];
+        src[0] = true;
+        let mut f = vec![0.0; 9];
+        for _ in 0..200 {
+            f = step(&MAP3, &f, &src, P);
+        }
+        // converges to a fixed point with the corner largest
+        let g = step(&MAP3, &f, &src, P);
+        assert!((g[0] - f[0]).abs() < 1e-12);
+        assert!(f[0] > f[1] && f[1] > 0.0 && f[4] > 0.0);
+        assert!(f[0] > 0.5);
+    }
+
+    #[test]
+    fn path_delta_values() {
+        let p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
+        assert_eq!(path_delta(0.0, &p), 1.8);
+        let k = 2.0 / (2.0 * (2.0 * std::f64::consts::PI).sqrt());
+        assert!((path_delta(1.0, &p) - k * (-0.5f64).exp()).abs() < 1e-15);
+        assert!((path_delta(2.0, &p) - k * (-0.125f64).exp()).abs() < 1e-15);
+        assert!(path_delta(2.0, &p) > path_delta(1.0, &p), "Eq. 7 as printed grows with D");
+        assert!(path_delta(4.0, &p) > 0.0);
+        assert_eq!(path_delta(4.0001, &p), 0.0);
+        assert_eq!(path_delta(17f64.sqrt(), &p), 0.0);
+    }
+
+    #[test]
+    fn path_clamps_at_sigma_min() {
+        let p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
+        let rect = Rect::new(0, 0, 9, 9);
+        let mut s = vec![2.0; 81];
+        let u = Cell::new(4, 4);
+        path_update(&rect, &mut s, &[u], &p);
+        assert!((s[rect.index(u)] - 0.2).abs() < 1e-15); // 2 - 1.8
+        path_update(&rect, &mut s, &[u], &p);
+        assert_eq!(s[rect.index(u)], 0.1); // 0.2 - 1.8 clamps to sigma_min
+        assert_eq!(s[rect.index(Cell::new(0, 0))], 2.0); // sqrt(32) > D0: untouched
+        let d1 = path_delta(1.0, &p);
+        assert_eq!(s[rect.index(Cell::new(5, 4))], 2.0 - d1 - d1);
+        // two UAVs on one cell add up
+        let mut s2 = vec![2.0; 81];
+        path_update(&rect, &mut s2, &[u, u], &p);
+        assert_eq!(s2[rect.index(u)], 0.1);
+    }
+
+    #[test]
+    fn path_recovery_is_off_by_default_and_pulls_back_when_on() {
+        let mut p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
+        let rect = Rect::new(0, 0, 3, 3);
+        let mut s = vec![1.0; 9];
+        path_update(&rect, &mut s, &[], &p);
+        assert_eq!(s, vec![1.0; 9]);
+        p.recovery = 0.5;
+        path_update(&rect, &mut s, &[], &p);
+        assert_eq!(s, vec![1.5; 9]);
+    }
+
+    proptest! {
+        /// With E = 0 diffusion moves pheromone but keeps the total.
+        #[test]
+        fn diffusion_without_evaporation_conserves(w in 2i32..9, h in 2i32..9, seed in proptest::collection::vec(0.0f64..10.0, 81), g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let old: Vec<f64> = seed[..map.area()].to_vec();
+            let p = Diffusion { e: 0.0, g, d: 0.0 };
+            let new = step(&map, &old, &vec![false; map.area()], p);
+            let (a, b): (f64, f64) = (old.iter().sum(), new.iter().sum());
+            prop_assert!((a - b).abs() <= 1e-9 * a.max(1.0), "{} vs {}", a, b);
+        }
+
+        /// Fields never go negative.
+        #[test]
+        fn fields_stay_non_negative(w in 2i32..9, h in 2i32..9, seed in proptest::collection::vec(0.0f64..10.0, 81), src in proptest::collection::vec(any::<bool>(), 81), e in 0.0f64..0.99, g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let n = map.area();
+            let p = Diffusion { e, g, d: 1.0 };
+            let mut f = seed[..n].to_vec();
+            for _ in 0..5 {
+                f = step(&map, &f, &src[..n], p);
+                prop_assert!(f.iter().all(|v| *v >= 0.0));
+            }
+            let pp = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
+            let mut s = vec![2.0; n];
+            path_update(&map, &mut s, &[Cell::new(0, 0), Cell::new(1, 1), Cell::new(1, 1)], &pp);
+            prop_assert!(s.iter().all(|v| *v >= 0.1 && *v <= 2.0));
+        }
+    }
+}

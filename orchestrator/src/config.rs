@@ -1,0 +1,135 @@
+//! What a run is asked to do, checked before anything is written.
+
+use msgs::{Scenario, Strategy, Tiling};
+use std::path::PathBuf;
+
+/// Bad input from the user: exit code 2, nothing written.
+#[derive(Debug, thiserror::Error)]
+pub enum UsageError {
+    #[error(transparent)]
+    Scenario(#[from] msgs::ScenarioError),
+    #[error(transparent)]
+    Tiling(#[from] msgs::grid::TilingError),
+    #[error("--dump-fields: `{0}` is not a step number")]
+    DumpSyntax(String),
+    #[error("--dump-fields: step {step} is outside 1..={steps}")]
+    DumpRange { step: u32, steps: u32 },
+    #[error("--steps {0}: must be at least 1")]
+    Steps(u32),
+    #[error("--strategy `{0}`: expected pheromone or exhaustive")]
+    Strategy(String),
+    #[error("--lookahead {0}: must lie in 1..=64")]
+    Lookahead(u32),
+}
+
+/// A checked run request.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub scenario: Scenario,
+    pub steps: u32,
+    pub out: PathBuf,
+    pub dump_steps: Vec<u32>,
+    pub tiling: Tiling,
+    pub tiles_spec: (i32, i32),
+    pub in_process: bool,
+    pub force: bool,
+    pub lookahead: u32,
+    /// The run's name: its iceoryx2 prefix and the run id in every message.
+    pub run_name: String,
+    /// Where the agent binaries are (multi-process).
+    pub bin_dir: Option<PathBuf>,
+    pub progress: bool,
+}
+
+/// The raw options of `orchestrator run`, as parsed from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct RawRunOptions {
+    pub scenario: String,
+    pub seed: Option<u64>,
+    pub steps: Option<u32>,
+    pub out: PathBuf,
+    pub dump_fields: Option<String>,
+    pub tiles: Option<String>,
+    pub strategy: Option<String>,
+    pub params: Vec<String>,
+    pub in_process: bool,
+    pub force: bool,
+    pub lookahead: u32,
+    pub run_name: Option<String>,
+    pub bin_dir: Option<PathBuf>,
+    pub progress: bool,
+}
+
+/// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
+pub fn parse_dump_steps(s: &str, steps: u32) -> Result<Vec<u32>, UsageError> {
+    let mut v = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let n: u32 = part.parse().map_err(|_| UsageError::DumpSyntax(part.to_string()))?;
+        if n < 1 || n > steps {
+            return Err(UsageError::DumpRange { step: n, steps });
+        }
+        v.push(n);
+    }
+    v.sort_unstable();
+    v.dedup();
+    Ok(v)
+}
+
+impl RawRunOptions {
+    pub fn check(self) -> Result<RunOptions, UsageError> {
+        let mut scenario = Scenario::load(&self.scenario)?;
+        if let Some(seed) = self.seed {
+            scenario.seed = seed;
+        }
+        if let Some(st) = &self.strategy {
+            scenario.strategy = Strategy::parse(st).ok_or_else(|| UsageError::Strategy(st.clone()))?;
+        }
+        for p in &self.params {
+            let (k, v) = p.split_once('=').ok_or_else(|| msgs::ScenarioError::Invalid {
+                key: p.clone(),
+                value: String::new(),
+                reason: "expected key=value".into(),
+            })?;
+            scenario = scenario.with_param(k.trim(), v.trim())?;
+        }
+        if let Some(steps) = self.steps {
+            if steps < 1 {
+                return Err(UsageError::Steps(steps));
+            }
+            scenario.steps = steps;
+        }
+        let steps = scenario.steps;
+        let dump_steps = match &self.dump_fields {
+            Some(s) => parse_dump_steps(s, steps)?,
+            None => Vec::new(),
+        };
+        let tiles_spec = match &self.tiles {
+            Some(t) => Tiling::parse_spec(t)?,
+            None if self.in_process => (1, 1),
+            None => (2, 2),
+        };
+        let margin = place_agent::TileParams::from_scenario(&scenario).move_margin();
+        // In-process any cut works; processes exchange borders with their 8 neighbours only,
+        // so every tile must be at least as wide as the halo and the move margin.
+        let min = if self.in_process { 1 } else { margin };
+        let tiling = Tiling::even(scenario.width, scenario.height, tiles_spec.0, tiles_spec.1, min)?;
+        if !(1..=64).contains(&self.lookahead) {
+            return Err(UsageError::Lookahead(self.lookahead));
+        }
+        let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
+        Ok(RunOptions {
+            scenario,
+            steps,
+            out: self.out,
+            dump_steps,
+            tiling,
+            tiles_spec,
+            in_process: self.in_process,
+            force: self.force,
+            lookahead: self.lookahead,
+            run_name,
+            bin_dir: self.bin_dir,
+            progress: self.progress,
+        })
+    }
+}

@@ -1,0 +1,12 @@
+//! The orchestrator: keeps the step clock, supervises the agents and records the run.
+//!
+//! * [`world`]: the in-process reference run (every tile and UAV in one process).
+//! * [`record`]: merging step reports and writing the run folder.
+//! * [`run`]: the `run` command, in-process or multi-process.
+
+pub mod config;
+pub mod record;
+pub mod run;
+pub mod world;
+
+pub use config::{RunOptions, UsageError};

@@ -1,0 +1,73 @@
+//! `orchestrator run`: the in-process reference run and (in [`crate::multi`]) the
+//! multi-process run, both recording through [`crate::record`].
+
+use crate::config::RunOptions;
+use crate::record::{merge, prepare_dir, Recorder};
+use crate::world::{start_states, World};
+use anyhow::Result;
+use serde_json::json;
+use std::time::Instant;
+
+/// A progress bar on a terminal, nothing otherwise.
+pub fn progress_bar(enabled: bool, steps: u32) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if enabled && std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new(steps as u64);
+        pb.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec})").expect("valid template").progress_chars("=> "));
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+/// Run every step in this process and write the run folder.
+pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
+    prepare_dir(&o.out, o.force)?;
+    let mut world = World::new(&o.scenario, &o.tiling);
+    let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
+    let pb = progress_bar(o.progress, o.steps);
+    let started = Instant::now();
+    let mut dumps = o.dump_steps.iter().peekable();
+    for t in 1..=o.steps {
+        let dump = dumps.next_if(|&&d| d == t).is_some();
+        let reports = world.step(t, dump);
+        rec.step(&merge(t, reports, world.tiling(), &o.scenario))?;
+        if t % 64 == 0 {
+            pb.set_position(t as u64);
+        }
+    }
+    pb.finish_and_clear();
+    let secs = started.elapsed().as_secs_f64();
+    rec.finish(json!({
+        "mode": "in-process",
+        "tiles": format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
+        "wall_clock_s": secs,
+        "steps_per_s": o.steps as f64 / secs.max(1e-9),
+        "dropped_messages": 0,
+    }))
+}
+
+/// A few lines for the terminal after a run.
+pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
+    let rt = &s["runtime"];
+    format!(
+        "{} seed {}: {} steps, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {}); {} at {:.0} steps/s -> {}",
+        s["scenario"].as_str().unwrap_or("?"),
+        s["seed"],
+        s["steps"],
+        s["targets_found"],
+        s["targets"],
+        s["first_all_found_step"],
+        s["coverage"].as_f64().unwrap_or(0.0),
+        s["revisits"],
+        s["revisit_response"]["median"],
+        rt["mode"].as_str().unwrap_or("?"),
+        rt["steps_per_s"].as_f64().unwrap_or(0.0),
+        out.display()
+    )
+}
+
+/// The multi-process run (placeholder until the multi-process runtime lands).
+pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
+    anyhow::bail!("multi-process runs are not built yet; use --in-process (run {})", o.run_name)
+}

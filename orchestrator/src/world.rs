@@ -1,0 +1,122 @@
+//! The in-process reference run: every tile and every UAV of a run in one process, stepped
+//! with the very functions the agents run, connected by plain function calls instead of
+//! shared memory. Any tiling gives the same bits; `1x1` is the fastest.
+
+use msgs::{Move, Scenario, StepReport, TileId, Tiling, UavState};
+use place_agent::TileModel;
+use uav_agent::{decide, Route, UavParams};
+
+pub struct World {
+    tiling: Tiling,
+    tiles: Vec<TileModel>,
+    /// For each tile, the tiles whose cells its halo holds (all tiles meeting its halo, so
+    /// that even tiles narrower than the halo work in-process).
+    peers: Vec<Vec<usize>>,
+    uavs: Vec<UavState>,
+    params: UavParams,
+    routes: Vec<Option<Route>>,
+}
+
+impl World {
+    pub fn new(scenario: &Scenario, tiling: &Tiling) -> World {
+        let ids: Vec<TileId> = tiling.tiles().collect();
+        let tiles: Vec<TileModel> = ids.iter().map(|&t| TileModel::new(scenario, tiling, t)).collect();
+        let map = scenario.bounds();
+        let peers = ids
+            .iter()
+            .map(|&t| {
+                let halo = tiling.rect(t).grow_clipped(scenario.sd, &map);
+                ids.iter()
+                    .enumerate()
+                    .filter(|&(_, &o)| o != t && overlaps(&halo, &tiling.rect(o)))
+                    .map(|(i, _)| i)
+                    .collect()
+            })
+            .collect();
+        let uavs = start_states(scenario);
+        let routes = (0..scenario.n_uavs())
+            .map(|k| (scenario.strategy == msgs::Strategy::Exhaustive).then(|| Route::plan(scenario, k as u16)))
+            .collect();
+        World { tiling: tiling.clone(), tiles, peers, uavs, params: UavParams::from_scenario(scenario), routes }
+    }
+
+    pub fn uavs(&self) -> &[UavState] {
+        &self.uavs
+    }
+
+    pub fn tiling(&self) -> &Tiling {
+        &self.tiling
+    }
+
+    fn tile_index(&self, t: TileId) -> usize {
+        t.ty as usize * self.tiling.nx() + t.tx as usize
+    }
+
+    /// One step `t`: decide, move, mark, update the fields, exchange borders. Returns one
+    /// report per tile, as the place agents would send them.
+    pub fn step(&mut self, t: u32, dump: bool) -> Vec<StepReport> {
+        // 1-2. Sense, decide and move: every UAV reads S(t-1) from the tile that owns its cell.
+        let mut moves: Vec<Move> = Vec::with_capacity(self.uavs.len());
+        let mut served_by = Vec::with_capacity(self.uavs.len());
+        for (k, st) in self.uavs.iter().enumerate() {
+            let ti = self.tile_index(self.tiling.owner(st.cell));
+            let w = self.tiles[ti].window(t, st.uav, st.cell);
+            let m = decide(&self.params, self.routes[k].as_ref(), &w, *st, t).expect("a window served in-process always fits");
+            moves.push(m);
+            served_by.push(ti);
+        }
+        // 3-5. Each tile takes the moves it needs.
+        let mut reports = Vec::with_capacity(self.tiles.len());
+        for (ti, tile) in self.tiles.iter_mut().enumerate() {
+            let wanted: Vec<Move> = moves.iter().filter(|m| tile.wants(m)).copied().collect();
+            let out = tile.step(t, &wanted);
+            reports.push(StepReport {
+                step: t,
+                tile: tile.id,
+                moves: moves.iter().zip(&served_by).filter(|&(_, &s)| s == ti).map(|(m, _)| *m).collect(),
+                events: out.events,
+                covered_free: out.covered_free,
+                found: out.found,
+                fields: dump.then(|| tile.fields()),
+                dropped: 0,
+            });
+        }
+        // Border exchange: every halo gets S(t) of its peers.
+        if self.tiles.len() > 1 {
+            let strips: Vec<Vec<msgs::Strip>> = self
+                .peers
+                .iter()
+                .enumerate()
+                .map(|(ti, ps)| {
+                    let rect = self.tiling.rect(self.tiles[ti].id);
+                    ps.iter().map(|&p| self.tiles[p].strip_for(self.tiles[ti].id, &rect)).collect()
+                })
+                .collect();
+            for (ti, ss) in strips.iter().enumerate() {
+                for s in ss {
+                    let ok = self.tiles[ti].apply_strip(s);
+                    debug_assert!(ok, "in-process strips always fit");
+                }
+            }
+        }
+        for (st, m) in self.uavs.iter_mut().zip(&moves) {
+            st.cell = m.to;
+            st.heading = m.heading;
+            st.route = m.route;
+        }
+        reports
+    }
+}
+
+fn overlaps(a: &msgs::Rect, b: &msgs::Rect) -> bool {
+    a.x0 < b.x0 + b.w && b.x0 < a.x0 + a.w && a.y0 < b.y0 + b.h && b.y0 < a.y0 + a.h
+}
+
+/// Every UAV's state at step 0.
+pub fn start_states(s: &Scenario) -> Vec<UavState> {
+    s.uavs
+        .iter()
+        .enumerate()
+        .map(|(k, u)| UavState { uav: k as u16, cell: msgs::Cell::new(u.x, u.y), heading: u.heading, route: 0 })
+        .collect()
+}

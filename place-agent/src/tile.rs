@@ -1,0 +1,352 @@
+//! The state of one place agent: a tile of the map plus a halo, and the step of
+//! MODEL-NOTES applied to it (marks, Eqs. 1-8, coverage). Pure: no IPC, no clock.
+//!
+//! Layout. `own` is the tile's rectangle; `ext` is `own` grown by the halo radius `R = SD`
+//! (clipped to the map), over which the fields, the known-obstacle flags and the target
+//! records are held. `own` cells are authoritative; halo cells are copies of `S(t-1)` that
+//! the neighbours send in [`Border`] strips, needed to serve sensor windows that cross the
+//! border. The ring of width 1 around `own` is also *advanced* locally at each step (known
+//! obstacles and target signals, never events), because the diffusion of Eqs. (2), (4)
+//! needs `k(j, t)` of those cells; that shadow copy is overwritten by the neighbour's
+//! authoritative strip right after, and the two are equal by construction.
+//!
+//! Invariant: given all moves whose `from` lies within `SD + 1` or whose `to` lies within
+//! `D0` of `own`, [`TileModel::step`] produces the same bits for `own` as the whole map in
+//! one tile does.
+
+use crate::field::{deposit, path_update, Diffuser, Diffusion, PathParams};
+use msgs::{window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileId, Tiling, Window};
+
+/// What one step of a tile produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutcome {
+    pub events: Vec<Event>,
+    pub covered_free: u32,
+    pub found: u32,
+}
+
+/// Parameters a tile needs, taken from the scenario.
+#[derive(Debug, Clone)]
+pub struct TileParams {
+    pub map: Rect,
+    pub sd: i32,
+    pub period: u32,
+    pub tau: Diffusion,
+    pub eps: Diffusion,
+    pub path: PathParams,
+}
+
+impl TileParams {
+    pub fn from_scenario(s: &Scenario) -> Self {
+        TileParams {
+            map: s.bounds(),
+            sd: s.sd,
+            period: s.period,
+            tau: Diffusion { e: s.e_tau, g: s.g_tau, d: s.d_tau },
+            eps: Diffusion { e: s.e_eps, g: s.g_eps, d: s.d_eps },
+            path: PathParams { sigma0: s.sigma0, sigma_min: s.sigma_min, d0: s.d0, q: s.q, recovery: s.path_recovery },
+        }
+    }
+
+    /// How far outside a tile a move's `from` may lie and still matter to it. Tiles must
+    /// be at least this wide, so that every such move is reported to the tile itself or
+    /// to one of its 8 neighbours.
+    pub fn move_margin(&self) -> i32 {
+        (self.sd + 1).max(self.path.d0.floor() as i32 + 1)
+    }
+}
+
+/// One tile's state `S(t)`.
+#[derive(Debug, Clone)]
+pub struct TileModel {
+    pub id: TileId,
+    p: TileParams,
+    own: Rect,
+    ext: Rect,
+    /// `own` grown by one: the cells whose `k(j, t)` the diffusion reads.
+    ring: Rect,
+    tau: Vec<f64>,
+    eps: Vec<f64>,
+    sigma: Vec<f64>,
+    known: Vec<bool>,
+    obstacle: Vec<bool>,
+    /// Index into `targets` of the target on each `ext` cell.
+    target_at: Vec<Option<u16>>,
+    /// Records of every target in `ext`, by target id order.
+    targets: Vec<TargetRecord>,
+    covered: Vec<bool>,
+    free_own: u32,
+    offsets: Vec<(i32, i32)>,
+    diffuse_tau: Diffuser,
+    diffuse_eps: Diffuser,
+    /// Scratch buffers, kept to avoid allocation per step.
+    pre_tau: Vec<f64>,
+    pre_eps: Vec<f64>,
+}
+
+impl TileModel {
+    /// The tile `id` of `tiling` at step 0.
+    pub fn new(s: &Scenario, tiling: &Tiling, id: TileId) -> TileModel {
+        let p = TileParams::from_scenario(s);
+        let map = p.map;
+        let own = tiling.rect(id);
+        let ext = own.grow_clipped(p.sd, &map);
+        let ring = own.grow_clipped(1, &map);
+        let mask = s.obstacle_mask();
+        let obstacle: Vec<bool> = ext.cells().map(|c| mask[map.index(c)]).collect();
+        let mut target_at = vec![None; ext.area()];
+        let mut targets = Vec::new();
+        for (i, c) in s.target_cells().into_iter().enumerate() {
+            if ext.contains(c) {
+                target_at[ext.index(c)] = Some(targets.len() as u16);
+                targets.push(TargetRecord::new(i as u16, c));
+            }
+        }
+        let free_own = own.cells().filter(|&c| !mask[map.index(c)]).count() as u32;
+        TileModel {
+            id,
+            own,
+            ext,
+            ring,
+            tau: vec![0.0; ext.area()],
+            eps: vec![0.0; ext.area()],
+            sigma: vec![p.path.sigma0; ext.area()],
+            known: vec![false; ext.area()],
+            obstacle,
+            target_at,
+            targets,
+            covered: vec![false; own.area()],
+            free_own,
+            offsets: window_offsets(p.sd),
+            pre_tau: vec![0.0; ring.area()],
+            pre_eps: vec![0.0; ring.area()],
+            diffuse_tau: Diffuser::new(&map, &ring, &own, p.tau),
+            diffuse_eps: Diffuser::new(&map, &ring, &own, p.eps),
+            p,
+        }
+    }
+
+    pub fn own(&self) -> Rect {
+        self.own
+    }
+
+    pub fn params(&self) -> &TileParams {
+        &self.p
+    }
+
+    fn target_on(&self, c: Cell) -> Option<usize> {
+        if self.ext.contains(c) {
+            self.target_at[self.ext.index(c)].map(usize::from)
+        } else {
+            None
+        }
+    }
+
+    /// Whether a move matters to this tile (see the module invariant).
+    pub fn wants(&self, m: &Move) -> bool {
+        let sd1 = (self.p.sd + 1) as i64;
+        let d0 = self.p.path.d0;
+        self.own.dist2_to(m.from) <= sd1 * sd1 || (self.own.dist2_to(m.to) as f64) <= d0 * d0
+    }
+
+    /// The sensor window of a UAV at `center` (an own cell), from `S(t-1)`.
+    pub fn window(&self, step: u32, uav: u16, center: Cell) -> Window {
+        debug_assert!(self.own.contains(center));
+        let n = self.offsets.len();
+        let mut w = Window {
+            step,
+            uav,
+            center,
+            tau: Vec::with_capacity(n),
+            eps: Vec::with_capacity(n),
+            sigma: Vec::with_capacity(n),
+            obstacle: Vec::with_capacity(n),
+            targets: Vec::new(),
+        };
+        for &(dx, dy) in &self.offsets {
+            let c = center.offset(dx, dy);
+            if !self.p.map.contains(c) {
+                continue;
+            }
+            let i = self.ext.index(c);
+            w.tau.push(self.tau[i]);
+            w.eps.push(self.eps[i]);
+            w.sigma.push(self.sigma[i]);
+            w.obstacle.push(self.obstacle[i]);
+            if let Some(t) = self.target_at[i] {
+                let rec = &self.targets[t as usize];
+                if rec.wanted() {
+                    w.targets.push(SensedTarget { id: rec.id, cell: c });
+                }
+            }
+        }
+        w.targets.sort_by_key(|t| t.id);
+        w
+    }
+
+    /// Step `t` of MODEL-NOTES, stages 3-5, for this tile. `moves` must hold every move of
+    /// step `t` that [`TileModel::wants`] (more is harmless), in UAV id order.
+    pub fn step(&mut self, t: u32, moves: &[Move]) -> StepOutcome {
+        debug_assert!(moves.windows(2).all(|w| w[0].uav < w[1].uav), "moves must be in UAV id order");
+        let sd2 = (self.p.sd * self.p.sd) as i64;
+        let mut events = Vec::new();
+
+        // 3. Mark, in UAV id order: obstacles sensed from p(t-1), then the visit at p(t).
+        for m in moves {
+            for &(dx, dy) in &self.offsets {
+                let c = m.from.offset(dx, dy);
+                if !self.ring.contains(c) {
+                    continue;
+                }
+                debug_assert!((dx * dx + dy * dy) as i64 <= sd2);
+                let i = self.ext.index(c);
+                let mine = self.own.contains(c);
+                if mine {
+                    self.covered[self.own.index(c)] = true;
+                }
+                if self.obstacle[i] && !self.known[i] {
+                    self.known[i] = true;
+                    if mine {
+                        events.push(Event::ObstacleMarked { uav: m.uav, cell: c });
+                    }
+                }
+            }
+            if self.ring.contains(m.to) {
+                if let Some(ti) = self.target_on(m.to) {
+                    let mine = self.own.contains(m.to);
+                    let rec = &mut self.targets[ti];
+                    if rec.found.is_none() {
+                        rec.found = Some(t);
+                        if mine {
+                            events.push(Event::TargetFound { target: rec.id, uav: m.uav });
+                        }
+                    } else if let Some(s) = rec.signal {
+                        if mine {
+                            events.push(Event::TargetRevisited { target: rec.id, uav: m.uav, response: t - s });
+                        }
+                    }
+                    rec.last_visit = t;
+                    rec.signal = None;
+                }
+            }
+        }
+        for rec in &mut self.targets {
+            if self.ring.contains(rec.cell) && rec.found.is_some() && rec.signal.is_none() && t - rec.last_visit >= self.p.period {
+                rec.signal = Some(t);
+                if self.own.contains(rec.cell) {
+                    events.push(Event::RevisitSignal { target: rec.id });
+                }
+            }
+        }
+
+        // 4. Fields from S(t-1): deposit over the ring, then diffuse into own cells.
+        for (k, c) in self.ring.cells().enumerate() {
+            let i = self.ext.index(c);
+            let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
+            self.pre_tau[k] = deposit(self.tau[i], signal, self.p.tau.d);
+            self.pre_eps[k] = deposit(self.eps[i], self.known[i], self.p.eps.d);
+        }
+        let mut new_tau = vec![0.0; self.own.area()];
+        let mut new_eps = vec![0.0; self.own.area()];
+        self.diffuse_tau.apply(&self.pre_tau, &mut new_tau);
+        self.diffuse_eps.apply(&self.pre_eps, &mut new_eps);
+        let mut sigma: Vec<f64> = self.own.cells().map(|c| self.sigma[self.ext.index(c)]).collect();
+        let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
+        path_update(&self.own, &mut sigma, &uav_cells, &self.p.path);
+        for (k, c) in self.own.cells().enumerate() {
+            let i = self.ext.index(c);
+            self.tau[i] = new_tau[k];
+            self.eps[i] = new_eps[k];
+            self.sigma[i] = sigma[k];
+        }
+
+        // 5. Coverage and targets found.
+        let covered_free = self
+            .own
+            .cells()
+            .enumerate()
+            .filter(|&(k, c)| self.covered[k] && !self.obstacle[self.ext.index(c)])
+            .count() as u32;
+        let found = self.targets.iter().filter(|r| self.own.contains(r.cell) && r.found.is_some()).count() as u32;
+        StepOutcome { events, covered_free, found }
+    }
+
+    /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) needs.
+    pub fn strip_for(&self, to: TileId, to_rect: &Rect) -> Strip {
+        let need = to_rect.grow_clipped(self.p.sd, &self.p.map);
+        let x0 = need.x0.max(self.own.x0);
+        let y0 = need.y0.max(self.own.y0);
+        let x1 = (need.x0 + need.w).min(self.own.x0 + self.own.w);
+        let y1 = (need.y0 + need.h).min(self.own.y0 + self.own.h);
+        let rect = Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0));
+        let idx: Vec<usize> = rect.cells().map(|c| self.ext.index(c)).collect();
+        Strip {
+            to,
+            rect,
+            tau: idx.iter().map(|&i| self.tau[i]).collect(),
+            eps: idx.iter().map(|&i| self.eps[i]).collect(),
+            sigma: idx.iter().map(|&i| self.sigma[i]).collect(),
+            known: idx.iter().map(|&i| self.known[i]).collect(),
+            targets: self.targets.iter().filter(|r| rect.contains(r.cell)).copied().collect(),
+        }
+    }
+
+    /// The border message for all `neighbours` after step `step`.
+    pub fn border(&self, step: u32, tiling: &Tiling, neighbours: &[TileId]) -> Border {
+        Border { step, from: self.id, strips: neighbours.iter().map(|&n| self.strip_for(n, &tiling.rect(n))).collect() }
+    }
+
+    /// Take a neighbour's strip into the halo. Returns false (and changes nothing) if the
+    /// strip does not fit this tile's halo.
+    pub fn apply_strip(&mut self, s: &Strip) -> bool {
+        let n = s.rect.area();
+        let fits = s.rect.w >= 0
+            && s.rect.h >= 0
+            && (n == 0 || (self.ext.contains(Cell::new(s.rect.x0, s.rect.y0)) && self.ext.contains(Cell::new(s.rect.x0 + s.rect.w - 1, s.rect.y0 + s.rect.h - 1))))
+            && s.tau.len() == n
+            && s.eps.len() == n
+            && s.sigma.len() == n
+            && s.known.len() == n
+            && s.targets.iter().all(|r| s.rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
+        if !fits {
+            return false;
+        }
+        for (k, c) in s.rect.cells().enumerate() {
+            let i = self.ext.index(c);
+            self.tau[i] = s.tau[k];
+            self.eps[i] = s.eps[k];
+            self.sigma[i] = s.sigma[k];
+            self.known[i] = s.known[k];
+        }
+        for r in &s.targets {
+            let ti = self.target_on(r.cell).expect("checked above");
+            self.targets[ti] = *r;
+        }
+        true
+    }
+
+    /// The own cells' fields in row-major order.
+    pub fn fields(&self) -> Vec<CellFields> {
+        self.own
+            .cells()
+            .map(|c| {
+                let i = self.ext.index(c);
+                CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i] }
+            })
+            .collect()
+    }
+
+    /// Records of the targets on own cells.
+    pub fn own_targets(&self) -> impl Iterator<Item = &TargetRecord> {
+        self.targets.iter().filter(|r| self.own.contains(r.cell))
+    }
+
+    /// Whether own cell `c` has been covered.
+    pub fn is_covered(&self, c: Cell) -> bool {
+        self.covered[self.own.index(c)]
+    }
+
+    pub fn free_cells(&self) -> u32 {
+        self.free_own
+    }
+}
