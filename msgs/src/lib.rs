@@ -4,7 +4,10 @@
 //! Every message is `postcard(version: u16, run: u64, body)`. [`decode`] rejects another
 //! protocol version, another run, and trailing bytes; the caller counts and drops what fails.
 
+pub mod bounds;
 pub mod grid;
+#[cfg(feature = "ipc")]
+pub mod ipc;
 pub mod scenario;
 pub mod service;
 pub mod wire;

@@ -147,6 +147,8 @@ pub struct StepReport {
     pub fields: Option<Vec<CellFields>>,
     /// Messages this agent has dropped since it started (cumulative).
     pub dropped: u32,
+    /// Messages this agent has sent or received since it started (cumulative).
+    pub messages: u64,
 }
 
 /// One rectangle of a tile's cells that a neighbour needs: `S(t)` over the part of the
@@ -189,17 +191,20 @@ pub enum UavRequest {
 }
 
 /// Who says hello to the orchestrator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Role {
     Place(TileId),
     Uav(u16),
 }
 
-/// An agent's first words: it asks for the run's configuration.
+/// An agent's first words: it asks for the run's configuration (`ready: false`), then,
+/// once every port it needs is open, says it is ready (`ready: true`). The clock starts
+/// when every agent is ready, so no message is sent before its receivers exist.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Hello {
     pub role: Role,
     pub pid: u32,
+    pub ready: bool,
 }
 
 /// The run's configuration, handed to every agent.
@@ -213,6 +218,8 @@ pub struct RunConfig {
     pub lookahead: u32,
     /// Where a UAV resumes (its state before `resume_step`), when it is (re)started.
     pub resume: Option<(u32, UavState)>,
+    /// The orchestrator's process id: agents exit when it is gone.
+    pub orchestrator_pid: u32,
 }
 
 /// The orchestrator's word to the agents.

@@ -39,6 +39,8 @@ pub struct RunOptions {
     /// Where the agent binaries are (multi-process).
     pub bin_dir: Option<PathBuf>,
     pub progress: bool,
+    /// A launch script starts the agents; the orchestrator only waits for their hello.
+    pub external_agents: bool,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -58,6 +60,7 @@ pub struct RawRunOptions {
     pub run_name: Option<String>,
     pub bin_dir: Option<PathBuf>,
     pub progress: bool,
+    pub external_agents: bool,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -130,6 +133,7 @@ impl RawRunOptions {
             run_name,
             bin_dir: self.bin_dir,
             progress: self.progress,
+            external_agents: self.external_agents,
         })
     }
 }

@@ -5,6 +5,7 @@
 //! * [`run`]: the `run` command, in-process or multi-process.
 
 pub mod config;
+pub mod multi;
 pub mod record;
 pub mod run;
 pub mod world;

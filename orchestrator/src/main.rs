@@ -65,6 +65,9 @@ struct RunArgs {
     /// Folder of the place-agent and uav-agent binaries (default: beside this one).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Do not start the agents: a launch script starts them (see launch-scripts/run.sh).
+    #[arg(long)]
+    external_agents: bool,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -72,7 +75,7 @@ struct RunArgs {
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
@@ -103,6 +106,7 @@ fn main() -> ExitCode {
                 run_name: a.run_name,
                 bin_dir: a.bin_dir,
                 progress: !a.quiet,
+                external_agents: a.external_agents,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

@@ -67,7 +67,8 @@ pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
     )
 }
 
-/// The multi-process run (placeholder until the multi-process runtime lands).
+/// The multi-process run: every place agent and UAV its own process.
 pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
-    anyhow::bail!("multi-process runs are not built yet; use --in-process (run {})", o.run_name)
+    let m = crate::multi::MultiOptions { spawn: !o.external_agents, ..Default::default() };
+    crate::multi::run_multi_process(o, &m)
 }

@@ -79,6 +79,7 @@ impl World {
                 found: out.found,
                 fields: dump.then(|| tile.fields()),
                 dropped: 0,
+                messages: 0,
             });
         }
         // Border exchange: every halo gets S(t) of its peers.
@@ -119,4 +120,77 @@ pub fn start_states(s: &Scenario) -> Vec<UavState> {
         .enumerate()
         .map(|(k, u)| UavState { uav: k as u16, cell: msgs::Cell::new(u.x, u.y), heading: u.heading, route: 0 })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{merge, StepRecord};
+    use msgs::scenario::ObstacleArea;
+    use proptest::prelude::*;
+
+    fn small(seed: u64, strategy: msgs::Strategy) -> Scenario {
+        let mut s = msgs::scenario::paper_50();
+        s.width = 23;
+        s.height = 17;
+        s.seed = seed;
+        s.period = 6;
+        s.strategy = strategy;
+        s.targets = vec![[3, 3], [19, 13], [11, 8], [20, 2]];
+        s.obstacles = vec![ObstacleArea { x: 6, y: 9, w: 4, h: 3 }, ObstacleArea { x: 14, y: 3, w: 2, h: 6 }];
+        s.uavs.truncate(5);
+        for (k, u) in s.uavs.iter_mut().enumerate() {
+            u.x = 2 + 4 * k as i32;
+            u.y = 1;
+        }
+        s
+    }
+
+    fn records(s: &Scenario, tiling: &Tiling, steps: u32) -> Vec<StepRecord> {
+        let mut w = World::new(s, tiling);
+        (1..=steps).map(|t| merge(t, w.step(t, true), tiling, s)).collect()
+    }
+
+    fn bits(r: &StepRecord) -> Vec<u64> {
+        r.fields.as_ref().unwrap().iter().flat_map(|c| [c.tau.to_bits(), c.eps.to_bits(), c.sigma.to_bits()]).collect()
+    }
+
+    fn cuts(len: i32, raw: &[i32]) -> Vec<i32> {
+        let mut v: Vec<i32> = raw.iter().map(|r| 1 + r.rem_euclid(len - 1)).collect();
+        v.push(0);
+        v.push(len);
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        /// Any cut of the map, uneven and narrow tiles included, gives exactly the bits of
+        /// the whole map in one tile: fields, moves, events, coverage.
+        #[test]
+        fn tiled_equals_untiled(seed in 1u64..1000, xs in proptest::collection::vec(any::<i32>(), 0..4), ys in proptest::collection::vec(any::<i32>(), 0..3), exhaustive in any::<bool>()) {
+            let s = small(seed, if exhaustive { msgs::Strategy::Exhaustive } else { msgs::Strategy::Pheromone });
+            let tiling = Tiling { xs: cuts(s.width, &xs), ys: cuts(s.height, &ys) };
+            let whole = records(&s, &Tiling::single(s.width, s.height), 60);
+            let tiled = records(&s, &tiling, 60);
+            for (a, b) in whole.iter().zip(&tiled) {
+                prop_assert_eq!(&a.moves, &b.moves, "moves at step {}", a.step);
+                prop_assert_eq!(&a.events, &b.events, "events at step {}", a.step);
+                prop_assert_eq!((a.covered_free, a.found), (b.covered_free, b.found));
+                prop_assert!(bits(a) == bits(b), "fields differ at step {} with {:?}", a.step, tiling);
+            }
+        }
+    }
+
+    #[test]
+    fn the_small_scenario_exercises_every_event() {
+        let s = small(3, msgs::Strategy::Pheromone);
+        let recs = records(&s, &Tiling::single(s.width, s.height), 200);
+        let ev: Vec<&msgs::Event> = recs.iter().flat_map(|r| &r.events).collect();
+        assert!(ev.iter().any(|e| matches!(e, msgs::Event::ObstacleMarked { .. })));
+        assert!(ev.iter().any(|e| matches!(e, msgs::Event::TargetFound { .. })));
+        assert!(ev.iter().any(|e| matches!(e, msgs::Event::RevisitSignal { .. })));
+        assert!(ev.iter().any(|e| matches!(e, msgs::Event::TargetRevisited { .. })));
+    }
 }

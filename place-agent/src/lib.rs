@@ -7,3 +7,4 @@ pub mod field;
 pub mod tile;
 
 pub use tile::{StepOutcome, TileModel, TileParams};
+pub mod agent;

@@ -273,12 +273,7 @@ impl TileModel {
 
     /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) needs.
     pub fn strip_for(&self, to: TileId, to_rect: &Rect) -> Strip {
-        let need = to_rect.grow_clipped(self.p.sd, &self.p.map);
-        let x0 = need.x0.max(self.own.x0);
-        let y0 = need.y0.max(self.own.y0);
-        let x1 = (need.x0 + need.w).min(self.own.x0 + self.own.w);
-        let y1 = (need.y0 + need.h).min(self.own.y0 + self.own.h);
-        let rect = Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0));
+        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.sd, &self.p.map);
         let idx: Vec<usize> = rect.cells().map(|c| self.ext.index(c)).collect();
         Strip {
             to,

@@ -9,3 +9,4 @@ pub mod route;
 
 pub use decide::{decide, step_rng, UavParams, WindowError};
 pub use route::Route;
+pub mod agent;

@@ -1,0 +1,117 @@
+//! Upper bounds on encoded message sizes, computed by encoding worst-case instances with the
+//! real encoder. Senders size their shared-memory samples with these once, statically: a
+//! fixed-size data segment keeps the connection bookkeeping small (a growing one multiplies
+//! it by the number of possible reallocations).
+
+use crate::grid::{Cell, Heading, Rect, TileId, Tiling};
+use crate::wire::*;
+use crate::{encode, window_offsets, Scenario};
+
+const FAR: Cell = Cell { x: i32::MIN, y: i32::MIN };
+
+fn worst_move() -> Move {
+    Move { step: u32::MAX, uav: u16::MAX, from: FAR, to: FAR, heading: Heading::SE, mode: Mode::Sweep, route: u32::MAX }
+}
+
+fn worst_record() -> TargetRecord {
+    TargetRecord { id: u16::MAX, cell: FAR, found: Some(u32::MAX), last_visit: u32::MAX, signal: Some(u32::MAX) }
+}
+
+fn len<T: serde::Serialize>(v: &T) -> usize {
+    encode(u64::MAX, v).len()
+}
+
+/// A [`Window`] of radius `sd` in a scenario with `targets` targets.
+pub fn window(sd: i32, targets: usize) -> usize {
+    let n = window_offsets(sd).len();
+    len(&Window {
+        step: u32::MAX,
+        uav: u16::MAX,
+        center: FAR,
+        tau: vec![0.0; n],
+        eps: vec![0.0; n],
+        sigma: vec![0.0; n],
+        obstacle: vec![true; n],
+        targets: vec![SensedTarget { id: u16::MAX, cell: FAR }; targets.min(n)],
+    })
+}
+
+/// Any [`UavRequest`].
+pub fn uav_request() -> usize {
+    len(&UavRequest::Report(worst_move())).max(len(&UavRequest::Query {
+        step: u32::MAX,
+        state: UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX },
+    }))
+}
+
+/// A [`Moves`] message of a run with `uavs` UAVs.
+pub fn moves(uavs: usize) -> usize {
+    len(&Moves { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), moves: vec![worst_move(); uavs] })
+}
+
+/// Any [`Control`] message.
+pub fn control() -> usize {
+    len(&Control::RunUntil(u32::MAX)).max(len(&Control::Shutdown))
+}
+
+/// Any [`Hello`].
+pub fn hello() -> usize {
+    len(&Hello { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), pid: u32::MAX, ready: true })
+}
+
+/// A [`StepReport`] of tile `t`, fields included.
+pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
+    let own = tiling.rect(t);
+    let mask = s.obstacle_mask();
+    let map = s.bounds();
+    let obstacles = own.cells().filter(|c| mask[map.index(*c)]).count();
+    let uavs = s.n_uavs();
+    let mut events = vec![Event::ObstacleMarked { uav: u16::MAX, cell: FAR }; obstacles];
+    events.extend(vec![Event::TargetRevisited { target: u16::MAX, uav: u16::MAX, response: u32::MAX }; uavs]);
+    events.extend(vec![Event::RevisitSignal { target: u16::MAX }; s.targets.len()]);
+    len(&StepReport {
+        step: u32::MAX,
+        tile: TileId::new(u16::MAX, u16::MAX),
+        moves: vec![worst_move(); uavs],
+        events,
+        covered_free: u32::MAX,
+        found: u32::MAX,
+        fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; own.area()]),
+        dropped: u32::MAX,
+        messages: u64::MAX,
+    })
+}
+
+/// The [`Border`] message tile `t` sends its neighbours.
+pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
+    let own = tiling.rect(t);
+    let map = s.bounds();
+    let strips = tiling
+        .neighbours(t)
+        .into_iter()
+        .map(|n| {
+            let rect = strip_rect(&own, &tiling.rect(n), s.sd, &map);
+            let k = rect.area();
+            Strip {
+                to: TileId::new(u16::MAX, u16::MAX),
+                rect: Rect::new(i32::MIN, i32::MIN, i32::MIN, i32::MIN),
+                tau: vec![0.0; k],
+                eps: vec![0.0; k],
+                sigma: vec![0.0; k],
+                known: vec![true; k],
+                targets: vec![worst_record(); s.target_cells().iter().filter(|c| rect.contains(**c)).count()],
+            }
+        })
+        .collect();
+    len(&Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips })
+}
+
+/// The part of `own` a neighbour with rectangle `to` needs in its halo of radius `r`.
+pub fn strip_rect(own: &Rect, to: &Rect, r: i32, map: &Rect) -> Rect {
+    let need = to.grow_clipped(r, map);
+    let x0 = need.x0.max(own.x0);
+    let y0 = need.y0.max(own.y0);
+    let x1 = (need.x0 + need.w).min(own.x0 + own.w);
+    let y1 = (need.y0 + need.h).min(own.y0 + own.h);
+    Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0))
+}

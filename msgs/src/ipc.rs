@@ -1,0 +1,397 @@
+//! The iceoryx2 adapter every process uses: one per-run configuration (prefix and limits),
+//! one place where every service is opened with its limits, and typed send/receive helpers
+//! over postcard bytes. Enabled with the `ipc` feature.
+//!
+//! Limits are derived from the run's size ([`Limits::for_run`]), which every agent knows from
+//! the [`crate::RunConfig`] before it opens any service but `config`; so every process asks
+//! for the same limits and no opener is refused.
+
+use crate::{decode, encode, service, WireError};
+use iceoryx2::prelude::*;
+use serde::{de::DeserializeOwned, Serialize};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+pub use iceoryx2;
+
+pub type Svc = ipc::Service;
+pub type Pub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
+pub type Sub = iceoryx2::port::subscriber::Subscriber<Svc, [u8], ()>;
+pub type Client = iceoryx2::port::client::Client<Svc, [u8], (), [u8], ()>;
+pub type Server = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
+pub type Pending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
+pub type Active = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
+pub type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
+pub type Listener = iceoryx2::port::listener::Listener<Svc>;
+
+/// An iceoryx2 failure, naming the service or resource.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    #[error("iceoryx2 {what} `{name}`: {detail}")]
+    Port { what: &'static str, name: String, detail: String },
+    #[error("no orchestrator serves run `{run}` (service `{name}` not found after {waited:?})")]
+    NoOrchestrator { run: String, name: String, waited: Duration },
+    #[error("request on `{name}` timed out after {waited:?}")]
+    Timeout { name: String, waited: Duration },
+    #[error(transparent)]
+    Wire(#[from] WireError),
+}
+
+fn port_err(what: &'static str, name: &str, e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Port { what, name: name.to_string(), detail: format!("{e:?}") }
+}
+
+/// Port limits of a run; every process computes the same from the run's size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    pub tiles: usize,
+    pub uavs: usize,
+    pub lookahead: usize,
+}
+
+impl Limits {
+    pub fn for_run(tiles: usize, uavs: usize, lookahead: u32) -> Limits {
+        Limits { tiles, uavs, lookahead: lookahead as usize }
+    }
+    /// Room for one replacement of every process being open at the same time as the
+    /// process it replaces.
+    fn agents(&self) -> usize {
+        2 * (self.tiles + self.uavs) + 4
+    }
+}
+
+/// What a service is for; fixes its pattern and limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Orchestrator -> all agents, history 1.
+    Control,
+    /// Place agents -> orchestrator.
+    Reports,
+    /// Place agent -> its neighbours (moves and border strips).
+    Neighbours,
+    /// UAVs -> a place agent.
+    Requests,
+}
+
+/// One process's view of a run's shared memory.
+pub struct Bus {
+    pub run_name: String,
+    pub run: u64,
+    pub cfg: Config,
+    pub limits: Option<Limits>,
+    pub node: Node<Svc>,
+}
+
+/// The iceoryx2 configuration of run `run_name`: its own prefix, no console logging.
+pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
+    let mut cfg = Config::default();
+    let prefix = service::iox_prefix(run_name);
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| port_err("prefix", &prefix, e))?;
+    Ok(cfg)
+}
+
+impl Bus {
+    /// Create this process's node in run `run_name`.
+    pub fn new(run_name: &str, node_name: &str) -> Result<Bus, IpcError> {
+        let cfg = run_config(run_name)?;
+        let node = NodeBuilder::new()
+            .name(&NodeName::new(node_name).map_err(|e| port_err("node name", node_name, e))?)
+            .config(&cfg)
+            .create::<Svc>()
+            .map_err(|e| port_err("node", node_name, e))?;
+        Ok(Bus { run_name: run_name.to_string(), run: crate::run_id(run_name), cfg, limits: None, node })
+    }
+
+    fn limits(&self) -> Limits {
+        self.limits.expect("limits are set from the RunConfig before opening run services")
+    }
+
+    fn name(name: &str) -> Result<ServiceName, IpcError> {
+        ServiceName::new(name).map_err(|e| port_err("service name", name, e))
+    }
+
+    fn pubsub(&self, name: &str, kind: Kind) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>, IpcError> {
+        let l = self.limits();
+        let (pubs, subs, buffer, history) = match kind {
+            Kind::Control => (2, l.agents(), 4, 1),
+            Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
+            Kind::Neighbours => (2, 18, 4, 0),
+            Kind::Requests => unreachable!("requests are request-response"),
+        };
+        let sname = Self::name(name)?;
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .publish_subscribe::<[u8]>()
+                .max_publishers(pubs)
+                .max_subscribers(subs)
+                .max_nodes(l.agents() + 2)
+                .subscriber_max_buffer_size(buffer)
+                .subscriber_max_borrowed_samples(1)
+                .history_size(history)
+                .enable_safe_overflow(false)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("publish-subscribe service", name, e))
+    }
+
+    /// A publisher whose messages encode to at most `max_len` bytes (see [`crate::bounds`]).
+    pub fn publisher(&self, name: &str, kind: Kind, max_len: usize) -> Result<Pub, IpcError> {
+        self.pubsub(name, kind)?
+            .publisher_builder()
+            .initial_max_slice_len(max_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", name, e))
+    }
+
+    pub fn subscriber(&self, name: &str, kind: Kind) -> Result<Sub, IpcError> {
+        self.pubsub(name, kind)?.subscriber_builder().create().map_err(|e| port_err("subscriber", name, e))
+    }
+
+    fn reqres(&self, name: &str, create: bool) -> Result<iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>, IpcError> {
+        let sname = Self::name(name)?;
+        if !create {
+            // The config service, opened before the run's size is known: an opener that
+            // sets no limits takes the creator's.
+            return self.node.service_builder(&sname).request_response::<[u8], [u8]>().open().map_err(|e| port_err("request-response service", name, e));
+        }
+        let l = self.limits();
+        // The config service (its creator is the orchestrator) serves every agent; a tile's
+        // service serves the UAVs.
+        let (clients, active) = if name == service::config() { (l.agents(), 2) } else { (l.uavs * 2 + 2, 4) };
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .request_response::<[u8], [u8]>()
+                .max_clients(clients)
+                .max_servers(2)
+                .max_nodes(l.agents() + 2)
+                .max_active_requests_per_client(active)
+                .max_response_buffer_size(2)
+                .enable_safe_overflow_for_requests(false)
+                .enable_safe_overflow_for_responses(false)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("request-response service", name, e))
+    }
+
+    /// A server whose responses encode to at most `max_len` bytes.
+    pub fn server(&self, name: &str, max_len: usize) -> Result<Server, IpcError> {
+        self.reqres(name, true)?
+            .server_builder()
+            .initial_max_slice_len(max_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| port_err("server", name, e))
+    }
+
+    /// A client whose requests encode to at most `max_len` bytes.
+    pub fn client(&self, name: &str, max_len: usize) -> Result<Client, IpcError> {
+        self.reqres(name, true)?
+            .client_builder()
+            .initial_max_slice_len(max_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| port_err("client", name, e))
+    }
+
+    /// A client of the orchestrator's config service, which must exist: retried until
+    /// `wait` has passed, then [`IpcError::NoOrchestrator`].
+    pub fn config_client(&self, wait: Duration) -> Result<Client, IpcError> {
+        let name = service::config();
+        let start = Instant::now();
+        loop {
+            match self.reqres(&name, false) {
+                Ok(f) => {
+                    return f
+                        .client_builder()
+                        .initial_max_slice_len(crate::bounds::hello())
+                        .allocation_strategy(AllocationStrategy::Static)
+                        .create()
+                        .map_err(|e| port_err("client", &name, e))
+                }
+                Err(_) if start.elapsed() < wait => std::thread::sleep(Duration::from_millis(50)),
+                Err(_) => return Err(IpcError::NoOrchestrator { run: self.run_name.clone(), name, waited: start.elapsed() }),
+            }
+        }
+    }
+
+    /// The orchestrator's config server (created, never opened), answering with the
+    /// run configuration of `config_len` encoded bytes.
+    pub fn config_server(&self, config_len: usize) -> Result<Server, IpcError> {
+        self.server(&service::config(), config_len)
+    }
+
+    fn event(&self, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
+        let sname = Self::name(name)?;
+        let n = self.limits.map(|l| l.agents() + 2).unwrap_or(260);
+        retry(|| self.node.service_builder(&sname).event().max_listeners(4).max_notifiers(n).max_nodes(n).open_or_create())
+            .map_err(|e| port_err("event service", name, e))
+    }
+
+    pub fn notifier(&self, name: &str) -> Result<Notifier, IpcError> {
+        self.event(name)?.notifier_builder().create().map_err(|e| port_err("notifier", name, e))
+    }
+
+    pub fn listener(&self, name: &str) -> Result<Listener, IpcError> {
+        self.event(name)?.listener_builder().create().map_err(|e| port_err("listener", name, e))
+    }
+
+    /// Remove what dead processes of this run left behind (cheap when there are none).
+    pub fn cleanup_dead(&self) -> usize {
+        let mut removed = 0;
+        let _ = Node::<Svc>::list(&self.cfg, |state| {
+            if let NodeState::Dead(view) = state {
+                if view.try_remove_stale_resources().is_ok() {
+                    removed += 1;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        removed
+    }
+}
+
+/// `open_or_create` can fail while another process creates or cleans up the same service
+/// at the same moment (upstream #1578, #1584): retry a few times.
+fn retry<T, E: std::fmt::Debug>(mut f: impl FnMut() -> Result<T, E>) -> Result<T, E> {
+    let mut last = None;
+    for i in 0..40 {
+        match f() {
+            Ok(v) => return Ok(v),
+            Err(e) => {
+                last = Some(e);
+                std::thread::sleep(Duration::from_millis(5 * (i + 1).min(10)));
+            }
+        }
+    }
+    Err(last.expect("at least one attempt"))
+}
+
+/// Publish `body` on `p` (one copy into shared memory). Returns the number of receivers.
+pub fn publish<T: Serialize>(p: &Pub, run: u64, body: &T, name: &str) -> Result<usize, IpcError> {
+    let bytes = encode(run, body);
+    let s = p.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+    s.write_from_slice(&bytes).send().map_err(|e| port_err("send", name, e))
+}
+
+/// Send a request; the pending response is returned (drop it for fire-and-forget).
+pub fn request<T: Serialize>(c: &Client, run: u64, body: &T, name: &str) -> Result<Pending, IpcError> {
+    let bytes = encode(run, body);
+    let r = c.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+    r.write_from_slice(&bytes).send().map_err(|e| port_err("request", name, e))
+}
+
+/// Answer an active request.
+pub fn respond<T: Serialize>(a: &Active, run: u64, body: &T, name: &str) -> Result<(), IpcError> {
+    let bytes = encode(run, body);
+    let r = a.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+    r.write_from_slice(&bytes).send().map_err(|e| port_err("respond", name, e))
+}
+
+/// Drain every sample of `s`, decoded; failures are returned for counting, never applied.
+pub fn drain<T: DeserializeOwned>(s: &Sub, run: u64, out: &mut Vec<Result<T, WireError>>) -> Result<(), IpcError> {
+    loop {
+        match s.receive() {
+            Ok(Some(sample)) => out.push(decode(run, sample.payload())),
+            Ok(None) => return Ok(()),
+            Err(e) => return Err(port_err("receive", "subscriber", e)),
+        }
+    }
+}
+
+/// Wake the listener behind `n`.
+pub fn notify(n: &Notifier) {
+    // A notify can only fail if the service is gone; the receiver's timeout covers that.
+    let _ = n.notify();
+}
+
+/// Drain a listener's pending events without blocking.
+pub fn drain_events(l: &Listener) {
+    let _ = l.try_wait(|_| {});
+}
+
+/// Remove every file of run `run_name` from `/dev/shm` and `/tmp/iceoryx2`. Call only when no
+/// process of the run is alive. Returns the number of files removed.
+pub fn remove_run_files(run_name: &str) -> usize {
+    let prefix = service::iox_prefix(run_name);
+    let mut n = 0;
+    let mut rm_prefixed = |dir: &Path| {
+        if let Ok(rd) = std::fs::read_dir(dir) {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(e.path()).is_ok() {
+                    n += 1;
+                }
+            }
+        }
+    };
+    rm_prefixed(Path::new("/dev/shm"));
+    rm_prefixed(Path::new("/tmp/iceoryx2"));
+    rm_prefixed(Path::new("/tmp/iceoryx2/services"));
+    rm_prefixed(Path::new("/tmp/iceoryx2/nodes"));
+    if let Ok(rd) = std::fs::read_dir("/tmp/iceoryx2/nodes") {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                rm_prefixed(&p);
+                let _ = std::fs::remove_dir(&p); // only if now empty
+            }
+        }
+    }
+    n
+}
+
+/// Count the run's files in `/dev/shm` and their total size in bytes.
+pub fn shm_usage(run_name: &str) -> (usize, u64) {
+    let prefix = service::iox_prefix(run_name);
+    let mut files = 0;
+    let mut bytes = 0;
+    if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                files += 1;
+                bytes += e.metadata().map(|m| m.len()).unwrap_or(0);
+            }
+        }
+    }
+    (files, bytes)
+}
+
+/// Say hello to the orchestrator of the bus's run and receive the run's configuration.
+/// The config service has no event of its own, so this start-up exchange polls with
+/// growing naps (at most 20 ms); it happens once per process.
+/// The client is returned for [`announce_ready`].
+pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(crate::RunConfig, Client), IpcError> {
+    let client = bus.config_client(wait)?;
+    let name = service::config();
+    let pending = request(&client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: false }, &name)?;
+    let start = Instant::now();
+    let mut nap = Duration::from_micros(200);
+    loop {
+        if let Some(resp) = pending.receive().map_err(|e| port_err("receive", &name, e))? {
+            let cfg = decode(bus.run, resp.payload())?;
+            drop(resp);
+            drop(pending);
+            return Ok((cfg, client));
+        }
+        if start.elapsed() > wait {
+            return Err(IpcError::Timeout { name, waited: start.elapsed() });
+        }
+        std::thread::sleep(nap);
+        nap = (nap * 2).min(Duration::from_millis(20));
+    }
+}
+
+/// Tell the orchestrator that every port of this agent is open.
+pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {
+    drop(request(client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: true }, &service::config())?);
+    Ok(())
+}
+
+/// Whether process `pid` is alive (signal 0 probes without sending anything).
+pub fn process_alive(pid: u32) -> bool {
+    // SAFETY: kill with signal 0 only checks for existence and permission.
+    unsafe { libc::kill(pid as i32, 0) == 0 }
+}

@@ -1,0 +1,362 @@
+//! The place-agent process: a thin iceoryx2 adapter around [`TileModel`].
+//!
+//! Step `t` of one tile (see ARCHITECTURE.md, "The life of a step"):
+//! 1. **Serve** (once the orchestrator's clock allows `t`): answer the window query of every
+//!    UAV whose cell `p(t-1)` is in the tile, then collect each one's report of its move.
+//! 2. **Moves**: publish the moves to the neighbours; wait for theirs.
+//! 3. **Update**: [`TileModel::step`] with every move that matters; publish the border
+//!    strips and the [`StepReport`].
+//! 4. **Borders**: wait for every neighbour's strips, take them into the halo: `S(t)` is
+//!    complete and step `t+1` can be served.
+//!
+//! Everything received is decoded and checked (version, run, step, sender); what fails is
+//! counted and dropped. The process sleeps on one iceoryx2 listener between messages.
+
+use crate::tile::TileModel;
+use anyhow::{bail, Context, Result};
+use msgs::ipc::{self, Active, Bus, Kind, Limits, Listener, Notifier, Pub, Server, Sub};
+use msgs::{service, Border, Cell, Control, Move, Moves, Role, RunConfig, StepReport, TileId, UavRequest, UavState};
+use std::collections::{BTreeMap, HashMap};
+use std::time::{Duration, Instant};
+
+use tracing::{debug, info, warn};
+
+/// How a place agent is started.
+#[derive(Debug, Clone)]
+pub struct AgentArgs {
+    pub run: String,
+    pub tile: TileId,
+    /// How long to look for the run's orchestrator before giving up.
+    pub connect_timeout: Duration,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Serve,
+    Moves,
+    Borders,
+    Done,
+}
+
+struct Ports {
+    server: Server,
+    moves_pub: Pub,
+    border_pub: Pub,
+    report_pub: Pub,
+    control: Sub,
+    moves_subs: Vec<(TileId, Sub)>,
+    border_subs: Vec<(TileId, Sub)>,
+    neighbour_events: Vec<Notifier>,
+    orchestrator_event: Notifier,
+    uav_events: HashMap<u16, Notifier>,
+}
+
+/// The protocol state of one tile.
+struct Agent {
+    run: u64,
+    cfg: RunConfig,
+    id: TileId,
+    model: TileModel,
+    neighbours: Vec<TileId>,
+    step: u32,
+    phase: Phase,
+    run_until: u32,
+    shutdown: bool,
+    /// UAVs whose cell at `step - 1` is in this tile, and that cell.
+    expected: BTreeMap<u16, Cell>,
+    served: BTreeMap<u16, ()>,
+    reports: BTreeMap<u16, Move>,
+    /// Queries for a later step, kept until that step is served.
+    early: Vec<(u32, UavState, Active)>,
+    nb_moves: BTreeMap<(u32, TileId), Vec<Move>>,
+    nb_borders: BTreeMap<(u32, TileId), Border>,
+    dropped: u32,
+    messages: u64,
+}
+
+pub fn run(args: AgentArgs) -> Result<()> {
+    let span = tracing::info_span!("place_agent", tile = %args.tile);
+    let _g = span.enter();
+    let mut bus = Bus::new(&args.run, &format!("place-{}", args.tile)).with_context(|| format!("joining run {}", args.run))?;
+    let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout).with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
+    cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
+    bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
+    let id = args.tile;
+    let neighbours = cfg.tiling.neighbours(id);
+    let model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
+    let own = model.own();
+    let expected = cfg
+        .scenario
+        .uavs
+        .iter()
+        .enumerate()
+        .map(|(k, u)| (k as u16, Cell::new(u.x, u.y)))
+        .filter(|(_, c)| own.contains(*c))
+        .collect();
+    let ports = open_ports(&bus, &cfg, id, &neighbours)?;
+    let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
+    let mut agent = Agent {
+        run: bus.run,
+        cfg,
+        id,
+        model,
+        neighbours,
+        step: 1,
+        phase: Phase::Serve,
+        run_until: 0,
+        shutdown: false,
+        expected,
+        served: BTreeMap::new(),
+        reports: BTreeMap::new(),
+        early: Vec::new(),
+        nb_moves: BTreeMap::new(),
+        nb_borders: BTreeMap::new(),
+        dropped: 0,
+        messages: 0,
+    };
+    ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
+    info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
+    let result = agent.event_loop(&bus, ports, &listener);
+    info!(step = agent.step, dropped = agent.dropped, "exiting");
+    result
+}
+
+fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> Result<Ports> {
+    use msgs::bounds;
+    let c = |what: &str| format!("tile {id}: opening {what}");
+    let s = &cfg.scenario;
+    Ok(Ports {
+        server: bus.server(&service::tile_requests(id), bounds::window(s.sd, s.targets.len())).with_context(|| c("request server"))?,
+        moves_pub: bus.publisher(&service::tile_moves(id), Kind::Neighbours, bounds::moves(s.n_uavs())).with_context(|| c("moves publisher"))?,
+        border_pub: bus.publisher(&service::tile_border(id), Kind::Neighbours, bounds::border(s, &cfg.tiling, id)).with_context(|| c("border publisher"))?,
+        report_pub: bus.publisher(&service::reports(), Kind::Reports, bounds::step_report(s, &cfg.tiling, id)).with_context(|| c("report publisher"))?,
+        control: bus.subscriber(&service::control(), Kind::Control).with_context(|| c("control subscriber"))?,
+        moves_subs: neighbours.iter().map(|&n| Ok((n, bus.subscriber(&service::tile_moves(n), Kind::Neighbours)?))).collect::<Result<_, ipc::IpcError>>().with_context(|| c("neighbour moves"))?,
+        border_subs: neighbours.iter().map(|&n| Ok((n, bus.subscriber(&service::tile_border(n), Kind::Neighbours)?))).collect::<Result<_, ipc::IpcError>>().with_context(|| c("neighbour borders"))?,
+        neighbour_events: neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<_, _>>().with_context(|| c("neighbour events"))?,
+        orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
+        uav_events: HashMap::new(),
+    })
+}
+
+impl Agent {
+    fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: &Listener) -> Result<()> {
+        use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+        use msgs::ipc::iceoryx2::waitset::WaitSetRunResult;
+        let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+        let guard = ws.attach_notification(listener).map_err(|e| anyhow::anyhow!("waitset attach: {e:?}"))?;
+        let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow::anyhow!("waitset interval: {e:?}"))?;
+        let mut last_progress = Instant::now();
+        let mut last_step = 0;
+        loop {
+            self.pump(bus, &mut ports)?;
+            if self.shutdown {
+                return Ok(());
+            }
+            if self.step != last_step {
+                last_step = self.step;
+                last_progress = Instant::now();
+            }
+            let mut ticked = false;
+            let r = ws
+                .wait_and_process_once(|id| {
+                    if id.has_event_from(&guard) {
+                        ipc::drain_events(listener);
+                    } else if id.has_event_from(&tick) {
+                        ticked = true;
+                    }
+                    CallbackProgression::Continue
+                })
+                .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+            if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+                info!("termination requested");
+                return Ok(());
+            }
+            if ticked {
+                if !ipc::process_alive(self.cfg.orchestrator_pid) {
+                    bail!("tile {}: the orchestrator (pid {}) is gone; exiting", self.id, self.cfg.orchestrator_pid);
+                }
+                if last_progress.elapsed() > Duration::from_secs(10) && self.phase != Phase::Done {
+                    warn!(step = self.step, phase = ?self.phase, expected = self.expected.len(), reports = self.reports.len(), "no progress for 10 s");
+                    last_progress = Instant::now();
+                }
+            }
+        }
+    }
+
+    fn drop_msg(&mut self, what: &str, why: impl std::fmt::Display) {
+        self.dropped += 1;
+        warn!(what, %why, "dropped a message");
+    }
+
+    /// Take in everything that arrived, advance the protocol as far as it goes.
+    fn pump(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+        // control
+        let mut ctl: Vec<Result<Control, _>> = Vec::new();
+        ipc::drain(&p.control, self.run, &mut ctl)?;
+        for c in ctl {
+            self.messages += 1;
+            match c {
+                Ok(Control::RunUntil(s)) => self.run_until = self.run_until.max(s),
+                Ok(Control::Shutdown) => self.shutdown = true,
+                Err(e) => self.drop_msg("control", e),
+            }
+        }
+        // neighbours
+        for i in 0..p.moves_subs.len() {
+            let mut v: Vec<Result<Moves, _>> = Vec::new();
+            ipc::drain(&p.moves_subs[i].1, self.run, &mut v)?;
+            let from = p.moves_subs[i].0;
+            for m in v {
+                self.messages += 1;
+                match m {
+                    Ok(m) if m.from == from && m.step >= self.step => {
+                        self.nb_moves.insert((m.step, from), m.moves);
+                    }
+                    Ok(m) => self.drop_msg("moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step)),
+                    Err(e) => self.drop_msg("moves", e),
+                }
+            }
+            let mut v: Vec<Result<Border, _>> = Vec::new();
+            ipc::drain(&p.border_subs[i].1, self.run, &mut v)?;
+            for b in v {
+                self.messages += 1;
+                match b {
+                    Ok(b) if b.from == from && b.step >= self.step => {
+                        self.nb_borders.insert((b.step, from), b);
+                    }
+                    Ok(b) => self.drop_msg("border", format!("from {} for step {} (at step {})", b.from, b.step, self.step)),
+                    Err(e) => self.drop_msg("border", e),
+                }
+            }
+        }
+        // UAV requests
+        loop {
+            let active = match p.server.receive() {
+                Ok(Some(a)) => a,
+                Ok(None) => break,
+                Err(e) => bail!("tile {}: receiving requests: {e:?}", self.id),
+            };
+            self.messages += 1;
+            match msgs::decode::<UavRequest>(self.run, active.payload()) {
+                Ok(UavRequest::Query { step, state }) => self.early.push((step, state, active)),
+                Ok(UavRequest::Report(m)) => {
+                    let ok = self.phase == Phase::Serve && m.step == self.step && self.served.contains_key(&m.uav) && !self.reports.contains_key(&m.uav);
+                    if ok && self.expected.get(&m.uav) == Some(&m.from) {
+                        self.reports.insert(m.uav, m);
+                    } else {
+                        self.drop_msg("report", format!("uav {} step {} from {} (tile at step {}, {:?})", m.uav, m.step, m.from, self.step, self.phase));
+                    }
+                }
+                Err(e) => self.drop_msg("request", e),
+            }
+        }
+        self.advance(bus, p)
+    }
+
+    fn advance(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+        loop {
+            match self.phase {
+                Phase::Done => return Ok(()),
+                Phase::Serve => {
+                    if self.step > self.run_until {
+                        return Ok(());
+                    }
+                    self.serve_queries(bus, p)?;
+                    if self.reports.len() < self.expected.len() {
+                        return Ok(());
+                    }
+                    let moves: Vec<Move> = self.reports.values().copied().collect();
+                    ipc::publish(&p.moves_pub, self.run, &Moves { step: self.step, from: self.id, moves }, "moves")?;
+                    self.messages += 1;
+                    p.neighbour_events.iter().for_each(ipc::notify);
+                    self.phase = Phase::Moves;
+                }
+                Phase::Moves => {
+                    let t = self.step;
+                    if !self.neighbours.iter().all(|n| self.nb_moves.contains_key(&(t, *n))) {
+                        return Ok(());
+                    }
+                    let mut all: Vec<Move> = self.reports.values().copied().collect();
+                    for n in &self.neighbours {
+                        all.extend(self.nb_moves.remove(&(t, *n)).expect("checked"));
+                    }
+                    all.sort_by_key(|m| m.uav);
+                    all.dedup_by_key(|m| m.uav);
+                    let own = self.model.own();
+                    self.expected = all.iter().filter(|m| own.contains(m.to)).map(|m| (m.uav, m.to)).collect();
+                    let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
+                    let out = self.model.step(t, &wanted);
+                    let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
+                    ipc::publish(&p.border_pub, self.run, &border, "border")?;
+                    p.neighbour_events.iter().for_each(ipc::notify);
+                    self.messages += 1;
+                    let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
+                    let report = StepReport {
+                        step: t,
+                        tile: self.id,
+                        moves: self.reports.values().copied().collect(),
+                        events: out.events,
+                        covered_free: out.covered_free,
+                        found: out.found,
+                        fields: dump.then(|| self.model.fields()),
+                        dropped: self.dropped,
+                        messages: self.messages + 1,
+                    };
+                    ipc::publish(&p.report_pub, self.run, &report, "reports")?;
+                    self.messages += 1;
+                    ipc::notify(&p.orchestrator_event);
+                    self.phase = Phase::Borders;
+                }
+                Phase::Borders => {
+                    let t = self.step;
+                    if !self.neighbours.iter().all(|n| self.nb_borders.contains_key(&(t, *n))) {
+                        return Ok(());
+                    }
+                    for n in self.neighbours.clone() {
+                        let b = self.nb_borders.remove(&(t, n)).expect("checked");
+                        let me = self.id;
+                        for s in b.strips.iter().filter(|s| s.to == me) {
+                            if !self.model.apply_strip(s) {
+                                self.drop_msg("border strip", format!("from {n} does not fit the halo"));
+                            }
+                        }
+                    }
+                    self.served.clear();
+                    self.reports.clear();
+                    self.step += 1;
+                    self.phase = if self.step > self.cfg.steps { Phase::Done } else { Phase::Serve };
+                    debug!(step = self.step, "step complete");
+                }
+            }
+        }
+    }
+
+    /// Answer the queries for the current step; keep those for later steps.
+    fn serve_queries(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+        let t = self.step;
+        let early = std::mem::take(&mut self.early);
+        for (step, state, active) in early {
+            if step > t {
+                self.early.push((step, state, active));
+                continue;
+            }
+            let fits = step == t && self.expected.get(&state.uav) == Some(&state.cell) && !self.served.contains_key(&state.uav);
+            if !fits {
+                self.drop_msg("query", format!("uav {} step {} at {} (tile at step {t})", state.uav, step, state.cell));
+                continue;
+            }
+            let w = self.model.window(t, state.uav, state.cell);
+            ipc::respond(&active, self.run, &w, "window")?;
+            drop(active);
+            self.messages += 1;
+            self.served.insert(state.uav, ());
+            let n = match p.uav_events.entry(state.uav) {
+                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                std::collections::hash_map::Entry::Vacant(e) => e.insert(bus.notifier(&service::uav_event(state.uav)).context("uav notifier")?),
+            };
+            ipc::notify(n);
+        }
+        Ok(())
+    }
+}

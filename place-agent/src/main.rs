@@ -1,0 +1,46 @@
+//! `place-agent`: one process per tile. Parses the command line, sets up tracing, runs.
+
+use clap::Parser;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(name = "place-agent", version, about = "A place agent: the pheromone memory of one tile of the map")]
+struct Cli {
+    /// The run to join (its iceoryx2 namespace).
+    #[arg(long)]
+    run: String,
+    /// The tile to own, as TX,TY.
+    #[arg(long, value_parser = parse_tile)]
+    tile: msgs::TileId,
+    /// How long to look for the run's orchestrator, in milliseconds.
+    #[arg(long, default_value_t = 3000)]
+    connect_timeout_ms: u64,
+}
+
+fn parse_tile(s: &str) -> Result<msgs::TileId, String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("`{s}`: expected TX,TY"))?;
+    let a: u16 = a.trim().parse().map_err(|_| format!("`{s}`: TX must be a small non-negative integer"))?;
+    let b: u16 = b.trim().parse().map_err(|_| format!("`{s}`: TY must be a small non-negative integer"))?;
+    Ok(msgs::TileId::new(a, b))
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let args = place_agent::agent::AgentArgs { run: cli.run, tile: cli.tile, connect_timeout: Duration::from_millis(cli.connect_timeout_ms) };
+    match place_agent::agent::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("place-agent: error: {e:#}");
+            if e.chain().any(|c| c.downcast_ref::<msgs::grid::TilingError>().is_some()) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

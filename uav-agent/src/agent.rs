@@ -1,0 +1,145 @@
+//! The uav-agent process: a thin iceoryx2 adapter around [`decide`].
+//!
+//! Per step the UAV wakes once: the window of step `t` arrives from the place agent that
+//! owns its cell; it decides, reports the move to that place agent, and asks the owner of
+//! its new cell for the window of `t+1`. It never talks to other UAVs, and to no place
+//! agent but the one owning its current cell. Every query has a deadline: a place agent
+//! that stopped answering (a killed server still looks connected) ends the UAV with an
+//! error the orchestrator reports.
+
+use crate::{decide, Route, UavParams};
+use anyhow::{anyhow, bail, Context, Result};
+use msgs::ipc::{self, Bus, Client, Kind, Limits, Notifier, Pending};
+use msgs::{service, Control, Role, Strategy, TileId, UavRequest, UavState, Window};
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
+
+#[derive(Debug, Clone)]
+pub struct AgentArgs {
+    pub run: String,
+    pub id: u16,
+    pub connect_timeout: Duration,
+    /// How long a query may wait for its window.
+    pub request_timeout: Duration,
+}
+
+struct Link {
+    client: Client,
+    event: Notifier,
+}
+
+pub fn run(args: AgentArgs) -> Result<()> {
+    let span = tracing::info_span!("uav", id = args.id);
+    let _g = span.enter();
+    let mut bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
+    let (cfg, config_client) = ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
+    let n = cfg.scenario.n_uavs();
+    if args.id as usize >= n {
+        bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
+    }
+    bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
+    let params = UavParams::from_scenario(&cfg.scenario);
+    let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
+    let start = &cfg.scenario.uavs[args.id as usize];
+    let (mut step, mut state) = cfg.resume.unwrap_or((1, UavState { uav: args.id, cell: msgs::Cell::new(start.x, start.y), heading: start.heading, route: 0 }));
+    let control = bus.subscriber(&service::control(), Kind::Control).context("control subscriber")?;
+    let listener = bus.listener(&service::uav_event(args.id)).context("uav listener")?;
+    ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
+    let mut links: HashMap<TileId, Link> = HashMap::new();
+    let mut dropped = 0u32;
+
+    use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+    use msgs::ipc::iceoryx2::waitset::WaitSetRunResult;
+    let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
+    let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
+    let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
+
+    // Wait for the clock to start before the first query (every server exists by then).
+    let mut started = false;
+    let mut pending: Option<(Pending, TileId, Instant)> = None;
+    let mut finished = false;
+    loop {
+        let mut ctl: Vec<Result<Control, _>> = Vec::new();
+        ipc::drain(&control, bus.run, &mut ctl)?;
+        for c in ctl {
+            match c {
+                Ok(Control::RunUntil(_)) => started = true,
+                Ok(Control::Shutdown) => {
+                    info!(step, "shutdown");
+                    return Ok(());
+                }
+                Err(e) => {
+                    dropped += 1;
+                    warn!(%e, "dropped a control message");
+                }
+            }
+        }
+        if started && pending.is_none() && !finished {
+            let tile = cfg.tiling.owner(state.cell);
+            let link = link(&bus, &mut links, tile)?;
+            let p = ipc::request(&link.client, bus.run, &UavRequest::Query { step, state }, "query")?;
+            ipc::notify(&link.event);
+            pending = Some((p, tile, Instant::now()));
+        }
+        if let Some((p, tile, since)) = &pending {
+            let (tile, since) = (*tile, *since);
+            let mut window = None;
+            while let Some(resp) = p.receive().map_err(|e| anyhow!("window from tile {tile}: {e:?}"))? {
+                match msgs::decode::<Window>(bus.run, resp.payload()) {
+                    Ok(w) => window = Some(w),
+                    Err(e) => {
+                        dropped += 1;
+                        warn!(%e, "dropped a window");
+                    }
+                }
+            }
+            if let Some(w) = window {
+                pending = None;
+                let m = decide(&params, route.as_ref(), &w, state, step).with_context(|| format!("uav {} step {step}", args.id))?;
+                let link = link(&bus, &mut links, tile)?;
+                drop(ipc::request(&link.client, bus.run, &UavRequest::Report(m), "report")?);
+                ipc::notify(&link.event);
+                debug!(step, to = %m.to, mode = m.mode.name(), "moved");
+                state = UavState { uav: args.id, cell: m.to, heading: m.heading, route: m.route };
+                if step == cfg.steps {
+                    finished = true;
+                } else {
+                    step += 1;
+                }
+                continue;
+            }
+            if since.elapsed() > args.request_timeout {
+                bail!("uav {}: place agent {tile} did not answer the query for step {step} within {:?}", args.id, args.request_timeout);
+            }
+        }
+        let mut ticked = false;
+        let r = ws
+            .wait_and_process_once(|id| {
+                if id.has_event_from(&guard) {
+                    ipc::drain_events(&listener);
+                } else if id.has_event_from(&tick) {
+                    ticked = true;
+                }
+                CallbackProgression::Continue
+            })
+            .map_err(|e| anyhow!("waitset: {e:?}"))?;
+        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            info!("termination requested");
+            return Ok(());
+        }
+        if ticked && !ipc::process_alive(cfg.orchestrator_pid) {
+            bail!("uav {}: the orchestrator (pid {}) is gone; exiting (dropped {dropped})", args.id, cfg.orchestrator_pid);
+        }
+    }
+}
+
+fn link<'a>(bus: &Bus, links: &'a mut HashMap<TileId, Link>, tile: TileId) -> Result<&'a Link> {
+    if !links.contains_key(&tile) {
+        let client = bus.client(&service::tile_requests(tile), msgs::bounds::uav_request()).with_context(|| format!("client of tile {tile}"))?;
+        let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
+        links.insert(tile, Link { client, event });
+    }
+    Ok(&links[&tile])
+}
+

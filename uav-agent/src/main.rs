@@ -1,0 +1,43 @@
+//! `uav-agent`: one process per UAV. Parses the command line, sets up tracing, runs.
+
+use clap::Parser;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(name = "uav-agent", version, about = "A UAV: senses, decides and moves, talking only to its place agent")]
+struct Cli {
+    /// The run to join (its iceoryx2 namespace).
+    #[arg(long)]
+    run: String,
+    /// The UAV's id (its index in the scenario).
+    #[arg(long)]
+    id: u16,
+    /// How long to look for the run's orchestrator, in milliseconds.
+    #[arg(long, default_value_t = 3000)]
+    connect_timeout_ms: u64,
+    /// How long a query may wait for its window, in milliseconds.
+    #[arg(long, default_value_t = 5000)]
+    request_timeout_ms: u64,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let args = uav_agent::agent::AgentArgs {
+        run: cli.run,
+        id: cli.id,
+        connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
+        request_timeout: Duration::from_millis(cli.request_timeout_ms),
+    };
+    match uav_agent::agent::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("uav-agent: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
