@@ -57,7 +57,7 @@ struct RunArgs {
     #[arg(long)]
     force: bool,
     /// Steps the place agents may run ahead of the recorder (multi-process).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 8)]
     lookahead: u32,
     /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
     #[arg(long)]

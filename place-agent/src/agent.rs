@@ -139,6 +139,11 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
     })
 }
 
+fn drop_msg(counter: &mut u32, what: &str, why: impl std::fmt::Display) {
+    *counter += 1;
+    warn!(what, %why, "dropped a message");
+}
+
 impl Agent {
     fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: &Listener) -> Result<()> {
         use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
@@ -185,13 +190,24 @@ impl Agent {
     }
 
     fn drop_msg(&mut self, what: &str, why: impl std::fmt::Display) {
-        self.dropped += 1;
-        warn!(what, %why, "dropped a message");
+        drop_msg(&mut self.dropped, what, why);
     }
 
-    /// Take in everything that arrived, advance the protocol as far as it goes.
+    /// Take in what the current phase waits for and advance the protocol as far as it
+    /// goes; repeat while the phase changes. Messages for a later phase stay queued in
+    /// their ports (a neighbour is never more than one exchange ahead).
     fn pump(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
-        // control
+        loop {
+            let before = (self.step, self.phase);
+            self.receive(p)?;
+            self.advance(bus, p)?;
+            if self.shutdown || (self.step, self.phase) == before {
+                return Ok(());
+            }
+        }
+    }
+
+    fn receive(&mut self, p: &mut Ports) -> Result<()> {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
         ipc::drain(&p.control, self.run, &mut ctl)?;
         for c in ctl {
@@ -202,39 +218,57 @@ impl Agent {
                 Err(e) => self.drop_msg("control", e),
             }
         }
-        // neighbours
-        for i in 0..p.moves_subs.len() {
-            let mut v: Vec<Result<Moves, _>> = Vec::new();
-            ipc::drain(&p.moves_subs[i].1, self.run, &mut v)?;
-            let from = p.moves_subs[i].0;
-            for m in v {
-                self.messages += 1;
-                match m {
-                    Ok(m) if m.from == from && m.step >= self.step => {
-                        self.nb_moves.insert((m.step, from), m.moves);
+        match self.phase {
+            Phase::Serve => self.receive_requests(p),
+            Phase::Moves => {
+                for (from, sub) in &p.moves_subs {
+                    if self.nb_moves.contains_key(&(self.step, *from)) {
+                        continue;
                     }
-                    Ok(m) => self.drop_msg("moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step)),
-                    Err(e) => self.drop_msg("moves", e),
-                }
-            }
-            let mut v: Vec<Result<Border, _>> = Vec::new();
-            ipc::drain(&p.border_subs[i].1, self.run, &mut v)?;
-            for b in v {
-                self.messages += 1;
-                match b {
-                    Ok(b) if b.from == from && b.step >= self.step => {
-                        self.nb_borders.insert((b.step, from), b);
+                    let mut v: Vec<Result<Moves, _>> = Vec::new();
+                    ipc::drain(sub, self.run, &mut v)?;
+                    for m in v {
+                        self.messages += 1;
+                        match m {
+                            Ok(m) if m.from == *from && m.step >= self.step => {
+                                self.nb_moves.insert((m.step, *from), m.moves);
+                            }
+                            Ok(m) => drop_msg(&mut self.dropped, "moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step)),
+                            Err(e) => drop_msg(&mut self.dropped, "moves", e),
+                        }
                     }
-                    Ok(b) => self.drop_msg("border", format!("from {} for step {} (at step {})", b.from, b.step, self.step)),
-                    Err(e) => self.drop_msg("border", e),
                 }
+                Ok(())
             }
+            Phase::Borders => {
+                for (from, sub) in &p.border_subs {
+                    if self.nb_borders.contains_key(&(self.step, *from)) {
+                        continue;
+                    }
+                    let mut v: Vec<Result<Border, _>> = Vec::new();
+                    ipc::drain(sub, self.run, &mut v)?;
+                    for b in v {
+                        self.messages += 1;
+                        match b {
+                            Ok(b) if b.from == *from && b.step >= self.step => {
+                                self.nb_borders.insert((b.step, *from), b);
+                            }
+                            Ok(b) => drop_msg(&mut self.dropped, "border", format!("from {} for step {} (at step {})", b.from, b.step, self.step)),
+                            Err(e) => drop_msg(&mut self.dropped, "border", e),
+                        }
+                    }
+                }
+                Ok(())
+            }
+            Phase::Done => Ok(()),
         }
-        // UAV requests
+    }
+
+    fn receive_requests(&mut self, p: &mut Ports) -> Result<()> {
         loop {
             let active = match p.server.receive() {
                 Ok(Some(a)) => a,
-                Ok(None) => break,
+                Ok(None) => return Ok(()),
                 Err(e) => bail!("tile {}: receiving requests: {e:?}", self.id),
             };
             self.messages += 1;
@@ -251,7 +285,6 @@ impl Agent {
                 Err(e) => self.drop_msg("request", e),
             }
         }
-        self.advance(bus, p)
     }
 
     fn advance(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
@@ -305,7 +338,12 @@ impl Agent {
                     };
                     ipc::publish(&p.report_pub, self.run, &report, "reports")?;
                     self.messages += 1;
-                    ipc::notify(&p.orchestrator_event);
+                    // The orchestrator needs waking only every half lookahead, and when this
+                    // tile is about to wait for the clock.
+                    let half = (self.cfg.lookahead / 2).max(1);
+                    if t % half == 0 || t >= self.run_until || t == self.cfg.steps {
+                        ipc::notify(&p.orchestrator_event);
+                    }
                     self.phase = Phase::Borders;
                 }
                 Phase::Borders => {

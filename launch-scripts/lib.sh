@@ -1,0 +1,91 @@
+# Shared helpers of run.sh and bench.sh. Source it, do not run it.
+# Sets ROOT (the repository root) and BIN (target/release) and cds to ROOT.
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BIN="$ROOT/target/release"
+ORIG_PWD="$PWD"
+cd "$ROOT"
+
+die() {
+    echo "${0##*/}: $*" >&2
+    exit 1
+}
+
+usage_error() {
+    echo "${0##*/}: $*" >&2
+    echo "Try '${0##*/} --help'." >&2
+    exit 2
+}
+
+# A path given on the command line, made absolute against the caller's working directory.
+abs_path() {
+    case "$1" in
+        /*) printf '%s\n' "$1" ;;
+        *) printf '%s\n' "$ORIG_PWD/$1" ;;
+    esac
+}
+
+# Build the release binaries if one is missing or older than any source or manifest.
+ensure_built() {
+    local b stale=0
+    for b in orchestrator place-agent uav-agent; do
+        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find ./*/src Cargo.toml Cargo.lock ./*/Cargo.toml -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
+            stale=1
+            break
+        fi
+    done
+    if ((stale)); then
+        echo "${0##*/}: building the release binaries (cargo build --release -q)" >&2
+        cargo build --release -q || die "cargo build --release failed"
+    fi
+}
+
+# True if pid $1 is alive, not a zombie, and a child of this shell (guards against pid reuse).
+alive_child() {
+    local st rest
+    local -a f
+    st="$(cat "/proc/$1/stat" 2>/dev/null)" || return 1
+    rest="${st##*) }" # fields after the command name: state ppid ...
+    read -r -a f <<<"$rest"
+    [[ "${f[0]}" != Z && "${f[1]}" == "$$" ]]
+}
+
+# Remove the iceoryx2 files of run $1 (only that run's), then empty node folders.
+# Call only when no process of that run is alive.
+remove_run_files() {
+    local name="$1"
+    [[ "$name" =~ ^[A-Za-z0-9_-]+$ ]] || die "refusing to clean run name '$name'"
+    rm -f /dev/shm/iox2_"${name}"_* 2>/dev/null || true
+    if [[ -d /tmp/iceoryx2 ]]; then
+        find /tmp/iceoryx2 -name "iox2_${name}_*" -delete 2>/dev/null || true
+        if [[ -d /tmp/iceoryx2/nodes ]]; then
+            find /tmp/iceoryx2/nodes -mindepth 1 -maxdepth 1 -type d -empty -delete 2>/dev/null || true
+        fi
+    fi
+}
+
+# Count the leftover iceoryx2 files of run $1.
+count_run_files() {
+    local name="$1" n=0
+    n=$(ls /dev/shm 2>/dev/null | grep -c "^iox2_${name}_" || true)
+    if [[ -d /tmp/iceoryx2 ]]; then
+        n=$((n + $(find /tmp/iceoryx2 -name "iox2_${name}_*" 2>/dev/null | wc -l)))
+    fi
+    echo "$n"
+}
+
+# Number of UAVs of scenario $1 (a preset name or a TOML file).
+count_uavs() {
+    local toml
+    toml="$("$BIN/orchestrator" scenario "$1")" || return 2
+    python3 - "$toml" <<'EOF'
+import sys
+try:
+    import tomllib
+    print(len(tomllib.loads(sys.argv[1]).get("uavs", [])))
+except ModuleNotFoundError:
+    print(sum(1 for l in sys.argv[1].splitlines() if l.strip() == "[[uavs]]"))
+EOF
+}
+
+now_ns() { date +%s%N; }

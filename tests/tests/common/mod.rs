@@ -1,0 +1,158 @@
+//! Shared harness of the integration tests: the agent binaries, unique run names, a guard
+//! that kills every process a test started, and run-folder comparison.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// The folder holding `orchestrator`, `place-agent` and `uav-agent` of this build profile,
+/// built once per test binary if they are missing.
+pub fn bin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let exe = std::env::current_exe().expect("test executable");
+        let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
+        let release = dir.ends_with("release");
+        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        cmd.args(["build", "-q", "-p", "orchestrator", "-p", "place-agent", "-p", "uav-agent"]);
+        if release {
+            cmd.arg("--release");
+        }
+        let st = cmd.current_dir(env!("CARGO_MANIFEST_DIR")).status().expect("running cargo build");
+        assert!(st.success(), "building the agent binaries failed");
+        dir
+    })
+}
+
+pub fn exe(name: &str) -> PathBuf {
+    bin_dir().join(name)
+}
+
+/// A run name no other test or run uses.
+pub fn run_name(test: &str) -> String {
+    format!("t{}_{}", std::process::id(), test)
+}
+
+pub fn tmp_dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("swarm-tests-{}-{}", std::process::id(), test));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Kills (SIGKILL) and reaps every child it holds when dropped, also when a test fails.
+#[derive(Default)]
+pub struct Guard {
+    pub children: Vec<Child>,
+    pub runs: Vec<String>,
+}
+
+impl Guard {
+    pub fn spawn(&mut self, mut cmd: Command) -> u32 {
+        let c = cmd.stdin(Stdio::null()).spawn().expect("spawn");
+        let pid = c.id();
+        self.children.push(c);
+        pid
+    }
+
+    /// Wait for child `i` up to `timeout`; None if it is still running.
+    pub fn wait(&mut self, i: usize, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Ok(Some(st)) = self.children[i].try_wait() {
+                return Some(st);
+            }
+            if Instant::now() > end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Also remove this run's iceoryx2 files on drop (after every child is dead).
+    pub fn own_run(&mut self, run: &str) {
+        self.runs.push(run.to_string());
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        for c in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        for r in &self.runs {
+            msgs::ipc::remove_run_files(r);
+        }
+    }
+}
+
+/// The iceoryx2 files of run `run` still in /dev/shm.
+pub fn leftover_shm(run: &str) -> Vec<String> {
+    let prefix = msgs::service::iox_prefix(run);
+    std::fs::read_dir("/dev/shm")
+        .map(|rd| rd.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect())
+        .unwrap_or_default()
+}
+
+pub fn orchestrator(args: &[&str]) -> Command {
+    let mut c = Command::new(exe("orchestrator"));
+    c.arg("run").args(args).arg("--quiet").arg("--bin-dir").arg(bin_dir());
+    c
+}
+
+/// Run a command to the end with a generous deadline (the guard kills it otherwise).
+pub fn run_to_end(cmd: Command, deadline: Duration) -> Output {
+    let mut g = Guard::default();
+    let mut cmd = cmd;
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    g.spawn(cmd);
+    let st = g.wait(0, deadline);
+    assert!(st.is_some(), "command did not finish within {deadline:?}");
+    let child = g.children.remove(0);
+    child.wait_with_output().expect("output")
+}
+
+/// Every file of run folder `a` equals the one in `b`, byte for byte, except `agents.json`
+/// and the `runtime` object of `summary.json`. Returns the number of files compared.
+pub fn assert_same_run(a: &Path, b: &Path) -> usize {
+    let files = |d: &Path| -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        let mut stack = vec![d.to_path_buf()];
+        while let Some(p) = stack.pop() {
+            for e in std::fs::read_dir(&p).unwrap().flatten() {
+                let q = e.path();
+                if q.is_dir() {
+                    stack.push(q);
+                } else {
+                    v.push(q.strip_prefix(d).unwrap().to_path_buf());
+                }
+            }
+        }
+        v.retain(|p| p != Path::new("agents.json"));
+        v.sort();
+        v
+    };
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "the two run folders hold different files");
+    for f in &fa {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        if f == Path::new("summary.json") {
+            let mut jx: serde_json::Value = serde_json::from_slice(&x).unwrap();
+            let mut jy: serde_json::Value = serde_json::from_slice(&y).unwrap();
+            jx.as_object_mut().unwrap().remove("runtime");
+            jy.as_object_mut().unwrap().remove("runtime");
+            assert_eq!(jx, jy, "summary.json differs beyond its runtime figures");
+        } else {
+            assert!(x == y, "{} differs between {} and {}", f.display(), a.display(), b.display());
+        }
+    }
+    fa.len()
+}
+
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary.json")).unwrap()
+}

@@ -1,0 +1,88 @@
+//! The acceptance test of the multi-process system: for the same scenario and seed it
+//! writes exactly the run folder of `orchestrator run --in-process`, whatever the tiling.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::time::Duration;
+
+fn in_process(scenario: &str, steps: &str, dumps: &str, out: &Path) {
+    let o = run_to_end(orchestrator(&["--in-process", "--scenario", scenario, "--seed", "7", "--steps", steps, "--dump-fields", dumps, "--out", out.to_str().unwrap()]), Duration::from_secs(300));
+    assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn multi(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str, out: &Path) -> serde_json::Value {
+    let run = run_name(test);
+    let o = run_to_end(
+        orchestrator(&["--scenario", scenario, "--seed", "7", "--steps", steps, "--dump-fields", dumps, "--tiles", tiles, "--run-name", &run, "--out", out.to_str().unwrap()]),
+        Duration::from_secs(300),
+    );
+    assert!(o.status.success(), "multi-process run failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(leftover_shm(&run).is_empty(), "run {run} left iceoryx2 files: {:?}", leftover_shm(&run));
+    let s = summary(out);
+    assert_eq!(s["runtime"]["mode"], "multi-process");
+    let agents: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("agents.json")).unwrap()).unwrap();
+    for a in agents["agents"].as_array().unwrap() {
+        let pid = a["pid"].as_u64().unwrap() as u32;
+        assert!(!msgs::ipc::process_alive(pid) || is_zombie_free(pid), "agent {a} still alive after the run");
+    }
+    s
+}
+
+/// A pid may have been reused by an unrelated process; only our own agents matter.
+fn is_zombie_free(pid: u32) -> bool {
+    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok();
+    !exe.is_some_and(|e| e.ends_with("place-agent") || e.ends_with("uav-agent"))
+}
+
+fn check(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str) {
+    let d = tmp_dir(test);
+    let (a, b) = (d.join("in"), d.join("multi"));
+    in_process(scenario, steps, dumps, &a);
+    let s = multi(test, scenario, tiles, steps, dumps, &b);
+    let n = assert_same_run(&a, &b);
+    assert!(n >= 6 + dumps.split(',').count(), "only {n} files compared");
+    assert_eq!(s["runtime"]["dropped_messages"], 0);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn paper_50_on_1x1_tiles() {
+    check("eq11", "paper-50", "1x1", "200", "1,50,200");
+}
+
+#[test]
+fn paper_50_on_2x2_tiles() {
+    check("eq22", "paper-50", "2x2", "300", "1,50,185,300");
+}
+
+#[test]
+fn paper_50_on_3x2_tiles() {
+    check("eq32", "paper-50", "3x2", "300", "1,120,300");
+}
+
+/// A 53x37 map cut 3x2 (tiles of 18/18/17 by 19/18 cells), the exhaustive baseline too.
+#[test]
+fn uneven_non_square_map() {
+    let d = tmp_dir("uneven-scn");
+    let scn = d.join("uneven.toml");
+    std::fs::write(
+        &scn,
+        r#"base = "paper-50"
+name = "uneven-53x37"
+width = 53
+height = 37
+period = 60
+targets = [[4, 30], [50, 33], [26, 18], [12, 6], [40, 9], [17, 19]]
+obstacles = [{ x = 8, y = 22, w = 5, h = 6 }, { x = 30, y = 25, w = 9, h = 3 }, { x = 17, y = 8, w = 2, h = 8 }, { x = 35, y = 14, w = 4, h = 5 }]
+uavs = [{ x = 10, y = 1, heading = "N" }, { x = 20, y = 1, heading = "N" }, { x = 30, y = 1, heading = "NE" }, { x = 45, y = 2, heading = "W" }, { x = 50, y = 35, heading = "S" }, { x = 2, y = 35, heading = "E" }]
+"#,
+    )
+    .unwrap();
+    let s = scn.to_str().unwrap();
+    check("equneven", s, "3x2", "300", "1,77,300");
+    let ex = d.join("exhaustive.toml");
+    std::fs::write(&ex, std::fs::read_to_string(&scn).unwrap().replace("name = \"uneven-53x37\"", "name = \"uneven-exhaustive\"\nstrategy = \"exhaustive\"")).unwrap();
+    check("equnevenex", ex.to_str().unwrap(), "2x3", "150", "150");
+    let _ = std::fs::remove_dir_all(&d);
+}

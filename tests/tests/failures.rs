@@ -1,0 +1,197 @@
+//! Bad input and failing agents: clear errors, non-zero exits, nothing half-written, no hang,
+//! no process or shared-memory file left behind.
+
+mod common;
+use common::*;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn stderr_of(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_key_and_value_and_write_nothing() {
+    let d = tmp_dir("badscn");
+    let cases = [
+        ("e_tau = 1.0\n", "e_tau"),
+        ("lambda_th = 0.3\n", "lambda_th"),
+        ("colour = 3\n", "colour"),
+        ("targets = [[8, 30]]\n", "targets[0]"),
+        ("width = 8\n", "width"),
+        ("uavs = []\n", "uavs"),
+        ("steps = 0\n", "steps"),
+    ];
+    for (i, (line, key)) in cases.iter().enumerate() {
+        let f = d.join(format!("s{i}.toml"));
+        std::fs::write(&f, format!("base = \"paper-50\"\n{line}")).unwrap();
+        let out = d.join(format!("out{i}"));
+        for mode in [&["--in-process"][..], &[][..]] {
+            let mut args = vec!["--scenario", f.to_str().unwrap(), "--out", out.to_str().unwrap()];
+            args.extend_from_slice(mode);
+            let o = run_to_end(orchestrator(&args), Duration::from_secs(30));
+            assert_eq!(o.status.code(), Some(2), "{line}: {}", stderr_of(&o));
+            let e = stderr_of(&o);
+            assert!(e.contains(key), "error for {line:?} does not name {key}: {e}");
+            assert!(!out.exists(), "a run folder was written for {line:?}");
+        }
+    }
+    for args in [
+        vec!["--scenario", "paper-77"],
+        vec!["--scenario", "paper-50", "--tiles", "9x9"],
+        vec!["--scenario", "paper-50", "--dump-fields", "0"],
+        vec!["--scenario", "paper-50", "--steps", "10", "--dump-fields", "11"],
+        vec!["--scenario", "paper-50", "--param", "p_random=2"],
+    ] {
+        let out = d.join("outx");
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = run_to_end(orchestrator(&a), Duration::from_secs(30));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_of(&o));
+        assert!(!out.exists());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn refuses_to_overwrite_a_non_empty_folder() {
+    let d = tmp_dir("overwrite");
+    std::fs::write(d.join("keep.txt"), "precious").unwrap();
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--out", d.to_str().unwrap()]), Duration::from_secs(30));
+    assert_ne!(o.status.code(), Some(0));
+    assert!(stderr_of(&o).contains("--force"), "{}", stderr_of(&o));
+    assert_eq!(std::fs::read_to_string(d.join("keep.txt")).unwrap(), "precious");
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--force", "--out", d.to_str().unwrap()]), Duration::from_secs(30));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert!(d.join("summary.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn agents_without_an_orchestrator_exit_within_seconds() {
+    let run = run_name("noorch");
+    for (bin, extra) in [("place-agent", vec!["--tile", "0,0"]), ("uav-agent", vec!["--id", "0"])] {
+        let mut c = Command::new(exe(bin));
+        c.args(["--run", &run]).args(&extra).stdout(Stdio::null()).stderr(Stdio::piped());
+        let t = Instant::now();
+        let o = run_to_end(c, Duration::from_secs(20));
+        assert!(!o.status.success(), "{bin} succeeded without an orchestrator");
+        assert!(t.elapsed() < Duration::from_secs(10), "{bin} took {:?}", t.elapsed());
+        let e = stderr_of(&o);
+        assert!(e.contains("orchestrator") && e.contains(&run), "{bin}: {e}");
+    }
+    msgs::ipc::remove_run_files(&run);
+    assert!(leftover_shm(&run).is_empty());
+}
+
+#[test]
+fn a_place_agent_for_a_tile_outside_the_map_exits_2() {
+    let run = run_name("outside");
+    let d = tmp_dir("outside");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&["--external-agents", "--run-name", &run, "--steps", "5", "--out", d.join("out").to_str().unwrap()]);
+    orch.stdout(Stdio::null()).stderr(Stdio::null());
+    g.spawn(orch);
+    let mut c = Command::new(exe("place-agent"));
+    c.args(["--run", &run, "--tile", "5,5"]).stdout(Stdio::null()).stderr(Stdio::piped());
+    let o = run_to_end(c, Duration::from_secs(20));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr_of(&o));
+    assert!(stderr_of(&o).contains("5_5"), "{}", stderr_of(&o));
+    let mut c = Command::new(exe("uav-agent"));
+    c.args(["--run", &run, "--id", "99"]).stdout(Stdio::null()).stderr(Stdio::piped());
+    let o = run_to_end(c, Duration::from_secs(20));
+    assert!(!o.status.success());
+    assert!(stderr_of(&o).contains("99"), "{}", stderr_of(&o));
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A place agent killed mid-run: the run ends with an error naming it, within seconds, and
+/// leaves neither processes nor shared memory behind.
+#[test]
+fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
+    let run = run_name("killplace");
+    let d = tmp_dir("killplace");
+    let out = d.join("out");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    // wait for agents.json, then kill the place agent of tile 1,0
+    let t = Instant::now();
+    let pid = loop {
+        if let Ok(b) = std::fs::read(out.join("agents.json")) {
+            let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
+            let a = v["agents"].as_array().unwrap().iter().find(|a| a["tile"] == "1,0").cloned().unwrap();
+            break a["pid"].as_u64().unwrap() as i32;
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    let st = g.wait(0, Duration::from_secs(30)).expect("the orchestrator hung after a place agent died");
+    assert!(!st.success());
+    let child = g.children.remove(0);
+    let o = child.wait_with_output().unwrap();
+    let e = stderr_of(&o);
+    assert!(e.contains("place agent 1_0"), "{e}");
+    // what was recorded before the failure is intact: one metrics row per recorded step
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let rows: Vec<&str> = metrics.lines().skip(1).collect();
+    for (i, r) in rows.iter().enumerate() {
+        assert!(r.starts_with(&format!("{},", i + 1)), "row {i}: {r}");
+    }
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Garbage sent to a place agent is counted and dropped; the run is unaffected.
+#[test]
+fn malformed_messages_are_counted_and_dropped() {
+    let run = run_name("garbage");
+    let d = tmp_dir("garbage");
+    let (a, b) = (d.join("in"), d.join("multi"));
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "400", "--out", a.to_str().unwrap()]), Duration::from_secs(60));
+    assert!(o.status.success());
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&["--steps", "400", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", b.to_str().unwrap()]);
+    orch.stdout(Stdio::null()).stderr(Stdio::null());
+    g.spawn(orch);
+    let t = Instant::now();
+    while !b.join("agents.json").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let s = msgs::Scenario::preset("paper-50").unwrap();
+    let mut bus = msgs::ipc::Bus::new(&run, "intruder").unwrap();
+    bus.limits = Some(msgs::ipc::Limits::for_run(4, s.n_uavs(), 1));
+    let tile = msgs::TileId::new(0, 0);
+    let client = bus.client(&msgs::service::tile_requests(tile), 64).unwrap();
+    let note = bus.notifier(&msgs::service::tile_event(tile)).unwrap();
+    let mut sent = 0;
+    for bytes in [vec![0xffu8; 7], vec![9, 1, 2, 3], msgs::encode(bus.run ^ 1, &msgs::Control::Shutdown), { let mut v = msgs::encode(bus.run, &msgs::Control::Shutdown); v.push(0); v }] {
+        if let Ok(r) = client.loan_slice_uninit(bytes.len()) {
+            if r.write_from_slice(&bytes).send().is_ok() {
+                sent += 1;
+            }
+        }
+        msgs::ipc::notify(&note);
+    }
+    drop((client, note, bus));
+    assert_eq!(sent, 4);
+    let st = g.wait(0, Duration::from_secs(60)).expect("run did not finish");
+    assert!(st.success());
+    assert_same_run(&a, &b);
+    let dropped = summary(&b)["runtime"]["dropped_messages"].as_u64().unwrap();
+    assert!(dropped >= 4, "dropped {dropped}");
+    drop(g);
+    assert!(leftover_shm(&run).is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
