@@ -35,7 +35,7 @@ ensure_built() {
         fi
     done
     if ((stale)); then
-        echo "${0##*/}: building the release binaries (cargo build --release -q)" >&2
+        echo "${0##*/}: sources newer than the binaries: cargo build --release -q" >&2
         cargo build --release -q || die "cargo build --release failed"
     fi
 }
@@ -48,6 +48,18 @@ alive_child() {
     rest="${st##*) }" # fields after the command name: state ppid ...
     read -r -a f <<<"$rest"
     [[ "${f[0]}" != Z && "${f[1]}" == "$$" ]]
+}
+
+# SIGKILL every pid given that is still a live child of ours, then reap them all.
+# Call it with 2>/dev/null to silence bash's "Killed" job notices.
+kill_reap() {
+    local p
+    for p in "$@"; do
+        if alive_child "$p"; then kill -KILL "$p" || true; fi
+    done
+    for p in "$@"; do
+        wait "$p" || true
+    done
 }
 
 # Remove the iceoryx2 files of run $1 (only that run's), then empty node folders.

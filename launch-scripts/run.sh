@@ -91,13 +91,7 @@ CLEANED=0
 
 # Kill (SIGKILL) every process of ours still alive, reap them, then remove the run's files.
 cleanup() {
-    local p
-    for p in "${PIDS[@]}"; do
-        alive_child "$p" && kill -KILL "$p" 2>/dev/null || true
-    done
-    for p in "${PIDS[@]}"; do
-        wait "$p" 2>/dev/null || true
-    done
+    kill_reap "${PIDS[@]}" 2>/dev/null
     PIDS=()
     if ((!CLEANED)); then
         remove_run_files "$run_name"
@@ -176,22 +170,20 @@ for _ in $(seq 60); do
     ((any)) || break
     sleep 0.05
 done
-killed=0
+killed=0 failed=0
 for p in "${agents[@]}"; do
     if alive_child "$p"; then
-        kill -KILL "$p" 2>/dev/null || true
         killed=$((killed + 1))
+    else
+        wait "$p" || failed=$((failed + 1)) # exited by itself: its status
     fi
 done
-failed=0
-for p in "${agents[@]}"; do
-    wait "$p" 2>/dev/null || failed=$((failed + 1))
-done
+kill_reap "${agents[@]}" 2>/dev/null
 PIDS=()
 remove_run_files "$run_name"
 CLEANED=1
 ((killed)) && echo "${0##*/}: killed $killed agent(s) that had not exited" >&2
-((failed > killed)) && echo "${0##*/}: $((failed - killed)) agent(s) exited with an error" >&2
+((failed)) && echo "${0##*/}: $failed agent(s) exited with an error" >&2
 left="$(count_run_files "$run_name")"
 ((left)) && echo "${0##*/}: warning: $left iceoryx2 file(s) of run $run_name remain" >&2
 

@@ -216,6 +216,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                     }
                 }
                 Ok(h) => {
+                    // Answer anyway: the agent checks its role against the run and exits
+                    // with an error that says why.
+                    ipc::respond(&active, bus.run, &run_cfg, "config")?;
                     dropped += 1;
                     warn!(role = ?h.role, "hello from an agent this run does not have");
                 }

@@ -130,9 +130,14 @@ mod tests {
     use proptest::prelude::*;
 
     fn small(seed: u64, strategy: msgs::Strategy) -> Scenario {
+        sized(seed, strategy, 23, 17)
+    }
+
+    /// A map of `w x h` (at least 23 x 17) with obstacles that straddle typical cuts.
+    fn sized(seed: u64, strategy: msgs::Strategy, w: i32, h: i32) -> Scenario {
         let mut s = msgs::scenario::paper_50();
-        s.width = 23;
-        s.height = 17;
+        s.width = w;
+        s.height = h;
         s.seed = seed;
         s.period = 6;
         s.strategy = strategy;
@@ -169,17 +174,35 @@ mod tests {
         /// Any cut of the map, uneven and narrow tiles included, gives exactly the bits of
         /// the whole map in one tile: fields, moves, events, coverage.
         #[test]
-        fn tiled_equals_untiled(seed in 1u64..1000, xs in proptest::collection::vec(any::<i32>(), 0..4), ys in proptest::collection::vec(any::<i32>(), 0..3), exhaustive in any::<bool>()) {
-            let s = small(seed, if exhaustive { msgs::Strategy::Exhaustive } else { msgs::Strategy::Pheromone });
+        fn tiled_equals_untiled(seed in 1u64..1000, w in 23i32..48, h in 17i32..40, xs in proptest::collection::vec(any::<i32>(), 0..4), ys in proptest::collection::vec(any::<i32>(), 0..3), exhaustive in any::<bool>()) {
+            let s = sized(seed, if exhaustive { msgs::Strategy::Exhaustive } else { msgs::Strategy::Pheromone }, w, h);
             let tiling = Tiling { xs: cuts(s.width, &xs), ys: cuts(s.height, &ys) };
-            let whole = records(&s, &Tiling::single(s.width, s.height), 60);
-            let tiled = records(&s, &tiling, 60);
+            let whole = records(&s, &Tiling::single(s.width, s.height), 150);
+            let tiled = records(&s, &tiling, 150);
             for (a, b) in whole.iter().zip(&tiled) {
                 prop_assert_eq!(&a.moves, &b.moves, "moves at step {}", a.step);
                 prop_assert_eq!(&a.events, &b.events, "events at step {}", a.step);
                 prop_assert_eq!((a.covered_free, a.found), (b.covered_free, b.found));
                 prop_assert!(bits(a) == bits(b), "fields differ at step {} with {:?}", a.step, tiling);
             }
+        }
+    }
+
+    /// A UAV senses the diagonal ring corner of a tile from outside `SD + 1` of the tile:
+    /// the tile must still take its move, or the corner's obstacle deposit arrives late.
+    #[test]
+    fn a_ring_corner_sensed_from_afar_is_marked_in_time() {
+        let mut s = small(1, msgs::Strategy::Pheromone);
+        s.width = 30;
+        s.height = 30;
+        s.targets = vec![[2, 28]];
+        s.obstacles = vec![ObstacleArea { x: 14, y: 14, w: 1, h: 1 }];
+        s.uavs = vec![msgs::scenario::UavStart { x: 10, y: 14, heading: msgs::Heading::W }];
+        let tiling = Tiling { xs: vec![0, 15, 30], ys: vec![0, 15, 30] };
+        let whole = records(&s, &Tiling::single(30, 30), 3);
+        let tiled = records(&s, &tiling, 3);
+        for (a, b) in whole.iter().zip(&tiled) {
+            assert!(bits(a) == bits(b), "fields differ at step {}", a.step);
         }
     }
 

@@ -10,8 +10,8 @@
 //! needs `k(j, t)` of those cells; that shadow copy is overwritten by the neighbour's
 //! authoritative strip right after, and the two are equal by construction.
 //!
-//! Invariant: given all moves whose `from` lies within `SD + 1` or whose `to` lies within
-//! `D0` of `own`, [`TileModel::step`] produces the same bits for `own` as the whole map in
+//! Invariant: given every move that [`TileModel::wants`] (its `from` within SD of the ring,
+//! or its `to` on the ring or within D0 of `own`), [`TileModel::step`] produces the same bits for `own` as the whole map in
 //! one tile does.
 
 use crate::field::{deposit, path_update, Diffuser, Diffusion, PathParams};
@@ -142,11 +142,13 @@ impl TileModel {
         }
     }
 
-    /// Whether a move matters to this tile (see the module invariant).
+    /// Whether a move matters to this tile: it senses a cell of the ring (own cells and the
+    /// ring whose `k(j, t)` the diffusion reads), visits a ring cell, or lowers the path
+    /// pheromone of an own cell (Eq. 7).
     pub fn wants(&self, m: &Move) -> bool {
-        let sd1 = (self.p.sd + 1) as i64;
+        let sd = self.p.sd as i64;
         let d0 = self.p.path.d0;
-        self.own.dist2_to(m.from) <= sd1 * sd1 || (self.own.dist2_to(m.to) as f64) <= d0 * d0
+        self.ring.dist2_to(m.from) <= sd * sd || self.ring.contains(m.to) || (self.own.dist2_to(m.to) as f64) <= d0 * d0
     }
 
     /// The sensor window of a UAV at `center` (an own cell), from `S(t-1)`.

@@ -38,7 +38,7 @@ fn bad_scenarios_exit_2_naming_key_and_value_and_write_nothing() {
     }
     for args in [
         vec!["--scenario", "paper-77"],
-        vec!["--scenario", "paper-50", "--tiles", "9x9"],
+        vec!["--scenario", "paper-50", "--tiles", "11x11"],
         vec!["--scenario", "paper-50", "--dump-fields", "0"],
         vec!["--scenario", "paper-50", "--steps", "10", "--dump-fields", "11"],
         vec!["--scenario", "paper-50", "--param", "p_random=2"],
@@ -184,9 +184,9 @@ fn malformed_messages_are_counted_and_dropped() {
         }
         msgs::ipc::notify(&note);
     }
-    drop((client, note, bus));
     assert_eq!(sent, 4);
     let st = g.wait(0, Duration::from_secs(60)).expect("run did not finish");
+    drop((client, note, bus));
     assert!(st.success());
     assert_same_run(&a, &b);
     let dropped = summary(&b)["runtime"]["dropped_messages"].as_u64().unwrap();

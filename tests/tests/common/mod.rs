@@ -80,9 +80,18 @@ impl Guard {
 
 impl Drop for Guard {
     fn drop(&mut self) {
+        let mut killed = false;
         for c in &mut self.children {
+            if let Ok(None) = c.try_wait() {
+                killed = true;
+            }
             let _ = c.kill();
             let _ = c.wait();
+        }
+        if killed && !self.runs.is_empty() {
+            // Agents of a killed orchestrator notice within a second and exit; only then
+            // may the run's files go.
+            std::thread::sleep(Duration::from_millis(1500));
         }
         for r in &self.runs {
             msgs::ipc::remove_run_files(r);
