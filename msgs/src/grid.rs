@@ -57,16 +57,7 @@ pub enum Heading {
 }
 
 impl Heading {
-    pub const ALL: [Heading; 8] = [
-        Heading::E,
-        Heading::NE,
-        Heading::N,
-        Heading::NW,
-        Heading::W,
-        Heading::SW,
-        Heading::S,
-        Heading::SE,
-    ];
+    pub const ALL: [Heading; 8] = [Heading::E, Heading::NE, Heading::N, Heading::NW, Heading::W, Heading::SW, Heading::S, Heading::SE];
 
     pub fn index(self) -> u8 {
         self as u8

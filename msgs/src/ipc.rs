@@ -23,6 +23,8 @@ pub type Pending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u
 pub type Active = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
 pub type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
 pub type Listener = iceoryx2::port::listener::Listener<Svc>;
+type ReqResFactory = iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>;
+type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
 
 /// An iceoryx2 failure, naming the service or resource.
 #[derive(Debug, thiserror::Error)]
@@ -110,7 +112,7 @@ impl Bus {
         ServiceName::new(name).map_err(|e| port_err("service name", name, e))
     }
 
-    fn pubsub(&self, name: &str, kind: Kind) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>, IpcError> {
+    fn pubsub(&self, name: &str, kind: Kind) -> Result<PubSubFactory, IpcError> {
         let l = self.limits();
         let (pubs, subs, buffer, history) = match kind {
             Kind::Control => (2, l.agents(), 4, 1),
@@ -150,12 +152,17 @@ impl Bus {
         self.pubsub(name, kind)?.subscriber_builder().create().map_err(|e| port_err("subscriber", name, e))
     }
 
-    fn reqres(&self, name: &str, create: bool) -> Result<iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>, IpcError> {
+    fn reqres(&self, name: &str, create: bool) -> Result<ReqResFactory, IpcError> {
         let sname = Self::name(name)?;
         if !create {
             // The config service, opened before the run's size is known: an opener that
             // sets no limits takes the creator's.
-            return self.node.service_builder(&sname).request_response::<[u8], [u8]>().open().map_err(|e| port_err("request-response service", name, e));
+            return self
+                .node
+                .service_builder(&sname)
+                .request_response::<[u8], [u8]>()
+                .open()
+                .map_err(|e| port_err("request-response service", name, e));
         }
         let l = self.limits();
         // The config service (its creator is the orchestrator) serves every agent; a tile's

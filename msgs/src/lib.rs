@@ -89,10 +89,7 @@ mod tests {
     #[test]
     fn golden_bytes_pin_the_format() {
         let run = 0x0102_0304_0506_0708;
-        let m = UavRequest::Query {
-            step: 300,
-            state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0 },
-        };
+        let m = UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0 } };
         // version 1, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0.
         assert_eq!(
@@ -131,15 +128,17 @@ mod tests {
     }
 
     fn arb_move() -> impl PStrategy<Value = Move> {
-        (any::<u32>(), any::<u16>(), arb_cell(), arb_cell(), 0i32..8, 0usize..7, any::<u32>()).prop_map(|(step, uav, from, to, h, m, route)| Move {
-            step,
-            uav,
-            from,
-            to,
-            heading: Heading::from_index(h),
-            mode: [Mode::Start, Mode::Info, Mode::Random, Mode::Target, Mode::Escape, Mode::Stay, Mode::Sweep][m],
-            route,
-        })
+        (any::<u32>(), any::<u16>(), arb_cell(), arb_cell(), 0i32..8, 0usize..7, any::<u32>()).prop_map(
+            |(step, uav, from, to, h, m, route)| Move {
+                step,
+                uav,
+                from,
+                to,
+                heading: Heading::from_index(h),
+                mode: [Mode::Start, Mode::Info, Mode::Random, Mode::Target, Mode::Escape, Mode::Stay, Mode::Sweep][m],
+                route,
+            },
+        )
     }
 
     proptest! {

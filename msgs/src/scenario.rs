@@ -174,7 +174,8 @@ impl Scenario {
     fn from_table(mut table: toml::Table, source_name: &str) -> Result<Scenario, ScenarioError> {
         let merged = match table.remove("base") {
             Some(toml::Value::String(base)) => {
-                let preset = Scenario::preset(&base).ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100)"))?;
+                let preset =
+                    Scenario::preset(&base).ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100)"))?;
                 let mut t = preset.to_table();
                 for (k, v) in table {
                     t.insert(k, v);
@@ -184,9 +185,10 @@ impl Scenario {
             Some(other) => return Err(invalid("base", other, "must be a preset name in quotes")),
             None => table,
         };
-        let s: Scenario = toml::Value::Table(merged)
-            .try_into()
-            .map_err(|e: toml::de::Error| ScenarioError::Parse { source_name: source_name.to_string(), message: e.message().to_string() })?;
+        let s: Scenario = toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
+            source_name: source_name.to_string(),
+            message: e.message().to_string(),
+        })?;
         s.validate()?;
         Ok(s)
     }
@@ -205,7 +207,9 @@ impl Scenario {
         let mut t = self.to_table();
         let old = t.get(key).ok_or_else(|| invalid(key, value, "no such scenario key"))?;
         let new = match old {
-            toml::Value::Integer(_) => value.parse::<i64>().map(toml::Value::Integer).map_err(|_| invalid(key, value, "expected an integer"))?,
+            toml::Value::Integer(_) => {
+                value.parse::<i64>().map(toml::Value::Integer).map_err(|_| invalid(key, value, "expected an integer"))?
+            }
             toml::Value::Float(_) => value.parse::<f64>().map(toml::Value::Float).map_err(|_| invalid(key, value, "expected a number"))?,
             toml::Value::String(_) => toml::Value::String(value.to_string()),
             _ => return Err(invalid(key, value, "not a scalar key")),
@@ -288,7 +292,11 @@ impl Scenario {
         for (i, o) in s.obstacles.iter().enumerate() {
             let r = Rect::new(o.x, o.y, o.w, o.h);
             if o.w < 1 || o.h < 1 || !map.contains(Cell::new(o.x, o.y)) || !map.contains(Cell::new(o.x + o.w - 1, o.y + o.h - 1)) {
-                return Err(invalid(format!("obstacles[{i}]"), format!("{{x = {}, y = {}, w = {}, h = {}}}", r.x0, r.y0, r.w, r.h), "must be a non-empty rectangle inside the map"));
+                return Err(invalid(
+                    format!("obstacles[{i}]"),
+                    format!("{{x = {}, y = {}, w = {}, h = {}}}", r.x0, r.y0, r.w, r.h),
+                    "must be a non-empty rectangle inside the map",
+                ));
             }
         }
         let obstacle = self.obstacle_mask();
@@ -355,7 +363,15 @@ impl Scenario {
 
 /// Table 1 values shared by both paper presets.
 #[allow(clippy::too_many_arguments)]
-fn table1(name: &str, size: i32, steps: u32, period: u32, targets: Vec<[i32; 2]>, obstacles: Vec<ObstacleArea>, uavs: Vec<UavStart>) -> Scenario {
+fn table1(
+    name: &str,
+    size: i32,
+    steps: u32,
+    period: u32,
+    targets: Vec<[i32; 2]>,
+    obstacles: Vec<ObstacleArea>,
+    uavs: Vec<UavStart>,
+) -> Scenario {
     Scenario {
         name: name.to_string(),
         width: size,

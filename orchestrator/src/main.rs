@@ -112,7 +112,8 @@ fn main() -> ExitCode {
                 Ok(o) => o,
                 Err(e) => return usage(e),
             };
-            let result = if opts.in_process { orchestrator::run::run_in_process(&opts) } else { orchestrator::run::run_multi_process(&opts) };
+            let result =
+                if opts.in_process { orchestrator::run::run_in_process(&opts) } else { orchestrator::run::run_multi_process(&opts) };
             match result {
                 Ok(summary) => {
                     println!("{}", orchestrator::run::short_summary(&summary, &opts.out));

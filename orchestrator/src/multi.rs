@@ -108,7 +108,8 @@ fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<Comm
 /// Peak resident memory (KiB) and context switches of a live process, from /proc.
 pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let field = |k: &str| s.lines().find(|l| l.starts_with(k)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<u64>().ok());
+    let field =
+        |k: &str| s.lines().find(|l| l.starts_with(k)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<u64>().ok());
     Some((field("VmHWM:")?, field("voluntary_ctxt_switches:")? + field("nonvoluntary_ctxt_switches:").unwrap_or(0)))
 }
 
@@ -159,15 +160,18 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     let control = bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?;
     let reports = bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?;
     let listener = bus.listener(&service::orchestrator_event()).context("orchestrator listener")?;
-    let tile_events: Vec<Notifier> = tiles.iter().map(|&t| bus.notifier(&service::tile_event(t))).collect::<Result<_, _>>().context("tile notifiers")?;
-    let uav_events: Vec<Notifier> = (0..n_uavs as u16).map(|k| bus.notifier(&service::uav_event(k))).collect::<Result<_, _>>().context("uav notifiers")?;
+    let tile_events: Vec<Notifier> =
+        tiles.iter().map(|&t| bus.notifier(&service::tile_event(t))).collect::<Result<_, _>>().context("tile notifiers")?;
+    let uav_events: Vec<Notifier> =
+        (0..n_uavs as u16).map(|k| bus.notifier(&service::uav_event(k))).collect::<Result<_, _>>().context("uav notifiers")?;
 
     let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
     roles.extend((0..n_uavs as u16).map(Role::Uav));
     if m.spawn {
         let bin = bin_dir(o)?;
         for &t in &tiles {
-            children.spawn(Role::Place(t), agent_cmd(&bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
+            children
+                .spawn(Role::Place(t), agent_cmd(&bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
         }
         for k in 0..n_uavs {
             children.spawn(Role::Uav(k as u16), agent_cmd(&bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
@@ -275,7 +279,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             rec.step(&rec_step)?;
             next += 1;
             last_progress = Instant::now();
-            if next % 64 == 0 {
+            if next.is_multiple_of(64) {
                 pb.set_position(next as u64);
             }
         }

@@ -13,7 +13,11 @@ pub fn progress_bar(enabled: bool, steps: u32) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     if enabled && std::io::stderr().is_terminal() {
         let pb = indicatif::ProgressBar::new(steps as u64);
-        pb.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec})").expect("valid template").progress_chars("=> "));
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
         pb
     } else {
         indicatif::ProgressBar::hidden()
@@ -32,7 +36,7 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
         let dump = dumps.next_if(|&&d| d == t).is_some();
         let reports = world.step(t, dump);
         rec.step(&merge(t, reports, world.tiling(), &o.scenario))?;
-        if t % 64 == 0 {
+        if t.is_multiple_of(64) {
             pb.set_position(t as u64);
         }
     }

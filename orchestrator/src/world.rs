@@ -26,11 +26,7 @@ impl World {
             .iter()
             .map(|&t| {
                 let halo = tiling.rect(t).grow_clipped(scenario.sd, &map);
-                ids.iter()
-                    .enumerate()
-                    .filter(|&(_, &o)| o != t && overlaps(&halo, &tiling.rect(o)))
-                    .map(|(i, _)| i)
-                    .collect()
+                ids.iter().enumerate().filter(|&(_, &o)| o != t && overlaps(&halo, &tiling.rect(o))).map(|(i, _)| i).collect()
             })
             .collect();
         let uavs = start_states(scenario);

@@ -78,21 +78,16 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let span = tracing::info_span!("place_agent", tile = %args.tile);
     let _g = span.enter();
     let mut bus = Bus::new(&args.run, &format!("place-{}", args.tile)).with_context(|| format!("joining run {}", args.run))?;
-    let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout).with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
+    let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout)
+        .with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
     cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
     bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
     let id = args.tile;
     let neighbours = cfg.tiling.neighbours(id);
     let model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
     let own = model.own();
-    let expected = cfg
-        .scenario
-        .uavs
-        .iter()
-        .enumerate()
-        .map(|(k, u)| (k as u16, Cell::new(u.x, u.y)))
-        .filter(|(_, c)| own.contains(*c))
-        .collect();
+    let expected =
+        cfg.scenario.uavs.iter().enumerate().map(|(k, u)| (k as u16, Cell::new(u.x, u.y))).filter(|(_, c)| own.contains(*c)).collect();
     let ports = open_ports(&bus, &cfg, id, &neighbours)?;
     let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
     let mut agent = Agent {
@@ -127,13 +122,31 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
     let s = &cfg.scenario;
     Ok(Ports {
         server: bus.server(&service::tile_requests(id), bounds::window(s.sd, s.targets.len())).with_context(|| c("request server"))?,
-        moves_pub: bus.publisher(&service::tile_moves(id), Kind::Neighbours, bounds::moves(s.n_uavs())).with_context(|| c("moves publisher"))?,
-        border_pub: bus.publisher(&service::tile_border(id), Kind::Neighbours, bounds::border(s, &cfg.tiling, id)).with_context(|| c("border publisher"))?,
-        report_pub: bus.publisher(&service::reports(), Kind::Reports, bounds::step_report(s, &cfg.tiling, id)).with_context(|| c("report publisher"))?,
+        moves_pub: bus
+            .publisher(&service::tile_moves(id), Kind::Neighbours, bounds::moves(s.n_uavs()))
+            .with_context(|| c("moves publisher"))?,
+        border_pub: bus
+            .publisher(&service::tile_border(id), Kind::Neighbours, bounds::border(s, &cfg.tiling, id))
+            .with_context(|| c("border publisher"))?,
+        report_pub: bus
+            .publisher(&service::reports(), Kind::Reports, bounds::step_report(s, &cfg.tiling, id))
+            .with_context(|| c("report publisher"))?,
         control: bus.subscriber(&service::control(), Kind::Control).with_context(|| c("control subscriber"))?,
-        moves_subs: neighbours.iter().map(|&n| Ok((n, bus.subscriber(&service::tile_moves(n), Kind::Neighbours)?))).collect::<Result<_, ipc::IpcError>>().with_context(|| c("neighbour moves"))?,
-        border_subs: neighbours.iter().map(|&n| Ok((n, bus.subscriber(&service::tile_border(n), Kind::Neighbours)?))).collect::<Result<_, ipc::IpcError>>().with_context(|| c("neighbour borders"))?,
-        neighbour_events: neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<_, _>>().with_context(|| c("neighbour events"))?,
+        moves_subs: neighbours
+            .iter()
+            .map(|&n| Ok((n, bus.subscriber(&service::tile_moves(n), Kind::Neighbours)?)))
+            .collect::<Result<_, ipc::IpcError>>()
+            .with_context(|| c("neighbour moves"))?,
+        border_subs: neighbours
+            .iter()
+            .map(|&n| Ok((n, bus.subscriber(&service::tile_border(n), Kind::Neighbours)?)))
+            .collect::<Result<_, ipc::IpcError>>()
+            .with_context(|| c("neighbour borders"))?,
+        neighbour_events: neighbours
+            .iter()
+            .map(|&n| bus.notifier(&service::tile_event(n)))
+            .collect::<Result<_, _>>()
+            .with_context(|| c("neighbour events"))?,
         orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
         uav_events: HashMap::new(),
     })
@@ -233,7 +246,9 @@ impl Agent {
                             Ok(m) if m.from == *from && m.step >= self.step => {
                                 self.nb_moves.insert((m.step, *from), m.moves);
                             }
-                            Ok(m) => drop_msg(&mut self.dropped, "moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step)),
+                            Ok(m) => {
+                                drop_msg(&mut self.dropped, "moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step))
+                            }
                             Err(e) => drop_msg(&mut self.dropped, "moves", e),
                         }
                     }
@@ -253,7 +268,11 @@ impl Agent {
                             Ok(b) if b.from == *from && b.step >= self.step => {
                                 self.nb_borders.insert((b.step, *from), b);
                             }
-                            Ok(b) => drop_msg(&mut self.dropped, "border", format!("from {} for step {} (at step {})", b.from, b.step, self.step)),
+                            Ok(b) => drop_msg(
+                                &mut self.dropped,
+                                "border",
+                                format!("from {} for step {} (at step {})", b.from, b.step, self.step),
+                            ),
                             Err(e) => drop_msg(&mut self.dropped, "border", e),
                         }
                     }
@@ -275,11 +294,17 @@ impl Agent {
             match msgs::decode::<UavRequest>(self.run, active.payload()) {
                 Ok(UavRequest::Query { step, state }) => self.early.push((step, state, active)),
                 Ok(UavRequest::Report(m)) => {
-                    let ok = self.phase == Phase::Serve && m.step == self.step && self.served.contains_key(&m.uav) && !self.reports.contains_key(&m.uav);
+                    let ok = self.phase == Phase::Serve
+                        && m.step == self.step
+                        && self.served.contains_key(&m.uav)
+                        && !self.reports.contains_key(&m.uav);
                     if ok && self.expected.get(&m.uav) == Some(&m.from) {
                         self.reports.insert(m.uav, m);
                     } else {
-                        self.drop_msg("report", format!("uav {} step {} from {} (tile at step {}, {:?})", m.uav, m.step, m.from, self.step, self.phase));
+                        self.drop_msg(
+                            "report",
+                            format!("uav {} step {} from {} (tile at step {}, {:?})", m.uav, m.step, m.from, self.step, self.phase),
+                        );
                     }
                 }
                 Err(e) => self.drop_msg("request", e),
@@ -341,7 +366,7 @@ impl Agent {
                     // The orchestrator needs waking only every half lookahead, and when this
                     // tile is about to wait for the clock.
                     let half = (self.cfg.lookahead / 2).max(1);
-                    if t % half == 0 || t >= self.run_until || t == self.cfg.steps {
+                    if t.is_multiple_of(half) || t >= self.run_until || t == self.cfg.steps {
                         ipc::notify(&p.orchestrator_event);
                     }
                     self.phase = Phase::Borders;
@@ -391,7 +416,9 @@ impl Agent {
             self.served.insert(state.uav, ());
             let n = match p.uav_events.entry(state.uav) {
                 std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-                std::collections::hash_map::Entry::Vacant(e) => e.insert(bus.notifier(&service::uav_event(state.uav)).context("uav notifier")?),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(bus.notifier(&service::uav_event(state.uav)).context("uav notifier")?)
+                }
             };
             ipc::notify(n);
         }

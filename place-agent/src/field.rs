@@ -79,28 +79,42 @@ impl Diffuser {
     }
 
     /// `out_i = (1-E) * ((1-G) * pre_i + sum_{j in N(i)} G/|N(j)| * pre_j)`, the neighbours
-    /// summed in [`NEIGHBOUR_ORDER`].
+    /// summed in [`NEIGHBOUR_ORDER`]. Cells with all 8 neighbours in the map take a
+    /// branch-free path that adds the same terms in the same order.
     pub fn apply(&self, pre: &[f64], out: &mut [f64]) {
         let (pr, or, map) = (&self.pre_rect, &self.out_rect, &self.map);
         debug_assert_eq!(pre.len(), pr.area());
         debug_assert_eq!(out.len(), or.area());
-        let stride = pr.w as isize;
+        let stride = pr.w as usize;
         let (mx0, my0, mx1, my1) = (map.x0, map.y0, map.x0 + map.w, map.y0 + map.h);
-        let mut k = 0;
-        for y in or.y0..or.y0 + or.h {
-            for x in or.x0..or.x0 + or.w {
-                let i = ((y - pr.y0) as isize) * stride + (x - pr.x0) as isize;
+        let (keep, scale, sh) = (self.keep, self.scale, &self.share[..]);
+        for (r, y) in (or.y0..or.y0 + or.h).enumerate() {
+            let out_row = &mut out[r * or.w as usize..(r + 1) * or.w as usize];
+            let interior_row = y > my0 && y < my1 - 1;
+            for (k, x) in (or.x0..or.x0 + or.w).enumerate() {
+                let i = (y - pr.y0) as usize * stride + (x - pr.x0) as usize;
                 let mut sum = 0.0;
-                for &(dx, dy) in &NEIGHBOUR_ORDER {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1 {
-                        continue;
+                if interior_row && x > mx0 && x < mx1 - 1 {
+                    let (b, m, t) = (i - stride, i, i + stride);
+                    sum += sh[b - 1] * pre[b - 1];
+                    sum += sh[b] * pre[b];
+                    sum += sh[b + 1] * pre[b + 1];
+                    sum += sh[m - 1] * pre[m - 1];
+                    sum += sh[m + 1] * pre[m + 1];
+                    sum += sh[t - 1] * pre[t - 1];
+                    sum += sh[t] * pre[t];
+                    sum += sh[t + 1] * pre[t + 1];
+                } else {
+                    for &(dx, dy) in &NEIGHBOUR_ORDER {
+                        let (nx, ny) = (x + dx, y + dy);
+                        if nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1 {
+                            continue;
+                        }
+                        let j = (i as isize + dy as isize * stride as isize + dx as isize) as usize;
+                        sum += sh[j] * pre[j];
                     }
-                    let j = (i + dy as isize * stride + dx as isize) as usize;
-                    sum += self.share[j] * pre[j];
                 }
-                out[k] = self.scale * (self.keep * pre[i as usize] + sum);
-                k += 1;
+                out_row[k] = scale * (keep * pre[i] + sum);
             }
         }
     }
@@ -120,37 +134,56 @@ pub fn path_delta(dist: f64, p: &PathParams) -> f64 {
     }
 }
 
-/// Eqs. (5), (6), (8) for the cells of `rect`: `sigma_i = clamp(sigma_i - Delta_i, sigma_min,
+/// Eqs. (5), (6), (8) for the cells of `clip`: `sigma_i = clamp(sigma_i - Delta_i, sigma_min,
 /// sigma0)`, `Delta_i` the sum of Eq. (7) over the UAV cells `uavs`, which must be given in
-/// UAV id order (the summation order). `sigma` is laid out over `rect` and updated in place.
-pub fn path_update(rect: &Rect, sigma: &mut [f64], uavs: &[Cell], p: &PathParams) {
-    debug_assert_eq!(sigma.len(), rect.area());
+/// UAV id order (the summation order). `sigma` is laid out over `layout` (which holds `clip`)
+/// and updated in place; cells outside `clip` are left alone.
+pub fn path_update(layout: &Rect, clip: &Rect, sigma: &mut [f64], uavs: &[Cell], p: &PathParams) {
+    debug_assert_eq!(sigma.len(), layout.area());
     let reach = p.d0.floor() as i32;
-    let mut delta = vec![0.0f64; rect.area()];
+    let mut delta = vec![0.0f64; clip.area()];
+    let mut touched = Vec::new();
     // Each UAV adds to the cells within D0 of it; visiting UAVs in id order makes every
     // cell's sum run in id order, exactly as `sum over k` does.
     for &u in uavs {
         for dy in -reach..=reach {
             for dx in -reach..=reach {
                 let c = u.offset(dx, dy);
-                if !rect.contains(c) {
+                if !clip.contains(c) {
                     continue;
                 }
                 let dist = ((dx * dx + dy * dy) as f64).sqrt();
                 let d = path_delta(dist, p);
                 if d != 0.0 {
-                    delta[rect.index(c)] += d;
+                    let k = clip.index(c);
+                    if delta[k] == 0.0 {
+                        touched.push(k);
+                    }
+                    delta[k] += d;
                 }
             }
         }
     }
-    for (s, d) in sigma.iter_mut().zip(&delta) {
-        let mut v = *s;
+    let update = |v: f64, d: f64| {
+        let mut v = v;
         if p.recovery > 0.0 {
             v += p.recovery * (p.sigma0 - v);
         }
-        v -= d;
-        *s = v.clamp(p.sigma_min, p.sigma0);
+        (v - d).clamp(p.sigma_min, p.sigma0)
+    };
+    if p.recovery > 0.0 {
+        for (k, c) in clip.cells().enumerate() {
+            let i = layout.index(c);
+            sigma[i] = update(sigma[i], delta[k]);
+        }
+    } else {
+        // Without recovery an untouched cell keeps its value (it already lies in
+        // [sigma_min, sigma0]), so only the touched cells need the update.
+        for k in touched {
+            let c = Cell::new(clip.x0 + (k as i32 % clip.w), clip.y0 + (k as i32 / clip.w));
+            let i = layout.index(c);
+            sigma[i] = update(sigma[i], delta[k]);
+        }
     }
 }
 
@@ -252,16 +285,16 @@ mod tests {
         let rect = Rect::new(0, 0, 9, 9);
         let mut s = vec![2.0; 81];
         let u = Cell::new(4, 4);
-        path_update(&rect, &mut s, &[u], &p);
+        path_update(&rect, &rect, &mut s, &[u], &p);
         assert!((s[rect.index(u)] - 0.2).abs() < 1e-15); // 2 - 1.8
-        path_update(&rect, &mut s, &[u], &p);
+        path_update(&rect, &rect, &mut s, &[u], &p);
         assert_eq!(s[rect.index(u)], 0.1); // 0.2 - 1.8 clamps to sigma_min
         assert_eq!(s[rect.index(Cell::new(0, 0))], 2.0); // sqrt(32) > D0: untouched
         let d1 = path_delta(1.0, &p);
         assert_eq!(s[rect.index(Cell::new(5, 4))], 2.0 - d1 - d1);
         // two UAVs on one cell add up
         let mut s2 = vec![2.0; 81];
-        path_update(&rect, &mut s2, &[u, u], &p);
+        path_update(&rect, &rect, &mut s2, &[u, u], &p);
         assert_eq!(s2[rect.index(u)], 0.1);
     }
 
@@ -270,10 +303,10 @@ mod tests {
         let mut p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
         let rect = Rect::new(0, 0, 3, 3);
         let mut s = vec![1.0; 9];
-        path_update(&rect, &mut s, &[], &p);
+        path_update(&rect, &rect, &mut s, &[], &p);
         assert_eq!(s, vec![1.0; 9]);
         p.recovery = 0.5;
-        path_update(&rect, &mut s, &[], &p);
+        path_update(&rect, &rect, &mut s, &[], &p);
         assert_eq!(s, vec![1.5; 9]);
     }
 
@@ -302,7 +335,7 @@ mod tests {
             }
             let pp = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
             let mut s = vec![2.0; n];
-            path_update(&map, &mut s, &[Cell::new(0, 0), Cell::new(1, 1), Cell::new(1, 1)], &pp);
+            path_update(&map, &map, &mut s, &[Cell::new(0, 0), Cell::new(1, 1), Cell::new(1, 1)], &pp);
             prop_assert!(s.iter().all(|v| *v >= 0.1 && *v <= 2.0));
         }
     }

@@ -31,7 +31,8 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    let args = place_agent::agent::AgentArgs { run: cli.run, tile: cli.tile, connect_timeout: Duration::from_millis(cli.connect_timeout_ms) };
+    let args =
+        place_agent::agent::AgentArgs { run: cli.run, tile: cli.tile, connect_timeout: Duration::from_millis(cli.connect_timeout_ms) };
     match place_agent::agent::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

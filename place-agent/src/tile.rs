@@ -15,7 +15,9 @@
 //! one tile does.
 
 use crate::field::{deposit, path_update, Diffuser, Diffusion, PathParams};
-use msgs::{window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileId, Tiling, Window};
+use msgs::{
+    window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileId, Tiling, Window,
+};
 
 /// What one step of a tile produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +77,8 @@ pub struct TileModel {
     /// Records of every target in `ext`, by target id order.
     targets: Vec<TargetRecord>,
     covered: Vec<bool>,
+    /// Covered free own cells.
+    covered_free: u32,
     free_own: u32,
     offsets: Vec<(i32, i32)>,
     diffuse_tau: Diffuser,
@@ -82,6 +86,8 @@ pub struct TileModel {
     /// Scratch buffers, kept to avoid allocation per step.
     pre_tau: Vec<f64>,
     pre_eps: Vec<f64>,
+    new_tau: Vec<f64>,
+    new_eps: Vec<f64>,
 }
 
 impl TileModel {
@@ -116,10 +122,13 @@ impl TileModel {
             target_at,
             targets,
             covered: vec![false; own.area()],
+            covered_free: 0,
             free_own,
             offsets: window_offsets(p.sd),
             pre_tau: vec![0.0; ring.area()],
             pre_eps: vec![0.0; ring.area()],
+            new_tau: vec![0.0; own.area()],
+            new_eps: vec![0.0; own.area()],
             diffuse_tau: Diffuser::new(&map, &ring, &own, p.tau),
             diffuse_eps: Diffuser::new(&map, &ring, &own, p.eps),
             p,
@@ -204,7 +213,11 @@ impl TileModel {
                 let i = self.ext.index(c);
                 let mine = self.own.contains(c);
                 if mine {
-                    self.covered[self.own.index(c)] = true;
+                    let k = self.own.index(c);
+                    if !self.covered[k] {
+                        self.covered[k] = true;
+                        self.covered_free += u32::from(!self.obstacle[i]);
+                    }
                 }
                 if self.obstacle[i] && !self.known[i] {
                     self.known[i] = true;
@@ -242,35 +255,31 @@ impl TileModel {
         }
 
         // 4. Fields from S(t-1): deposit over the ring, then diffuse into own cells.
-        for (k, c) in self.ring.cells().enumerate() {
-            let i = self.ext.index(c);
-            let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
-            self.pre_tau[k] = deposit(self.tau[i], signal, self.p.tau.d);
-            self.pre_eps[k] = deposit(self.eps[i], self.known[i], self.p.eps.d);
+        let (ring, ext, own) = (self.ring, self.ext, self.own);
+        let mut k = 0;
+        for y in ring.y0..ring.y0 + ring.h {
+            let row = ext.index(Cell::new(ring.x0, y));
+            for i in row..row + ring.w as usize {
+                let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
+                self.pre_tau[k] = deposit(self.tau[i], signal, self.p.tau.d);
+                self.pre_eps[k] = deposit(self.eps[i], self.known[i], self.p.eps.d);
+                k += 1;
+            }
         }
-        let mut new_tau = vec![0.0; self.own.area()];
-        let mut new_eps = vec![0.0; self.own.area()];
-        self.diffuse_tau.apply(&self.pre_tau, &mut new_tau);
-        self.diffuse_eps.apply(&self.pre_eps, &mut new_eps);
-        let mut sigma: Vec<f64> = self.own.cells().map(|c| self.sigma[self.ext.index(c)]).collect();
+        self.diffuse_tau.apply(&self.pre_tau, &mut self.new_tau);
+        self.diffuse_eps.apply(&self.pre_eps, &mut self.new_eps);
+        let w = own.w as usize;
+        for (r, y) in (own.y0..own.y0 + own.h).enumerate() {
+            let i = ext.index(Cell::new(own.x0, y));
+            self.tau[i..i + w].copy_from_slice(&self.new_tau[r * w..(r + 1) * w]);
+            self.eps[i..i + w].copy_from_slice(&self.new_eps[r * w..(r + 1) * w]);
+        }
         let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
-        path_update(&self.own, &mut sigma, &uav_cells, &self.p.path);
-        for (k, c) in self.own.cells().enumerate() {
-            let i = self.ext.index(c);
-            self.tau[i] = new_tau[k];
-            self.eps[i] = new_eps[k];
-            self.sigma[i] = sigma[k];
-        }
+        path_update(&ext, &own, &mut self.sigma, &uav_cells, &self.p.path);
 
-        // 5. Coverage and targets found.
-        let covered_free = self
-            .own
-            .cells()
-            .enumerate()
-            .filter(|&(k, c)| self.covered[k] && !self.obstacle[self.ext.index(c)])
-            .count() as u32;
-        let found = self.targets.iter().filter(|r| self.own.contains(r.cell) && r.found.is_some()).count() as u32;
-        StepOutcome { events, covered_free, found }
+        // 5. Coverage (kept incrementally above) and targets found.
+        let found = self.targets.iter().filter(|r| own.contains(r.cell) && r.found.is_some()).count() as u32;
+        StepOutcome { events, covered_free: self.covered_free, found }
     }
 
     /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) needs.
@@ -299,7 +308,9 @@ impl TileModel {
         let n = s.rect.area();
         let fits = s.rect.w >= 0
             && s.rect.h >= 0
-            && (n == 0 || (self.ext.contains(Cell::new(s.rect.x0, s.rect.y0)) && self.ext.contains(Cell::new(s.rect.x0 + s.rect.w - 1, s.rect.y0 + s.rect.h - 1))))
+            && (n == 0
+                || (self.ext.contains(Cell::new(s.rect.x0, s.rect.y0))
+                    && self.ext.contains(Cell::new(s.rect.x0 + s.rect.w - 1, s.rect.y0 + s.rect.h - 1))))
             && s.tau.len() == n
             && s.eps.len() == n
             && s.sigma.len() == n

@@ -7,14 +7,44 @@ use std::path::Path;
 use std::time::Duration;
 
 fn in_process(scenario: &str, steps: &str, dumps: &str, out: &Path) {
-    let o = run_to_end(orchestrator(&["--in-process", "--scenario", scenario, "--seed", "7", "--steps", steps, "--dump-fields", dumps, "--out", out.to_str().unwrap()]), Duration::from_secs(300));
+    let o = run_to_end(
+        orchestrator(&[
+            "--in-process",
+            "--scenario",
+            scenario,
+            "--seed",
+            "7",
+            "--steps",
+            steps,
+            "--dump-fields",
+            dumps,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        Duration::from_secs(300),
+    );
     assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn multi(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str, out: &Path) -> serde_json::Value {
     let run = run_name(test);
     let o = run_to_end(
-        orchestrator(&["--scenario", scenario, "--seed", "7", "--steps", steps, "--dump-fields", dumps, "--tiles", tiles, "--run-name", &run, "--out", out.to_str().unwrap()]),
+        orchestrator(&[
+            "--scenario",
+            scenario,
+            "--seed",
+            "7",
+            "--steps",
+            steps,
+            "--dump-fields",
+            dumps,
+            "--tiles",
+            tiles,
+            "--run-name",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
         Duration::from_secs(300),
     );
     assert!(o.status.success(), "multi-process run failed: {}", String::from_utf8_lossy(&o.stderr));
@@ -82,7 +112,13 @@ uavs = [{ x = 10, y = 1, heading = "N" }, { x = 20, y = 1, heading = "N" }, { x 
     let s = scn.to_str().unwrap();
     check("equneven", s, "3x2", "300", "1,77,300");
     let ex = d.join("exhaustive.toml");
-    std::fs::write(&ex, std::fs::read_to_string(&scn).unwrap().replace("name = \"uneven-53x37\"", "name = \"uneven-exhaustive\"\nstrategy = \"exhaustive\"")).unwrap();
+    std::fs::write(
+        &ex,
+        std::fs::read_to_string(&scn)
+            .unwrap()
+            .replace("name = \"uneven-53x37\"", "name = \"uneven-exhaustive\"\nstrategy = \"exhaustive\""),
+    )
+    .unwrap();
     check("equnevenex", ex.to_str().unwrap(), "2x3", "150", "150");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -117,7 +117,20 @@ fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
     let out = d.join("out");
     let mut g = Guard::default();
     g.own_run(&run);
-    let mut orch = orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    let mut orch = orchestrator(&[
+        "--scenario",
+        "paper-50",
+        "--steps",
+        "3000",
+        "--tiles",
+        "2x2",
+        "--lookahead",
+        "1",
+        "--run-name",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
     // wait for agents.json, then kill the place agent of tile 1,0
@@ -161,7 +174,8 @@ fn malformed_messages_are_counted_and_dropped() {
     assert!(o.status.success());
     let mut g = Guard::default();
     g.own_run(&run);
-    let mut orch = orchestrator(&["--steps", "400", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", b.to_str().unwrap()]);
+    let mut orch =
+        orchestrator(&["--steps", "400", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", b.to_str().unwrap()]);
     orch.stdout(Stdio::null()).stderr(Stdio::null());
     g.spawn(orch);
     let t = Instant::now();
@@ -176,7 +190,11 @@ fn malformed_messages_are_counted_and_dropped() {
     let client = bus.client(&msgs::service::tile_requests(tile), 64).unwrap();
     let note = bus.notifier(&msgs::service::tile_event(tile)).unwrap();
     let mut sent = 0;
-    for bytes in [vec![0xffu8; 7], vec![9, 1, 2, 3], msgs::encode(bus.run ^ 1, &msgs::Control::Shutdown), { let mut v = msgs::encode(bus.run, &msgs::Control::Shutdown); v.push(0); v }] {
+    for bytes in [vec![0xffu8; 7], vec![9, 1, 2, 3], msgs::encode(bus.run ^ 1, &msgs::Control::Shutdown), {
+        let mut v = msgs::encode(bus.run, &msgs::Control::Shutdown);
+        v.push(0);
+        v
+    }] {
         if let Ok(r) = client.loan_slice_uninit(bytes.len()) {
             if r.write_from_slice(&bytes).send().is_ok() {
                 sent += 1;

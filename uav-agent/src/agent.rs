@@ -33,7 +33,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let span = tracing::info_span!("uav", id = args.id);
     let _g = span.enter();
     let mut bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
-    let (cfg, config_client) = ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
+    let (cfg, config_client) =
+        ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
     let n = cfg.scenario.n_uavs();
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
@@ -42,7 +43,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let params = UavParams::from_scenario(&cfg.scenario);
     let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
     let start = &cfg.scenario.uavs[args.id as usize];
-    let (mut step, mut state) = cfg.resume.unwrap_or((1, UavState { uav: args.id, cell: msgs::Cell::new(start.x, start.y), heading: start.heading, route: 0 }));
+    let (mut step, mut state) =
+        cfg.resume.unwrap_or((1, UavState { uav: args.id, cell: msgs::Cell::new(start.x, start.y), heading: start.heading, route: 0 }));
     let control = bus.subscriber(&service::control(), Kind::Control).context("control subscriber")?;
     let listener = bus.listener(&service::uav_event(args.id)).context("uav listener")?;
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
@@ -135,11 +137,14 @@ pub fn run(args: AgentArgs) -> Result<()> {
 }
 
 fn link<'a>(bus: &Bus, links: &'a mut HashMap<TileId, Link>, tile: TileId) -> Result<&'a Link> {
-    if !links.contains_key(&tile) {
-        let client = bus.client(&service::tile_requests(tile), msgs::bounds::uav_request()).with_context(|| format!("client of tile {tile}"))?;
-        let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
-        links.insert(tile, Link { client, event });
-    }
-    Ok(&links[&tile])
+    use std::collections::hash_map::Entry;
+    Ok(match links.entry(tile) {
+        Entry::Occupied(e) => e.into_mut(),
+        Entry::Vacant(e) => {
+            let client =
+                bus.client(&service::tile_requests(tile), msgs::bounds::uav_request()).with_context(|| format!("client of tile {tile}"))?;
+            let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
+            e.insert(Link { client, event })
+        }
+    })
 }
-
