@@ -350,20 +350,24 @@ pub fn remove_run_files(run_name: &str) -> usize {
     n
 }
 
-/// Count the run's files in `/dev/shm` and their total size in bytes.
-pub fn shm_usage(run_name: &str) -> (usize, u64) {
+/// The run's files in `/dev/shm`: their number, the memory they occupy (allocated
+/// blocks) and their mapped size (most of which is never touched).
+pub fn shm_usage(run_name: &str) -> (usize, u64, u64) {
+    use std::os::unix::fs::MetadataExt;
     let prefix = service::iox_prefix(run_name);
-    let mut files = 0;
-    let mut bytes = 0;
+    let (mut files, mut used, mut mapped) = (0, 0, 0);
     if let Ok(rd) = std::fs::read_dir("/dev/shm") {
         for e in rd.flatten() {
             if e.file_name().to_string_lossy().starts_with(&prefix) {
                 files += 1;
-                bytes += e.metadata().map(|m| m.len()).unwrap_or(0);
+                if let Ok(m) = e.metadata() {
+                    used += m.blocks() * 512;
+                    mapped += m.len();
+                }
             }
         }
     }
-    (files, bytes)
+    (files, used, mapped)
 }
 
 /// Say hello to the orchestrator of the bus's run and receive the run's configuration.

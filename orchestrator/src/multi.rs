@@ -286,8 +286,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         let done = next > o.steps;
         if done {
             // Read the agents' figures while they are still alive, then end them.
-            let (files, bytes) = ipc::shm_usage(&o.run_name);
-            shm_peak = (files, bytes);
+            shm_peak = ipc::shm_usage(&o.run_name);
             for (role, pid) in &hello {
                 if let Some(s) = proc_stats(*pid) {
                     stats.insert(*role, s);
@@ -369,6 +368,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         "agent_context_switches_per_step": switches as f64 / o.steps as f64,
         "shm_files": shm_peak.0,
         "shm_bytes": shm_peak.1,
+        "shm_mapped_bytes": shm_peak.2,
         "agents": agents,
     }))
 }

@@ -122,3 +122,25 @@ uavs = [{ x = 10, y = 1, heading = "N" }, { x = 20, y = 1, heading = "N" }, { x 
     check("equnevenex", ex.to_str().unwrap(), "2x3", "150", "150");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The same scenario and seed give byte-identical run folders, run after run; another seed
+/// does not.
+#[test]
+fn two_runs_with_one_seed_write_identical_files() {
+    let d = tmp_dir("determinism");
+    let run = |seed: &str, out: &Path| {
+        let o = run_to_end(
+            orchestrator(&["--in-process", "--seed", seed, "--steps", "400", "--dump-fields", "1,400", "--out", out.to_str().unwrap()]),
+            Duration::from_secs(120),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run("3", &d.join("a"));
+    run("3", &d.join("b"));
+    run("4", &d.join("c"));
+    assert!(assert_same_run(&d.join("a"), &d.join("b")) >= 8);
+    let ta = std::fs::read(d.join("a/trajectories.csv")).unwrap();
+    let tc = std::fs::read(d.join("c/trajectories.csv")).unwrap();
+    assert_ne!(ta, tc, "another seed gave the same trajectories");
+    let _ = std::fs::remove_dir_all(&d);
+}

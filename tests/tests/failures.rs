@@ -213,3 +213,52 @@ fn malformed_messages_are_counted_and_dropped() {
     assert!(leftover_shm(&run).is_empty());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A place agent that stops answering (SIGSTOP: alive, connected, silent) makes its UAVs'
+/// queries time out; the run ends with an error that says so instead of hanging.
+#[test]
+fn a_silent_place_agent_makes_the_run_fail_not_hang() {
+    let run = run_name("silent");
+    let d = tmp_dir("silent");
+    let out = d.join("out");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&[
+        "--scenario",
+        "paper-50",
+        "--steps",
+        "3000",
+        "--tiles",
+        "2x2",
+        "--lookahead",
+        "1",
+        "--run-name",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    let t = Instant::now();
+    let pid = loop {
+        if let Ok(b) = std::fs::read(out.join("agents.json")) {
+            let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
+            // tile 0,0 holds the launch line's western UAVs
+            let a = v["agents"].as_array().unwrap().iter().find(|a| a["tile"] == "0,0").cloned().unwrap();
+            break a["pid"].as_u64().unwrap() as i32;
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(100));
+    // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    let st = g.wait(0, Duration::from_secs(60)).expect("the run hung behind a silent place agent");
+    assert!(!st.success());
+    let o = g.children.remove(0).wait_with_output().unwrap();
+    let e = stderr_of(&o);
+    assert!(e.contains("did not answer") || e.contains("no progress"), "{e}");
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
