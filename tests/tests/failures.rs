@@ -262,3 +262,46 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
     assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The orchestrator killed with SIGKILL: every agent notices and exits within 5 seconds,
+/// and once the run's files are removed (as run.sh does) a new run starts cleanly.
+#[test]
+fn a_killed_orchestrator_takes_every_agent_down() {
+    let run = run_name("killorch");
+    let d = tmp_dir("killorch");
+    let out = d.join("out");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    orch.stdout(Stdio::null()).stderr(Stdio::null());
+    g.spawn(orch);
+    let t = Instant::now();
+    let agents: Vec<i32> = loop {
+        if let Ok(b) = std::fs::read(out.join("agents.json")) {
+            let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
+            break v["agents"].as_array().unwrap().iter().map(|a| a["pid"].as_u64().unwrap() as i32).collect();
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(agents.len(), 12);
+    std::thread::sleep(Duration::from_millis(200));
+    let _ = g.children[0].kill();
+    let _ = g.children[0].wait();
+    let killed = Instant::now();
+    let our_agent = |pid: i32| {
+        std::fs::read_link(format!("/proc/{pid}/exe")).is_ok_and(|e| e.ends_with("place-agent") || e.ends_with("uav-agent"))
+            && !std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default().contains(") Z")
+    };
+    while agents.iter().any(|&p| our_agent(p)) {
+        assert!(killed.elapsed() < Duration::from_secs(5), "agents outlived their orchestrator by 5 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // what a killed run leaves, the launch script removes; then the same name runs cleanly
+    msgs::ipc::remove_run_files(&run);
+    let o = run_to_end(orchestrator(&["--steps", "50", "--tiles", "2x2", "--run-name", &run, "--force", "--out", out.to_str().unwrap()]), Duration::from_secs(60));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
