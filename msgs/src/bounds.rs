@@ -51,12 +51,19 @@ pub fn moves(uavs: usize) -> usize {
 
 /// Any [`Control`] message.
 pub fn control() -> usize {
-    len(&Control::RunUntil(u32::MAX)).max(len(&Control::Shutdown))
+    len(&Control::RunUntil(u32::MAX)).max(len(&Control::Shutdown)).max(len(&Control::Locate(u16::MAX)))
 }
 
 /// Any [`Hello`].
 pub fn hello() -> usize {
     len(&Hello { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), pid: u32::MAX, ready: true })
+}
+
+/// The [`RunConfig`] `cfg` with any resume point (a restarted UAV's).
+pub fn run_config(cfg: &RunConfig) -> usize {
+    let worst =
+        RunConfig { resume: Some((u32::MAX, UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX })), ..cfg.clone() };
+    len(&worst).max(len(cfg))
 }
 
 /// A [`StepReport`] of tile `t`, fields included.
@@ -69,7 +76,7 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let mut events = vec![Event::ObstacleMarked { uav: u16::MAX, cell: FAR }; obstacles];
     events.extend(vec![Event::TargetRevisited { target: u16::MAX, uav: u16::MAX, response: u32::MAX }; uavs]);
     events.extend(vec![Event::RevisitSignal { target: u16::MAX }; s.targets.len()]);
-    len(&StepReport {
+    len(&ToOrchestrator::Step(StepReport {
         step: u32::MAX,
         tile: TileId::new(u16::MAX, u16::MAX),
         moves: vec![worst_move(); uavs],
@@ -79,7 +86,7 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
         fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; own.area()]),
         dropped: u32::MAX,
         messages: u64::MAX,
-    })
+    }))
 }
 
 /// The [`Border`] message tile `t` sends its neighbours.

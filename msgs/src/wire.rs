@@ -229,4 +229,18 @@ pub enum Control {
     RunUntil(u32),
     /// The run is over (or aborted): exit.
     Shutdown,
+    /// UAV `0` died and is being restarted: the place agent that knows where it is says so.
+    Locate(u16),
+}
+
+/// What a place agent sends the orchestrator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ToOrchestrator {
+    Step(StepReport),
+    /// Where a UAV resumes: it must next ask for the window of `step` in `state`.
+    Located {
+        uav: u16,
+        step: u32,
+        state: UavState,
+    },
 }

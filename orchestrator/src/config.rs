@@ -41,6 +41,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// A launch script starts the agents; the orchestrator only waits for their hello.
     pub external_agents: bool,
+    /// A UAV that dies ends the run instead of being restarted.
+    pub no_respawn: bool,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -61,6 +63,7 @@ pub struct RawRunOptions {
     pub bin_dir: Option<PathBuf>,
     pub progress: bool,
     pub external_agents: bool,
+    pub no_respawn: bool,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -134,6 +137,7 @@ impl RawRunOptions {
             bin_dir: self.bin_dir,
             progress: self.progress,
             external_agents: self.external_agents,
+            no_respawn: self.no_respawn,
         })
     }
 }

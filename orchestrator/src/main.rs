@@ -68,6 +68,9 @@ struct RunArgs {
     /// Do not start the agents: a launch script starts them (see launch-scripts/run.sh).
     #[arg(long)]
     external_agents: bool,
+    /// Do not restart a UAV that dies: the run ends with an error naming it.
+    #[arg(long)]
+    no_respawn: bool,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
                 bin_dir: a.bin_dir,
                 progress: !a.quiet,
                 external_agents: a.external_agents,
+                no_respawn: a.no_respawn,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

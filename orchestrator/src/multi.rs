@@ -12,7 +12,7 @@ use crate::run::progress_bar;
 use crate::world::start_states;
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Kind, Limits, Notifier};
-use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileId};
+use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileId, ToOrchestrator};
 use serde_json::json;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -35,11 +35,12 @@ impl Children {
         Ok(pid)
     }
 
-    /// The first child that has exited, with its status.
+    /// The first child that has exited, with its status; it is removed from the list.
     pub fn first_exited(&mut self) -> Option<(Role, u32, std::process::ExitStatus)> {
-        for (role, c) in &mut self.list {
-            if let Ok(Some(st)) = c.try_wait() {
-                return Some((*role, c.id(), st));
+        for i in 0..self.list.len() {
+            if let Ok(Some(st)) = self.list[i].1.try_wait() {
+                let (role, c) = self.list.remove(i);
+                return Some((role, c.id(), st));
             }
         }
         None
@@ -122,11 +123,21 @@ pub struct MultiOptions {
     pub handshake_timeout: Duration,
     /// How long a step may make no progress before the run is aborted.
     pub stall_timeout: Duration,
+    /// Restart a UAV that dies (at its last cell and heading; the run stays identical).
+    pub respawn_uavs: bool,
+}
+
+/// A UAV being restarted.
+struct Restart {
+    died: Instant,
+    /// The replacement's hello, answered once the UAV is located.
+    hello: Option<ipc::Active>,
+    located: Option<(u32, msgs::UavState)>,
 }
 
 impl Default for MultiOptions {
     fn default() -> Self {
-        MultiOptions { spawn: true, handshake_timeout: Duration::from_secs(20), stall_timeout: Duration::from_secs(30) }
+        MultiOptions { spawn: true, handshake_timeout: Duration::from_secs(20), stall_timeout: Duration::from_secs(30), respawn_uavs: true }
     }
 }
 
@@ -156,7 +167,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         resume: None,
         orchestrator_pid: std::process::id(),
     };
-    let config_server = bus.config_server(msgs::encode(bus.run, &run_cfg).len()).context("creating the config service")?;
+    let config_server = bus.config_server(msgs::bounds::run_config(&run_cfg)).context("creating the config service")?;
     let control = bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?;
     let reports = bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?;
     let listener = bus.listener(&service::orchestrator_event()).context("orchestrator listener")?;
@@ -167,8 +178,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
 
     let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
     roles.extend((0..n_uavs as u16).map(Role::Uav));
-    if m.spawn {
-        let bin = bin_dir(o)?;
+    let bin = if m.spawn { Some(bin_dir(o)?) } else { None };
+    if let Some(bin) = &bin {
         for &t in &tiles {
             children
                 .spawn(Role::Place(t), agent_cmd(&bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
@@ -186,6 +197,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     let tick = ws.attach_interval(Duration::from_millis(100)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
 
     let mut hello: BTreeMap<Role, u32> = BTreeMap::new();
+    let mut restarting: BTreeMap<u16, Restart> = BTreeMap::new();
+    let mut recoveries: Vec<f64> = Vec::new();
     let mut ready: std::collections::BTreeSet<Role> = Default::default();
     let mut started: Option<Instant> = None;
     let begin = Instant::now();
@@ -212,6 +225,12 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                         dropped += 1;
                         warn!(role = %role_name(h.role), pid = h.pid, "ready from an agent that did not say hello");
                     }
+                }
+                Ok(Hello { role: Role::Uav(k), pid, .. }) if restarting.contains_key(&k) => {
+                    let r = restarting.get_mut(&k).expect("checked");
+                    hello.insert(Role::Uav(k), pid);
+                    r.hello = Some(active);
+                    write_agents(&o.out, &hello)?;
                 }
                 Ok(h) if roles.contains(&h.role) => {
                     ipc::respond(&active, bus.run, &run_cfg, "config")?;
@@ -243,11 +262,16 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         }
 
         // Reports: merge complete steps into the run folder.
-        let mut got: Vec<Result<StepReport, _>> = Vec::new();
+        let mut got: Vec<Result<ToOrchestrator, _>> = Vec::new();
         ipc::drain(&reports, bus.run, &mut got)?;
         for r in got {
             match r {
-                Ok(r) if r.step >= next && r.step <= o.steps && by_tile.contains_key(&r.tile) => {
+                Ok(ToOrchestrator::Located { uav, step, state }) => {
+                    if let Some(r) = restarting.get_mut(&uav) {
+                        r.located = Some((step, state));
+                    }
+                }
+                Ok(ToOrchestrator::Step(r)) if r.step >= next && r.step <= o.steps && by_tile.contains_key(&r.tile) => {
                     let v = pending.entry(r.step).or_default();
                     if v.iter().any(|x| x.tile == r.tile) {
                         dropped += 1;
@@ -256,7 +280,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                         v.push(r);
                     }
                 }
-                Ok(r) => {
+                Ok(ToOrchestrator::Step(r)) => {
                     dropped += 1;
                     warn!(step = r.step, tile = %r.tile, "report for no pending step dropped");
                 }
@@ -283,6 +307,24 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                 pb.set_position(next as u64);
             }
         }
+        // Restarting UAVs: answer the replacement once a place agent has said where it is.
+        let ready_restarts: Vec<u16> = restarting
+            .iter()
+            .filter(|(_, r)| r.hello.is_some() && (r.located.is_some() || r.died.elapsed() > Duration::from_secs(2)))
+            .map(|(k, _)| *k)
+            .collect();
+        for k in ready_restarts {
+            let r = restarting.remove(&k).expect("listed");
+            // No place agent knows the UAV only once it has made its last move.
+            let resume = r.located.unwrap_or((o.steps + 1, start_states(&o.scenario)[k as usize]));
+            let cfg = RunConfig { resume: Some(resume), ..run_cfg.clone() };
+            ipc::respond(r.hello.as_ref().expect("checked"), bus.run, &cfg, "config")?;
+            let ms = r.died.elapsed().as_secs_f64() * 1e3;
+            recoveries.push(ms);
+            rec.note_event(&json!({"step": next, "event": "agent_restarted", "agent": format!("uav {k}"), "pid": hello.get(&Role::Uav(k)), "resume_step": resume.0, "recovery_ms": ms}))?;
+            info!(uav = k, resume_step = resume.0, ms, "uav restarted");
+        }
+
         let done = next > o.steps;
         if done {
             // Read the agents' figures while they are still alive, then end them.
@@ -323,6 +365,17 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         }
         if ticked {
             if let Some((role, pid, st)) = children.first_exited() {
+                if let (Role::Uav(k), true, Some(bin)) = (role, m.respawn_uavs, &bin) {
+                    warn!(uav = k, pid, %st, "uav died; restarting it");
+                    rec.note_event(
+                        &json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": st.to_string()}),
+                    )?;
+                    children.spawn(role, agent_cmd(bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
+                    restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None });
+                    ipc::publish(&control, bus.run, &Control::Locate(k), "control")?;
+                    tile_events.iter().for_each(ipc::notify);
+                    continue;
+                }
                 let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
                 tile_events.iter().chain(&uav_events).for_each(ipc::notify);
                 bail!("{} (pid {pid}) exited with {st} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1);
@@ -364,6 +417,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         "wall_clock_s": secs,
         "steps_per_s": o.steps as f64 / secs.max(1e-9),
         "dropped_messages": dropped + agent_dropped,
+        "restarts": recoveries.len(),
+        "recovery_ms": recoveries,
         "messages_per_step": messages as f64 / o.steps as f64,
         "agent_context_switches_per_step": switches as f64 / o.steps as f64,
         "shm_files": shm_peak.0,

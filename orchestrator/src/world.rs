@@ -109,14 +109,7 @@ fn overlaps(a: &msgs::Rect, b: &msgs::Rect) -> bool {
     a.x0 < b.x0 + b.w && b.x0 < a.x0 + a.w && a.y0 < b.y0 + b.h && b.y0 < a.y0 + a.h
 }
 
-/// Every UAV's state at step 0.
-pub fn start_states(s: &Scenario) -> Vec<UavState> {
-    s.uavs
-        .iter()
-        .enumerate()
-        .map(|(k, u)| UavState { uav: k as u16, cell: msgs::Cell::new(u.x, u.y), heading: u.heading, route: 0 })
-        .collect()
-}
+pub use place_agent::tile::start_states;
 
 #[cfg(test)]
 mod tests {

@@ -15,7 +15,7 @@
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Kind, Limits, Listener, Notifier, Pub, Server, Sub};
-use msgs::{service, Border, Cell, Control, Move, Moves, Role, RunConfig, StepReport, TileId, UavRequest, UavState};
+use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
 use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration, Instant};
 
@@ -63,7 +63,9 @@ struct Agent {
     run_until: u32,
     shutdown: bool,
     /// UAVs whose cell at `step - 1` is in this tile, and that cell.
-    expected: BTreeMap<u16, Cell>,
+    expected: BTreeMap<u16, UavState>,
+    /// The step `expected` is for.
+    expected_step: u32,
     served: BTreeMap<u16, ()>,
     reports: BTreeMap<u16, Move>,
     /// Queries for a later step, kept until that step is served.
@@ -86,8 +88,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let neighbours = cfg.tiling.neighbours(id);
     let model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
     let own = model.own();
-    let expected =
-        cfg.scenario.uavs.iter().enumerate().map(|(k, u)| (k as u16, Cell::new(u.x, u.y))).filter(|(_, c)| own.contains(*c)).collect();
+    let expected = crate::tile::start_states(&cfg.scenario).into_iter().filter(|u| own.contains(u.cell)).map(|u| (u.uav, u)).collect();
     let ports = open_ports(&bus, &cfg, id, &neighbours)?;
     let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
     let mut agent = Agent {
@@ -101,6 +102,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         run_until: 0,
         shutdown: false,
         expected,
+        expected_step: 1,
         served: BTreeMap::new(),
         reports: BTreeMap::new(),
         early: Vec::new(),
@@ -228,6 +230,7 @@ impl Agent {
             match c {
                 Ok(Control::RunUntil(s)) => self.run_until = self.run_until.max(s),
                 Ok(Control::Shutdown) => self.shutdown = true,
+                Ok(Control::Locate(k)) => self.locate(p, k)?,
                 Err(e) => self.drop_msg("control", e),
             }
         }
@@ -283,6 +286,22 @@ impl Agent {
         }
     }
 
+    /// Say where UAV `k` resumes, if this tile knows: it reported its move of the current
+    /// step here, or this tile expects its next query.
+    fn locate(&mut self, p: &mut Ports, k: u16) -> Result<()> {
+        let answer = if let Some(m) = self.reports.get(&k) {
+            Some((self.step + 1, UavState { uav: k, cell: m.to, heading: m.heading, route: m.route }))
+        } else {
+            self.expected.get(&k).map(|s| (self.expected_step, *s))
+        };
+        if let Some((step, state)) = answer {
+            ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Located { uav: k, step, state }, "reports")?;
+            ipc::notify(&p.orchestrator_event);
+            info!(uav = k, step, cell = %state.cell, "located a restarting UAV");
+        }
+        Ok(())
+    }
+
     fn receive_requests(&mut self, p: &mut Ports) -> Result<()> {
         loop {
             let active = match p.server.receive() {
@@ -298,7 +317,7 @@ impl Agent {
                         && m.step == self.step
                         && self.served.contains_key(&m.uav)
                         && !self.reports.contains_key(&m.uav);
-                    if ok && self.expected.get(&m.uav) == Some(&m.from) {
+                    if ok && self.expected.get(&m.uav).map(|u| u.cell) == Some(m.from) {
                         self.reports.insert(m.uav, m);
                     } else {
                         self.drop_msg(
@@ -342,7 +361,12 @@ impl Agent {
                     all.sort_by_key(|m| m.uav);
                     all.dedup_by_key(|m| m.uav);
                     let own = self.model.own();
-                    self.expected = all.iter().filter(|m| own.contains(m.to)).map(|m| (m.uav, m.to)).collect();
+                    self.expected = all
+                        .iter()
+                        .filter(|m| own.contains(m.to))
+                        .map(|m| (m.uav, UavState { uav: m.uav, cell: m.to, heading: m.heading, route: m.route }))
+                        .collect();
+                    self.expected_step = t + 1;
                     let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
                     let out = self.model.step(t, &wanted);
                     let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
@@ -361,7 +385,7 @@ impl Agent {
                         dropped: self.dropped,
                         messages: self.messages + 1,
                     };
-                    ipc::publish(&p.report_pub, self.run, &report, "reports")?;
+                    ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Step(report), "reports")?;
                     self.messages += 1;
                     // The orchestrator needs waking only every half lookahead, and when this
                     // tile is about to wait for the clock.
@@ -404,13 +428,19 @@ impl Agent {
                 self.early.push((step, state, active));
                 continue;
             }
-            let fits = step == t && self.expected.get(&state.uav) == Some(&state.cell) && !self.served.contains_key(&state.uav);
+            // A UAV may ask again for a window it was served but did not report on: it was
+            // restarted, and the window (of S(t-1), unchanged until every report is in) is
+            // the same.
+            let fits = step == t && self.expected.get(&state.uav) == Some(&state) && !self.reports.contains_key(&state.uav);
             if !fits {
                 self.drop_msg("query", format!("uav {} step {} at {} (tile at step {t})", state.uav, step, state.cell));
                 continue;
             }
             let w = self.model.window(t, state.uav, state.cell);
-            ipc::respond(&active, self.run, &w, "window")?;
+            if let Err(e) = ipc::respond(&active, self.run, &w, "window") {
+                // the UAV died since it asked; its replacement will ask again
+                warn!(uav = state.uav, %e, "window not delivered");
+            }
             drop(active);
             self.messages += 1;
             self.served.insert(state.uav, ());

@@ -358,3 +358,12 @@ impl TileModel {
         self.free_own
     }
 }
+
+/// Every UAV's state at step 0, from the scenario.
+pub fn start_states(s: &Scenario) -> Vec<msgs::UavState> {
+    s.uavs
+        .iter()
+        .enumerate()
+        .map(|(k, u)| msgs::UavState { uav: k as u16, cell: Cell::new(u.x, u.y), heading: u.heading, route: 0 })
+        .collect()
+}

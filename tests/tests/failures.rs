@@ -272,7 +272,8 @@ fn a_killed_orchestrator_takes_every_agent_down() {
     let out = d.join("out");
     let mut g = Guard::default();
     g.own_run(&run);
-    let mut orch = orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    let mut orch =
+        orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--run-name", &run, "--out", out.to_str().unwrap()]);
     orch.stdout(Stdio::null()).stderr(Stdio::null());
     g.spawn(orch);
     let t = Instant::now();
@@ -299,7 +300,10 @@ fn a_killed_orchestrator_takes_every_agent_down() {
     }
     // what a killed run leaves, the launch script removes; then the same name runs cleanly
     msgs::ipc::remove_run_files(&run);
-    let o = run_to_end(orchestrator(&["--steps", "50", "--tiles", "2x2", "--run-name", &run, "--force", "--out", out.to_str().unwrap()]), Duration::from_secs(60));
+    let o = run_to_end(
+        orchestrator(&["--steps", "50", "--tiles", "2x2", "--run-name", &run, "--force", "--out", out.to_str().unwrap()]),
+        Duration::from_secs(60),
+    );
     assert!(o.status.success(), "{}", stderr_of(&o));
     drop(g);
     assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));

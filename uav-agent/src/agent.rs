@@ -58,15 +58,17 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
 
     // Wait for the clock to start before the first query (every server exists by then).
-    let mut started = false;
+    // A restarted UAV joins a running clock.
+    let mut started = cfg.resume.is_some();
     let mut pending: Option<(Pending, TileId, Instant)> = None;
-    let mut finished = false;
+    let mut finished = step > cfg.steps;
     loop {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
         ipc::drain(&control, bus.run, &mut ctl)?;
         for c in ctl {
             match c {
                 Ok(Control::RunUntil(_)) => started = true,
+                Ok(Control::Locate(_)) => {}
                 Ok(Control::Shutdown) => {
                     info!(step, "shutdown");
                     return Ok(());

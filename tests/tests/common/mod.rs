@@ -125,8 +125,9 @@ pub fn run_to_end(cmd: Command, deadline: Duration) -> Output {
     child.wait_with_output().expect("output")
 }
 
-/// Every file of run folder `a` equals the one in `b`, byte for byte, except `agents.json`
-/// and the `runtime` object of `summary.json`. Returns the number of files compared.
+/// Every file of run folder `a` equals the one in `b`, byte for byte, except `agents.json`,
+/// the `runtime` object of `summary.json` and the fault events (`agent_died`,
+/// `agent_restarted`) of `events.jsonl`. Returns the number of files compared.
 pub fn assert_same_run(a: &Path, b: &Path) -> usize {
     let files = |d: &Path| -> Vec<PathBuf> {
         let mut v = Vec::new();
@@ -155,11 +156,32 @@ pub fn assert_same_run(a: &Path, b: &Path) -> usize {
             jx.as_object_mut().unwrap().remove("runtime");
             jy.as_object_mut().unwrap().remove("runtime");
             assert_eq!(jx, jy, "summary.json differs beyond its runtime figures");
+        } else if f == Path::new("events.jsonl") {
+            let model = |v: &[u8]| -> Vec<String> {
+                String::from_utf8_lossy(v).lines().filter(|l| !l.contains("\"event\":\"agent_")).map(str::to_string).collect()
+            };
+            assert!(model(&x) == model(&y), "events.jsonl differs between {} and {}", a.display(), b.display());
         } else {
             assert!(x == y, "{} differs between {} and {}", f.display(), a.display(), b.display());
         }
     }
     fa.len()
+}
+
+/// The pid of an agent (`"tile"` = "TX,TY" or `"id"` = K) from a run folder's agents.json.
+pub fn agent_pid(dir: &Path, key: &str, value: serde_json::Value) -> Option<i32> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("agents.json")).ok()?).ok()?;
+    v["agents"].as_array()?.iter().find(|a| a[key] == value).and_then(|a| a["pid"].as_u64()).map(|p| p as i32)
+}
+
+/// The fault events of a run folder.
+pub fn fault_events(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("events.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| l.contains("\"event\":\"agent_"))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 pub fn summary(dir: &Path) -> serde_json::Value {

@@ -1,0 +1,110 @@
+//! Fault injection by SIGKILL: a UAV that dies is restarted at its last cell and heading and
+//! the run folder stays identical to an uninterrupted run, apart from the fault events.
+
+mod common;
+use common::*;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+/// Deterministic pseudo-random numbers for choosing victims and moments.
+fn lcg(state: &mut u64) -> u64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *state >> 33
+}
+
+fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
+    let d = tmp_dir(test);
+    let (a, b) = (d.join("in"), d.join("multi"));
+    let seed_s = seed.to_string();
+    let common_args = ["--scenario", "paper-50", "--seed", &seed_s, "--steps", "1500", "--dump-fields", "700,1500"];
+    let mut args: Vec<&str> = common_args.to_vec();
+    args.extend(["--in-process", "--out", a.to_str().unwrap()]);
+    let o = run_to_end(orchestrator(&args), Duration::from_secs(120));
+    assert!(o.status.success());
+
+    let run = run_name(test);
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut args: Vec<&str> = common_args.to_vec();
+    args.extend(["--tiles", "2x2", "--run-name", &run, "--out", b.to_str().unwrap()]);
+    let mut orch = orchestrator(&args);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    let t = Instant::now();
+    while !b.join("agents.json").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut rng = seed;
+    let mut done = 0;
+    while done < kills {
+        std::thread::sleep(Duration::from_millis(40 + lcg(&mut rng) % 120));
+        let k = (lcg(&mut rng) % 8) as u64;
+        let Some(pid) = agent_pid(&b, "id", k.into()) else { continue };
+        let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok();
+        if !exe.is_some_and(|e| e.ends_with("uav-agent")) {
+            continue; // being restarted right now
+        }
+        // SAFETY: the pid of a UAV our own orchestrator child started, checked just above.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        done += 1;
+        // wait for its replacement before the next kill
+        let t = Instant::now();
+        while agent_pid(&b, "id", k.into()) == Some(pid) && t.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish after the kills");
+    let out = g.children.remove(0).wait_with_output().unwrap();
+    assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_run(&a, &b);
+    let faults = fault_events(&b);
+    let died = faults.iter().filter(|e| e["event"] == "agent_died").count();
+    let restarted = faults.iter().filter(|e| e["event"] == "agent_restarted").count();
+    assert!(died >= 1 && died == restarted, "{faults:?}");
+    assert_eq!(summary(&b)["runtime"]["restarts"].as_u64().unwrap() as usize, restarted);
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn killed_uavs_are_restarted_and_the_run_stays_identical_seed_1() {
+    kill_uavs_and_compare("uavkill1", 1, 3);
+}
+
+#[test]
+fn killed_uavs_are_restarted_and_the_run_stays_identical_seed_2() {
+    kill_uavs_and_compare("uavkill2", 2, 4);
+}
+
+/// With --no-respawn a dead UAV ends the run with an error naming it.
+#[test]
+fn without_respawn_a_dead_uav_ends_the_run() {
+    let run = run_name("norespawn");
+    let d = tmp_dir("norespawn");
+    let out = d.join("out");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&["--steps", "3000", "--tiles", "2x2", "--no-respawn", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    let t = Instant::now();
+    let pid = loop {
+        if let Some(p) = agent_pid(&out, "id", 2.into()) {
+            break p;
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    std::thread::sleep(Duration::from_millis(100));
+    // SAFETY: the pid of a UAV our own orchestrator child started.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let st = g.wait(0, Duration::from_secs(30)).expect("hung");
+    assert!(!st.success());
+    let o = g.children.remove(0).wait_with_output().unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("uav 2"), "{}", String::from_utf8_lossy(&o.stderr));
+    drop(g);
+    assert!(leftover_shm(&run).is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
