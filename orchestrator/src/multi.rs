@@ -182,10 +182,10 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     if let Some(bin) = &bin {
         for &t in &tiles {
             children
-                .spawn(Role::Place(t), agent_cmd(&bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
+                .spawn(Role::Place(t), agent_cmd(bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
         }
         for k in 0..n_uavs {
-            children.spawn(Role::Uav(k as u16), agent_cmd(&bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
+            children.spawn(Role::Uav(k as u16), agent_cmd(bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
         }
     }
 
