@@ -16,7 +16,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a scenario and write its run folder.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Print a preset (or check a scenario file) as TOML.
     Scenario {
         /// A preset name (paper-50, paper-100) or a TOML file.

@@ -39,7 +39,7 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
     let mut done = 0;
     while done < kills {
         std::thread::sleep(Duration::from_millis(40 + lcg(&mut rng) % 120));
-        let k = (lcg(&mut rng) % 8) as u64;
+        let k = lcg(&mut rng) % 8;
         let Some(pid) = agent_pid(&b, "id", k.into()) else { continue };
         let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok();
         if !exe.is_some_and(|e| e.ends_with("uav-agent")) {
