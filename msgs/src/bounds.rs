@@ -24,34 +24,42 @@ fn len<T: serde::Serialize>(v: &T) -> usize {
 /// A [`Window`] of radius `sd` in a scenario with `targets` targets.
 pub fn window(sd: i32, targets: usize) -> usize {
     let n = window_offsets(sd).len();
-    len(&Window {
-        step: u32::MAX,
-        uav: u16::MAX,
-        center: FAR,
-        tau: vec![0.0; n],
-        eps: vec![0.0; n],
-        sigma: vec![0.0; n],
-        obstacle: vec![true; n],
-        targets: vec![SensedTarget { id: u16::MAX, cell: FAR }; targets.min(n)],
+    len(&Stamped {
+        epoch: u32::MAX,
+        body: Window {
+            step: u32::MAX,
+            uav: u16::MAX,
+            center: FAR,
+            tau: vec![0.0; n],
+            eps: vec![0.0; n],
+            sigma: vec![0.0; n],
+            obstacle: vec![true; n],
+            targets: vec![SensedTarget { id: u16::MAX, cell: FAR }; targets.min(n)],
+        },
     })
 }
 
 /// Any [`UavRequest`].
 pub fn uav_request() -> usize {
-    len(&UavRequest::Report(worst_move())).max(len(&UavRequest::Query {
-        step: u32::MAX,
-        state: UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX },
-    }))
+    let q = UavRequest::Query { step: u32::MAX, state: UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX } };
+    len(&Stamped { epoch: u32::MAX, body: UavRequest::Report(worst_move()) }).max(len(&Stamped { epoch: u32::MAX, body: q }))
 }
 
 /// A [`Moves`] message of a run with `uavs` UAVs.
 pub fn moves(uavs: usize) -> usize {
-    len(&Moves { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), moves: vec![worst_move(); uavs] })
+    len(&Stamped {
+        epoch: u32::MAX,
+        body: Moves { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), moves: vec![worst_move(); uavs] },
+    })
 }
 
 /// Any [`Control`] message.
 pub fn control() -> usize {
-    len(&Control::RunUntil(u32::MAX)).max(len(&Control::Shutdown)).max(len(&Control::Locate(u16::MAX)))
+    [Control::RunUntil(u32::MAX), Control::Shutdown, Control::Locate(u16::MAX), Control::Rollback { epoch: u32::MAX, step: u32::MAX }]
+        .iter()
+        .map(len)
+        .max()
+        .expect("non-empty")
 }
 
 /// Any [`Hello`].
@@ -59,11 +67,15 @@ pub fn hello() -> usize {
     len(&Hello { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), pid: u32::MAX, ready: true })
 }
 
-/// The [`RunConfig`] `cfg` with any resume point (a restarted UAV's).
-pub fn run_config(cfg: &RunConfig) -> usize {
-    let worst =
-        RunConfig { resume: Some((u32::MAX, UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX })), ..cfg.clone() };
-    len(&worst).max(len(cfg))
+/// The [`RunConfig`] `cfg` with any resume point (a restarted UAV's) or tile checkpoint;
+/// `checkpoint_len` bounds the largest tile checkpoint (see [`step_report`]).
+pub fn run_config(cfg: &RunConfig, checkpoint_len: usize) -> usize {
+    let worst = RunConfig {
+        resume: Some((u32::MAX, UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX })),
+        epoch: u32::MAX,
+        ..cfg.clone()
+    };
+    len(&worst).max(len(cfg)) + checkpoint_len
 }
 
 /// A [`StepReport`] of tile `t`, fields included.
@@ -76,17 +88,34 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let mut events = vec![Event::ObstacleMarked { uav: u16::MAX, cell: FAR }; obstacles];
     events.extend(vec![Event::TargetRevisited { target: u16::MAX, uav: u16::MAX, response: u32::MAX }; uavs]);
     events.extend(vec![Event::RevisitSignal { target: u16::MAX }; s.targets.len()]);
-    len(&ToOrchestrator::Step(StepReport {
+    let n = own.area();
+    let targets = s.target_cells().iter().filter(|c| own.contains(**c)).count();
+    let checkpoint = TileCheckpoint {
         step: u32::MAX,
         tile: TileId::new(u16::MAX, u16::MAX),
-        moves: vec![worst_move(); uavs],
-        events,
-        covered_free: u32::MAX,
-        found: u32::MAX,
-        fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; own.area()]),
-        dropped: u32::MAX,
-        messages: u64::MAX,
-    }))
+        tau: vec![0.0; n],
+        eps: vec![0.0; n],
+        sigma: vec![0.0; n],
+        known: vec![true; n],
+        covered: vec![true; n],
+        targets: vec![worst_record(); targets],
+        expected: vec![UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX }; uavs],
+    };
+    len(&ToOrchestrator::Step {
+        epoch: u32::MAX,
+        report: Box::new(StepReport {
+            step: u32::MAX,
+            tile: TileId::new(u16::MAX, u16::MAX),
+            moves: vec![worst_move(); uavs],
+            events,
+            covered_free: u32::MAX,
+            found: u32::MAX,
+            fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; own.area()]),
+            dropped: u32::MAX,
+            messages: u64::MAX,
+            checkpoint: Some(checkpoint),
+        }),
+    })
 }
 
 /// The [`Border`] message tile `t` sends its neighbours.
@@ -110,7 +139,7 @@ pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             }
         })
         .collect();
-    len(&Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips })
+    len(&Stamped { epoch: u32::MAX, body: Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips } })
 }
 
 /// The part of `own` a neighbour with rectangle `to` needs in its halo of radius `r`.

@@ -115,7 +115,7 @@ impl Bus {
     fn pubsub(&self, name: &str, kind: Kind) -> Result<PubSubFactory, IpcError> {
         let l = self.limits();
         let (pubs, subs, buffer, history) = match kind {
-            Kind::Control => (2, l.agents(), 4, 1),
+            Kind::Control => (2, l.agents(), 16, 1),
             Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
             Kind::Neighbours => (2, 18, 4, 0),
             Kind::Requests => unreachable!("requests are request-response"),
@@ -139,8 +139,14 @@ impl Bus {
 
     /// A publisher whose messages encode to at most `max_len` bytes (see [`crate::bounds`]).
     pub fn publisher(&self, name: &str, kind: Kind, max_len: usize) -> Result<Pub, IpcError> {
+        // The orchestrator must never block on an agent that stopped reading (a stopped or
+        // dying process): control messages to a full buffer are dropped for that agent only.
+        // Every other stream is lossless and bounded by the protocol (see ARCHITECTURE.md).
+        let backpressure =
+            if kind == Kind::Control { BackpressureStrategy::DiscardData } else { BackpressureStrategy::RetryUntilDelivered };
         self.pubsub(name, kind)?
             .publisher_builder()
+            .backpressure_strategy(backpressure)
             .initial_max_slice_len(max_len)
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_samples(1)

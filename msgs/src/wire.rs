@@ -149,6 +149,8 @@ pub struct StepReport {
     pub dropped: u32,
     /// Messages this agent has sent or received since it started (cumulative).
     pub messages: u64,
+    /// The tile's state after this step, for a restart (when the run keeps copies).
+    pub checkpoint: Option<TileCheckpoint>,
 }
 
 /// One rectangle of a tile's cells that a neighbour needs: `S(t)` over the part of the
@@ -190,6 +192,31 @@ pub enum UavRequest {
     Query { step: u32, state: UavState },
 }
 
+/// A step-scoped message of one *epoch*: the epoch grows whenever the run rolls back to a
+/// checkpoint after a place agent died, so that what was sent before the roll-back is
+/// recognised and dropped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stamped<T> {
+    pub epoch: u32,
+    pub body: T,
+}
+
+/// A place agent's state as of the end of step `step` (its own cells only; the halo comes
+/// back from the neighbours): the copy the orchestrator keeps to restart it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TileCheckpoint {
+    pub step: u32,
+    pub tile: TileId,
+    pub tau: Vec<f64>,
+    pub eps: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub known: Vec<bool>,
+    pub covered: Vec<bool>,
+    pub targets: Vec<TargetRecord>,
+    /// The UAVs whose query for `step + 1` this tile expects.
+    pub expected: Vec<UavState>,
+}
+
 /// Who says hello to the orchestrator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Role {
@@ -220,6 +247,12 @@ pub struct RunConfig {
     pub resume: Option<(u32, UavState)>,
     /// The orchestrator's process id: agents exit when it is gone.
     pub orchestrator_pid: u32,
+    /// The current epoch (see [`Stamped`]).
+    pub epoch: u32,
+    /// A replacement place agent's state to start from.
+    pub tile_resume: Option<TileCheckpoint>,
+    /// Whether place agents send a [`TileCheckpoint`] with every step report.
+    pub checkpoints: bool,
 }
 
 /// The orchestrator's word to the agents.
@@ -231,12 +264,18 @@ pub enum Control {
     Shutdown,
     /// UAV `0` died and is being restarted: the place agent that knows where it is says so.
     Locate(u16),
+    /// A place agent died and was replaced: every agent returns to its state at the end of
+    /// `step` and carries on in `epoch`.
+    Rollback { epoch: u32, step: u32 },
 }
 
 /// What a place agent sends the orchestrator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ToOrchestrator {
-    Step(StepReport),
+    Step {
+        epoch: u32,
+        report: Box<StepReport>,
+    },
     /// Where a UAV resumes: it must next ask for the window of `step` in `state`.
     Located {
         uav: u16,

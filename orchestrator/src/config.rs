@@ -43,6 +43,8 @@ pub struct RunOptions {
     pub external_agents: bool,
     /// A UAV that dies ends the run instead of being restarted.
     pub no_respawn: bool,
+    /// Keep no copies of the place agents' state: a place agent that dies ends the run.
+    pub no_checkpoints: bool,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -64,6 +66,7 @@ pub struct RawRunOptions {
     pub progress: bool,
     pub external_agents: bool,
     pub no_respawn: bool,
+    pub no_checkpoints: bool,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -138,6 +141,7 @@ impl RawRunOptions {
             progress: self.progress,
             external_agents: self.external_agents,
             no_respawn: self.no_respawn,
+            no_checkpoints: self.no_checkpoints,
         })
     }
 }

@@ -71,6 +71,9 @@ struct RunArgs {
     /// Do not restart a UAV that dies: the run ends with an error naming it.
     #[arg(long)]
     no_respawn: bool,
+    /// Keep no copies of the place agents' state (faster; a dying place agent ends the run).
+    #[arg(long)]
+    no_checkpoints: bool,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -111,6 +114,7 @@ fn main() -> ExitCode {
                 progress: !a.quiet,
                 external_agents: a.external_agents,
                 no_respawn: a.no_respawn,
+                no_checkpoints: a.no_checkpoints,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

@@ -125,6 +125,15 @@ pub struct MultiOptions {
     pub stall_timeout: Duration,
     /// Restart a UAV that dies (at its last cell and heading; the run stays identical).
     pub respawn_uavs: bool,
+    /// Keep a copy of every place agent's state and restart one that dies (the run rolls
+    /// back to the last recorded step and stays identical).
+    pub restart_places: bool,
+}
+
+/// A place agent being replaced.
+struct PlaceRestart {
+    died: Instant,
+    ready: bool,
 }
 
 /// A UAV being restarted.
@@ -137,7 +146,13 @@ struct Restart {
 
 impl Default for MultiOptions {
     fn default() -> Self {
-        MultiOptions { spawn: true, handshake_timeout: Duration::from_secs(20), stall_timeout: Duration::from_secs(30), respawn_uavs: true }
+        MultiOptions {
+            spawn: true,
+            handshake_timeout: Duration::from_secs(20),
+            stall_timeout: Duration::from_secs(30),
+            respawn_uavs: true,
+            restart_places: true,
+        }
     }
 }
 
@@ -166,8 +181,12 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         lookahead: o.lookahead,
         resume: None,
         orchestrator_pid: std::process::id(),
+        epoch: 0,
+        tile_resume: None,
+        checkpoints: m.restart_places,
     };
-    let config_server = bus.config_server(msgs::bounds::run_config(&run_cfg)).context("creating the config service")?;
+    let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
+    let config_server = bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?;
     let control = bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?;
     let reports = bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?;
     let listener = bus.listener(&service::orchestrator_event()).context("orchestrator listener")?;
@@ -198,6 +217,11 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
 
     let mut hello: BTreeMap<Role, u32> = BTreeMap::new();
     let mut restarting: BTreeMap<u16, Restart> = BTreeMap::new();
+    let mut replacing: BTreeMap<TileId, PlaceRestart> = BTreeMap::new();
+    let mut checkpoints: HashMap<TileId, msgs::TileCheckpoint> = HashMap::new();
+    let mut epoch = 0u32;
+    let mut frozen = 0u32;
+    let mut stale = 0u64;
     let mut recoveries: Vec<f64> = Vec::new();
     let mut ready: std::collections::BTreeSet<Role> = Default::default();
     let mut started: Option<Instant> = None;
@@ -218,6 +242,16 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         // Hello: hand out the configuration.
         while let Some(active) = config_server.receive().map_err(|e| anyhow!("config service: {e:?}"))? {
             match msgs::decode::<Hello>(bus.run, active.payload()) {
+                Ok(Hello { role: Role::Place(t), pid, ready }) if replacing.contains_key(&t) => {
+                    if ready {
+                        replacing.get_mut(&t).expect("checked").ready = true;
+                    } else {
+                        hello.insert(Role::Place(t), pid);
+                        write_agents(&o.out, &hello)?;
+                        let cfg = RunConfig { epoch, tile_resume: (frozen > 0).then(|| checkpoints[&t].clone()), ..run_cfg.clone() };
+                        ipc::respond(&active, bus.run, &cfg, "config")?;
+                    }
+                }
                 Ok(h) if roles.contains(&h.role) && h.ready => {
                     if hello.get(&h.role) == Some(&h.pid) {
                         ready.insert(h.role);
@@ -271,16 +305,17 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                         r.located = Some((step, state));
                     }
                 }
-                Ok(ToOrchestrator::Step(r)) if r.step >= next && r.step <= o.steps && by_tile.contains_key(&r.tile) => {
+                Ok(ToOrchestrator::Step { epoch: e, .. }) if e != epoch || !replacing.is_empty() => stale += 1,
+                Ok(ToOrchestrator::Step { report: r, .. }) if r.step >= next && r.step <= o.steps && by_tile.contains_key(&r.tile) => {
                     let v = pending.entry(r.step).or_default();
                     if v.iter().any(|x| x.tile == r.tile) {
                         dropped += 1;
                         warn!(step = r.step, tile = %r.tile, "duplicate report dropped");
                     } else {
-                        v.push(r);
+                        v.push(*r);
                     }
                 }
-                Ok(ToOrchestrator::Step(r)) => {
+                Ok(ToOrchestrator::Step { report: r, .. }) => {
                     dropped += 1;
                     warn!(step = r.step, tile = %r.tile, "report for no pending step dropped");
                 }
@@ -292,6 +327,11 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         }
         while pending.get(&next).is_some_and(|v| v.len() == tiles.len()) {
             let mut v = pending.remove(&next).expect("checked");
+            for r in &mut v {
+                if let Some(cp) = r.checkpoint.take() {
+                    checkpoints.insert(r.tile, cp);
+                }
+            }
             v.sort_by_key(|r| by_tile[&r.tile]);
             agent_dropped = v.iter().map(|r| r.dropped).sum();
             messages = v.iter().map(|r| r.messages).sum();
@@ -325,7 +365,21 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             info!(uav = k, resume_step = resume.0, ms, "uav restarted");
         }
 
-        let done = next > o.steps;
+        // Replaced place agents: once every replacement is ready, everyone rolls back to the
+        // last recorded step.
+        if !replacing.is_empty() && replacing.values().all(|r| r.ready) {
+            ipc::publish(&control, bus.run, &Control::Rollback { epoch, step: frozen }, "control")?;
+            tile_events.iter().chain(&uav_events).for_each(ipc::notify);
+            for (t, r) in std::mem::take(&mut replacing) {
+                let ms = r.died.elapsed().as_secs_f64() * 1e3;
+                recoveries.push(ms);
+                rec.note_event(&json!({"step": next, "event": "agent_restarted", "agent": format!("place {t}"), "pid": hello.get(&Role::Place(t)), "resume_step": frozen + 1, "epoch": epoch, "recovery_ms": ms}))?;
+                info!(tile = %t, epoch, step = frozen, ms, "place agent replaced; rolled back");
+            }
+            last_progress = Instant::now();
+        }
+
+        let done = next > o.steps && replacing.is_empty();
         if done {
             // Read the agents' figures while they are still alive, then end them.
             shm_peak = ipc::shm_usage(&o.run_name);
@@ -376,6 +430,23 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                     tile_events.iter().for_each(ipc::notify);
                     continue;
                 }
+                if let (Role::Place(t), true, Some(bin)) = (role, m.restart_places, &bin) {
+                    warn!(tile = %t, pid, %st, "place agent died; replacing it");
+                    rec.note_event(
+                        &json!({"step": next, "event": "agent_died", "agent": format!("place {t}"), "pid": pid, "status": st.to_string()}),
+                    )?;
+                    if replacing.is_empty() {
+                        // roll back to the last recorded step; what came after is redone
+                        frozen = next - 1;
+                        pending.clear();
+                    }
+                    epoch += 1;
+                    let cleaned = bus.cleanup_dead();
+                    info!(cleaned, "removed what dead nodes left");
+                    children.spawn(role, agent_cmd(bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
+                    replacing.insert(t, PlaceRestart { died: Instant::now(), ready: false });
+                    continue;
+                }
                 let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
                 tile_events.iter().chain(&uav_events).for_each(ipc::notify);
                 bail!("{} (pid {pid}) exited with {st} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1);
@@ -418,6 +489,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         "steps_per_s": o.steps as f64 / secs.max(1e-9),
         "dropped_messages": dropped + agent_dropped,
         "restarts": recoveries.len(),
+        "stale_reports": stale,
+        "checkpoints": m.restart_places,
         "recovery_ms": recoveries,
         "messages_per_step": messages as f64 / o.steps as f64,
         "agent_context_switches_per_step": switches as f64 / o.steps as f64,

@@ -73,6 +73,11 @@ pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
 
 /// The multi-process run: every place agent and UAV its own process.
 pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
-    let m = crate::multi::MultiOptions { spawn: !o.external_agents, respawn_uavs: !o.no_respawn, ..Default::default() };
+    let m = crate::multi::MultiOptions {
+        spawn: !o.external_agents,
+        respawn_uavs: !o.no_respawn,
+        restart_places: !o.no_checkpoints,
+        ..Default::default()
+    };
     crate::multi::run_multi_process(o, &m)
 }

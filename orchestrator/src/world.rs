@@ -76,6 +76,7 @@ impl World {
                 fields: dump.then(|| tile.fields()),
                 dropped: 0,
                 messages: 0,
+                checkpoint: None,
             });
         }
         // Border exchange: every halo gets S(t) of its peers.

@@ -15,8 +15,8 @@
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Kind, Limits, Listener, Notifier, Pub, Server, Sub};
-use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
-use std::collections::{BTreeMap, HashMap};
+use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
 use tracing::{debug, info, warn};
@@ -74,6 +74,17 @@ struct Agent {
     nb_borders: BTreeMap<(u32, TileId), Border>,
     dropped: u32,
     messages: u64,
+    /// See [`msgs::Stamped`]: messages of another epoch are dropped.
+    epoch: u32,
+    /// The tile as it was at the end of each recent step (and at step 0): what a roll-back
+    /// returns to.
+    snapshots: VecDeque<Snapshot>,
+}
+
+struct Snapshot {
+    step: u32,
+    model: TileModel,
+    expected: BTreeMap<u16, UavState>,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -86,9 +97,24 @@ pub fn run(args: AgentArgs) -> Result<()> {
     bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
     let id = args.tile;
     let neighbours = cfg.tiling.neighbours(id);
-    let model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
+    let mut model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
     let own = model.own();
-    let expected = crate::tile::start_states(&cfg.scenario).into_iter().filter(|u| own.contains(u.cell)).map(|u| (u.uav, u)).collect();
+    let mut expected: BTreeMap<u16, UavState> =
+        crate::tile::start_states(&cfg.scenario).into_iter().filter(|u| own.contains(u.cell)).map(|u| (u.uav, u)).collect();
+    // A replacement starts from the copy the orchestrator kept, and waits for the roll-back
+    // to that step; an original agent starts at step 0.
+    let mut start_step = 0;
+    if let Some(cp) = &cfg.tile_resume {
+        if !model.restore(cp) {
+            bail!("tile {id}: the checkpoint of step {} does not fit this tile", cp.step);
+        }
+        expected = cp.expected.iter().map(|u| (u.uav, *u)).collect();
+        start_step = cp.step;
+        info!(step = cp.step, "restored from checkpoint");
+    }
+    let snapshots = VecDeque::from([Snapshot { step: start_step, model: model.clone(), expected: expected.clone() }]);
+    let resumed = cfg.tile_resume.is_some();
+    let epoch = if resumed { cfg.epoch.saturating_sub(1) } else { cfg.epoch };
     let ports = open_ports(&bus, &cfg, id, &neighbours)?;
     let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
     let mut agent = Agent {
@@ -97,12 +123,13 @@ pub fn run(args: AgentArgs) -> Result<()> {
         id,
         model,
         neighbours,
-        step: 1,
-        phase: Phase::Serve,
+        step: start_step + 1,
+        // a replacement waits for the roll-back before it does anything
+        phase: if resumed { Phase::Done } else { Phase::Serve },
         run_until: 0,
         shutdown: false,
         expected,
-        expected_step: 1,
+        expected_step: start_step + 1,
         served: BTreeMap::new(),
         reports: BTreeMap::new(),
         early: Vec::new(),
@@ -110,6 +137,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
         nb_borders: BTreeMap::new(),
         dropped: 0,
         messages: 0,
+        epoch,
+        snapshots,
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -231,6 +260,7 @@ impl Agent {
                 Ok(Control::RunUntil(s)) => self.run_until = self.run_until.max(s),
                 Ok(Control::Shutdown) => self.shutdown = true,
                 Ok(Control::Locate(k)) => self.locate(p, k)?,
+                Ok(Control::Rollback { epoch, step }) => self.rollback(p, epoch, step)?,
                 Err(e) => self.drop_msg("control", e),
             }
         }
@@ -241,15 +271,18 @@ impl Agent {
                     if self.nb_moves.contains_key(&(self.step, *from)) {
                         continue;
                     }
-                    let mut v: Vec<Result<Moves, _>> = Vec::new();
+                    let mut v: Vec<Result<Stamped<Moves>, _>> = Vec::new();
                     ipc::drain(sub, self.run, &mut v)?;
                     for m in v {
                         self.messages += 1;
                         match m {
-                            Ok(m) if m.from == *from && m.step >= self.step => {
+                            Ok(s) if s.epoch != self.epoch => {
+                                drop_msg(&mut self.dropped, "moves", format!("of epoch {} (now {})", s.epoch, self.epoch))
+                            }
+                            Ok(Stamped { body: m, .. }) if m.from == *from && m.step >= self.step => {
                                 self.nb_moves.insert((m.step, *from), m.moves);
                             }
-                            Ok(m) => {
+                            Ok(Stamped { body: m, .. }) => {
                                 drop_msg(&mut self.dropped, "moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step))
                             }
                             Err(e) => drop_msg(&mut self.dropped, "moves", e),
@@ -263,15 +296,18 @@ impl Agent {
                     if self.nb_borders.contains_key(&(self.step, *from)) {
                         continue;
                     }
-                    let mut v: Vec<Result<Border, _>> = Vec::new();
+                    let mut v: Vec<Result<Stamped<Border>, _>> = Vec::new();
                     ipc::drain(sub, self.run, &mut v)?;
                     for b in v {
                         self.messages += 1;
                         match b {
-                            Ok(b) if b.from == *from && b.step >= self.step => {
+                            Ok(s) if s.epoch != self.epoch => {
+                                drop_msg(&mut self.dropped, "border", format!("of epoch {} (now {})", s.epoch, self.epoch))
+                            }
+                            Ok(Stamped { body: b, .. }) if b.from == *from && b.step >= self.step => {
                                 self.nb_borders.insert((b.step, *from), b);
                             }
-                            Ok(b) => drop_msg(
+                            Ok(Stamped { body: b, .. }) => drop_msg(
                                 &mut self.dropped,
                                 "border",
                                 format!("from {} for step {} (at step {})", b.from, b.step, self.step),
@@ -284,6 +320,47 @@ impl Agent {
             }
             Phase::Done => Ok(()),
         }
+    }
+
+    fn publish_border(&mut self, p: &mut Ports, t: u32) -> Result<()> {
+        let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
+        ipc::publish(&p.border_pub, self.run, &Stamped { epoch: self.epoch, body: border }, "border")?;
+        p.neighbour_events.iter().for_each(ipc::notify);
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Return to the end of step `step` in epoch `epoch`: the snapshot of that step, then the
+    /// border exchange of that step again (the halo comes back from the neighbours).
+    fn rollback(&mut self, p: &mut Ports, epoch: u32, step: u32) -> Result<()> {
+        if epoch <= self.epoch {
+            return Ok(());
+        }
+        let Some(snap) = self.snapshots.iter().find(|s| s.step == step) else {
+            let have: Vec<u32> = self.snapshots.iter().map(|s| s.step).collect();
+            bail!("tile {}: cannot roll back to step {step}: snapshots of steps {have:?} only", self.id);
+        };
+        self.model = snap.model.clone();
+        self.expected = snap.expected.clone();
+        self.snapshots.retain(|s| s.step <= step);
+        self.expected_step = step + 1;
+        self.epoch = epoch;
+        self.step = step;
+        self.early.clear();
+        self.served.clear();
+        self.reports.clear();
+        self.nb_moves.clear();
+        self.nb_borders.clear();
+        if step == 0 {
+            // nothing was exchanged before step 1
+            self.step = 1;
+            self.phase = Phase::Serve;
+        } else {
+            self.publish_border(p, step)?;
+            self.phase = Phase::Borders;
+        }
+        info!(epoch, step, "rolled back");
+        Ok(())
     }
 
     /// Say where UAV `k` resumes, if this tile knows: it reported its move of the current
@@ -310,9 +387,10 @@ impl Agent {
                 Err(e) => bail!("tile {}: receiving requests: {e:?}", self.id),
             };
             self.messages += 1;
-            match msgs::decode::<UavRequest>(self.run, active.payload()) {
-                Ok(UavRequest::Query { step, state }) => self.early.push((step, state, active)),
-                Ok(UavRequest::Report(m)) => {
+            match msgs::decode::<Stamped<UavRequest>>(self.run, active.payload()) {
+                Ok(s) if s.epoch != self.epoch => self.drop_msg("request", format!("of epoch {} (now {})", s.epoch, self.epoch)),
+                Ok(Stamped { body: UavRequest::Query { step, state }, .. }) => self.early.push((step, state, active)),
+                Ok(Stamped { body: UavRequest::Report(m), .. }) => {
                     let ok = self.phase == Phase::Serve
                         && m.step == self.step
                         && self.served.contains_key(&m.uav)
@@ -344,7 +422,12 @@ impl Agent {
                         return Ok(());
                     }
                     let moves: Vec<Move> = self.reports.values().copied().collect();
-                    ipc::publish(&p.moves_pub, self.run, &Moves { step: self.step, from: self.id, moves }, "moves")?;
+                    ipc::publish(
+                        &p.moves_pub,
+                        self.run,
+                        &Stamped { epoch: self.epoch, body: Moves { step: self.step, from: self.id, moves } },
+                        "moves",
+                    )?;
                     self.messages += 1;
                     p.neighbour_events.iter().for_each(ipc::notify);
                     self.phase = Phase::Moves;
@@ -369,10 +452,11 @@ impl Agent {
                     self.expected_step = t + 1;
                     let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
                     let out = self.model.step(t, &wanted);
-                    let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
-                    ipc::publish(&p.border_pub, self.run, &border, "border")?;
-                    p.neighbour_events.iter().for_each(ipc::notify);
-                    self.messages += 1;
+                    self.publish_border(p, t)?;
+                    self.snapshots.push_back(Snapshot { step: t, model: self.model.clone(), expected: self.expected.clone() });
+                    while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
+                        self.snapshots.pop_front();
+                    }
                     let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
                     let report = StepReport {
                         step: t,
@@ -384,8 +468,14 @@ impl Agent {
                         fields: dump.then(|| self.model.fields()),
                         dropped: self.dropped,
                         messages: self.messages + 1,
+                        checkpoint: self.cfg.checkpoints.then(|| self.model.checkpoint(t, self.expected.values().copied().collect())),
                     };
-                    ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Step(report), "reports")?;
+                    ipc::publish(
+                        &p.report_pub,
+                        self.run,
+                        &ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) },
+                        "reports",
+                    )?;
                     self.messages += 1;
                     // The orchestrator needs waking only every half lookahead, and when this
                     // tile is about to wait for the clock.
@@ -437,7 +527,7 @@ impl Agent {
                 continue;
             }
             let w = self.model.window(t, state.uav, state.cell);
-            if let Err(e) = ipc::respond(&active, self.run, &w, "window") {
+            if let Err(e) = ipc::respond(&active, self.run, &Stamped { epoch: self.epoch, body: w }, "window") {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");
             }

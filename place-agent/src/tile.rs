@@ -16,7 +16,8 @@
 
 use crate::field::{deposit, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
-    window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileId, Tiling, Window,
+    window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId,
+    Tiling, Window,
 };
 
 /// What one step of a tile produced.
@@ -342,6 +343,50 @@ impl TileModel {
                 CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i] }
             })
             .collect()
+    }
+
+    /// The own cells' state after step `step` (everything a replacement needs besides the
+    /// halo, which the neighbours send again).
+    pub fn checkpoint(&self, step: u32, expected: Vec<msgs::UavState>) -> TileCheckpoint {
+        let idx: Vec<usize> = self.own.cells().map(|c| self.ext.index(c)).collect();
+        TileCheckpoint {
+            step,
+            tile: self.id,
+            tau: idx.iter().map(|&i| self.tau[i]).collect(),
+            eps: idx.iter().map(|&i| self.eps[i]).collect(),
+            sigma: idx.iter().map(|&i| self.sigma[i]).collect(),
+            known: idx.iter().map(|&i| self.known[i]).collect(),
+            covered: self.covered.clone(),
+            targets: self.own_targets().copied().collect(),
+            expected,
+        }
+    }
+
+    /// Take a checkpoint of this tile back. Returns false (and changes nothing) if it does
+    /// not fit.
+    pub fn restore(&mut self, cp: &TileCheckpoint) -> bool {
+        let n = self.own.area();
+        let fits = cp.tile == self.id
+            && [cp.tau.len(), cp.eps.len(), cp.sigma.len(), cp.known.len(), cp.covered.len()].iter().all(|&l| l == n)
+            && cp.targets.iter().all(|r| self.own.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
+        if !fits {
+            return false;
+        }
+        for (k, c) in self.own.cells().enumerate() {
+            let i = self.ext.index(c);
+            self.tau[i] = cp.tau[k];
+            self.eps[i] = cp.eps[k];
+            self.sigma[i] = cp.sigma[k];
+            self.known[i] = cp.known[k];
+        }
+        self.covered.clone_from(&cp.covered);
+        self.covered_free =
+            self.own.cells().enumerate().filter(|&(k, c)| self.covered[k] && !self.obstacle[self.ext.index(c)]).count() as u32;
+        for r in &cp.targets {
+            let ti = self.target_on(r.cell).expect("checked above");
+            self.targets[ti] = *r;
+        }
+        true
     }
 
     /// Records of the targets on own cells.

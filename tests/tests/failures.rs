@@ -108,8 +108,8 @@ fn a_place_agent_for_a_tile_outside_the_map_exits_2() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// A place agent killed mid-run: the run ends with an error naming it, within seconds, and
-/// leaves neither processes nor shared memory behind.
+/// Without copies (`--no-checkpoints`) a place agent killed mid-run ends the run with an
+/// error naming it, within seconds, and leaves neither processes nor shared memory behind.
 #[test]
 fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
     let run = run_name("killplace");
@@ -124,6 +124,7 @@ fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
         "3000",
         "--tiles",
         "2x2",
+        "--no-checkpoints",
         "--lookahead",
         "1",
         "--run-name",
@@ -258,6 +259,9 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
     let o = g.children.remove(0).wait_with_output().unwrap();
     let e = stderr_of(&o);
     assert!(e.contains("did not answer") || e.contains("no progress"), "{e}");
+    // the stopped agent cannot notice anything: end it ourselves
+    // SAFETY: the pid we stopped above.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
     drop(g);
     assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
     let _ = std::fs::remove_dir_all(&d);

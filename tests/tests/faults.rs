@@ -108,3 +108,121 @@ fn without_respawn_a_dead_uav_ends_the_run() {
     assert!(leftover_shm(&run).is_empty());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Which agents to kill at each moment.
+#[derive(Clone, Copy)]
+enum Victims {
+    /// One random place agent.
+    OnePlace,
+    /// Two neighbouring place agents at once.
+    TwoNeighbours,
+    /// A place agent, then its replacement as soon as it appears (a kill during a restart).
+    DuringRestart,
+}
+
+fn place_pid(dir: &std::path::Path, tile: &str) -> Option<i32> {
+    let pid = agent_pid(dir, "tile", tile.into())?;
+    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
+    exe.ends_with("place-agent").then_some(pid)
+}
+
+fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victims) {
+    let d = tmp_dir(test);
+    let (a, b) = (d.join("in"), d.join("multi"));
+    let seed_s = seed.to_string();
+    let common_args = ["--scenario", "paper-50", "--seed", &seed_s, "--steps", "1500", "--dump-fields", "600,1500"];
+    let mut args: Vec<&str> = common_args.to_vec();
+    args.extend(["--in-process", "--out", a.to_str().unwrap()]);
+    let o = run_to_end(orchestrator(&args), Duration::from_secs(120));
+    assert!(o.status.success());
+
+    let run = run_name(test);
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut args: Vec<&str> = common_args.to_vec();
+    args.extend(["--tiles", "2x2", "--run-name", &run, "--out", b.to_str().unwrap()]);
+    let mut orch = orchestrator(&args);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    let t = Instant::now();
+    while !b.join("agents.json").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let tiles = ["0,0", "1,0", "0,1", "1,1"];
+    let mut rng = seed * 7919;
+    let mut kills = 0;
+    for _ in 0..rounds {
+        std::thread::sleep(Duration::from_millis(50 + lcg(&mut rng) % 150));
+        let i = (lcg(&mut rng) % 4) as usize;
+        let chosen: Vec<&str> = match victims {
+            Victims::OnePlace | Victims::DuringRestart => vec![tiles[i]],
+            Victims::TwoNeighbours => vec![tiles[i], tiles[(i + 1) % 4]],
+        };
+        let pids: Vec<(usize, i32)> = chosen.iter().filter_map(|t| place_pid(&b, t)).map(|p| (0, p)).collect();
+        for (_, pid) in &pids {
+            // SAFETY: the pid of a place agent our own orchestrator child started, checked.
+            unsafe { libc::kill(*pid, libc::SIGKILL) };
+            kills += 1;
+        }
+        if let Victims::DuringRestart = victims {
+            // kill the replacement as soon as it shows up in agents.json
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_secs(5) {
+                if let Some(p) = place_pid(&b, chosen[0]) {
+                    if pids.iter().all(|(_, old)| *old != p) {
+                        // SAFETY: as above, a freshly started replacement of ours.
+                        unsafe { libc::kill(p, libc::SIGKILL) };
+                        kills += 1;
+                        break;
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        // let the run recover before the next round
+        let t0 = Instant::now();
+        while fault_events(&b).iter().filter(|e| e["event"] == "agent_restarted").count()
+            < fault_events(&b).iter().filter(|e| e["event"] == "agent_died").count()
+            && t0.elapsed() < Duration::from_secs(10)
+        {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish after the kills");
+    let out = g.children.remove(0).wait_with_output().unwrap();
+    assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_run(&a, &b);
+    let faults = fault_events(&b);
+    let died = faults.iter().filter(|e| e["event"] == "agent_died").count();
+    assert!(died >= 1 && died <= kills, "{died} deaths for {kills} kills: {faults:?}");
+    // every agent that died was replaced (a replacement killed while starting up is
+    // replaced again within the same recovery)
+    let agents = |ev: &str| -> std::collections::BTreeSet<String> {
+        faults.iter().filter(|e| e["event"] == ev).map(|e| e["agent"].as_str().unwrap().to_string()).collect()
+    };
+    assert_eq!(agents("agent_died"), agents("agent_restarted"), "{faults:?}");
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_killed_place_agent_is_replaced_and_the_run_stays_identical_seed_1() {
+    kill_places_and_compare("placekill1", 1, 3, Victims::OnePlace);
+}
+
+#[test]
+fn a_killed_place_agent_is_replaced_and_the_run_stays_identical_seed_3() {
+    kill_places_and_compare("placekill3", 3, 3, Victims::OnePlace);
+}
+
+#[test]
+fn two_neighbouring_place_agents_killed_at_once_are_both_replaced() {
+    kill_places_and_compare("placekill2n", 2, 2, Victims::TwoNeighbours);
+}
+
+#[test]
+fn a_place_agent_killed_while_it_is_being_replaced_is_replaced_again() {
+    kill_places_and_compare("placekillrr", 4, 2, Victims::DuringRestart);
+}

@@ -10,8 +10,8 @@
 use crate::{decide, Route, UavParams};
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Client, Kind, Limits, Notifier, Pending};
-use msgs::{service, Control, Role, Strategy, TileId, UavRequest, UavState, Window};
-use std::collections::HashMap;
+use msgs::{service, Control, Role, Stamped, Strategy, TileId, UavRequest, UavState, Window};
+use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
@@ -62,6 +62,9 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let mut started = cfg.resume.is_some();
     let mut pending: Option<(Pending, TileId, Instant)> = None;
     let mut finished = step > cfg.steps;
+    let mut epoch = cfg.epoch;
+    // The state after each recent step: what a roll-back returns to.
+    let mut history: VecDeque<(u32, UavState)> = VecDeque::from([(step - 1, state)]);
     loop {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
         ipc::drain(&control, bus.run, &mut ctl)?;
@@ -69,6 +72,21 @@ pub fn run(args: AgentArgs) -> Result<()> {
             match c {
                 Ok(Control::RunUntil(_)) => started = true,
                 Ok(Control::Locate(_)) => {}
+                Ok(Control::Rollback { epoch: e, step: r }) if e > epoch => {
+                    let Some(&(_, s)) = history.iter().find(|(t, _)| *t == r) else {
+                        let have: Vec<u32> = history.iter().map(|(t, _)| *t).collect();
+                        bail!("uav {}: cannot roll back to step {r}: states of steps {have:?} only", args.id);
+                    };
+                    info!(epoch = e, step = r, "rolled back");
+                    epoch = e;
+                    state = s;
+                    step = r + 1;
+                    history.retain(|(t, _)| *t <= r);
+                    finished = step > cfg.steps;
+                    pending = None;
+                    started = true;
+                }
+                Ok(Control::Rollback { .. }) => {}
                 Ok(Control::Shutdown) => {
                     info!(step, "shutdown");
                     return Ok(());
@@ -82,7 +100,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         if started && pending.is_none() && !finished {
             let tile = cfg.tiling.owner(state.cell);
             let link = link(&bus, &mut links, tile)?;
-            let p = ipc::request(&link.client, bus.run, &UavRequest::Query { step, state }, "query")?;
+            let p = ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Query { step, state } }, "query")?;
             ipc::notify(&link.event);
             pending = Some((p, tile, Instant::now()));
         }
@@ -90,8 +108,12 @@ pub fn run(args: AgentArgs) -> Result<()> {
             let (tile, since) = (*tile, *since);
             let mut window = None;
             while let Some(resp) = p.receive().map_err(|e| anyhow!("window from tile {tile}: {e:?}"))? {
-                match msgs::decode::<Window>(bus.run, resp.payload()) {
-                    Ok(w) => window = Some(w),
+                match msgs::decode::<Stamped<Window>>(bus.run, resp.payload()) {
+                    Ok(w) if w.epoch == epoch => window = Some(w.body),
+                    Ok(w) => {
+                        dropped += 1;
+                        warn!(epoch = w.epoch, "dropped a window of another epoch");
+                    }
                     Err(e) => {
                         dropped += 1;
                         warn!(%e, "dropped a window");
@@ -102,10 +124,14 @@ pub fn run(args: AgentArgs) -> Result<()> {
                 pending = None;
                 let m = decide(&params, route.as_ref(), &w, state, step).with_context(|| format!("uav {} step {step}", args.id))?;
                 let link = link(&bus, &mut links, tile)?;
-                drop(ipc::request(&link.client, bus.run, &UavRequest::Report(m), "report")?);
+                drop(ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Report(m) }, "report")?);
                 ipc::notify(&link.event);
                 debug!(step, to = %m.to, mode = m.mode.name(), "moved");
                 state = UavState { uav: args.id, cell: m.to, heading: m.heading, route: m.route };
+                history.push_back((step, state));
+                while history.len() > cfg.lookahead as usize + 4 {
+                    history.pop_front();
+                }
                 if step == cfg.steps {
                     finished = true;
                 } else {
