@@ -101,3 +101,8 @@ EOF
 }
 
 now_ns() { date +%s%N; }
+
+# A scenario argument: a preset name stays as it is; a file path is made absolute.
+abs_path_if_file() {
+    if [[ -f "$ORIG_PWD/$1" || "$1" == */* || "$1" == *.toml ]]; then abs_path "$1"; else printf '%s\n' "$1"; fi
+}

@@ -45,6 +45,9 @@ pub struct RunOptions {
     pub no_respawn: bool,
     /// Keep no copies of the place agents' state: a place agent that dies ends the run.
     pub no_checkpoints: bool,
+    /// Kill a random agent every this many recorded steps (0: never).
+    pub chaos_every: u32,
+    pub chaos_seed: u64,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -67,6 +70,8 @@ pub struct RawRunOptions {
     pub external_agents: bool,
     pub no_respawn: bool,
     pub no_checkpoints: bool,
+    pub chaos_every: u32,
+    pub chaos_seed: u64,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -142,6 +147,8 @@ impl RawRunOptions {
             external_agents: self.external_agents,
             no_respawn: self.no_respawn,
             no_checkpoints: self.no_checkpoints,
+            chaos_every: self.chaos_every,
+            chaos_seed: self.chaos_seed,
         })
     }
 }

@@ -74,6 +74,12 @@ struct RunArgs {
     /// Keep no copies of the place agents' state (faster; a dying place agent ends the run).
     #[arg(long)]
     no_checkpoints: bool,
+    /// Fault injection: SIGKILL a random place agent or UAV every N recorded steps.
+    #[arg(long, default_value_t = 0)]
+    chaos_every: u32,
+    /// Seed of the victim choice of --chaos-every.
+    #[arg(long, default_value_t = 1)]
+    chaos_seed: u64,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -115,6 +121,8 @@ fn main() -> ExitCode {
                 external_agents: a.external_agents,
                 no_respawn: a.no_respawn,
                 no_checkpoints: a.no_checkpoints,
+                chaos_every: a.chaos_every,
+                chaos_seed: a.chaos_seed,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

@@ -128,6 +128,10 @@ pub struct MultiOptions {
     /// Keep a copy of every place agent's state and restart one that dies (the run rolls
     /// back to the last recorded step and stays identical).
     pub restart_places: bool,
+    /// Fault injection: SIGKILL one agent (place or UAV, chosen by `chaos_seed`) every
+    /// `chaos_every` recorded steps (0 = never).
+    pub chaos_every: u32,
+    pub chaos_seed: u64,
 }
 
 /// A place agent being replaced.
@@ -152,6 +156,8 @@ impl Default for MultiOptions {
             stall_timeout: Duration::from_secs(30),
             respawn_uavs: true,
             restart_places: true,
+            chaos_every: 0,
+            chaos_seed: 1,
         }
     }
 }
@@ -222,6 +228,11 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     let mut epoch = 0u32;
     let mut frozen = 0u32;
     let mut stale = 0u64;
+    let mut chaos_state = m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15;
+    let mut chaos_kills = 0u32;
+    // when the last chaos kill was sent, and how long each death took to be noticed
+    let mut killed_at: Option<Instant> = None;
+    let mut detections: Vec<f64> = Vec::new();
     let mut recoveries: Vec<f64> = Vec::new();
     let mut ready: std::collections::BTreeSet<Role> = Default::default();
     let mut started: Option<Instant> = None;
@@ -341,6 +352,16 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             }
             let rec_step = merge(next, v, &o.tiling, &o.scenario);
             rec.step(&rec_step)?;
+            if m.chaos_every > 0 && next.is_multiple_of(m.chaos_every) && next < o.steps && replacing.is_empty() && restarting.is_empty() {
+                chaos_state = chaos_state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let i = ((chaos_state >> 33) as usize) % children.list.len().max(1);
+                if let Some((role, c)) = children.list.get_mut(i) {
+                    info!(victim = %role_name(*role), pid = c.id(), step = next, "chaos: SIGKILL");
+                    let _ = c.kill();
+                    chaos_kills += 1;
+                    killed_at = Some(Instant::now());
+                }
+            }
             next += 1;
             last_progress = Instant::now();
             if next.is_multiple_of(64) {
@@ -357,7 +378,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             let r = restarting.remove(&k).expect("listed");
             // No place agent knows the UAV only once it has made its last move.
             let resume = r.located.unwrap_or((o.steps + 1, start_states(&o.scenario)[k as usize]));
-            let cfg = RunConfig { resume: Some(resume), ..run_cfg.clone() };
+            let cfg = RunConfig { resume: Some(resume), epoch, ..run_cfg.clone() };
             ipc::respond(r.hello.as_ref().expect("checked"), bus.run, &cfg, "config")?;
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             recoveries.push(ms);
@@ -419,6 +440,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         }
         if ticked {
             if let Some((role, pid, st)) = children.first_exited() {
+                if let Some(k) = killed_at.take() {
+                    detections.push(k.elapsed().as_secs_f64() * 1e3);
+                }
                 if let (Role::Uav(k), true, Some(bin)) = (role, m.respawn_uavs, &bin) {
                     warn!(uav = k, pid, %st, "uav died; restarting it");
                     rec.note_event(
@@ -490,6 +514,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         "dropped_messages": dropped + agent_dropped,
         "restarts": recoveries.len(),
         "stale_reports": stale,
+        "chaos_kills": chaos_kills,
+        "detection_ms": detections,
         "checkpoints": m.restart_places,
         "recovery_ms": recoveries,
         "messages_per_step": messages as f64 / o.steps as f64,

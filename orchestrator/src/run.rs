@@ -77,6 +77,8 @@ pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
         spawn: !o.external_agents,
         respawn_uavs: !o.no_respawn,
         restart_places: !o.no_checkpoints,
+        chaos_every: o.chaos_every,
+        chaos_seed: o.chaos_seed,
         ..Default::default()
     };
     crate::multi::run_multi_process(o, &m)
