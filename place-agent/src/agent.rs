@@ -81,10 +81,11 @@ struct Agent {
     snapshots: VecDeque<Snapshot>,
 }
 
+/// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
+/// roll-back), and the UAVs it expects next.
 struct Snapshot {
     step: u32,
-    model: TileModel,
-    expected: BTreeMap<u16, UavState>,
+    cp: msgs::TileCheckpoint,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -112,7 +113,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         start_step = cp.step;
         info!(step = cp.step, "restored from checkpoint");
     }
-    let snapshots = VecDeque::from([Snapshot { step: start_step, model: model.clone(), expected: expected.clone() }]);
+    let snapshots = VecDeque::from([Snapshot { step: start_step, cp: model.checkpoint(start_step, expected.values().copied().collect()) }]);
     let resumed = cfg.tile_resume.is_some();
     let epoch = if resumed { cfg.epoch.saturating_sub(1) } else { cfg.epoch };
     let ports = open_ports(&bus, &cfg, id, &neighbours)?;
@@ -340,8 +341,10 @@ impl Agent {
             let have: Vec<u32> = self.snapshots.iter().map(|s| s.step).collect();
             bail!("tile {}: cannot roll back to step {step}: snapshots of steps {have:?} only", self.id);
         };
-        self.model = snap.model.clone();
-        self.expected = snap.expected.clone();
+        if !self.model.restore(&snap.cp) {
+            bail!("tile {}: its own snapshot of step {step} does not fit", self.id);
+        }
+        self.expected = snap.cp.expected.iter().map(|u| (u.uav, *u)).collect();
         self.snapshots.retain(|s| s.step <= step);
         self.expected_step = step + 1;
         self.epoch = epoch;
@@ -453,7 +456,8 @@ impl Agent {
                     let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
                     let out = self.model.step(t, &wanted);
                     self.publish_border(p, t)?;
-                    self.snapshots.push_back(Snapshot { step: t, model: self.model.clone(), expected: self.expected.clone() });
+                    let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
+                    self.snapshots.push_back(Snapshot { step: t, cp });
                     while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
                         self.snapshots.pop_front();
                     }
@@ -468,7 +472,7 @@ impl Agent {
                         fields: dump.then(|| self.model.fields()),
                         dropped: self.dropped,
                         messages: self.messages + 1,
-                        checkpoint: self.cfg.checkpoints.then(|| self.model.checkpoint(t, self.expected.values().copied().collect())),
+                        checkpoint: if self.cfg.checkpoints { self.snapshots.back().map(|s| s.cp.clone()) } else { None },
                     };
                     ipc::publish(
                         &p.report_pub,
