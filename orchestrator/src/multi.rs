@@ -106,6 +106,16 @@ fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<Comm
     Ok(c)
 }
 
+/// Whether process `pid` has exited (gone, or a zombie nobody has reaped yet).
+fn process_gone(pid: u32) -> bool {
+    if !ipc::process_alive(pid) {
+        return true;
+    }
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.rsplit_once(") ").is_some_and(|(_, rest)| rest.starts_with('Z')))
+        .unwrap_or(true)
+}
+
 /// Peak resident memory (KiB) and context switches of a live process, from /proc.
 pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -203,8 +213,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
 
     let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
     roles.extend((0..n_uavs as u16).map(Role::Uav));
-    let bin = if m.spawn { Some(bin_dir(o)?) } else { None };
-    if let Some(bin) = &bin {
+    // Replacements are started from here even when a launch script started the originals.
+    let bin = Some(bin_dir(o)?);
+    if let (true, Some(bin)) = (m.spawn, &bin) {
         for &t in &tiles {
             children
                 .spawn(Role::Place(t), agent_cmd(bin, "place-agent", &o.run_name, &["--tile".into(), format!("{},{}", t.tx, t.ty)])?)?;
@@ -439,7 +450,20 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             bail!("interrupted at step {next}; the run folder holds steps 1..{}", next - 1);
         }
         if ticked {
-            if let Some((role, pid, st)) = children.first_exited() {
+            // A death: a child that exited, or (agents started by a launch script) an agent
+            // whose process is gone or a zombie its launcher has not reaped yet.
+            let death = children.first_exited().map(|(r, p, st)| (r, p, st.to_string())).or_else(|| {
+                hello
+                    .iter()
+                    .filter(|(role, _)| !m.spawn && !children.list.iter().any(|(r, _)| r == *role))
+                    .filter(|(role, _)| match role {
+                        Role::Uav(k) => !restarting.contains_key(k),
+                        Role::Place(t) => !replacing.contains_key(t),
+                    })
+                    .find(|(_, pid)| process_gone(**pid))
+                    .map(|(r, p)| (*r, *p, "gone".to_string()))
+            });
+            if let Some((role, pid, st)) = death {
                 if let Some(k) = killed_at.take() {
                     detections.push(k.elapsed().as_secs_f64() * 1e3);
                 }
@@ -474,13 +498,6 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                 let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
                 tile_events.iter().chain(&uav_events).for_each(ipc::notify);
                 bail!("{} (pid {pid}) exited with {st} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1);
-            }
-            if !m.spawn {
-                if let Some((role, pid)) = hello.iter().find(|(_, pid)| !ipc::process_alive(**pid)) {
-                    let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
-                    tile_events.iter().chain(&uav_events).for_each(ipc::notify);
-                    bail!("{} (pid {pid}) is gone at step {next}", role_name(*role));
-                }
             }
             if started.is_none() && begin.elapsed() > m.handshake_timeout {
                 let missing: Vec<String> = roles.iter().filter(|r| !ready.contains(r)).map(|r| role_name(*r)).collect();
