@@ -226,3 +226,64 @@ fn two_neighbouring_place_agents_killed_at_once_are_both_replaced() {
 fn a_place_agent_killed_while_it_is_being_replaced_is_replaced_again() {
     kill_places_and_compare("placekillrr", 4, 2, Victims::DuringRestart);
 }
+
+/// Agents started by a launch script (not children of the orchestrator): a killed place agent
+/// and a killed UAV are still noticed (gone or zombie pid) and replaced, and the run stays
+/// identical.
+#[test]
+fn agents_started_by_a_launcher_are_replaced_too() {
+    let d = tmp_dir("external");
+    let (a, b) = (d.join("in"), d.join("multi"));
+    let o = run_to_end(
+        orchestrator(&["--steps", "1200", "--dump-fields", "1200", "--in-process", "--out", a.to_str().unwrap()]),
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success());
+    let run = run_name("external");
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut orch = orchestrator(&[
+        "--steps",
+        "1200",
+        "--dump-fields",
+        "1200",
+        "--tiles",
+        "2x2",
+        "--external-agents",
+        "--run-name",
+        &run,
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    for t in ["0,0", "1,0", "0,1", "1,1"] {
+        let mut c = std::process::Command::new(exe("place-agent"));
+        c.args(["--run", &run, "--tile", t]);
+        g.spawn(c);
+    }
+    for k in 0..8 {
+        let mut c = std::process::Command::new(exe("uav-agent"));
+        c.args(["--run", &run, "--id", &k.to_string()]);
+        g.spawn(c);
+    }
+    let t = Instant::now();
+    while !b.join("agents.json").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(150));
+    // children 1..=4 are the place agents, 5.. the UAVs; kill tile 1,0 and UAV 3 (left unreaped)
+    let _ = g.children[2].kill();
+    std::thread::sleep(Duration::from_millis(400));
+    let _ = g.children[5 + 3].kill();
+    let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish");
+    let out = g.children.remove(0).wait_with_output().unwrap();
+    assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_run(&a, &b);
+    let faults = fault_events(&b);
+    assert!(faults.iter().any(|e| e["event"] == "agent_restarted" && e["agent"] == "place 1_0"), "{faults:?}");
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
