@@ -412,3 +412,41 @@ pub fn process_alive(pid: u32) -> bool {
     // SAFETY: kill with signal 0 only checks for existence and permission.
     unsafe { libc::kill(pid as i32, 0) == 0 }
 }
+
+/// What ended one [`wait_once`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// A notification arrived (and was drained) or nothing in particular.
+    Activity,
+    /// The interval attachment fired.
+    Tick,
+    /// SIGINT or SIGTERM: the process should end.
+    Terminate,
+}
+
+/// Block on the process's WaitSet until its listener is notified or its interval ticks;
+/// drains the listener so the WaitSet does not spin. Every process waits only here.
+pub fn wait_once(
+    ws: &iceoryx2::waitset::WaitSet<Svc>,
+    events: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
+    tick: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
+    listener: &Listener,
+) -> Result<Wake, IpcError> {
+    use iceoryx2::waitset::WaitSetRunResult;
+    let mut ticked = false;
+    let r = ws
+        .wait_and_process_once(|id| {
+            if id.has_event_from(events) {
+                drain_events(listener);
+            } else if id.has_event_from(tick) {
+                ticked = true;
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| port_err("waitset", "wait", e))?;
+    Ok(match r {
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => Wake::Terminate,
+        _ if ticked => Wake::Tick,
+        _ => Wake::Activity,
+    })
+}

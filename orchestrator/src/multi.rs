@@ -226,8 +226,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     }
 
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
-    use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
-    use msgs::ipc::iceoryx2::waitset::WaitSetRunResult;
+    use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
     let tick = ws.attach_interval(Duration::from_millis(100)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
@@ -433,18 +432,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             }
         }
 
-        let mut ticked = false;
-        let r = ws
-            .wait_and_process_once(|id| {
-                if id.has_event_from(&guard) {
-                    ipc::drain_events(&listener);
-                } else if id.has_event_from(&tick) {
-                    ticked = true;
-                }
-                CallbackProgression::Continue
-            })
-            .map_err(|e| anyhow!("waitset: {e:?}"))?;
-        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        let wake = ipc::wait_once(&ws, &guard, &tick, &listener)?;
+        let ticked = wake == ipc::Wake::Tick;
+        if wake == ipc::Wake::Terminate {
             let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
             tile_events.iter().chain(&uav_events).for_each(ipc::notify);
             bail!("interrupted at step {next}; the run folder holds steps 1..{}", next - 1);

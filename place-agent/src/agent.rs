@@ -191,8 +191,7 @@ fn drop_msg(counter: &mut u32, what: &str, why: impl std::fmt::Display) {
 
 impl Agent {
     fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: &Listener) -> Result<()> {
-        use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
-        use msgs::ipc::iceoryx2::waitset::WaitSetRunResult;
+        use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
         let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
         let guard = ws.attach_notification(listener).map_err(|e| anyhow::anyhow!("waitset attach: {e:?}"))?;
         let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow::anyhow!("waitset interval: {e:?}"))?;
@@ -207,18 +206,9 @@ impl Agent {
                 last_step = self.step;
                 last_progress = Instant::now();
             }
-            let mut ticked = false;
-            let r = ws
-                .wait_and_process_once(|id| {
-                    if id.has_event_from(&guard) {
-                        ipc::drain_events(listener);
-                    } else if id.has_event_from(&tick) {
-                        ticked = true;
-                    }
-                    CallbackProgression::Continue
-                })
-                .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
-            if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            let wake = ipc::wait_once(&ws, &guard, &tick, listener)?;
+            let ticked = wake == ipc::Wake::Tick;
+            if wake == ipc::Wake::Terminate {
                 info!("termination requested");
                 return Ok(());
             }

@@ -135,16 +135,8 @@ fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
     // wait for agents.json, then kill the place agent of tile 1,0
-    let t = Instant::now();
-    let pid = loop {
-        if let Ok(b) = std::fs::read(out.join("agents.json")) {
-            let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
-            let a = v["agents"].as_array().unwrap().iter().find(|a| a["tile"] == "1,0").cloned().unwrap();
-            break a["pid"].as_u64().unwrap() as i32;
-        }
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    wait_for_start(&out);
+    let pid = agent_pid(&out, "tile", "1,0".into()).expect("tile 1,0 in agents.json");
     std::thread::sleep(Duration::from_millis(200));
     // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
@@ -179,11 +171,7 @@ fn malformed_messages_are_counted_and_dropped() {
         orchestrator(&["--steps", "400", "--tiles", "2x2", "--lookahead", "1", "--run-name", &run, "--out", b.to_str().unwrap()]);
     orch.stdout(Stdio::null()).stderr(Stdio::null());
     g.spawn(orch);
-    let t = Instant::now();
-    while !b.join("agents.json").exists() {
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_start(&b);
     let s = msgs::Scenario::preset("paper-50").unwrap();
     let mut bus = msgs::ipc::Bus::new(&run, "intruder").unwrap();
     bus.limits = Some(msgs::ipc::Limits::for_run(4, s.n_uavs(), 1));
@@ -240,17 +228,8 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
     ]);
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
-    let t = Instant::now();
-    let pid = loop {
-        if let Ok(b) = std::fs::read(out.join("agents.json")) {
-            let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
-            // tile 0,0 holds the launch line's western UAVs
-            let a = v["agents"].as_array().unwrap().iter().find(|a| a["tile"] == "0,0").cloned().unwrap();
-            break a["pid"].as_u64().unwrap() as i32;
-        }
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    wait_for_start(&out);
+    let pid = agent_pid(&out, "tile", "0,0".into()).expect("tile 0,0 in agents.json");
     std::thread::sleep(Duration::from_millis(100));
     // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);

@@ -30,11 +30,7 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
     let mut orch = orchestrator(&args);
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
-    let t = Instant::now();
-    while !b.join("agents.json").exists() {
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_start(&b);
     let mut rng = seed;
     let mut done = 0;
     while done < kills {
@@ -144,11 +140,7 @@ fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victim
     let mut orch = orchestrator(&args);
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
-    let t = Instant::now();
-    while !b.join("agents.json").exists() {
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_start(&b);
     let tiles = ["0,0", "1,0", "0,1", "1,1"];
     let mut rng = seed * 7919;
     let mut kills = 0;
@@ -267,11 +259,7 @@ fn agents_started_by_a_launcher_are_replaced_too() {
         c.args(["--run", &run, "--id", &k.to_string()]);
         g.spawn(c);
     }
-    let t = Instant::now();
-    while !b.join("agents.json").exists() {
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_start(&b);
     std::thread::sleep(Duration::from_millis(150));
     // children 1..=4 are the place agents, 5.. the UAVs; kill tile 1,0 and UAV 3 (left unreaped)
     let _ = g.children[2].kill();

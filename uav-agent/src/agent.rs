@@ -51,8 +51,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let mut links: HashMap<TileId, Link> = HashMap::new();
     let mut dropped = 0u32;
 
-    use msgs::ipc::iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
-    use msgs::ipc::iceoryx2::waitset::WaitSetRunResult;
+    use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
     let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
@@ -143,18 +142,9 @@ pub fn run(args: AgentArgs) -> Result<()> {
                 bail!("uav {}: place agent {tile} did not answer the query for step {step} within {:?}", args.id, args.request_timeout);
             }
         }
-        let mut ticked = false;
-        let r = ws
-            .wait_and_process_once(|id| {
-                if id.has_event_from(&guard) {
-                    ipc::drain_events(&listener);
-                } else if id.has_event_from(&tick) {
-                    ticked = true;
-                }
-                CallbackProgression::Continue
-            })
-            .map_err(|e| anyhow!("waitset: {e:?}"))?;
-        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        let wake = ipc::wait_once(&ws, &guard, &tick, &listener)?;
+        let ticked = wake == ipc::Wake::Tick;
+        if wake == ipc::Wake::Terminate {
             info!("termination requested");
             return Ok(());
         }

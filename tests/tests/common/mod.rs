@@ -168,6 +168,15 @@ pub fn assert_same_run(a: &Path, b: &Path) -> usize {
     fa.len()
 }
 
+/// Wait until the run writing `dir` has started (its agents.json exists); panics after 30 s.
+pub fn wait_for_start(dir: &Path) {
+    let t = Instant::now();
+    while !dir.join("agents.json").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// The pid of an agent (`"tile"` = "TX,TY" or `"id"` = K) from a run folder's agents.json.
 pub fn agent_pid(dir: &Path, key: &str, value: serde_json::Value) -> Option<i32> {
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("agents.json")).ok()?).ok()?;
