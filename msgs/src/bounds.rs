@@ -55,11 +55,17 @@ pub fn moves(uavs: usize) -> usize {
 
 /// Any [`Control`] message.
 pub fn control() -> usize {
-    [Control::RunUntil(u32::MAX), Control::Shutdown, Control::Locate(u16::MAX), Control::Rollback { epoch: u32::MAX, step: u32::MAX }]
-        .iter()
-        .map(len)
-        .max()
-        .expect("non-empty")
+    [
+        Control::RunUntil(u32::MAX),
+        Control::Shutdown,
+        Control::Locate(u16::MAX),
+        Control::Lost(u16::MAX),
+        Control::Rollback { epoch: u32::MAX, step: u32::MAX },
+    ]
+    .iter()
+    .map(len)
+    .max()
+    .expect("non-empty")
 }
 
 /// Any [`Hello`].

@@ -413,6 +413,10 @@ pub fn process_alive(pid: u32) -> bool {
     unsafe { libc::kill(pid as i32, 0) == 0 }
 }
 
+/// The interval every agent's WaitSet also wakes on: it checks that the orchestrator lives
+/// and re-examines its ports, so a wake-up that went missing costs at most this long.
+pub const AGENT_TICK: Duration = Duration::from_millis(100);
+
 /// What ended one [`wait_once`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wake {

@@ -264,6 +264,8 @@ pub enum Control {
     Shutdown,
     /// UAV `0` died and is being restarted: the place agent that knows where it is says so.
     Locate(u16),
+    /// UAV `0` died and is not replaced (`--no-respawn`): the swarm carries on without it.
+    Lost(u16),
     /// A place agent died and was replaced: every agent returns to its state at the end of
     /// `step` and carries on in `epoch`.
     Rollback { epoch: u32, step: u32 },

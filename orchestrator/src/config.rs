@@ -41,7 +41,7 @@ pub struct RunOptions {
     pub progress: bool,
     /// A launch script starts the agents; the orchestrator only waits for their hello.
     pub external_agents: bool,
-    /// A UAV that dies ends the run instead of being restarted.
+    /// A UAV that dies is not restarted: the swarm carries on without it.
     pub no_respawn: bool,
     /// Keep no copies of the place agents' state: a place agent that dies ends the run.
     pub no_checkpoints: bool,

@@ -68,7 +68,7 @@ struct RunArgs {
     /// Do not start the agents: a launch script starts them (see launch-scripts/run.sh).
     #[arg(long)]
     external_agents: bool,
-    /// Do not restart a UAV that dies: the run ends with an error naming it.
+    /// Do not restart a UAV that dies: the swarm carries on without it (event agent_lost).
     #[arg(long)]
     no_respawn: bool,
     /// Keep no copies of the place agents' state (faster; a dying place agent ends the run).

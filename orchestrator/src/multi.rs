@@ -133,7 +133,8 @@ pub struct MultiOptions {
     pub handshake_timeout: Duration,
     /// How long a step may make no progress before the run is aborted.
     pub stall_timeout: Duration,
-    /// Restart a UAV that dies (at its last cell and heading; the run stays identical).
+    /// Restart a UAV that dies (at its last cell and heading; the run stays identical);
+    /// otherwise the swarm carries on without it and the run records when it was lost.
     pub respawn_uavs: bool,
     /// Keep a copy of every place agent's state and restart one that dies (the run rolls
     /// back to the last recorded step and stays identical).
@@ -238,6 +239,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     let mut epoch = 0u32;
     let mut frozen = 0u32;
     let mut stale = 0u64;
+    let mut lost: std::collections::BTreeSet<u16> = Default::default();
     let mut chaos_state = m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15;
     let mut chaos_kills = 0u32;
     // when the last chaos kill was sent, and how long each death took to be noticed
@@ -447,7 +449,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                     .iter()
                     .filter(|(role, _)| !m.spawn && !children.list.iter().any(|(r, _)| r == *role))
                     .filter(|(role, _)| match role {
-                        Role::Uav(k) => !restarting.contains_key(k),
+                        Role::Uav(k) => !restarting.contains_key(k) && !lost.contains(k),
                         Role::Place(t) => !replacing.contains_key(t),
                     })
                     .find(|(_, pid)| process_gone(**pid))
@@ -465,6 +467,14 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                     children.spawn(role, agent_cmd(bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
                     restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None });
                     ipc::publish(&control, bus.run, &Control::Locate(k), "control")?;
+                    tile_events.iter().for_each(ipc::notify);
+                    continue;
+                }
+                if let (Role::Uav(k), false) = (role, m.respawn_uavs) {
+                    warn!(uav = k, pid, %st, "uav died; the swarm carries on without it");
+                    rec.note_event(&json!({"step": next, "event": "agent_lost", "agent": format!("uav {k}"), "pid": pid, "status": st}))?;
+                    lost.insert(k);
+                    ipc::publish(&control, bus.run, &Control::Lost(k), "control")?;
                     tile_events.iter().for_each(ipc::notify);
                     continue;
                 }
@@ -522,6 +532,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         "restarts": recoveries.len(),
         "stale_reports": stale,
         "chaos_kills": chaos_kills,
+        "lost_uavs": lost,
         "detection_ms": detections,
         "checkpoints": m.restart_places,
         "recovery_ms": recoveries,

@@ -79,6 +79,8 @@ struct Agent {
     /// The tile as it was at the end of each recent step (and at step 0): what a roll-back
     /// returns to.
     snapshots: VecDeque<Snapshot>,
+    /// UAVs that died for good (`--no-respawn`).
+    lost: std::collections::BTreeSet<u16>,
 }
 
 /// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
@@ -140,6 +142,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         messages: 0,
         epoch,
         snapshots,
+        lost: Default::default(),
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -194,7 +197,7 @@ impl Agent {
         use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
         let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
         let guard = ws.attach_notification(listener).map_err(|e| anyhow::anyhow!("waitset attach: {e:?}"))?;
-        let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow::anyhow!("waitset interval: {e:?}"))?;
+        let tick = ws.attach_interval(ipc::AGENT_TICK).map_err(|e| anyhow::anyhow!("waitset interval: {e:?}"))?;
         let mut last_progress = Instant::now();
         let mut last_step = 0;
         loop {
@@ -251,6 +254,7 @@ impl Agent {
                 Ok(Control::RunUntil(s)) => self.run_until = self.run_until.max(s),
                 Ok(Control::Shutdown) => self.shutdown = true,
                 Ok(Control::Locate(k)) => self.locate(p, k)?,
+                Ok(Control::Lost(k)) => self.lose(k),
                 Ok(Control::Rollback { epoch, step }) => self.rollback(p, epoch, step)?,
                 Err(e) => self.drop_msg("control", e),
             }
@@ -334,7 +338,7 @@ impl Agent {
         if !self.model.restore(&snap.cp) {
             bail!("tile {}: its own snapshot of step {step} does not fit", self.id);
         }
-        self.expected = snap.cp.expected.iter().map(|u| (u.uav, *u)).collect();
+        self.expected = snap.cp.expected.iter().filter(|u| !self.lost.contains(&u.uav)).map(|u| (u.uav, *u)).collect();
         self.snapshots.retain(|s| s.step <= step);
         self.expected_step = step + 1;
         self.epoch = epoch;
@@ -354,6 +358,17 @@ impl Agent {
         }
         info!(epoch, step, "rolled back");
         Ok(())
+    }
+
+    /// UAV `k` is gone for good: stop expecting it (a move it already reported stands).
+    fn lose(&mut self, k: u16) {
+        self.lost.insert(k);
+        let reported_now = self.phase == Phase::Serve && self.reports.contains_key(&k);
+        if !reported_now {
+            self.expected.remove(&k);
+            self.served.remove(&k);
+        }
+        info!(uav = k, step = self.step, "uav lost");
     }
 
     /// Say where UAV `k` resumes, if this tile knows: it reported its move of the current
@@ -439,7 +454,7 @@ impl Agent {
                     let own = self.model.own();
                     self.expected = all
                         .iter()
-                        .filter(|m| own.contains(m.to))
+                        .filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav))
                         .map(|m| (m.uav, UavState { uav: m.uav, cell: m.to, heading: m.heading, route: m.route }))
                         .collect();
                     self.expected_step = t + 1;

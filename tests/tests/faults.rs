@@ -74,32 +74,41 @@ fn killed_uavs_are_restarted_and_the_run_stays_identical_seed_2() {
     kill_uavs_and_compare("uavkill2", 2, 4);
 }
 
-/// With --no-respawn a dead UAV ends the run with an error naming it.
+/// With --no-respawn the swarm carries on without a dead UAV: the run completes, records
+/// when the UAV was lost, and its trajectory stops there while the others go on.
 #[test]
-fn without_respawn_a_dead_uav_ends_the_run() {
+fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     let run = run_name("norespawn");
     let d = tmp_dir("norespawn");
     let out = d.join("out");
     let mut g = Guard::default();
     g.own_run(&run);
-    let mut orch = orchestrator(&["--steps", "3000", "--tiles", "2x2", "--no-respawn", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    let mut orch = orchestrator(&["--steps", "1500", "--tiles", "2x2", "--no-respawn", "--run-name", &run, "--out", out.to_str().unwrap()]);
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
-    let t = Instant::now();
-    let pid = loop {
-        if let Some(p) = agent_pid(&out, "id", 2.into()) {
-            break p;
-        }
-        assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    wait_for_start(&out);
+    let pid = agent_pid(&out, "id", 2.into()).expect("uav 2 in agents.json");
     std::thread::sleep(Duration::from_millis(100));
     // SAFETY: the pid of a UAV our own orchestrator child started.
     unsafe { libc::kill(pid, libc::SIGKILL) };
-    let st = g.wait(0, Duration::from_secs(30)).expect("hung");
-    assert!(!st.success());
+    let st = g.wait(0, Duration::from_secs(120)).expect("the run hung after losing a UAV");
     let o = g.children.remove(0).wait_with_output().unwrap();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("uav 2"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(st.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let faults = fault_events(&out);
+    let lost = faults.iter().find(|e| e["event"] == "agent_lost" && e["agent"] == "uav 2").expect("the loss is recorded");
+    let lost_at = lost["step"].as_u64().unwrap();
+    let traj = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let last = |k: &str| {
+        traj.lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some(k))
+            .map(|l| l.split(',').next().unwrap().parse::<u64>().unwrap())
+            .max()
+            .unwrap()
+    };
+    assert!(last("2") < 1500 && last("2") <= lost_at + 1, "uav 2 moved until step {} (lost at {lost_at})", last("2"));
+    assert_eq!(last("5"), 1500);
+    assert_eq!(summary(&out)["runtime"]["lost_uavs"], serde_json::json!([2]));
     drop(g);
     assert!(leftover_shm(&run).is_empty());
     let _ = std::fs::remove_dir_all(&d);

@@ -54,7 +54,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
-    let tick = ws.attach_interval(Duration::from_millis(500)).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
+    let tick = ws.attach_interval(ipc::AGENT_TICK).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
 
     // Wait for the clock to start before the first query (every server exists by then).
     // A restarted UAV joins a running clock.
@@ -70,7 +70,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         for c in ctl {
             match c {
                 Ok(Control::RunUntil(_)) => started = true,
-                Ok(Control::Locate(_)) => {}
+                Ok(Control::Locate(_) | Control::Lost(_)) => {}
                 Ok(Control::Rollback { epoch: e, step: r }) if e > epoch => {
                     let Some(&(_, s)) = history.iter().find(|(t, _)| *t == r) else {
                         let have: Vec<u32> = history.iter().map(|(t, _)| *t).collect();
