@@ -3,6 +3,7 @@
 
 mod common;
 use common::*;
+use std::path::PathBuf;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -12,16 +13,17 @@ fn lcg(state: &mut u64) -> u64 {
     *state >> 33
 }
 
-fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
+/// The in-process reference run of paper-50 (1,500 steps, `seed`) in `<tmp>/in`, then the
+/// same run multi-process on 2x2 tiles started into `<tmp>/multi` under a guard.
+fn reference_then_start(test: &str, seed: u64, dumps: &str) -> (PathBuf, PathBuf, PathBuf, String, Guard) {
     let d = tmp_dir(test);
     let (a, b) = (d.join("in"), d.join("multi"));
     let seed_s = seed.to_string();
-    let common_args = ["--scenario", "paper-50", "--seed", &seed_s, "--steps", "1500", "--dump-fields", "700,1500"];
+    let common_args = ["--scenario", "paper-50", "--seed", &seed_s, "--steps", "1500", "--dump-fields", dumps];
     let mut args: Vec<&str> = common_args.to_vec();
     args.extend(["--in-process", "--out", a.to_str().unwrap()]);
     let o = run_to_end(orchestrator(&args), Duration::from_secs(120));
     assert!(o.status.success());
-
     let run = run_name(test);
     let mut g = Guard::default();
     g.own_run(&run);
@@ -31,6 +33,11 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
     orch.stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
     wait_for_start(&b);
+    (d, a, b, run, g)
+}
+
+fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
+    let (d, a, b, run, mut g) = reference_then_start(test, seed, "700,1500");
     let mut rng = seed;
     let mut done = 0;
     while done < kills {
@@ -132,24 +139,7 @@ fn place_pid(dir: &std::path::Path, tile: &str) -> Option<i32> {
 }
 
 fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victims) {
-    let d = tmp_dir(test);
-    let (a, b) = (d.join("in"), d.join("multi"));
-    let seed_s = seed.to_string();
-    let common_args = ["--scenario", "paper-50", "--seed", &seed_s, "--steps", "1500", "--dump-fields", "600,1500"];
-    let mut args: Vec<&str> = common_args.to_vec();
-    args.extend(["--in-process", "--out", a.to_str().unwrap()]);
-    let o = run_to_end(orchestrator(&args), Duration::from_secs(120));
-    assert!(o.status.success());
-
-    let run = run_name(test);
-    let mut g = Guard::default();
-    g.own_run(&run);
-    let mut args: Vec<&str> = common_args.to_vec();
-    args.extend(["--tiles", "2x2", "--run-name", &run, "--out", b.to_str().unwrap()]);
-    let mut orch = orchestrator(&args);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
-    g.spawn(orch);
-    wait_for_start(&b);
+    let (d, a, b, run, mut g) = reference_then_start(test, seed, "600,1500");
     let tiles = ["0,0", "1,0", "0,1", "1,1"];
     let mut rng = seed * 7919;
     let mut kills = 0;
