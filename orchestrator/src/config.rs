@@ -20,6 +20,8 @@ pub enum UsageError {
     Strategy(String),
     #[error("--lookahead {0}: must lie in 1..=64")]
     Lookahead(u32),
+    #[error("--stall-timeout-s {0}: must be at least 1")]
+    StallTimeout(u32),
 }
 
 /// A checked run request.
@@ -48,6 +50,8 @@ pub struct RunOptions {
     /// Kill a random agent every this many recorded steps (0: never).
     pub chaos_every: u32,
     pub chaos_seed: u64,
+    /// Seconds without a recorded step before the run is aborted.
+    pub stall_timeout_s: u32,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -72,6 +76,7 @@ pub struct RawRunOptions {
     pub no_checkpoints: bool,
     pub chaos_every: u32,
     pub chaos_seed: u64,
+    pub stall_timeout_s: u32,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -127,6 +132,9 @@ impl RawRunOptions {
         // so every tile must be at least as wide as the halo and the move margin.
         let min = if self.in_process { 1 } else { margin };
         let tiling = Tiling::even(scenario.width, scenario.height, tiles_spec.0, tiles_spec.1, min)?;
+        if self.stall_timeout_s < 1 {
+            return Err(UsageError::StallTimeout(self.stall_timeout_s));
+        }
         if !(1..=64).contains(&self.lookahead) {
             return Err(UsageError::Lookahead(self.lookahead));
         }
@@ -149,6 +157,7 @@ impl RawRunOptions {
             no_checkpoints: self.no_checkpoints,
             chaos_every: self.chaos_every,
             chaos_seed: self.chaos_seed,
+            stall_timeout_s: self.stall_timeout_s,
         })
     }
 }

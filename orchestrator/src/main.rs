@@ -80,6 +80,9 @@ struct RunArgs {
     /// Seed of the victim choice of --chaos-every.
     #[arg(long, default_value_t = 1)]
     chaos_seed: u64,
+    /// Seconds without a recorded step before a multi-process run is aborted.
+    #[arg(long, default_value_t = 30)]
+    stall_timeout_s: u32,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -123,6 +126,7 @@ fn main() -> ExitCode {
                 no_checkpoints: a.no_checkpoints,
                 chaos_every: a.chaos_every,
                 chaos_seed: a.chaos_seed,
+                stall_timeout_s: a.stall_timeout_s,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

@@ -78,6 +78,7 @@ pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
         respawn_uavs: !o.no_respawn,
         restart_places: !o.no_checkpoints,
         chaos_every: o.chaos_every,
+        stall_timeout: std::time::Duration::from_secs(o.stall_timeout_s.into()),
         chaos_seed: o.chaos_seed,
         ..Default::default()
     };

@@ -221,6 +221,8 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
         "2x2",
         "--lookahead",
         "1",
+        "--stall-timeout-s",
+        "8",
         "--run-name",
         &run,
         "--out",
