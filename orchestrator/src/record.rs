@@ -151,10 +151,6 @@ impl Recorder {
         })
     }
 
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     /// Append one merged step.
     pub fn step(&mut self, r: &StepRecord) -> Result<()> {
         let t = r.step;

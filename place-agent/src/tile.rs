@@ -80,7 +80,6 @@ pub struct TileModel {
     covered: Vec<bool>,
     /// Covered free own cells.
     covered_free: u32,
-    free_own: u32,
     offsets: Vec<(i32, i32)>,
     diffuse_tau: Diffuser,
     diffuse_eps: Diffuser,
@@ -109,7 +108,6 @@ impl TileModel {
                 targets.push(TargetRecord::new(i as u16, c));
             }
         }
-        let free_own = own.cells().filter(|&c| !mask[map.index(c)]).count() as u32;
         TileModel {
             id,
             own,
@@ -124,7 +122,6 @@ impl TileModel {
             targets,
             covered: vec![false; own.area()],
             covered_free: 0,
-            free_own,
             offsets: window_offsets(p.sd),
             pre_tau: vec![0.0; ring.area()],
             pre_eps: vec![0.0; ring.area()],
@@ -392,15 +389,6 @@ impl TileModel {
     /// Records of the targets on own cells.
     pub fn own_targets(&self) -> impl Iterator<Item = &TargetRecord> {
         self.targets.iter().filter(|r| self.own.contains(r.cell))
-    }
-
-    /// Whether own cell `c` has been covered.
-    pub fn is_covered(&self, c: Cell) -> bool {
-        self.covered[self.own.index(c)]
-    }
-
-    pub fn free_cells(&self) -> u32 {
-        self.free_own
     }
 }
 
