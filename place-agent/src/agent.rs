@@ -461,10 +461,13 @@ impl Agent {
                     let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
                     let out = self.model.step(t, &wanted);
                     self.publish_border(p, t)?;
-                    let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
-                    self.snapshots.push_back(Snapshot { step: t, cp });
-                    while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
-                        self.snapshots.pop_front();
+                    // Roll-backs (and so snapshots) exist only when the run keeps copies.
+                    if self.cfg.checkpoints {
+                        let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
+                        self.snapshots.push_back(Snapshot { step: t, cp });
+                        while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
+                            self.snapshots.pop_front();
+                        }
                     }
                     let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
                     let report = StepReport {
