@@ -115,27 +115,9 @@ fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
     let run = run_name("killplace");
     let d = tmp_dir("killplace");
     let out = d.join("out");
-    let mut g = Guard::default();
-    g.own_run(&run);
-    let mut orch = orchestrator(&[
-        "--scenario",
-        "paper-50",
-        "--steps",
-        "3000",
-        "--tiles",
-        "2x2",
-        "--no-checkpoints",
-        "--lookahead",
-        "1",
-        "--run-name",
-        &run,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
-    g.spawn(orch);
-    // wait for agents.json, then kill the place agent of tile 1,0
-    wait_for_start(&out);
+    let mut g =
+        start_run(&run, &["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--no-checkpoints", "--lookahead", "1"], &out);
+    // the run has started: kill the place agent of tile 1,0
     let pid = agent_pid(&out, "tile", "1,0".into()).expect("tile 1,0 in agents.json");
     std::thread::sleep(Duration::from_millis(200));
     // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.
@@ -210,27 +192,11 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
     let run = run_name("silent");
     let d = tmp_dir("silent");
     let out = d.join("out");
-    let mut g = Guard::default();
-    g.own_run(&run);
-    let mut orch = orchestrator(&[
-        "--scenario",
-        "paper-50",
-        "--steps",
-        "3000",
-        "--tiles",
-        "2x2",
-        "--lookahead",
-        "1",
-        "--stall-timeout-s",
-        "8",
-        "--run-name",
+    let mut g = start_run(
         &run,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
-    g.spawn(orch);
-    wait_for_start(&out);
+        &["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--lookahead", "1", "--stall-timeout-s", "8"],
+        &out,
+    );
     let pid = agent_pid(&out, "tile", "0,0".into()).expect("tile 0,0 in agents.json");
     std::thread::sleep(Duration::from_millis(100));
     // SAFETY: a pid of a child of our own orchestrator child, read from its run folder.

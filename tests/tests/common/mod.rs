@@ -168,10 +168,31 @@ pub fn assert_same_run(a: &Path, b: &Path) -> usize {
     fa.len()
 }
 
-/// Wait until the run writing `dir` has started (its agents.json exists); panics after 30 s.
+/// Start a multi-process `orchestrator run ARGS --run-name RUN --out OUT` (its stderr piped)
+/// under a guard that owns the run, and wait until the run has started.
+pub fn start_run(run: &str, args: &[&str], out: &Path) -> Guard {
+    let mut g = Guard::default();
+    g.own_run(run);
+    let mut a: Vec<&str> = args.to_vec();
+    a.extend(["--run-name", run, "--out", out.to_str().expect("utf-8 path")]);
+    let mut orch = orchestrator(&a);
+    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    g.spawn(orch);
+    wait_for_start(out);
+    g
+}
+
+/// Wait until the run writing `dir` has started (its agents.json lists the agents); panics
+/// after 30 s.
 pub fn wait_for_start(dir: &Path) {
     let t = Instant::now();
-    while !dir.join("agents.json").exists() {
+    let listed = || {
+        std::fs::read(dir.join("agents.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .is_some_and(|v| v["agents"].is_array())
+    };
+    while !listed() {
         assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
         std::thread::sleep(Duration::from_millis(10));
     }
