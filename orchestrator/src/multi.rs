@@ -157,6 +157,8 @@ struct Restart {
     /// The replacement's hello, answered once the UAV is located.
     hello: Option<ipc::Active>,
     located: Option<(u32, msgs::UavState)>,
+    /// When `Locate` was last published for it (asked again every second until answered).
+    asked: Instant,
 }
 
 impl Default for MultiOptions {
@@ -381,15 +383,18 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             }
         }
         // Restarting UAVs: answer the replacement once a place agent has said where it is.
-        let ready_restarts: Vec<u16> = restarting
-            .iter()
-            .filter(|(_, r)| r.hello.is_some() && (r.located.is_some() || r.died.elapsed() > Duration::from_secs(2)))
-            .map(|(k, _)| *k)
-            .collect();
+        // A place agent always knows where a UAV is (the one that expects its next query, also
+        // after the last step); a `Locate` lost to a full control buffer is asked again.
+        for (k, r) in restarting.iter_mut().filter(|(_, r)| r.located.is_none() && r.asked.elapsed() > Duration::from_secs(1)) {
+            ipc::publish(&control, bus.run, &Control::Locate(*k), "control")?;
+            tile_events.iter().for_each(ipc::notify);
+            r.asked = Instant::now();
+        }
+        let ready_restarts: Vec<u16> =
+            restarting.iter().filter(|(_, r)| r.hello.is_some() && r.located.is_some()).map(|(k, _)| *k).collect();
         for k in ready_restarts {
             let r = restarting.remove(&k).expect("listed");
-            // No place agent knows the UAV only once it has made its last move.
-            let resume = r.located.unwrap_or((o.steps + 1, start_states(&o.scenario)[k as usize]));
+            let resume = r.located.expect("filtered");
             let cfg = RunConfig { resume: Some(resume), epoch, ..run_cfg.clone() };
             ipc::respond(r.hello.as_ref().expect("checked"), bus.run, &cfg, "config")?;
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
@@ -465,7 +470,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                         &json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": st.to_string()}),
                     )?;
                     children.spawn(role, agent_cmd(bin, "uav-agent", &o.run_name, &["--id".into(), k.to_string()])?)?;
-                    restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None });
+                    restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
                     ipc::publish(&control, bus.run, &Control::Locate(k), "control")?;
                     tile_events.iter().for_each(ipc::notify);
                     continue;
@@ -554,6 +559,9 @@ fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
         })
         .collect();
     let all = json!({"orchestrator": std::process::id(), "agents": v});
+    // Written aside and renamed, so that a reader (kill-agent.sh, a test) never sees half a file.
     let p = dir.join("agents.json");
-    std::fs::write(&p, serde_json::to_string_pretty(&all)? + "\n").with_context(|| format!("writing {}", p.display()))
+    let tmp = dir.join(".agents.json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&all)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &p).with_context(|| format!("renaming {} to {}", tmp.display(), p.display()))
 }

@@ -88,12 +88,7 @@ fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     let run = run_name("norespawn");
     let d = tmp_dir("norespawn");
     let out = d.join("out");
-    let mut g = Guard::default();
-    g.own_run(&run);
-    let mut orch = orchestrator(&["--steps", "1500", "--tiles", "2x2", "--no-respawn", "--run-name", &run, "--out", out.to_str().unwrap()]);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
-    g.spawn(orch);
-    wait_for_start(&out);
+    let mut g = start_run(&run, &["--steps", "1500", "--tiles", "2x2", "--no-respawn"], &out);
     let pid = agent_pid(&out, "id", 2.into()).expect("uav 2 in agents.json");
     std::thread::sleep(Duration::from_millis(100));
     // SAFETY: the pid of a UAV our own orchestrator child started.
@@ -113,7 +108,9 @@ fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
             .max()
             .unwrap()
     };
-    assert!(last("2") < 1500 && last("2") <= lost_at + 1, "uav 2 moved until step {} (lost at {lost_at})", last("2"));
+    // `step` of the event is the last recorded step when the death was seen; the place agents
+    // may be up to the lookahead (8) ahead of the recorder, the UAV one step more.
+    assert!(last("2") < 1500 && last("2") <= lost_at + 9, "uav 2 moved until step {} (lost at {lost_at})", last("2"));
     assert_eq!(last("5"), 1500);
     assert_eq!(summary(&out)["runtime"]["lost_uavs"], serde_json::json!([2]));
     drop(g);
