@@ -3,11 +3,17 @@
 //! * [`world`]: the in-process reference run (every tile and UAV in one process).
 //! * [`record`]: merging step reports and writing the run folder.
 //! * [`run`]: the `run` command, in-process or multi-process.
+//! * [`folder`]: reading a run folder back; [`plot`] and [`run_plots`]: its pictures.
+//! * [`sweep`]: grids of runs over parameters and seeds.
 
 pub mod config;
+pub mod folder;
 pub mod multi;
+pub mod plot;
 pub mod record;
 pub mod run;
+pub mod run_plots;
+pub mod sweep;
 pub mod world;
 
 pub use config::{RunOptions, UsageError};

@@ -22,6 +22,45 @@ enum Cmd {
         /// A preset name (paper-50, paper-100) or a TOML file.
         name: String,
     },
+    /// Run a grid of in-process runs over parameters and seeds; write sweep.csv and sweep.png.
+    Sweep(SweepArgs),
+    /// Redraw the plots/ of a run folder from its files.
+    Plot {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Preset name (paper-50, paper-100) or a TOML scenario file.
+    #[arg(long, default_value = "paper-50")]
+    scenario: String,
+    /// A parameter and its values, e.g. p_random=0,0.1,0.2,0.4 (repeatable; at most two
+    /// with more than one value; one value = a fixed setting).
+    #[arg(long = "param", required = true)]
+    params: Vec<String>,
+    /// Seeds 1..=N for every combination.
+    #[arg(long, default_value_t = 1)]
+    seeds: u32,
+    /// The sweep folder (default runs/sweep-<scenario>-<keys>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Runs at a time (default: the number of cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Override the number of steps of every run.
+    #[arg(long)]
+    steps: Option<u32>,
+    /// pheromone or exhaustive, for every run.
+    #[arg(long)]
+    strategy: Option<String>,
+    /// Write into a non-empty sweep folder, overwriting its runs.
+    #[arg(long)]
+    force: bool,
+    /// No line per finished run.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -105,6 +144,8 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Cmd::Plot { run_dir } => plot(&run_dir),
+        Cmd::Sweep(a) => sweep(a),
         Cmd::Run(a) => {
             let raw = RawRunOptions {
                 scenario: a.scenario,
@@ -144,6 +185,85 @@ fn main() -> ExitCode {
                     ExitCode::from(1)
                 }
             }
+        }
+    }
+}
+
+/// `orchestrator sweep`: exit 2 for bad input (nothing written), 1 if a run fails.
+fn sweep(a: SweepArgs) -> ExitCode {
+    use orchestrator::sweep;
+    let keys: Vec<&str> = a.params.iter().map(|p| p.split('=').next().unwrap_or("").trim()).collect();
+    let base = std::path::Path::new(&a.scenario).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let req = sweep::SweepRequest {
+        out: a.out.unwrap_or_else(|| PathBuf::from(format!("runs/sweep-{base}-{}", keys.join("-")))),
+        scenario: a.scenario,
+        params: a.params,
+        seeds: a.seeds,
+        jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        steps: a.steps,
+        strategy: a.strategy,
+        force: a.force,
+    };
+    let plan = match sweep::plan(&req) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let started = std::time::Instant::now();
+    let n = plan.points.len();
+    let count = std::sync::atomic::AtomicUsize::new(0);
+    let quiet = a.quiet;
+    let done = |_: usize, r: &sweep::Row| {
+        let k = count.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        if !quiet {
+            let all = r.first_all_found_step.map_or("never".to_string(), |s| s.to_string());
+            eprintln!("[{k}/{n}] {}: all found {all}, coverage {:.3}", r.folder, r.final_coverage);
+        }
+    };
+    let result = sweep::prepare_out(&plan.out, req.force).and_then(|_| {
+        let rows = sweep::run_all(&plan, &done)?;
+        let title = format!("sweep of {}: {} runs", base, rows.len());
+        sweep::write_outputs(&plan, &rows, &title)
+    });
+    match result {
+        Ok((csv, png)) => {
+            println!(
+                "{n} runs in {:.1} s on {} threads -> {} and {}",
+                started.elapsed().as_secs_f64(),
+                plan.jobs.min(n),
+                csv.display(),
+                png.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// `orchestrator plot RUN_DIR`: exit 2 for a missing or malformed run folder, 1 if the
+/// pictures cannot be written.
+fn plot(dir: &std::path::Path) -> ExitCode {
+    if !dir.is_dir() {
+        eprintln!("error: {} is not a folder", dir.display());
+        return ExitCode::from(2);
+    }
+    match orchestrator::run_plots::write_run_plots(dir) {
+        Ok(files) => {
+            println!("{} plots in {}", files.len(), dir.join("plots").display());
+            ExitCode::SUCCESS
+        }
+        Err(e @ orchestrator::run_plots::PlotError::Folder(_)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
         }
     }
 }

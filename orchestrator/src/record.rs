@@ -94,9 +94,11 @@ pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
                     fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
                 }
             }
-            let f = dir.join("fields");
-            if f.exists() {
-                fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
+            for sub in ["fields", "plots"] {
+                let f = dir.join(sub);
+                if f.exists() {
+                    fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
+                }
             }
         }
     }

@@ -4,7 +4,7 @@
 use crate::config::RunOptions;
 use crate::record::{merge, prepare_dir, Recorder};
 use crate::world::{start_states, World};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde_json::json;
 use std::time::Instant;
 
@@ -42,13 +42,23 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
     }
     pb.finish_and_clear();
     let secs = started.elapsed().as_secs_f64();
-    rec.finish(json!({
+    let summary = rec.finish(json!({
         "mode": "in-process",
         "tiles": format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
         "wall_clock_s": secs,
         "steps_per_s": o.steps as f64 / secs.max(1e-9),
         "dropped_messages": 0,
-    }))
+    }))?;
+    finish_run(&o.out)?;
+    Ok(summary)
+}
+
+/// What every run does once its folder is complete, in-process or multi-process: draw
+/// `plots/` from the folder's files.
+pub fn finish_run(dir: &std::path::Path) -> Result<()> {
+    crate::run_plots::write_run_plots(dir)
+        .with_context(|| format!("the run folder {} is complete, but drawing its plots failed", dir.display()))?;
+    Ok(())
 }
 
 /// A few lines for the terminal after a run.
@@ -82,5 +92,7 @@ pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
         chaos_seed: o.chaos_seed,
         ..Default::default()
     };
-    crate::multi::run_multi_process(o, &m)
+    let summary = crate::multi::run_multi_process(o, &m)?;
+    finish_run(&o.out)?;
+    Ok(summary)
 }

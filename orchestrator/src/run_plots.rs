@@ -1,0 +1,240 @@
+//! The pictures of one run folder, `plots/`: drawn from the folder's files alone, at the end
+//! of every `orchestrator run` and again by `orchestrator plot RUN_DIR`.
+//!
+//! | file | content |
+//! |---|---|
+//! | `targets_found.png` | targets found (first visits) against step |
+//! | `coverage.png` | global coverage against step |
+//! | `revisits.png` | the response of each revisit, in order |
+//! | `paths.png` | every UAV's path over the map, obstacles, targets (and a target region) |
+//! | `paths_step_NNNNNN.png` | the paths up to each dumped step |
+//! | `fields_step_NNNNNN.png` | target, obstacle and path pheromone and their Eq. (9) sum at each dumped step |
+//!
+//! Only model output is read (see [`crate::folder`]), so equivalent runs get identical files.
+
+use crate::folder::{self, FolderError, Trajectories, World};
+use crate::plot::map::{self, MapLayer};
+use crate::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use std::path::{Path, PathBuf};
+
+/// Why the plots of a run could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The run folder is missing a file or holds a malformed one (bad input).
+    #[error(transparent)]
+    Folder(#[from] FolderError),
+    #[error("writing {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
+/// Save `c` as `dir/name`.
+pub fn save(c: &Canvas, dir: &Path, name: &str) -> Result<PathBuf, PlotError> {
+    let p = dir.join(name);
+    c.save_png(&p).map_err(|e| PlotError::Write { path: p.clone(), source: e })?;
+    Ok(p)
+}
+
+fn title(world: &World, what: &str) -> String {
+    match (&world.scenario, world.seed) {
+        (Some(s), Some(seed)) => format!("{s} seed {seed}: {what}"),
+        _ => what.to_string(),
+    }
+}
+
+/// Draw every plot of run folder `dir` into `dir/plots/` (replacing what was there) and
+/// return the files written, in order.
+pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let world = folder::read_world(dir)?;
+    let metrics = folder::read_metrics(dir)?;
+    let traj = folder::read_trajectories(dir)?;
+    let events = folder::read_events(dir)?;
+    let dumps = folder::field_steps(dir)?;
+    let lambdas = if dumps.is_empty() { None } else { Some(folder::read_lambdas(dir)?) };
+    let fields = dumps.iter().map(|&s| folder::read_fields(dir, s, world.width, world.height)).collect::<Result<Vec<_>, _>>()?;
+
+    let out = dir.join("plots");
+    if out.exists() {
+        std::fs::remove_dir_all(&out).map_err(|e| PlotError::Write { path: out.clone(), source: e })?;
+    }
+    std::fs::create_dir_all(&out).map_err(|e| PlotError::Write { path: out.clone(), source: e })?;
+    let mut written = Vec::new();
+    let last = metrics.last().map_or(traj.last_step(), |m| m.step);
+
+    let mut found = vec![(0.0, 0.0)];
+    found.extend(metrics.iter().map(|m| (m.step as f64, m.targets_found as f64)));
+    let mut ch = Chart::new(
+        title(&world, "targets found"),
+        Axis::new("step").range(0.0, last.max(1) as f64),
+        Axis::new("targets found").range(0.0, world.targets.len().max(1) as f64),
+    );
+    ch.legend = Legend::Hidden;
+    ch.add(Series::steps("", colour::series(0), found));
+    written.push(save(&chart_canvas(&ch), &out, "targets_found.png")?);
+
+    let mut ch = Chart::new(
+        title(&world, "global coverage"),
+        Axis::new("step").range(0.0, last.max(1) as f64),
+        Axis::new("coverage").range(0.0, 1.0),
+    );
+    ch.legend = Legend::Hidden;
+    ch.add(Series::line("", colour::series(2), metrics.iter().map(|m| (m.step as f64, m.coverage)).collect()));
+    written.push(save(&chart_canvas(&ch), &out, "coverage.png")?);
+
+    let pts: Vec<(f64, f64)> = events.revisits.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r.2 as f64)).collect();
+    let mut ch = Chart::new(title(&world, "revisit responses"), Axis::new("revisit (in order)"), Axis::new("response (steps)"));
+    ch.legend = Legend::Hidden;
+    if pts.is_empty() {
+        ch.x.range = Some((0.0, 1.0));
+        ch.y.range = Some((0.0, 1.0));
+        ch.note = Some("no revisits in this run".into());
+    } else {
+        ch.y.range = Some((0.0, pts.iter().map(|p| p.1).fold(1.0, f64::max)));
+        ch.add(Series::line("", colour::lighten(colour::series(3), 0.5), pts.clone()).with_width(1.0));
+        ch.add(Series::points("", colour::series(3), pts, 3.0));
+    }
+    written.push(save(&chart_canvas(&ch), &out, "revisits.png")?);
+
+    let layer = world.layer();
+    written.push(save(&paths_canvas(&layer, &traj, last, &title(&world, &format!("paths, steps 0-{last}"))).0, &out, "paths.png")?);
+    for f in &fields {
+        let t = title(&world, &format!("paths, steps 0-{}", f.step));
+        written.push(save(&paths_canvas(&layer, &traj, f.step, &t).0, &out, &format!("paths_step_{:06}.png", f.step))?);
+    }
+    for f in &fields {
+        let l = lambdas.expect("read when there are fields");
+        let mut c = Canvas::new(1000, 940, crate::plot::canvas::WHITE);
+        let head = title(&world, &format!("pheromones at step {}", f.step));
+        c.text_aligned(500, 6, &head, 2, colour::TEXT, crate::plot::Align::Centre);
+        let sum = f.weighted(l);
+        let eq9 = eq9_title(l);
+        let panels =
+            [("target pheromone τ", &f.target), ("obstacle pheromone ε", &f.obstacle), ("path pheromone σ", &f.path), (eq9.as_str(), &sum)];
+        for (i, (name, values)) in panels.iter().enumerate() {
+            map::heatmap(&mut c, panel(i), name, &layer, values);
+        }
+        written.push(save(&c, &out, &format!("fields_step_{:06}.png", f.step))?);
+    }
+    Ok(written)
+}
+
+/// "Eq. 9: 1·τ - 0.3·ε + 0.3·σ" for the weights `l`.
+pub fn eq9_title(l: folder::Lambdas) -> String {
+    let term = |w: f64, sym: char, first: bool| {
+        let sign = if w < 0.0 {
+            "- "
+        } else if first {
+            ""
+        } else {
+            "+ "
+        };
+        format!("{sign}{}·{sym}", w.abs())
+    };
+    format!("Eq. 9: {} {} {}", term(l.ta, 'τ', true), term(l.th, 'ε', false), term(l.tr, 'σ', false))
+}
+
+/// Panel `i` of a 2x2 grid below a heading.
+fn panel(i: usize) -> Rect {
+    Rect::new((i % 2) as i32 * 500, 30 + (i / 2) as i32 * 455, 500, 455)
+}
+
+fn chart_canvas(ch: &Chart) -> Canvas {
+    let mut c = Canvas::new(820, 480, crate::plot::canvas::WHITE);
+    let r = c.rect();
+    ch.draw(&mut c, r);
+    c
+}
+
+/// The map with every UAV's path up to `step`; a navigation leader (mode `leader`) in black
+/// and wider. Also returns where the map is.
+pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &str) -> (Canvas, map::MapFrame) {
+    let side = 680;
+    let mut c = Canvas::new(side as u32 + 140, side as u32 + 40, crate::plot::canvas::WHITE);
+    let area = Rect::new(0, 0, side + 40, side + 40);
+    let f = draw_paths(&mut c, area, layer, traj, step, heading);
+    // legend of the UAV colours
+    let x = side + 40;
+    c.text(x, 60, "UAV", 1, colour::TEXT);
+    for (k, _) in traj.paths.iter().enumerate().take(40) {
+        let y = 76 + 14 * k as i32;
+        let col = uav_colour(traj, k);
+        c.fill_rect(Rect::new(x, y, 16, 8), col);
+        let lead = if traj.ever(k, "leader") { " leader" } else { "" };
+        c.text(x + 22, y, &format!("{k}{lead}"), 1, colour::TEXT);
+    }
+    (c, f)
+}
+
+fn uav_colour(traj: &Trajectories, k: usize) -> crate::plot::Rgb {
+    if traj.ever(k, "leader") {
+        crate::plot::canvas::BLACK
+    } else {
+        colour::series(k)
+    }
+}
+
+/// Draw the map in `area` and the paths up to `step` over it; returns the map frame.
+pub fn draw_paths(c: &mut Canvas, area: Rect, layer: &MapLayer, traj: &Trajectories, step: u32, heading: &str) -> map::MapFrame {
+    let f = map::frame(c, area, heading, layer.width, layer.height, 0);
+    map::draw_cells(c, &f, layer);
+    let width = (f.cell as f64 * 0.3).clamp(1.0, 3.0);
+    for k in 0..traj.paths.len() {
+        let leader = traj.ever(k, "leader");
+        let pts = traj.upto(k, step);
+        map::path(c, &f, &pts, uav_colour(traj, k), if leader { width * 1.8 } else { width }, if leader { 0.95 } else { 0.6 });
+    }
+    map::draw_marks(c, &f, layer, colour::TARGET, true);
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hand-made navigation run folder: continuous positions, a leader, a target region.
+    fn nav_folder() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swarm-run-plots-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let world = r#"{"width": 40, "height": 30, "obstacles": [[10, 10], [11, 10]], "targets": [{"id": 0, "x": 30, "y": 20}],
+            "target_region": {"x": 25, "y": 15, "w": 10, "h": 10, "centre": [30.0, 20.0]}, "scenario": "nav-test", "seed": 3}"#;
+        std::fs::write(d.join("world.json"), world).unwrap();
+        let mut traj = String::from("step,uav,x,y,heading,mode\n0,0,2,2,N,start\n0,1,3,1,N,start\n");
+        for t in 1..=20 {
+            let s = t as f64;
+            traj +=
+                &format!("{t},0,{},{},NE,leader\n{t},1,{},{},NE,follower\n", 2.0 + 1.4 * s, 2.0 + 0.9 * s, 3.0 + 1.3 * s, 1.0 + 0.85 * s);
+        }
+        std::fs::write(d.join("trajectories.csv"), traj).unwrap();
+        let metrics: String = std::iter::once("step,targets_found,coverage,covered_cells,revisits\n".to_string())
+            .chain((1..=20).map(|t| format!("{t},0,{},0,0\n", t as f64 / 40.0)))
+            .collect();
+        std::fs::write(d.join("metrics.csv"), metrics).unwrap();
+        std::fs::write(d.join("events.jsonl"), "{\"step\":20,\"event\":\"leader_arrived\",\"uav\":0}\n").unwrap();
+        d
+    }
+
+    #[test]
+    fn a_navigation_folder_gets_its_region_and_leader_drawn() {
+        let d = nav_folder();
+        let files = write_run_plots(&d).unwrap();
+        let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, ["targets_found.png", "coverage.png", "revisits.png", "paths.png"]);
+        // redraw the map and look at the region's outline and the leader's path
+        let world = folder::read_world(&d).unwrap();
+        let traj = folder::read_trajectories(&d).unwrap();
+        assert!(traj.ever(0, "leader"));
+        let (c, f) = paths_canvas(&world.layer(), &traj, 20, "t");
+        let (x, _) = f.point(24.5, 20.0);
+        let (_, y) = f.point(24.5, 17.0);
+        assert_eq!(c.get(x.round() as i32, y as i32), Some(colour::REGION), "left edge of the region");
+        let (lx, ly) = f.point(2.0 + 1.4 * 10.0, 2.0 + 0.9 * 10.0);
+        let p = c.get(lx as i32, ly as i32).unwrap();
+        assert!(p.iter().all(|&v| v < 40), "the leader's path is black, not {p:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn eq9_title_shows_the_signs() {
+        assert_eq!(eq9_title(folder::Lambdas { ta: 1.0, th: -0.3, tr: 0.3 }), "Eq. 9: 1·τ - 0.3·ε + 0.3·σ");
+    }
+}

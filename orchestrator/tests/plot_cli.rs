@@ -1,0 +1,103 @@
+//! `orchestrator run` draws plots/ and `orchestrator plot RUN_DIR` redraws the same bytes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn orchestrator() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_orchestrator"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("swarm-plot-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run_small(out: &Path) {
+    let o = orchestrator()
+        .args(["run", "--in-process", "--quiet", "--scenario", "paper-50", "--steps", "120", "--dump-fields", "60,120", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "run failed: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Width, height and pixels of a PNG file; panics if it is not a valid 8-bit RGB PNG.
+fn decode(p: &Path) -> (u32, u32, Vec<u8>) {
+    let bytes = std::fs::read(p).unwrap();
+    let mut r = png::Decoder::new(bytes.as_slice()).read_info().unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight), "{}", p.display());
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+fn plot_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .flatten()
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_run_writes_valid_pngs_and_plot_redraws_them_identically() {
+    let d = tmp("redraw");
+    run_small(&d);
+    let names: Vec<String> = plot_files(&d).into_iter().map(|f| f.0).collect();
+    assert_eq!(
+        names,
+        [
+            "coverage.png",
+            "fields_step_000060.png",
+            "fields_step_000120.png",
+            "paths.png",
+            "paths_step_000060.png",
+            "paths_step_000120.png",
+            "revisits.png",
+            "targets_found.png"
+        ]
+    );
+    for n in &names {
+        let (w, h, px) = decode(&d.join("plots").join(n));
+        assert!(w >= 400 && h >= 300, "{n} is {w}x{h}");
+        // a picture, not a blank page: several distinct colours
+        let mut colours: Vec<&[u8]> = px.chunks(3).collect();
+        colours.sort_unstable();
+        colours.dedup();
+        assert!(colours.len() >= 3, "{n} has only {} colours", colours.len());
+    }
+    let before = plot_files(&d);
+    std::fs::write(d.join("plots/stale.png"), b"old").unwrap();
+    let o = orchestrator().arg("plot").arg(&d).output().unwrap();
+    assert!(o.status.success(), "plot failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(before == plot_files(&d), "plot drew different bytes than the run (or left stale.png)");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn plot_names_the_missing_or_malformed_file_and_exits_2() {
+    let o = orchestrator().args(["plot", "/nonexistent/run"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/run"));
+
+    let d = tmp("bad");
+    run_small(&d);
+    let t = d.join("trajectories.csv");
+    let mut lines: Vec<String> = std::fs::read_to_string(&t).unwrap().lines().map(str::to_string).collect();
+    lines[4] = "1,3,twelve,2,N,info".into();
+    std::fs::write(&t, lines.join("\n") + "\n").unwrap();
+    let o = orchestrator().arg("plot").arg(&d).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("trajectories.csv:5") && err.contains("twelve"), "{err}");
+
+    std::fs::remove_file(d.join("metrics.csv")).unwrap();
+    let o = orchestrator().arg("plot").arg(&d).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.csv"));
+    let _ = std::fs::remove_dir_all(&d);
+}
