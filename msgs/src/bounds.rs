@@ -6,11 +6,21 @@
 use crate::grid::{Cell, Heading, Rect, TileId, Tiling};
 use crate::wire::*;
 use crate::{encode, window_offsets, Scenario};
+use glam::DVec2;
 
 const FAR: Cell = Cell { x: i32::MIN, y: i32::MIN };
+const NAV: Nav = Nav { pos: DVec2::MAX, vel: DVec2::MAX, arrived: true };
 
 fn worst_move() -> Move {
-    Move { step: u32::MAX, uav: u16::MAX, from: FAR, to: FAR, heading: Heading::SE, mode: Mode::Sweep, route: u32::MAX }
+    Move { step: u32::MAX, uav: u16::MAX, from: FAR, to: FAR, heading: Heading::SE, mode: Mode::Transit, route: u32::MAX, nav: Some(NAV) }
+}
+
+fn worst_state() -> UavState {
+    UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX, nav: Some(NAV) }
+}
+
+fn worst_peer() -> Peer {
+    Peer { uav: u16::MAX, pos: DVec2::MAX, vel: DVec2::MAX }
 }
 
 fn worst_record() -> TargetRecord {
@@ -21,8 +31,21 @@ fn len<T: serde::Serialize>(v: &T) -> usize {
     encode(u64::MAX, v).len()
 }
 
-/// A [`Window`] of radius `sd` in a scenario with `targets` targets.
+/// The largest [`Window`] a place agent of scenario `s` serves.
+pub fn window_for(s: &Scenario) -> usize {
+    if s.navigates() {
+        window_sized(s.halo(), s.targets.len(), s.n_uavs(), true)
+    } else {
+        window_sized(s.sd, s.targets.len(), 0, false)
+    }
+}
+
+/// A [`Window`] of radius `sd` in a scenario with `targets` targets (detection).
 pub fn window(sd: i32, targets: usize) -> usize {
+    window_sized(sd, targets, 0, false)
+}
+
+fn window_sized(sd: i32, targets: usize, uavs: usize, nav: bool) -> usize {
     let n = window_offsets(sd).len();
     len(&Stamped {
         epoch: u32::MAX,
@@ -35,13 +58,15 @@ pub fn window(sd: i32, targets: usize) -> usize {
             sigma: vec![0.0; n],
             obstacle: vec![true; n],
             targets: vec![SensedTarget { id: u16::MAX, cell: FAR }; targets.min(n)],
+            nav: if nav { vec![0.0; n] } else { vec![] },
+            peers: vec![worst_peer(); uavs],
         },
     })
 }
 
 /// Any [`UavRequest`].
 pub fn uav_request() -> usize {
-    let q = UavRequest::Query { step: u32::MAX, state: UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX } };
+    let q = UavRequest::Query { step: u32::MAX, state: worst_state() };
     len(&Stamped { epoch: u32::MAX, body: UavRequest::Report(worst_move()) }).max(len(&Stamped { epoch: u32::MAX, body: q }))
 }
 
@@ -51,6 +76,11 @@ pub fn moves(uavs: usize) -> usize {
         epoch: u32::MAX,
         body: Moves { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), moves: vec![worst_move(); uavs] },
     })
+}
+
+/// Any [`Beacon`].
+pub fn beacon() -> usize {
+    len(&Stamped { epoch: u32::MAX, body: Beacon { step: u32::MAX, nav: Some(NAV) } })
 }
 
 /// Any [`Control`] message.
@@ -76,11 +106,7 @@ pub fn hello() -> usize {
 /// The [`RunConfig`] `cfg` with any resume point (a restarted UAV's) or tile checkpoint;
 /// `checkpoint_len` bounds the largest tile checkpoint (see [`step_report`]).
 pub fn run_config(cfg: &RunConfig, checkpoint_len: usize) -> usize {
-    let worst = RunConfig {
-        resume: Some((u32::MAX, UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX })),
-        epoch: u32::MAX,
-        ..cfg.clone()
-    };
+    let worst = RunConfig { resume: Some((u32::MAX, worst_state())), epoch: u32::MAX, ..cfg.clone() };
     len(&worst).max(len(cfg)) + checkpoint_len
 }
 
@@ -96,6 +122,8 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     events.extend(vec![Event::RevisitSignal { target: u16::MAX }; s.targets.len()]);
     let n = own.area();
     let targets = s.target_cells().iter().filter(|c| own.contains(**c)).count();
+    let nav = if s.navigates() { n } else { 0 };
+    events.extend(vec![Event::LeaderArrived { uav: u16::MAX }; usize::from(s.navigates())]);
     let checkpoint = TileCheckpoint {
         step: u32::MAX,
         tile: TileId::new(u16::MAX, u16::MAX),
@@ -105,7 +133,9 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
         known: vec![true; n],
         covered: vec![true; n],
         targets: vec![worst_record(); targets],
-        expected: vec![UavState { uav: u16::MAX, cell: FAR, heading: Heading::SE, route: u32::MAX }; uavs],
+        nav: vec![0.0; nav],
+        peers: vec![worst_peer(); if s.navigates() { uavs } else { 0 }],
+        expected: vec![worst_state(); uavs],
     };
     len(&ToOrchestrator::Step {
         epoch: u32::MAX,
@@ -116,7 +146,7 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             events,
             covered_free: u32::MAX,
             found: u32::MAX,
-            fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; own.area()]),
+            fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0, nav: 0.0 }; own.area()]),
             dropped: u32::MAX,
             messages: u64::MAX,
             checkpoint: Some(checkpoint),
@@ -132,7 +162,7 @@ pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
         .neighbours(t)
         .into_iter()
         .map(|n| {
-            let rect = strip_rect(&own, &tiling.rect(n), s.sd, &map);
+            let rect = strip_rect(&own, &tiling.rect(n), s.halo(), &map);
             let k = rect.area();
             Strip {
                 to: TileId::new(u16::MAX, u16::MAX),
@@ -142,6 +172,7 @@ pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
                 sigma: vec![0.0; k],
                 known: vec![true; k],
                 targets: vec![worst_record(); s.target_cells().iter().filter(|c| rect.contains(**c)).count()],
+                nav: vec![0.0; if s.navigates() { k } else { 0 }],
             }
         })
         .collect();

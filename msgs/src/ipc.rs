@@ -73,6 +73,9 @@ pub enum Kind {
     Neighbours,
     /// UAVs -> a place agent.
     Requests,
+    /// The leader -> every follower: the newest samples win, and late joiners get the
+    /// recent history.
+    Beacon,
 }
 
 /// One process's view of a run's shared memory.
@@ -118,6 +121,7 @@ impl Bus {
             Kind::Control => (2, l.agents(), 16, 1),
             Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
             Kind::Neighbours => (2, 18, 4, 0),
+            Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
             Kind::Requests => unreachable!("requests are request-response"),
         };
         let sname = Self::name(name)?;
@@ -131,7 +135,7 @@ impl Bus {
                 .subscriber_max_buffer_size(buffer)
                 .subscriber_max_borrowed_samples(1)
                 .history_size(history)
-                .enable_safe_overflow(false)
+                .enable_safe_overflow(kind == Kind::Beacon)
                 .open_or_create()
         })
         .map_err(|e| port_err("publish-subscribe service", name, e))
@@ -142,8 +146,11 @@ impl Bus {
         // The orchestrator must never block on an agent that stopped reading (a stopped or
         // dying process): control messages to a full buffer are dropped for that agent only.
         // Every other stream is lossless and bounded by the protocol (see ARCHITECTURE.md).
-        let backpressure =
-            if kind == Kind::Control { BackpressureStrategy::DiscardData } else { BackpressureStrategy::RetryUntilDelivered };
+        let backpressure = if matches!(kind, Kind::Control | Kind::Beacon) {
+            BackpressureStrategy::DiscardData
+        } else {
+            BackpressureStrategy::RetryUntilDelivered
+        };
         self.pubsub(name, kind)?
             .publisher_builder()
             .backpressure_strategy(backpressure)
@@ -240,7 +247,10 @@ impl Bus {
     fn event(&self, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
         let sname = Self::name(name)?;
         let n = self.limits.map(|l| l.agents() + 2).unwrap_or(260);
-        retry(|| self.node.service_builder(&sname).event().max_listeners(4).max_notifiers(n).max_nodes(n).open_or_create())
+        // The leader's event wakes every follower; every other event has one listener (and
+        // room for a replacement).
+        let listeners = if name == service::leader_event() { n } else { 4 };
+        retry(|| self.node.service_builder(&sname).event().max_listeners(listeners).max_notifiers(n).max_nodes(n).open_or_create())
             .map_err(|e| port_err("event service", name, e))
     }
 
@@ -407,6 +417,15 @@ pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(
     Ok(())
 }
 
+/// End this process with SIGKILL, as a crash would (planned failures).
+pub fn kill_self() -> ! {
+    // SAFETY: sending a signal to ourselves has no memory-safety preconditions.
+    unsafe {
+        libc::kill(libc::getpid(), libc::SIGKILL);
+    }
+    std::process::abort()
+}
+
 /// Whether process `pid` is alive (signal 0 probes without sending anything).
 pub fn process_alive(pid: u32) -> bool {
     // SAFETY: kill with signal 0 only checks for existence and permission.
@@ -429,19 +448,29 @@ pub enum Wake {
 }
 
 /// Block on the process's WaitSet until its listener is notified or its interval ticks;
-/// drains the listener so the WaitSet does not spin. Every process waits only here.
+/// drains the listener so the WaitSet does not spin. Every process waits only here (or in
+/// [`wait_any`]).
 pub fn wait_once(
     ws: &iceoryx2::waitset::WaitSet<Svc>,
     events: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
     tick: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
     listener: &Listener,
 ) -> Result<Wake, IpcError> {
+    wait_any(ws, &[(events, listener)], tick)
+}
+
+/// [`wait_once`] over several listeners.
+pub fn wait_any(
+    ws: &iceoryx2::waitset::WaitSet<Svc>,
+    listeners: &[(&iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>, &Listener)],
+    tick: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
+) -> Result<Wake, IpcError> {
     use iceoryx2::waitset::WaitSetRunResult;
     let mut ticked = false;
     let r = ws
         .wait_and_process_once(|id| {
-            if id.has_event_from(events) {
-                drain_events(listener);
+            if let Some((_, l)) = listeners.iter().find(|(g, _)| id.has_event_from(g)) {
+                drain_events(l);
             } else if id.has_event_from(tick) {
                 ticked = true;
             }

@@ -12,6 +12,7 @@ pub mod scenario;
 pub mod service;
 pub mod wire;
 
+pub use glam::DVec2;
 pub use grid::{Cell, Heading, Rect, TileId, Tiling};
 pub use scenario::{Scenario, ScenarioError, Strategy};
 pub use wire::*;
@@ -19,7 +20,7 @@ pub use wire::*;
 use serde::{de::DeserializeOwned, Serialize};
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -89,15 +90,25 @@ mod tests {
     #[test]
     fn golden_bytes_pin_the_format() {
         let run = 0x0102_0304_0506_0708;
-        let m = UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0 } };
-        // version 1, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
-        // y -1 = zigzag 01, heading NW = 3, route 0.
+        let m =
+            UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
+        // version 2, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x01, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00]
+            vec![0x02, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x01, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x02, 0x07, 0x00, 0x05]);
+        // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
+        // arrived = 1
+        let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
+        let mut want = vec![0x02, 0x07, 0x09, 0x01];
+        for f in [1.5f64, -2.0, 0.25, 0.0] {
+            want.extend(f.to_le_bytes());
+        }
+        want.push(0x01);
+        assert_eq!(encode(7, &b), want);
     }
 
     #[test]
@@ -112,7 +123,7 @@ mod tests {
         t.push(0);
         assert_eq!(decode::<Control>(7, &t), Err(WireError::Trailing(1)));
         assert!(matches!(decode::<Control>(7, &bytes[..2]), Err(WireError::Malformed(_))));
-        assert!(matches!(decode::<Window>(7, &[1, 7, 0xff, 0xff]), Err(WireError::Malformed(_))));
+        assert!(matches!(decode::<Window>(7, &[PROTOCOL_VERSION as u8, 7, 0xff, 0xff]), Err(WireError::Malformed(_))));
     }
 
     #[test]
@@ -137,6 +148,11 @@ mod tests {
                 heading: Heading::from_index(h),
                 mode: [Mode::Start, Mode::Info, Mode::Random, Mode::Target, Mode::Escape, Mode::Stay, Mode::Sweep][m],
                 route,
+                nav: (m % 2 == 0).then(|| Nav {
+                    pos: DVec2::new(from.x as f64 * 0.37, to.y as f64 / 3.0),
+                    vel: DVec2::new(-0.5, route as f64),
+                    arrived: m == 4,
+                }),
             },
         )
     }
@@ -156,9 +172,13 @@ mod tests {
                 tau: vals.clone(), eps: vals.iter().map(|v| -v).collect(), sigma: vals.clone(),
                 obstacle: vals.iter().map(|v| *v > 0.0).collect(),
                 targets: vec![SensedTarget { id: 1, cell: Cell::new(5, 5) }],
+                nav: vals.clone(),
+                peers: vec![Peer { uav: 4, pos: DVec2::new(vals.first().copied().unwrap_or(1.0), 2.0), vel: DVec2::ZERO }],
             };
             let back: Window = decode(run, &encode(run, &w)).unwrap();
             for (a, b) in back.tau.iter().zip(&w.tau) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
+            for (a, b) in back.nav.iter().zip(&w.nav) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
+            prop_assert_eq!(back.peers[0].pos.x.to_bits(), w.peers[0].pos.x.to_bits());
             prop_assert_eq!(back.obstacle, w.obstacle);
         }
 
@@ -167,6 +187,7 @@ mod tests {
             let _ = decode::<StepReport>(7, &bytes);
             let _ = decode::<UavRequest>(7, &bytes);
             let _ = decode::<Border>(7, &bytes);
+            let _ = decode::<Stamped<Beacon>>(7, &bytes);
         }
     }
 }

@@ -30,6 +30,43 @@ impl Strategy {
     }
 }
 
+/// What the swarm does: the detection-and-revisit of Section 4 over the whole map, or the
+/// whole mission of Section 5 (a leader on vector pheromones guides the followers to the
+/// target region, where everyone switches to detection and revisit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mission {
+    Detect,
+    Navigate,
+}
+
+/// How the leader reads the pheromones (Section 5.1.1 and the comparison of Fig. 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LeaderMode {
+    /// Eqs. (12)-(15): the sector with the largest weighted vector pheromone.
+    Vector,
+    /// The same eight sectors with the weighted mean concentration; move toward the best
+    /// sector's centre.
+    Scalar,
+}
+
+impl LeaderMode {
+    pub fn parse(s: &str) -> Option<LeaderMode> {
+        match s {
+            "vector" => Some(LeaderMode::Vector),
+            "scalar" => Some(LeaderMode::Scalar),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            LeaderMode::Vector => "vector",
+            LeaderMode::Scalar => "scalar",
+        }
+    }
+}
+
 /// A rectangular obstacle area `[x, x+w) x [y, y+h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -107,6 +144,58 @@ pub struct Scenario {
     pub obstacles: Vec<ObstacleArea>,
     /// UAV start cells and headings; the id of a UAV is its index.
     pub uavs: Vec<UavStart>,
+    /// Obstacle areas drawn from the seed, besides `obstacles` (see [`Scenario::obstacle_areas`]).
+    #[serde(default)]
+    pub random_obstacles: u32,
+
+    // ---- Navigation (Section 5, Table 2); used when `mission = "navigate"`. UAV 0 leads.
+    #[serde(default = "default_mission")]
+    pub mission: Mission,
+    #[serde(default = "default_leader")]
+    pub leader: LeaderMode,
+    /// The target region `[region_x, region_x + region_w) x [region_y, region_y + region_h)`.
+    #[serde(default)]
+    pub region_x: i32,
+    #[serde(default)]
+    pub region_y: i32,
+    #[serde(default)]
+    pub region_w: i32,
+    #[serde(default)]
+    pub region_h: i32,
+    /// sensorLD: the leader's sensor radius (continuous, cells).
+    #[serde(default = "default_sensor_ld")]
+    pub sensor_ld: f64,
+    /// rho: the leader's speed (Eq. 15), cells per step.
+    #[serde(default = "default_rho")]
+    pub rho: f64,
+    /// h of the bump function (Eq. 23).
+    #[serde(default = "default_flock_h")]
+    pub flock_h: f64,
+    /// epsilon of the sigma-norm (Eq. 18).
+    #[serde(default = "default_flock_eps")]
+    pub flock_eps: f64,
+    /// c1, c2: weights of the leader's position and velocity in Eq. (19).
+    #[serde(default = "default_c1")]
+    pub c1: f64,
+    #[serde(default = "default_c2")]
+    pub c2: f64,
+    /// r: the followers' communication radius (Eq. 17), cells. The paper gives none.
+    #[serde(default = "default_comm_r")]
+    pub comm_r: f64,
+    /// The followers' speed limit, cells per step. Eq. (19) as printed is unbounded.
+    #[serde(default = "default_v_max")]
+    pub v_max: f64,
+    /// The guiding field the target region emits: evaporation, diffusion, deposit per
+    /// region cell and step (Eqs. 1-4 with its own values), and the steps it has been
+    /// emitting before the mission starts.
+    #[serde(default = "default_nav_e")]
+    pub nav_e: f64,
+    #[serde(default = "default_nav_g")]
+    pub nav_g: f64,
+    #[serde(default = "default_nav_d")]
+    pub nav_d: f64,
+    #[serde(default = "default_nav_warmup")]
+    pub nav_warmup: u32,
 }
 
 fn default_name() -> String {
@@ -124,6 +213,48 @@ fn one() -> f64 {
 fn default_p_random() -> f64 {
     0.2
 }
+fn default_mission() -> Mission {
+    Mission::Detect
+}
+fn default_leader() -> LeaderMode {
+    LeaderMode::Vector
+}
+fn default_sensor_ld() -> f64 {
+    5.0
+}
+fn default_rho() -> f64 {
+    2.0
+}
+fn default_flock_h() -> f64 {
+    0.5
+}
+fn default_flock_eps() -> f64 {
+    0.1
+}
+fn default_c1() -> f64 {
+    0.6
+}
+fn default_c2() -> f64 {
+    0.4
+}
+fn default_comm_r() -> f64 {
+    4.0
+}
+fn default_v_max() -> f64 {
+    2.5
+}
+fn default_nav_e() -> f64 {
+    0.002
+}
+fn default_nav_g() -> f64 {
+    0.9
+}
+fn default_nav_d() -> f64 {
+    1.0
+}
+fn default_nav_warmup() -> u32 {
+    1500
+}
 
 /// A scenario that cannot be used, naming the key and the value at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -132,7 +263,7 @@ pub enum ScenarioError {
     Invalid { key: String, value: String, reason: String },
     #[error("scenario {source_name}: {message}")]
     Parse { source_name: String, message: String },
-    #[error("unknown scenario `{0}`: not a preset (paper-50, paper-100) and not a readable file")]
+    #[error("unknown scenario `{0}`: not a preset (paper-50, paper-100, nav-100) and not a readable file")]
     Unknown(String),
 }
 
@@ -141,7 +272,7 @@ fn invalid(key: impl Into<String>, value: impl ToString, reason: impl Into<Strin
 }
 
 /// The names of the built-in presets.
-pub const PRESETS: [&str; 2] = ["paper-50", "paper-100"];
+pub const PRESETS: [&str; 3] = ["paper-50", "paper-100", "nav-100"];
 
 impl Scenario {
     /// A preset by name.
@@ -149,6 +280,7 @@ impl Scenario {
         match name {
             "paper-50" => Some(paper_50()),
             "paper-100" => Some(paper_100()),
+            "nav-100" => Some(nav_100()),
             _ => None,
         }
     }
@@ -174,8 +306,8 @@ impl Scenario {
     fn from_table(mut table: toml::Table, source_name: &str) -> Result<Scenario, ScenarioError> {
         let merged = match table.remove("base") {
             Some(toml::Value::String(base)) => {
-                let preset =
-                    Scenario::preset(&base).ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100)"))?;
+                let preset = Scenario::preset(&base)
+                    .ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100, nav-100)"))?;
                 let mut t = preset.to_table();
                 for (k, v) in table {
                     t.insert(k, v);
@@ -330,7 +462,170 @@ impl Scenario {
         if s.uavs.len() > u16::MAX as usize {
             return Err(invalid("uavs", s.uavs.len(), "too many UAVs"));
         }
+        if s.random_obstacles > 1000 {
+            return Err(invalid("random_obstacles", s.random_obstacles, "at most 1000"));
+        }
+        if s.mission == Mission::Navigate {
+            s.validate_navigation()?;
+        }
         Ok(())
+    }
+
+    fn validate_navigation(&self) -> Result<(), ScenarioError> {
+        let s = self;
+        let map = s.bounds();
+        let r = s.region();
+        if r.w < 1 || r.h < 1 || !map.contains(Cell::new(r.x0, r.y0)) || !map.contains(Cell::new(r.x0 + r.w - 1, r.y0 + r.h - 1)) {
+            return Err(invalid(
+                "region_x/region_y/region_w/region_h",
+                format!("{}/{}/{}/{}", r.x0, r.y0, r.w, r.h),
+                "the target region must be a non-empty rectangle inside the map",
+            ));
+        }
+        let c = s.region_centre();
+        if s.obstacle_mask()[map.index(c)] {
+            return Err(invalid("region_x/region_y/region_w/region_h", format!("centre {c}"), "the region's centre lies on an obstacle"));
+        }
+        let positive = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a finite number > 0"))
+            }
+        };
+        positive("sensor_ld", s.sensor_ld)?;
+        positive("rho", s.rho)?;
+        positive("comm_r", s.comm_r)?;
+        positive("v_max", s.v_max)?;
+        if s.sensor_ld > 20.0 {
+            return Err(invalid("sensor_ld", s.sensor_ld, "at most 20 cells"));
+        }
+        if s.comm_r > 20.0 {
+            return Err(invalid("comm_r", s.comm_r, "at most 20 cells"));
+        }
+        // A UAV moves only where its window shows it the cells (see docs/MODEL.md).
+        if s.rho + 1.5 > s.leader_window() as f64 {
+            return Err(invalid("rho", s.rho, format!("the leader must see where it moves: rho + 1.5 <= {}", s.leader_window())));
+        }
+        if s.v_max + 1.5 > s.sd as f64 {
+            return Err(invalid("v_max", s.v_max, format!("a follower must see where it moves: v_max + 1.5 <= sd = {}", s.sd)));
+        }
+        let open = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must lie in (0, 1)"))
+            }
+        };
+        open("flock_h", s.flock_h)?;
+        open("flock_eps", s.flock_eps)?;
+        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a finite number >= 0"))
+            }
+        };
+        nonneg("c1", s.c1)?;
+        nonneg("c2", s.c2)?;
+        nonneg("nav_d", s.nav_d)?;
+        for (key, v) in [("nav_e", s.nav_e), ("nav_g", s.nav_g)] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(invalid(key, v, "must lie in [0, 1)"));
+            }
+        }
+        if s.nav_warmup > 100_000 {
+            return Err(invalid("nav_warmup", s.nav_warmup, "at most 100000 steps"));
+        }
+        Ok(())
+    }
+
+    /// Whether this is the whole mission of Section 5.
+    pub fn navigates(&self) -> bool {
+        self.mission == Mission::Navigate
+    }
+
+    /// The target region (navigation).
+    pub fn region(&self) -> Rect {
+        Rect::new(self.region_x, self.region_y, self.region_w, self.region_h)
+    }
+
+    /// The centre of the target region: the cell in the middle (rounding up).
+    pub fn region_centre(&self) -> Cell {
+        Cell::new(self.region_x + self.region_w / 2, self.region_y + self.region_h / 2)
+    }
+
+    /// The radius of the leader's window: every cell whose point lies within `sensor_ld` of
+    /// a position in the leader's cell.
+    pub fn leader_window(&self) -> i32 {
+        (self.sensor_ld + std::f64::consts::FRAC_1_SQRT_2).ceil() as i32
+    }
+
+    /// The radius of the largest window a place agent serves, and so of its halo.
+    pub fn halo(&self) -> i32 {
+        if self.navigates() {
+            self.sd.max(self.leader_window())
+        } else {
+            self.sd
+        }
+    }
+
+    /// The largest distance a UAV moves in one step (cells).
+    pub fn max_speed(&self) -> f64 {
+        if self.navigates() {
+            self.rho.max(self.v_max).max(std::f64::consts::SQRT_2)
+        } else {
+            std::f64::consts::SQRT_2
+        }
+    }
+
+    /// Every obstacle area: the fixed `obstacles`, then `random_obstacles` areas drawn from
+    /// the seed. A drawn area is 3 to 8 cells a side, keeps 3 cells from every UAV start
+    /// and every target, and (navigation) `sensor_ld + 2` cells from the target region; an
+    /// area that cannot be placed in 200 draws is left out. Deterministic in the seed.
+    pub fn obstacle_areas(&self) -> Vec<ObstacleArea> {
+        let mut areas = self.obstacles.clone();
+        if self.random_obstacles == 0 {
+            return areas;
+        }
+        let mut state = self.seed ^ 0x6f62_7374_6163_6c65; // "obstacle"
+        let mut next = move |n: i32| -> i32 {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z % n.max(1) as u64) as i32
+        };
+        let keep: Vec<Cell> = self.uavs.iter().map(|u| Cell::new(u.x, u.y)).chain(self.target_cells()).collect();
+        let region = self.region();
+        let clear = (self.sensor_ld.ceil() as i32) + 2;
+        for _ in 0..self.random_obstacles {
+            for _ in 0..200 {
+                let w = 3 + next(6);
+                let h = 3 + next(6);
+                if w > self.width || h > self.height {
+                    break;
+                }
+                let x = next(self.width - w + 1);
+                let y = next(self.height - h + 1);
+                let grown = Rect::new(x - 3, y - 3, w + 6, h + 6);
+                if keep.iter().any(|&c| grown.contains(c)) {
+                    continue;
+                }
+                if self.navigates() {
+                    let a = Rect::new(x - clear, y - clear, w + 2 * clear, h + 2 * clear);
+                    let overlap =
+                        a.x0 < region.x0 + region.w && region.x0 < a.x0 + a.w && a.y0 < region.y0 + region.h && region.y0 < a.y0 + a.h;
+                    if overlap {
+                        continue;
+                    }
+                }
+                areas.push(ObstacleArea { x, y, w, h });
+                break;
+            }
+        }
+        areas
     }
 
     /// The whole map as a rectangle.
@@ -342,7 +637,7 @@ impl Scenario {
     pub fn obstacle_mask(&self) -> Vec<bool> {
         let map = self.bounds();
         let mut m = vec![false; map.area()];
-        for o in &self.obstacles {
+        for o in &self.obstacle_areas() {
             for y in o.y.max(0)..(o.y + o.h).min(self.height) {
                 for x in o.x.max(0)..(o.x + o.w).min(self.width) {
                     m[map.index(Cell::new(x, y))] = true;
@@ -401,6 +696,25 @@ fn table1(
         targets,
         obstacles,
         uavs,
+        random_obstacles: 0,
+        mission: Mission::Detect,
+        leader: LeaderMode::Vector,
+        region_x: 0,
+        region_y: 0,
+        region_w: 0,
+        region_h: 0,
+        sensor_ld: default_sensor_ld(),
+        rho: default_rho(),
+        flock_h: default_flock_h(),
+        flock_eps: default_flock_eps(),
+        c1: default_c1(),
+        c2: default_c2(),
+        comm_r: default_comm_r(),
+        v_max: default_v_max(),
+        nav_e: default_nav_e(),
+        nav_g: default_nav_g(),
+        nav_d: default_nav_d(),
+        nav_warmup: default_nav_warmup(),
     }
 }
 
@@ -470,6 +784,37 @@ pub fn paper_100() -> Scenario {
         ],
         launch_line(100, 16),
     )
+}
+
+/// `nav-100`: the whole mission of Section 5 (Table 2): a 100x100 task space with two
+/// walls and 8 obstacle areas drawn from the seed, a 20x20 target region with 6 targets in
+/// the north-east, one leader (UAV 0, sensorLD = 5, rho = 2) and 8 followers starting
+/// together in the south-west; Nc = 500. After the leader arrives, the group detects and
+/// revisits (T = 100) inside the region.
+pub fn nav_100() -> Scenario {
+    let mut uavs = vec![UavStart { x: 14, y: 14, heading: Heading::NE }];
+    for y in [8, 10] {
+        for x in [6, 8, 10, 12] {
+            uavs.push(UavStart { x, y, heading: Heading::NE });
+        }
+    }
+    let mut s = table1(
+        "nav-100",
+        100,
+        500,
+        100,
+        vec![[73, 74], [86, 72], [79, 87], [71, 84], [84, 81], [77, 78]],
+        // Walls: one across the diagonal south-west of the middle, one along the east.
+        vec![area(30, 46, 26, 2), area(62, 20, 2, 30)],
+        uavs,
+    );
+    s.mission = Mission::Navigate;
+    s.random_obstacles = 8;
+    s.region_x = 70;
+    s.region_y = 70;
+    s.region_w = 20;
+    s.region_h = 20;
+    s
 }
 
 #[cfg(test)]

@@ -45,3 +45,12 @@ pub fn tile_event(t: TileId) -> String {
 pub fn uav_event(k: u16) -> String {
     format!("swarm/uav/{k}")
 }
+/// Publish-subscribe: the leader's [`crate::Beacon`] to every follower (its own radio;
+/// history kept for followers that join late).
+pub fn leader_beacon() -> String {
+    "swarm/leader".into()
+}
+/// Event: wakes the followers when the leader has published.
+pub fn leader_event() -> String {
+    "swarm/leader/event".into()
+}

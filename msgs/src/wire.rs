@@ -3,6 +3,7 @@
 
 use crate::grid::{Cell, Heading, TileId, Tiling};
 use crate::scenario::Scenario;
+use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 /// How a UAV chose its move at a step (the `mode` column of `trajectories.csv`).
@@ -16,6 +17,12 @@ pub enum Mode {
     Stay,
     /// The exhaustive-search baseline following its fixed route.
     Sweep,
+    /// Navigation: the leader on the pheromone field (Algorithm 2).
+    Leader,
+    /// Navigation: a follower flocking after the leader (Algorithm 3).
+    Follower,
+    /// After the leader's arrival: a UAV outside the target region heading into it.
+    Transit,
 }
 
 impl Mode {
@@ -28,22 +35,64 @@ impl Mode {
             Mode::Escape => "escape",
             Mode::Stay => "stay",
             Mode::Sweep => "sweep",
+            Mode::Leader => "leader",
+            Mode::Follower => "follower",
+            Mode::Transit => "transit",
         }
     }
 }
 
+/// A navigating UAV's continuous state (Section 5): position and velocity in cells (cell
+/// `(x, y)` is the unit square centred on the point `(x, y)`), and, for the leader, whether
+/// it has reached the centre of the target region at this step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Nav {
+    pub pos: DVec2,
+    pub vel: DVec2,
+    pub arrived: bool,
+}
+
 /// A UAV's state between steps: its cell and heading, plus the route index of the
-/// exhaustive baseline (0 for the pheromone strategy).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// exhaustive baseline (0 for the pheromone strategy), and its continuous state while it
+/// navigates (`None` once it detects).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UavState {
     pub uav: u16,
     pub cell: Cell,
     pub heading: Heading,
     pub route: u32,
+    pub nav: Option<Nav>,
+}
+
+impl UavState {
+    /// Whether this is the navigation's leader (UAV 0) still leading: its window is the
+    /// leader's (radius [`Scenario::leader_window`], with the guiding field).
+    pub fn leading(&self) -> bool {
+        self.uav == 0 && self.nav.is_some_and(|n| !n.arrived)
+    }
+}
+
+/// Every UAV's state at step 0, from the scenario: navigating UAVs start at rest on the
+/// point of their cell.
+pub fn start_states_of(s: &Scenario) -> Vec<UavState> {
+    s.uavs
+        .iter()
+        .enumerate()
+        .map(|(k, u)| {
+            let cell = Cell::new(u.x, u.y);
+            let nav = s.navigates().then(|| Nav { pos: DVec2::new(u.x as f64, u.y as f64), vel: DVec2::ZERO, arrived: false });
+            UavState { uav: k as u16, cell, heading: u.heading, route: 0, nav }
+        })
+        .collect()
+}
+
+/// The cell that contains the continuous position `p` (round half up).
+pub fn cell_of(p: DVec2) -> Cell {
+    Cell::new((p.x + 0.5).floor() as i32, (p.y + 0.5).floor() as i32)
 }
 
 /// One UAV's move at step `step`: from `p(t-1)` to `p(t)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Move {
     pub step: u32,
     pub uav: u16,
@@ -54,6 +103,32 @@ pub struct Move {
     /// The route index after the move (exhaustive baseline), carried so a restarted UAV
     /// can resume.
     pub route: u32,
+    /// The continuous state after the move, while navigating.
+    pub nav: Option<Nav>,
+}
+
+impl Move {
+    /// The UAV's state after this move.
+    pub fn state_after(&self) -> UavState {
+        UavState { uav: self.uav, cell: self.to, heading: self.heading, route: self.route, nav: self.nav }
+    }
+}
+
+/// A follower within the communication radius of the one asking (Eq. 17): its state at
+/// `S(t-1)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Peer {
+    pub uav: u16,
+    pub pos: DVec2,
+    pub vel: DVec2,
+}
+
+/// The leader's broadcast after step `step` (its own radio, Section 5): its state then,
+/// `None` once it has stopped leading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Beacon {
+    pub step: u32,
+    pub nav: Option<Nav>,
 }
 
 /// A target the UAV senses and wants (never found, or its revisit signal is on).
@@ -76,6 +151,10 @@ pub struct Window {
     pub sigma: Vec<f64>,
     pub obstacle: Vec<bool>,
     pub targets: Vec<SensedTarget>,
+    /// The guiding field of the target region (navigation; empty otherwise).
+    pub nav: Vec<f64>,
+    /// A follower's neighbours within `comm_r`, by UAV id (navigation; empty otherwise).
+    pub peers: Vec<Peer>,
 }
 
 /// A target's record as a place agent keeps it.
@@ -105,10 +184,26 @@ impl TargetRecord {
 /// `events.jsonl` whatever the tiling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Event {
-    ObstacleMarked { uav: u16, cell: Cell },
-    TargetFound { target: u16, uav: u16 },
-    TargetRevisited { target: u16, uav: u16, response: u32 },
-    RevisitSignal { target: u16 },
+    ObstacleMarked {
+        uav: u16,
+        cell: Cell,
+    },
+    TargetFound {
+        target: u16,
+        uav: u16,
+    },
+    TargetRevisited {
+        target: u16,
+        uav: u16,
+        response: u32,
+    },
+    RevisitSignal {
+        target: u16,
+    },
+    /// The leader reached the centre of the target region.
+    LeaderArrived {
+        uav: u16,
+    },
 }
 
 impl Event {
@@ -118,6 +213,7 @@ impl Event {
         match *self {
             Event::ObstacleMarked { uav, cell } => (0, uav, 0, cell.y, cell.x, 0),
             Event::TargetFound { target, uav } | Event::TargetRevisited { target, uav, .. } => (0, uav, 1, 0, 0, target),
+            Event::LeaderArrived { uav } => (0, uav, 2, 0, 0, 0),
             Event::RevisitSignal { target } => (1, 0, 0, 0, 0, target),
         }
     }
@@ -129,6 +225,8 @@ pub struct CellFields {
     pub tau: f64,
     pub eps: f64,
     pub sigma: f64,
+    /// The guiding field (0 unless navigating).
+    pub nav: f64,
 }
 
 /// A place agent's account of one step, sent to the orchestrator.
@@ -164,6 +262,8 @@ pub struct Strip {
     pub sigma: Vec<f64>,
     pub known: Vec<bool>,
     pub targets: Vec<TargetRecord>,
+    /// The guiding field (navigation; empty otherwise).
+    pub nav: Vec<f64>,
 }
 
 /// Border exchange after the field update of `step`.
@@ -213,6 +313,10 @@ pub struct TileCheckpoint {
     pub known: Vec<bool>,
     pub covered: Vec<bool>,
     pub targets: Vec<TargetRecord>,
+    /// The guiding field (navigation; empty otherwise).
+    pub nav: Vec<f64>,
+    /// The navigating followers near the tile, for the windows of `step + 1`.
+    pub peers: Vec<Peer>,
     /// The UAVs whose query for `step + 1` this tile expects.
     pub expected: Vec<UavState>,
 }
@@ -253,6 +357,10 @@ pub struct RunConfig {
     pub tile_resume: Option<TileCheckpoint>,
     /// Whether place agents send a [`TileCheckpoint`] with every step report.
     pub checkpoints: bool,
+    /// A planned failure (`--lose-uavs`): these UAVs die right after reporting step
+    /// `lose_at` and are not replaced.
+    pub lose_at: u32,
+    pub lose_uavs: Vec<u16>,
 }
 
 /// The orchestrator's word to the agents.

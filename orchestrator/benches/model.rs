@@ -17,7 +17,16 @@ fn field_update(s: &Scenario, tiling: &Tiling, tile: TileId, label: &str) {
     let moves: Vec<msgs::Move> = world
         .uavs()
         .iter()
-        .map(|u| msgs::Move { step: 301, uav: u.uav, from: u.cell, to: u.cell, heading: u.heading, mode: msgs::Mode::Info, route: 0 })
+        .map(|u| msgs::Move {
+            step: 301,
+            uav: u.uav,
+            from: u.cell,
+            to: u.cell,
+            heading: u.heading,
+            mode: msgs::Mode::Info,
+            route: 0,
+            nav: None,
+        })
         .collect();
     let model = TileModel::new(s, tiling, tile);
     let wanted: Vec<msgs::Move> = moves.iter().filter(|m| model.wants(m)).copied().collect();

@@ -22,6 +22,14 @@ pub enum UsageError {
     Lookahead(u32),
     #[error("--stall-timeout-s {0}: must be at least 1")]
     StallTimeout(u32),
+    #[error("--leader `{0}`: expected vector or scalar")]
+    Leader(String),
+    #[error("--leader {0}: scenario `{1}` does not navigate (its mission is detect)")]
+    LeaderWithoutNavigation(String, String),
+    #[error("--lose-uavs {k}: must lie in 1..{n} (the scenario has {n} UAVs and one must remain)")]
+    LoseUavs { k: u32, n: usize },
+    #[error("--lose-at {at}: must lie in 1..={steps} (and --lose-uavs must be given)")]
+    LoseAt { at: u32, steps: u32 },
 }
 
 /// A checked run request.
@@ -52,6 +60,9 @@ pub struct RunOptions {
     pub chaos_seed: u64,
     /// Seconds without a recorded step before the run is aborted.
     pub stall_timeout_s: u32,
+    /// A planned failure: the UAVs `lose_uavs` are lost after step `lose_at` (0: none).
+    pub lose_at: u32,
+    pub lose_uavs: Vec<u16>,
 }
 
 /// The raw options of `orchestrator run`, as parsed from the command line.
@@ -77,6 +88,10 @@ pub struct RawRunOptions {
     pub chaos_every: u32,
     pub chaos_seed: u64,
     pub stall_timeout_s: u32,
+    /// `vector` or `scalar` (navigation).
+    pub leader: Option<String>,
+    pub lose_uavs: u32,
+    pub lose_at: u32,
 }
 
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
@@ -111,6 +126,12 @@ impl RawRunOptions {
             })?;
             scenario = scenario.with_param(k.trim(), v.trim())?;
         }
+        if let Some(l) = &self.leader {
+            scenario.leader = msgs::scenario::LeaderMode::parse(l).ok_or_else(|| UsageError::Leader(l.clone()))?;
+            if !scenario.navigates() {
+                return Err(UsageError::LeaderWithoutNavigation(l.clone(), scenario.name.clone()));
+            }
+        }
         if let Some(steps) = self.steps {
             if steps < 1 {
                 return Err(UsageError::Steps(steps));
@@ -118,6 +139,19 @@ impl RawRunOptions {
             scenario.steps = steps;
         }
         let steps = scenario.steps;
+        let n = scenario.n_uavs();
+        let lose_uavs: Vec<u16> = if self.lose_uavs == 0 && self.lose_at == 0 {
+            Vec::new()
+        } else {
+            if self.lose_uavs == 0 || self.lose_uavs as usize >= n {
+                return Err(UsageError::LoseUavs { k: self.lose_uavs, n });
+            }
+            if self.lose_at < 1 || self.lose_at > steps {
+                return Err(UsageError::LoseAt { at: self.lose_at, steps });
+            }
+            // the last ids: never the leader of a navigation
+            (n - self.lose_uavs as usize..n).map(|k| k as u16).collect()
+        };
         let dump_steps = match &self.dump_fields {
             Some(s) => parse_dump_steps(s, steps)?,
             None => Vec::new(),
@@ -158,6 +192,8 @@ impl RawRunOptions {
             chaos_every: self.chaos_every,
             chaos_seed: self.chaos_seed,
             stall_timeout_s: self.stall_timeout_s,
+            lose_at: if lose_uavs.is_empty() { 0 } else { self.lose_at },
+            lose_uavs,
         })
     }
 }

@@ -3,7 +3,9 @@
 //! * [`world`]: the in-process reference run (every tile and UAV in one process).
 //! * [`record`]: merging step reports and writing the run folder.
 //! * [`run`]: the `run` command, in-process or multi-process.
+//! * [`compare`]: the `nav-compare` command (vector against scalar leader, Fig. 10).
 
+pub mod compare;
 pub mod config;
 pub mod multi;
 pub mod record;

@@ -17,16 +17,34 @@ struct Cli {
 enum Cmd {
     /// Run a scenario and write its run folder.
     Run(Box<RunArgs>),
+    /// The leader's arrival step with vector and with scalar pheromones over many seeds
+    /// (obstacle layouts drawn from each seed), beside the paper's 67 and 102 (Fig. 10).
+    NavCompare {
+        /// A navigation scenario: preset or TOML file.
+        #[arg(long, default_value = "nav-100")]
+        scenario: String,
+        /// How many seeds, from --first-seed on.
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// Override any scalar scenario key (repeatable).
+        #[arg(long = "param")]
+        params: Vec<String>,
+        /// Threads (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Print a preset (or check a scenario file) as TOML.
     Scenario {
-        /// A preset name (paper-50, paper-100) or a TOML file.
+        /// A preset name (paper-50, paper-100, nav-100) or a TOML file.
         name: String,
     },
 }
 
 #[derive(clap::Args)]
 struct RunArgs {
-    /// Preset name (paper-50, paper-100) or a TOML scenario file.
+    /// Preset name (paper-50, paper-100, nav-100) or a TOML scenario file.
     #[arg(long, default_value = "paper-50")]
     scenario: String,
     /// Override the scenario's seed.
@@ -83,6 +101,15 @@ struct RunArgs {
     /// Seconds without a recorded step before a multi-process run is aborted.
     #[arg(long, default_value_t = 30)]
     stall_timeout_s: u32,
+    /// Navigation: how the leader reads the pheromones, vector (Eqs. 12-15) or scalar.
+    #[arg(long)]
+    leader: Option<String>,
+    /// A planned failure: lose the last K UAVs (no respawn) after step --lose-at.
+    #[arg(long, default_value_t = 0)]
+    lose_uavs: u32,
+    /// The step after which --lose-uavs takes effect.
+    #[arg(long, default_value_t = 0)]
+    lose_at: u32,
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
@@ -105,6 +132,37 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
+            let mut s = match msgs::Scenario::load(&scenario) {
+                Ok(s) => s,
+                Err(e) => return usage(e.into()),
+            };
+            for p in &params {
+                let Some((k, v)) = p.split_once('=') else {
+                    return usage(UsageError::Scenario(msgs::ScenarioError::Invalid {
+                        key: p.clone(),
+                        value: String::new(),
+                        reason: "expected key=value".into(),
+                    }));
+                };
+                s = match s.with_param(k.trim(), v.trim()) {
+                    Ok(s) => s,
+                    Err(e) => return usage(e.into()),
+                };
+            }
+            if !s.navigates() {
+                eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
+                return ExitCode::from(2);
+            }
+            if seeds < 1 {
+                eprintln!("error: --seeds {seeds}: must be at least 1");
+                return ExitCode::from(2);
+            }
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let rows = orchestrator::compare::compare(&s, first_seed, seeds, jobs);
+            print!("{}", orchestrator::compare::render(&s, &rows));
+            ExitCode::SUCCESS
+        }
         Cmd::Run(a) => {
             let raw = RawRunOptions {
                 scenario: a.scenario,
@@ -127,6 +185,9 @@ fn main() -> ExitCode {
                 chaos_every: a.chaos_every,
                 chaos_seed: a.chaos_seed,
                 stall_timeout_s: a.stall_timeout_s,
+                leader: a.leader,
+                lose_uavs: a.lose_uavs,
+                lose_at: a.lose_at,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

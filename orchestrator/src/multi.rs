@@ -203,6 +203,8 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
         epoch: 0,
         tile_resume: None,
         checkpoints: m.restart_places,
+        lose_at: o.lose_at,
+        lose_uavs: o.lose_uavs.clone(),
     };
     let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
     let config_server = bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?;
@@ -229,6 +231,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
     }
 
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
+    rec.plan_loss(o.lose_at, &o.lose_uavs);
     use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
@@ -464,7 +467,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                 if let Some(k) = killed_at.take() {
                     detections.push(k.elapsed().as_secs_f64() * 1e3);
                 }
-                if let (Role::Uav(k), true, Some(bin)) = (role, m.respawn_uavs, &bin) {
+                // A planned loss (--lose-uavs) is never replaced.
+                let respawn = m.respawn_uavs && !matches!(role, Role::Uav(k) if o.lose_uavs.contains(&k));
+                if let (Role::Uav(k), true, Some(bin)) = (role, respawn, &bin) {
                     warn!(uav = k, pid, %st, "uav died; restarting it");
                     rec.note_event(
                         &json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": st.to_string()}),
@@ -475,7 +480,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
                     tile_events.iter().for_each(ipc::notify);
                     continue;
                 }
-                if let (Role::Uav(k), false) = (role, m.respawn_uavs) {
+                if let (Role::Uav(k), false) = (role, respawn) {
                     warn!(uav = k, pid, %st, "uav died; the swarm carries on without it");
                     rec.note_event(&json!({"step": next, "event": "agent_lost", "agent": format!("uav {k}"), "pid": pid, "status": st}))?;
                     lost.insert(k);

@@ -33,7 +33,7 @@ pub fn merge(step: u32, reports: Vec<StepReport>, tiling: &Tiling, scenario: &Sc
     let (mut covered, mut found, mut dropped) = (0, 0, 0);
     let map = scenario.bounds();
     let any_fields = reports.iter().any(|r| r.fields.is_some());
-    let mut fields = any_fields.then(|| vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0 }; map.area()]);
+    let mut fields = any_fields.then(|| vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0, nav: 0.0 }; map.area()]);
     for r in reports {
         debug_assert_eq!(r.step, step);
         moves.extend(r.moves);
@@ -64,6 +64,8 @@ struct Tally {
     last_found: u32,
     steps_done: u32,
     dropped: u32,
+    leader_arrival: Option<u32>,
+    planned_loss: Option<(u32, Vec<u16>)>,
 }
 
 /// Writes one run folder.
@@ -94,9 +96,11 @@ pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
                     fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
                 }
             }
-            let f = dir.join("fields");
-            if f.exists() {
-                fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
+            for sub in ["fields", "fields-nav"] {
+                let f = dir.join(sub);
+                if f.exists() {
+                    fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
+                }
             }
         }
     }
@@ -120,7 +124,7 @@ impl Recorder {
             "width": scenario.width,
             "height": scenario.height,
             "obstacles": obstacles,
-            "obstacle_areas": scenario.obstacles.iter().map(|o| json!({"x": o.x, "y": o.y, "w": o.w, "h": o.h})).collect::<Vec<_>>(),
+            "obstacle_areas": scenario.obstacle_areas().iter().map(|o| json!({"x": o.x, "y": o.y, "w": o.w, "h": o.h})).collect::<Vec<_>>(),
             "targets": scenario.targets.iter().enumerate().map(|(i, t)| json!({"id": i, "x": t[0], "y": t[1]})).collect::<Vec<_>>(),
             "uavs": starts.iter().map(|u| json!({"id": u.uav, "x": u.cell.x, "y": u.cell.y, "heading": u.heading.name()})).collect::<Vec<_>>(),
             "free_cells": free_total,
@@ -129,9 +133,20 @@ impl Recorder {
             "sd": scenario.sd,
             "period": scenario.period,
         });
+        let mut world = world;
+        if scenario.navigates() {
+            let r = scenario.region();
+            let c = scenario.region_centre();
+            world["target_region"] = json!({"x": r.x0, "y": r.y0, "w": r.w, "h": r.h, "centre": [c.x, c.y]});
+            world["leader"] = json!(0);
+            world["leader_mode"] = json!(scenario.leader.name());
+        }
         write_file(&dir.join("world.json"), &(serde_json::to_string_pretty(&world)? + "\n"))?;
         write_file(&dir.join("scenario.toml"), &scenario.to_toml())?;
         fs::create_dir_all(dir.join("fields")).with_context(|| format!("creating {}/fields", dir.display()))?;
+        if scenario.navigates() {
+            fs::create_dir_all(dir.join("fields-nav")).with_context(|| format!("creating {}/fields-nav", dir.display()))?;
+        }
         let mut traj = create(dir, "trajectories.csv")?;
         writeln!(traj, "step,uav,x,y,heading,mode")?;
         for u in starts {
@@ -155,7 +170,11 @@ impl Recorder {
     pub fn step(&mut self, r: &StepRecord) -> Result<()> {
         let t = r.step;
         for m in &r.moves {
-            writeln!(self.traj, "{t},{},{},{},{},{}", m.uav, m.to.x, m.to.y, m.heading.name(), m.mode.name())?;
+            match m.nav {
+                // navigating: the continuous position (it lies in cell `to`)
+                Some(n) => writeln!(self.traj, "{t},{},{},{},{},{}", m.uav, n.pos.x, n.pos.y, m.heading.name(), m.mode.name())?,
+                None => writeln!(self.traj, "{t},{},{},{},{},{}", m.uav, m.to.x, m.to.y, m.heading.name(), m.mode.name())?,
+            }
         }
         for e in &r.events {
             let line = match *e {
@@ -175,6 +194,10 @@ impl Recorder {
                     self.tally.signals += 1;
                     format!("{{\"step\":{t},\"event\":\"revisit_signal\",\"target\":{target}}}")
                 }
+                Event::LeaderArrived { uav } => {
+                    self.tally.leader_arrival.get_or_insert(t);
+                    format!("{{\"step\":{t},\"event\":\"leader_arrived\",\"uav\":{uav}}}")
+                }
             };
             writeln!(self.events, "{line}")?;
         }
@@ -193,6 +216,13 @@ impl Recorder {
         Ok(())
     }
 
+    /// A planned failure: `uavs` are lost after step `step` (recorded in `summary.json`).
+    pub fn plan_loss(&mut self, step: u32, uavs: &[u16]) {
+        if !uavs.is_empty() {
+            self.tally.planned_loss = Some((step, uavs.to_vec()));
+        }
+    }
+
     /// Append a line to `events.jsonl` that is not a model event (fault events).
     pub fn note_event(&mut self, line: &serde_json::Value) -> Result<()> {
         writeln!(self.events, "{line}")?;
@@ -207,7 +237,16 @@ impl Recorder {
         for (c, v) in map.cells().zip(f) {
             let _ = writeln!(s, "{},{},{},{},{}", c.x, c.y, v.tau, v.eps, v.sigma);
         }
-        write_file(&self.dir.join(format!("fields/step_{t:06}.csv")), &s)
+        write_file(&self.dir.join(format!("fields/step_{t:06}.csv")), &s)?;
+        if self.scenario.navigates() {
+            let mut n = String::with_capacity(f.len() * 24);
+            n.push_str("x,y,nav\n");
+            for (c, v) in map.cells().zip(f) {
+                let _ = writeln!(n, "{},{},{}", c.x, c.y, v.nav);
+            }
+            write_file(&self.dir.join(format!("fields-nav/step_{t:06}.csv")), &n)?;
+        }
+        Ok(())
     }
 
     /// Flush everything and write `summary.json`. `runtime` holds the wall-clock and
@@ -251,6 +290,15 @@ impl Recorder {
             },
             "runtime": runtime,
         });
+        let mut summary = summary;
+        if let Some((step, uavs)) = &tl.planned_loss {
+            summary["lost"] = json!({"after_step": step, "uavs": uavs});
+        }
+        if self.scenario.navigates() {
+            summary["mission"] = json!("navigate");
+            summary["leader"] = json!(self.scenario.leader.name());
+            summary["leader_arrival_step"] = json!(tl.leader_arrival);
+        }
         write_file(&self.dir.join("summary.json"), &(serde_json::to_string_pretty(&summary)? + "\n"))?;
         Ok(summary)
     }

@@ -29,6 +29,7 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
     prepare_dir(&o.out, o.force)?;
     let mut world = World::new(&o.scenario, &o.tiling);
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
+    rec.plan_loss(o.lose_at, &o.lose_uavs);
     let pb = progress_bar(o.progress, o.steps);
     let started = Instant::now();
     let mut dumps = o.dump_steps.iter().peekable();
@@ -36,6 +37,11 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
         let dump = dumps.next_if(|&&d| d == t).is_some();
         let reports = world.step(t, dump);
         rec.step(&merge(t, reports, world.tiling(), &o.scenario))?;
+        if t == o.lose_at {
+            for &k in &o.lose_uavs {
+                world.lose(k);
+            }
+        }
         if t.is_multiple_of(64) {
             pb.set_position(t as u64);
         }

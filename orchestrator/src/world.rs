@@ -4,7 +4,7 @@
 
 use msgs::{Move, Scenario, StepReport, TileId, Tiling, UavState};
 use place_agent::TileModel;
-use uav_agent::{decide, Route, UavParams};
+use uav_agent::{act, Brain, Route};
 
 pub struct World {
     tiling: Tiling,
@@ -13,19 +13,23 @@ pub struct World {
     /// that even tiles narrower than the halo work in-process).
     peers: Vec<Vec<usize>>,
     uavs: Vec<UavState>,
-    params: UavParams,
+    brain: Brain,
     routes: Vec<Option<Route>>,
+    /// UAVs lost for good (a planned failure): they no longer act.
+    lost: Vec<bool>,
 }
 
 impl World {
     pub fn new(scenario: &Scenario, tiling: &Tiling) -> World {
         let ids: Vec<TileId> = tiling.tiles().collect();
-        let tiles: Vec<TileModel> = ids.iter().map(|&t| TileModel::new(scenario, tiling, t)).collect();
+        // The guiding field's warm-up is the same for every tile: computed once here.
+        let warm = scenario.navigates().then(|| place_agent::tile::warmup(scenario));
+        let tiles: Vec<TileModel> = ids.iter().map(|&t| TileModel::with_warmup(scenario, tiling, t, warm.as_deref())).collect();
         let map = scenario.bounds();
         let peers = ids
             .iter()
             .map(|&t| {
-                let halo = tiling.rect(t).grow_clipped(scenario.sd, &map);
+                let halo = tiling.rect(t).grow_clipped(scenario.halo(), &map);
                 ids.iter().enumerate().filter(|&(_, &o)| o != t && overlaps(&halo, &tiling.rect(o))).map(|(i, _)| i).collect()
             })
             .collect();
@@ -33,11 +37,17 @@ impl World {
         let routes = (0..scenario.n_uavs())
             .map(|k| (scenario.strategy == msgs::Strategy::Exhaustive).then(|| Route::plan(scenario, k as u16)))
             .collect();
-        World { tiling: tiling.clone(), tiles, peers, uavs, params: UavParams::from_scenario(scenario), routes }
+        let lost = vec![false; uavs.len()];
+        World { tiling: tiling.clone(), tiles, peers, uavs, brain: Brain::from_scenario(scenario), routes, lost }
     }
 
     pub fn uavs(&self) -> &[UavState] {
         &self.uavs
+    }
+
+    /// UAV `k` is gone for good from the next step on (as `--no-respawn` after a death).
+    pub fn lose(&mut self, k: u16) {
+        self.lost[k as usize] = true;
     }
 
     pub fn tiling(&self) -> &Tiling {
@@ -54,10 +64,15 @@ impl World {
         // 1-2. Sense, decide and move: every UAV reads S(t-1) from the tile that owns its cell.
         let mut moves: Vec<Move> = Vec::with_capacity(self.uavs.len());
         let mut served_by = Vec::with_capacity(self.uavs.len());
+        // Followers read the leader's state after step t-1 (its broadcast).
+        let leader = self.uavs.first().and_then(|u| u.nav);
         for (k, st) in self.uavs.iter().enumerate() {
+            if self.lost[k] {
+                continue;
+            }
             let ti = self.tile_index(self.tiling.owner(st.cell));
-            let w = self.tiles[ti].window(t, st.uav, st.cell);
-            let m = decide(&self.params, self.routes[k].as_ref(), &w, *st, t).expect("a window served in-process always fits");
+            let w = self.tiles[ti].window(t, st);
+            let m = act(&self.brain, self.routes[k].as_ref(), &w, *st, t, leader.as_ref()).expect("a window served in-process always fits");
             moves.push(m);
             served_by.push(ti);
         }
@@ -97,10 +112,8 @@ impl World {
                 }
             }
         }
-        for (st, m) in self.uavs.iter_mut().zip(&moves) {
-            st.cell = m.to;
-            st.heading = m.heading;
-            st.route = m.route;
+        for m in &moves {
+            self.uavs[m.uav as usize] = m.state_after();
         }
         reports
     }

@@ -156,7 +156,7 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
     let c = |what: &str| format!("tile {id}: opening {what}");
     let s = &cfg.scenario;
     Ok(Ports {
-        server: bus.server(&service::tile_requests(id), bounds::window(s.sd, s.targets.len())).with_context(|| c("request server"))?,
+        server: bus.server(&service::tile_requests(id), bounds::window_for(s)).with_context(|| c("request server"))?,
         moves_pub: bus
             .publisher(&service::tile_moves(id), Kind::Neighbours, bounds::moves(s.n_uavs()))
             .with_context(|| c("moves publisher"))?,
@@ -375,7 +375,7 @@ impl Agent {
     /// step here, or this tile expects its next query.
     fn locate(&mut self, p: &mut Ports, k: u16) -> Result<()> {
         let answer = if let Some(m) = self.reports.get(&k) {
-            Some((self.step + 1, UavState { uav: k, cell: m.to, heading: m.heading, route: m.route }))
+            Some((self.step + 1, m.state_after()))
         } else {
             self.expected.get(&k).map(|s| (self.expected_step, *s))
         };
@@ -455,7 +455,7 @@ impl Agent {
                     self.expected = all
                         .iter()
                         .filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav))
-                        .map(|m| (m.uav, UavState { uav: m.uav, cell: m.to, heading: m.heading, route: m.route }))
+                        .map(|m| (m.uav, m.state_after()))
                         .collect();
                     self.expected_step = t + 1;
                     let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
@@ -538,7 +538,7 @@ impl Agent {
                 self.drop_msg("query", format!("uav {} step {} at {} (tile at step {t})", state.uav, step, state.cell));
                 continue;
             }
-            let w = self.model.window(t, state.uav, state.cell);
+            let w = self.model.window(t, &state);
             if let Err(e) = ipc::respond(&active, self.run, &Stamped { epoch: self.epoch, body: w }, "window") {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");

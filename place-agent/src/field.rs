@@ -120,6 +120,24 @@ impl Diffuser {
     }
 }
 
+/// The guiding field of the target region after `steps` steps of emission from zero, over
+/// the whole `map` (row-major): Eqs. (1)-(4) with the field's own `p`, every cell with
+/// `sources[i]` depositing `p.d` each step. Every place agent computes the same bits, so
+/// the warm-up needs no exchange (it is the field the region has been emitting before the
+/// mission starts).
+pub fn nav_warmup(map: &Rect, sources: &[bool], p: Diffusion, steps: u32) -> Vec<f64> {
+    let mut field = vec![0.0; map.area()];
+    let mut pre = vec![0.0; map.area()];
+    let d = Diffuser::new(map, map, map, p);
+    for _ in 0..steps {
+        for ((q, &f), &src) in pre.iter_mut().zip(&field).zip(sources) {
+            *q = deposit(f, src, p.d);
+        }
+        d.apply(&pre, &mut field);
+    }
+    field
+}
+
 /// Eq. (7): the decrease of path pheromone at distance `dist` from a UAV.
 /// `delta(0) = 0.9*sigma0`; `sigma0 * exp(-((Q/D)^2)/2) / (2*sqrt(2*pi))` for `0 < D <= D0`;
 /// 0 beyond. As printed, with Q = 1 it *grows* with D (kept as printed; see docs/MODEL.md).

@@ -14,10 +14,10 @@
 //! or its `to` on the ring or within D0 of `own`), [`TileModel::step`] produces the same bits for `own` as the whole map in
 //! one tile does.
 
-use crate::field::{deposit, path_update, Diffuser, Diffusion, PathParams};
+use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
-    window_offsets, Border, Cell, CellFields, Event, Move, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId,
-    Tiling, Window,
+    window_offsets, Border, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId,
+    Tiling, UavState, Window,
 };
 
 /// What one step of a tile produced.
@@ -33,10 +33,36 @@ pub struct StepOutcome {
 pub struct TileParams {
     pub map: Rect,
     pub sd: i32,
+    /// The halo radius: the largest window served (`sd`, or the leader's when navigating).
+    pub halo: i32,
     pub period: u32,
     pub tau: Diffusion,
     pub eps: Diffusion,
     pub path: PathParams,
+    pub nav: Option<NavTileParams>,
+}
+
+/// What a tile needs of the navigation (Section 5).
+#[derive(Debug, Clone)]
+pub struct NavTileParams {
+    /// The guiding field's evaporation, diffusion and deposit.
+    pub field: Diffusion,
+    /// The target region, whose free cells emit the guiding field.
+    pub region: Rect,
+    /// The leader's window radius.
+    pub leader_window: i32,
+    /// r: the followers' communication radius.
+    pub comm_r: f64,
+    /// The largest distance a UAV moves in a step.
+    pub max_speed: f64,
+}
+
+impl NavTileParams {
+    /// How far (cells) outside the tile a follower's cell may be and still be a peer of a
+    /// UAV in the tile.
+    pub fn reach(&self) -> i32 {
+        self.comm_r.ceil() as i32 + 1
+    }
 }
 
 impl TileParams {
@@ -48,6 +74,14 @@ impl TileParams {
             tau: Diffusion { e: s.e_tau, g: s.g_tau, d: s.d_tau },
             eps: Diffusion { e: s.e_eps, g: s.g_eps, d: s.d_eps },
             path: PathParams { sigma0: s.sigma0, sigma_min: s.sigma_min, d0: s.d0, q: s.q, recovery: s.path_recovery },
+            halo: s.halo(),
+            nav: s.navigates().then(|| NavTileParams {
+                field: Diffusion { e: s.nav_e, g: s.nav_g, d: s.nav_d },
+                region: s.region(),
+                leader_window: s.leader_window(),
+                comm_r: s.comm_r,
+                max_speed: s.max_speed(),
+            }),
         }
     }
 
@@ -55,7 +89,11 @@ impl TileParams {
     /// be at least this wide, so that every such move is reported to the tile itself or
     /// to one of its 8 neighbours.
     pub fn move_margin(&self) -> i32 {
-        (self.sd + 1).max(self.path.d0.floor() as i32 + 1)
+        let detect = (self.sd + 1).max(self.path.d0.floor() as i32 + 1);
+        match &self.nav {
+            Some(n) => detect.max(n.reach() + n.max_speed.ceil() as i32 + 1),
+            None => detect,
+        }
     }
 }
 
@@ -80,6 +118,14 @@ pub struct TileModel {
     covered: Vec<bool>,
     /// Covered free own cells.
     covered_free: u32,
+    /// The guiding field over `ext` (navigation; empty otherwise) and its sources.
+    nav: Vec<f64>,
+    nav_source: Vec<bool>,
+    diffuse_nav: Option<Diffuser>,
+    pre_nav: Vec<f64>,
+    new_nav: Vec<f64>,
+    /// Navigating followers within reach of the tile at `S(t)`, by UAV id.
+    peers: Vec<Peer>,
     offsets: Vec<(i32, i32)>,
     diffuse_tau: Diffuser,
     diffuse_eps: Diffuser,
@@ -91,12 +137,20 @@ pub struct TileModel {
 }
 
 impl TileModel {
-    /// The tile `id` of `tiling` at step 0.
+    /// The tile `id` of `tiling` at step 0 (when navigating, this computes the warm-up of
+    /// the guiding field; see [`TileModel::with_warmup`]).
     pub fn new(s: &Scenario, tiling: &Tiling, id: TileId) -> TileModel {
+        let warm = s.navigates().then(|| warmup(s));
+        TileModel::with_warmup(s, tiling, id, warm.as_deref())
+    }
+
+    /// The tile `id` at step 0, given the whole map's guiding field after the warm-up
+    /// ([`warmup`], needed when navigating).
+    pub fn with_warmup(s: &Scenario, tiling: &Tiling, id: TileId, warm: Option<&[f64]>) -> TileModel {
         let p = TileParams::from_scenario(s);
         let map = p.map;
         let own = tiling.rect(id);
-        let ext = own.grow_clipped(p.sd, &map);
+        let ext = own.grow_clipped(p.halo, &map);
         let ring = own.grow_clipped(1, &map);
         let mask = s.obstacle_mask();
         let obstacle: Vec<bool> = ext.cells().map(|c| mask[map.index(c)]).collect();
@@ -108,7 +162,18 @@ impl TileModel {
                 targets.push(TargetRecord::new(i as u16, c));
             }
         }
-        TileModel {
+        let (nav, nav_source, diffuse_nav) = match (&p.nav, warm) {
+            (Some(n), Some(warm)) => {
+                assert_eq!(warm.len(), map.area(), "the warm-up covers the whole map");
+                let field: Vec<f64> = ext.cells().map(|c| warm[map.index(c)]).collect();
+                let src: Vec<bool> = ext.cells().map(|c| n.region.contains(c) && !mask[map.index(c)]).collect();
+                (field, src, Some(Diffuser::new(&map, &ring, &own, n.field)))
+            }
+            (Some(_), None) => panic!("a navigating tile needs the warm-up of the guiding field"),
+            _ => (Vec::new(), Vec::new(), None),
+        };
+        let nav_len = |a: usize| if p.nav.is_some() { a } else { 0 };
+        let mut tile = TileModel {
             id,
             own,
             ext,
@@ -129,8 +194,28 @@ impl TileModel {
             new_eps: vec![0.0; own.area()],
             diffuse_tau: Diffuser::new(&map, &ring, &own, p.tau),
             diffuse_eps: Diffuser::new(&map, &ring, &own, p.eps),
+            pre_nav: vec![0.0; nav_len(ring.area())],
+            new_nav: vec![0.0; nav_len(own.area())],
+            nav,
+            nav_source,
+            diffuse_nav,
+            peers: Vec::new(),
             p,
+        };
+        if tile.p.nav.is_some() {
+            let starts: Vec<UavState> = start_states(s);
+            tile.peers = starts.iter().filter_map(|u| tile.peer_of(u.uav, u.cell, u.nav.as_ref())).collect();
         }
+        tile
+    }
+
+    /// `Some` if UAV `uav` (in `cell`, with continuous state `nav`) is a navigating
+    /// follower within reach of this tile.
+    fn peer_of(&self, uav: u16, cell: Cell, nav: Option<&msgs::Nav>) -> Option<Peer> {
+        let n = self.p.nav.as_ref()?;
+        let nav = nav?;
+        let reach = n.reach() as i64;
+        (uav != 0 && self.own.dist2_to(cell) <= reach * reach).then_some(Peer { uav, pos: nav.pos, vel: nav.vel })
     }
 
     pub fn own(&self) -> Rect {
@@ -155,13 +240,27 @@ impl TileModel {
     pub fn wants(&self, m: &Move) -> bool {
         let sd = self.p.sd as i64;
         let d0 = self.p.path.d0;
-        self.ring.dist2_to(m.from) <= sd * sd || self.ring.contains(m.to) || (self.own.dist2_to(m.to) as f64) <= d0 * d0
+        self.ring.dist2_to(m.from) <= sd * sd
+            || self.ring.contains(m.to)
+            || (self.own.dist2_to(m.to) as f64) <= d0 * d0
+            || self.peer_of(m.uav, m.to, m.nav.as_ref()).is_some()
     }
 
-    /// The sensor window of a UAV at `center` (an own cell), from `S(t-1)`.
-    pub fn window(&self, step: u32, uav: u16, center: Cell) -> Window {
+    /// The sensor window of UAV `state` (in an own cell), from `S(t-1)`: radius `sd`, or
+    /// the leader's window with the guiding field while it leads; a navigating follower
+    /// also gets its peers within `comm_r` (Eq. 17).
+    pub fn window(&self, step: u32, state: &UavState) -> Window {
+        let (uav, center) = (state.uav, state.cell);
         debug_assert!(self.own.contains(center));
-        let n = self.offsets.len();
+        let leading = self.p.nav.is_some() && state.leading();
+        let leader_offsets;
+        let offsets = if leading {
+            leader_offsets = window_offsets(self.p.nav.as_ref().map_or(self.p.sd, |n| n.leader_window));
+            &leader_offsets
+        } else {
+            &self.offsets
+        };
+        let n = offsets.len();
         let mut w = Window {
             step,
             uav,
@@ -171,8 +270,14 @@ impl TileModel {
             sigma: Vec::with_capacity(n),
             obstacle: Vec::with_capacity(n),
             targets: Vec::new(),
+            nav: Vec::new(),
+            peers: Vec::new(),
         };
-        for &(dx, dy) in &self.offsets {
+        if let (Some(np), Some(me), false) = (&self.p.nav, &state.nav, leading) {
+            let r2 = np.comm_r * np.comm_r;
+            w.peers = self.peers.iter().filter(|p| p.uav != uav && (p.pos - me.pos).length_squared() < r2).copied().collect();
+        }
+        for &(dx, dy) in offsets {
             let c = center.offset(dx, dy);
             if !self.p.map.contains(c) {
                 continue;
@@ -182,6 +287,9 @@ impl TileModel {
             w.eps.push(self.eps[i]);
             w.sigma.push(self.sigma[i]);
             w.obstacle.push(self.obstacle[i]);
+            if leading {
+                w.nav.push(self.nav[i]);
+            }
             if let Some(t) = self.target_at[i] {
                 let rec = &self.targets[t as usize];
                 if rec.wanted() {
@@ -242,6 +350,9 @@ impl TileModel {
                     rec.signal = None;
                 }
             }
+            if m.nav.is_some_and(|n| n.arrived) && self.own.contains(m.to) {
+                events.push(Event::LeaderArrived { uav: m.uav });
+            }
         }
         for rec in &mut self.targets {
             if self.ring.contains(rec.cell) && rec.found.is_some() && rec.signal.is_none() && t - rec.last_visit >= self.p.period {
@@ -272,6 +383,22 @@ impl TileModel {
             self.tau[i..i + w].copy_from_slice(&self.new_tau[r * w..(r + 1) * w]);
             self.eps[i..i + w].copy_from_slice(&self.new_eps[r * w..(r + 1) * w]);
         }
+        if let (Some(np), Some(diffuse)) = (&self.p.nav, &self.diffuse_nav) {
+            let mut k = 0;
+            for y in ring.y0..ring.y0 + ring.h {
+                let row = ext.index(Cell::new(ring.x0, y));
+                for i in row..row + ring.w as usize {
+                    self.pre_nav[k] = deposit(self.nav[i], self.nav_source[i], np.field.d);
+                    k += 1;
+                }
+            }
+            diffuse.apply(&self.pre_nav, &mut self.new_nav);
+            for (r, y) in (own.y0..own.y0 + own.h).enumerate() {
+                let i = ext.index(Cell::new(own.x0, y));
+                self.nav[i..i + w].copy_from_slice(&self.new_nav[r * w..(r + 1) * w]);
+            }
+            self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
+        }
         let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
         path_update(&ext, &own, &mut self.sigma, &uav_cells, &self.p.path);
 
@@ -282,7 +409,7 @@ impl TileModel {
 
     /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) needs.
     pub fn strip_for(&self, to: TileId, to_rect: &Rect) -> Strip {
-        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.sd, &self.p.map);
+        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo, &self.p.map);
         let idx: Vec<usize> = rect.cells().map(|c| self.ext.index(c)).collect();
         Strip {
             to,
@@ -292,6 +419,7 @@ impl TileModel {
             sigma: idx.iter().map(|&i| self.sigma[i]).collect(),
             known: idx.iter().map(|&i| self.known[i]).collect(),
             targets: self.targets.iter().filter(|r| rect.contains(r.cell)).copied().collect(),
+            nav: if self.p.nav.is_some() { idx.iter().map(|&i| self.nav[i]).collect() } else { Vec::new() },
         }
     }
 
@@ -313,6 +441,7 @@ impl TileModel {
             && s.eps.len() == n
             && s.sigma.len() == n
             && s.known.len() == n
+            && s.nav.len() == if self.p.nav.is_some() { n } else { 0 }
             && s.targets.iter().all(|r| s.rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
         if !fits {
             return false;
@@ -323,6 +452,9 @@ impl TileModel {
             self.eps[i] = s.eps[k];
             self.sigma[i] = s.sigma[k];
             self.known[i] = s.known[k];
+            if !s.nav.is_empty() {
+                self.nav[i] = s.nav[k];
+            }
         }
         for r in &s.targets {
             let ti = self.target_on(r.cell).expect("checked above");
@@ -337,7 +469,7 @@ impl TileModel {
             .cells()
             .map(|c| {
                 let i = self.ext.index(c);
-                CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i] }
+                CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i], nav: self.nav.get(i).copied().unwrap_or(0.0) }
             })
             .collect()
     }
@@ -355,6 +487,8 @@ impl TileModel {
             known: idx.iter().map(|&i| self.known[i]).collect(),
             covered: self.covered.clone(),
             targets: self.own_targets().copied().collect(),
+            nav: if self.p.nav.is_some() { idx.iter().map(|&i| self.nav[i]).collect() } else { Vec::new() },
+            peers: self.peers.clone(),
             expected,
         }
     }
@@ -365,6 +499,7 @@ impl TileModel {
         let n = self.own.area();
         let fits = cp.tile == self.id
             && [cp.tau.len(), cp.eps.len(), cp.sigma.len(), cp.known.len(), cp.covered.len()].iter().all(|&l| l == n)
+            && cp.nav.len() == if self.p.nav.is_some() { n } else { 0 }
             && cp.targets.iter().all(|r| self.own.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
         if !fits {
             return false;
@@ -375,7 +510,11 @@ impl TileModel {
             self.eps[i] = cp.eps[k];
             self.sigma[i] = cp.sigma[k];
             self.known[i] = cp.known[k];
+            if !cp.nav.is_empty() {
+                self.nav[i] = cp.nav[k];
+            }
         }
+        self.peers.clone_from(&cp.peers);
         self.covered.clone_from(&cp.covered);
         self.covered_free =
             self.own.cells().enumerate().filter(|&(k, c)| self.covered[k] && !self.obstacle[self.ext.index(c)]).count() as u32;
@@ -392,11 +531,13 @@ impl TileModel {
     }
 }
 
-/// Every UAV's state at step 0, from the scenario.
-pub fn start_states(s: &Scenario) -> Vec<msgs::UavState> {
-    s.uavs
-        .iter()
-        .enumerate()
-        .map(|(k, u)| msgs::UavState { uav: k as u16, cell: Cell::new(u.x, u.y), heading: u.heading, route: 0 })
-        .collect()
+pub use msgs::start_states_of as start_states;
+
+/// The whole map's guiding field after the scenario's warm-up (see [`nav_warmup`]).
+pub fn warmup(s: &Scenario) -> Vec<f64> {
+    let map = s.bounds();
+    let region = s.region();
+    let mask = s.obstacle_mask();
+    let sources: Vec<bool> = map.cells().map(|c| region.contains(c) && !mask[map.index(c)]).collect();
+    nav_warmup(&map, &sources, Diffusion { e: s.nav_e, g: s.nav_g, d: s.nav_d }, s.nav_warmup)
 }

@@ -6,12 +6,17 @@
 //! agent but the one owning its current cell. Every query has a deadline: a place agent
 //! that stopped answering (a killed server still looks connected) ends the UAV with an
 //! error the orchestrator reports.
+//!
+//! Navigation (Section 5): the leader publishes its state after every step on its own
+//! broadcast service (`swarm/leader`, with history for followers that join late) and wakes
+//! the followers; a follower decides step `t` once it has both its window and the leader's
+//! state after `t-1`.
 
-use crate::{decide, Route, UavParams};
+use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Client, Kind, Limits, Notifier, Pending};
-use msgs::{service, Control, Role, Stamped, Strategy, TileId, UavRequest, UavState, Window};
-use std::collections::{HashMap, VecDeque};
+use msgs::{service, Beacon, Control, Nav, Role, Stamped, Strategy, TileId, UavRequest, UavState, Window};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
@@ -40,26 +45,63 @@ pub fn run(args: AgentArgs) -> Result<()> {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
     }
     bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
-    let params = UavParams::from_scenario(&cfg.scenario);
+    let brain = Brain::from_scenario(&cfg.scenario);
     let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
-    let start = &cfg.scenario.uavs[args.id as usize];
-    let (mut step, mut state) =
-        cfg.resume.unwrap_or((1, UavState { uav: args.id, cell: msgs::Cell::new(start.x, start.y), heading: start.heading, route: 0 }));
+    let starts = msgs::start_states_of(&cfg.scenario);
+    let (mut step, mut state) = cfg.resume.unwrap_or((1, starts[args.id as usize]));
     let control = bus.subscriber(&service::control(), Kind::Control).context("control subscriber")?;
     let listener = bus.listener(&service::uav_event(args.id)).context("uav listener")?;
+    // Navigation: the leader's radio, or a follower's receiver of it.
+    let navigates = cfg.scenario.navigates();
+    let is_leader = navigates && args.id == 0;
+    let beacon_pub = if is_leader {
+        Some((
+            bus.publisher(&service::leader_beacon(), Kind::Beacon, msgs::bounds::beacon()).context("leader beacon publisher")?,
+            bus.notifier(&service::leader_event()).context("leader event notifier")?,
+        ))
+    } else {
+        None
+    };
+    let beacon_sub = if navigates && !is_leader {
+        Some((
+            bus.subscriber(&service::leader_beacon(), Kind::Beacon).context("leader beacon subscriber")?,
+            bus.listener(&service::leader_event()).context("leader event listener")?,
+        ))
+    } else {
+        None
+    };
+    // The leader's state after each step, as broadcast; after step 0 everyone knows it.
+    let mut beacons: BTreeMap<u32, Option<Nav>> = BTreeMap::from([(0, starts[0].nav)]);
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     let mut links: HashMap<TileId, Link> = HashMap::new();
     let mut dropped = 0u32;
 
+    use msgs::ipc::iceoryx2::port::update_connections::UpdateConnections;
     use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
+    let beacon_guard = match &beacon_sub {
+        Some((_, l)) => Some(ws.attach_notification(l).map_err(|e| anyhow!("waitset attach: {e:?}"))?),
+        None => None,
+    };
     let tick = ws.attach_interval(ipc::AGENT_TICK).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
+    let publish_beacon = |b: Beacon, epoch: u32| -> Result<()> {
+        if let Some((p, n)) = &beacon_pub {
+            ipc::publish(p, bus.run, &Stamped { epoch, body: b }, "leader beacon")?;
+            ipc::notify(n);
+        }
+        Ok(())
+    };
+    // A (re)started leader says where it is, for followers that wait on it.
+    publish_beacon(Beacon { step: step - 1, nav: state.nav }, cfg.epoch)?;
 
     // Wait for the clock to start before the first query (every server exists by then).
     // A restarted UAV joins a running clock.
     let mut started = cfg.resume.is_some();
     let mut pending: Option<(Pending, TileId, Instant)> = None;
+    // A window received, waiting for the leader's state (followers).
+    let mut served: Option<(Window, TileId)> = None;
+    let mut waiting_since = Instant::now();
     let mut finished = step > cfg.steps;
     let mut epoch = cfg.epoch;
     // The state after each recent step: what a roll-back returns to.
@@ -83,6 +125,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
                     history.retain(|(t, _)| *t <= r);
                     finished = step > cfg.steps;
                     pending = None;
+                    served = None;
                     started = true;
                 }
                 Ok(Control::Rollback { .. }) => {}
@@ -96,7 +139,25 @@ pub fn run(args: AgentArgs) -> Result<()> {
                 }
             }
         }
-        if started && pending.is_none() && !finished {
+        if let Some((sub, _)) = &beacon_sub {
+            let mut got: Vec<Result<Stamped<Beacon>, _>> = Vec::new();
+            ipc::drain(sub, bus.run, &mut got)?;
+            for b in got {
+                match b {
+                    // The leader is deterministic: a beacon of any epoch holds the same state.
+                    Ok(b) => {
+                        beacons.insert(b.body.step, b.body.nav);
+                    }
+                    Err(e) => {
+                        dropped += 1;
+                        warn!(%e, "dropped a beacon");
+                    }
+                }
+            }
+            let keep = step.saturating_sub(cfg.lookahead + 16);
+            beacons.retain(|&t, _| t >= keep);
+        }
+        if started && pending.is_none() && served.is_none() && !finished {
             let tile = cfg.tiling.owner(state.cell);
             let link = link(&bus, &mut links, tile)?;
             let p = ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Query { step, state } }, "query")?;
@@ -121,15 +182,37 @@ pub fn run(args: AgentArgs) -> Result<()> {
             }
             if let Some(w) = window {
                 pending = None;
-                let m = decide(&params, route.as_ref(), &w, state, step).with_context(|| format!("uav {} step {step}", args.id))?;
+                served = Some((w, tile));
+                waiting_since = Instant::now();
+            } else if since.elapsed() > args.request_timeout {
+                bail!("uav {}: place agent {tile} did not answer the query for step {step} within {:?}", args.id, args.request_timeout);
+            }
+        }
+        if let Some((w, tile)) = &served {
+            // A navigating follower also needs the leader's state after the last step.
+            let needs_beacon = navigates && !is_leader && state.nav.is_some();
+            let leader = if needs_beacon { beacons.get(&(step - 1)).copied() } else { Some(None) };
+            if let Some(leader) = leader {
+                let tile = *tile;
+                let m =
+                    act(&brain, route.as_ref(), w, state, step, leader.as_ref()).with_context(|| format!("uav {} step {step}", args.id))?;
+                served = None;
                 let link = link(&bus, &mut links, tile)?;
                 drop(ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Report(m) }, "report")?);
                 ipc::notify(&link.event);
                 debug!(step, to = %m.to, mode = m.mode.name(), "moved");
-                state = UavState { uav: args.id, cell: m.to, heading: m.heading, route: m.route };
+                state = m.state_after();
+                if is_leader {
+                    publish_beacon(Beacon { step, nav: state.nav }, epoch)?;
+                }
                 history.push_back((step, state));
                 while history.len() > cfg.lookahead as usize + 4 {
                     history.pop_front();
+                }
+                if step == cfg.lose_at && cfg.lose_uavs.contains(&args.id) {
+                    // A planned failure (--lose-uavs): die like a crash, after this step.
+                    warn!(step, "planned loss: this UAV dies now");
+                    ipc::kill_self();
                 }
                 if step == cfg.steps {
                     finished = true;
@@ -137,13 +220,22 @@ pub fn run(args: AgentArgs) -> Result<()> {
                     step += 1;
                 }
                 continue;
-            }
-            if since.elapsed() > args.request_timeout {
-                bail!("uav {}: place agent {tile} did not answer the query for step {step} within {:?}", args.id, args.request_timeout);
+            } else if waiting_since.elapsed() > Duration::from_secs(10) {
+                warn!(step, "still waiting for the leader's state after step {}", step - 1);
+                waiting_since = Instant::now();
             }
         }
-        let wake = ipc::wait_once(&ws, &guard, &tick, &listener)?;
+        let wake = match (&beacon_guard, &beacon_sub) {
+            (Some(g), Some((_, l))) => ipc::wait_any(&ws, &[(&guard, &listener), (g, l)], &tick)?,
+            _ => ipc::wait_once(&ws, &guard, &tick, &listener)?,
+        };
         let ticked = wake == ipc::Wake::Tick;
+        if ticked {
+            // deliver the beacon history to followers that joined since (restarts)
+            if let Some((p, _)) = &beacon_pub {
+                let _ = p.update_connections();
+            }
+        }
         if wake == ipc::Wake::Terminate {
             info!("termination requested");
             return Ok(());

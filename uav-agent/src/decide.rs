@@ -60,6 +60,8 @@ fn splitmix64(mut z: u64) -> u64 {
 #[derive(Debug, Clone)]
 pub struct UavParams {
     pub map: Rect,
+    /// Where moves may go (the map; the target region after a navigation).
+    pub area: Rect,
     pub sd: i32,
     pub seed: u64,
     pub strategy: Strategy,
@@ -79,6 +81,7 @@ impl UavParams {
         let sectors = offsets.iter().map(|&(dx, dy)| sector_of(dx, dy)).collect();
         UavParams {
             map: s.bounds(),
+            area: s.bounds(),
             sd: s.sd,
             seed: s.seed,
             strategy: s.strategy,
@@ -142,7 +145,7 @@ impl<'a> View<'a> {
 
     fn accessible(&self, h: Heading) -> bool {
         let (dx, dy) = h.delta();
-        self.entry(dx, dy).is_some_and(|i| !self.w.obstacle[i])
+        self.entry(dx, dy).is_some_and(|i| !self.w.obstacle[i]) && self.p.area.contains(self.w.center.offset(dx, dy))
     }
 
     /// Mean of tau, eps, sigma over the sensed cells of sector `h`.
@@ -167,6 +170,19 @@ impl<'a> View<'a> {
     }
 }
 
+/// Which orientations of a served window are accessible (in the map and the area, not an
+/// obstacle).
+pub struct Accessible<'a>(View<'a>);
+
+impl<'a> Accessible<'a> {
+    pub fn new(p: &'a UavParams, w: &'a Window) -> Result<Self, WindowError> {
+        View::new(p, w).map(Accessible)
+    }
+    pub fn accessible(&self, h: Heading) -> bool {
+        self.0.accessible(h)
+    }
+}
+
 /// Eq. (9) numerator for one orientation: `max(b_j, 1e-9)^alpha * eta_ijk^beta`.
 pub fn info_weight(p: &UavParams, means: (f64, f64, f64), eta: f64) -> f64 {
     let b = p.lambda_ta * means.0 + p.lambda_th * means.1 + p.lambda_tr * means.2;
@@ -182,7 +198,8 @@ pub fn decide(p: &UavParams, route: Option<&Route>, w: &Window, state: UavState,
     }
     let view = View::new(p, w)?;
     let here = state.cell;
-    let done = |to: Cell, heading: Heading, mode: Mode, route: u32| Move { step, uav: state.uav, from: here, to, heading, mode, route };
+    let done =
+        |to: Cell, heading: Heading, mode: Mode, route: u32| Move { step, uav: state.uav, from: here, to, heading, mode, route, nav: None };
 
     if let (Strategy::Exhaustive, Some(r)) = (p.strategy, route) {
         let (next, idx) = r.next_move(here, state.heading, state.route);
@@ -293,7 +310,18 @@ mod tests {
 
     /// A window at `c` over a uniform field, with obstacles at `blocked`.
     fn window(p: &UavParams, c: Cell, blocked: &[Cell], field: impl Fn(Cell) -> (f64, f64, f64)) -> Window {
-        let mut w = Window { step: 1, uav: 0, center: c, tau: vec![], eps: vec![], sigma: vec![], obstacle: vec![], targets: vec![] };
+        let mut w = Window {
+            step: 1,
+            uav: 0,
+            center: c,
+            tau: vec![],
+            eps: vec![],
+            sigma: vec![],
+            obstacle: vec![],
+            targets: vec![],
+            nav: vec![],
+            peers: vec![],
+        };
         for &(dx, dy) in &p.offsets {
             let q = c.offset(dx, dy);
             if p.map.contains(q) {
@@ -308,7 +336,7 @@ mod tests {
     }
 
     fn state(c: Cell, h: Heading) -> UavState {
-        UavState { uav: 0, cell: c, heading: h, route: 0 }
+        UavState { uav: 0, cell: c, heading: h, route: 0, nav: None }
     }
 
     #[test]

@@ -1,0 +1,149 @@
+//! `orchestrator nav-compare`: the leader's arrival step with vector and with scalar
+//! pheromones over many seeds (the comparison of Fig. 10), from in-process runs that stop
+//! when the leader arrives (or after Nc steps).
+
+use crate::world::World;
+use msgs::scenario::LeaderMode;
+use msgs::{Event, Scenario, Tiling};
+
+/// The paper's arrival steps (Fig. 10): vector, scalar.
+pub const PAPER_ARRIVAL: (u32, u32) = (67, 102);
+
+/// The step at which the leader of `s` reaches the centre of the target region, if it does
+/// within `s.steps`.
+pub fn leader_arrival(s: &Scenario) -> Option<u32> {
+    let mut w = World::new(s, &Tiling::single(s.width, s.height));
+    (1..=s.steps).find(|&t| w.step(t, false).iter().any(|r| r.events.iter().any(|e| matches!(e, Event::LeaderArrived { .. }))))
+}
+
+/// One seed's arrival steps: (seed, vector, scalar).
+pub type Row = (u64, Option<u32>, Option<u32>);
+
+/// Arrival steps for seeds `first..first+n`, both modes, in parallel over `jobs` threads.
+pub fn compare(base: &Scenario, first: u64, n: u64, jobs: usize) -> Vec<Row> {
+    let seeds: Vec<u64> = (first..first + n).collect();
+    let mut rows: Vec<Row> = Vec::with_capacity(seeds.len());
+    let chunks: Vec<Vec<u64>> = seeds.chunks(seeds.len().div_ceil(jobs.max(1)).max(1)).map(|c| c.to_vec()).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|chunk| {
+                scope.spawn(move || {
+                    chunk
+                        .into_iter()
+                        .map(|seed| {
+                            let mut s = base.clone();
+                            s.seed = seed;
+                            s.leader = LeaderMode::Vector;
+                            let v = leader_arrival(&s);
+                            s.leader = LeaderMode::Scalar;
+                            (seed, v, leader_arrival(&s))
+                        })
+                        .collect::<Vec<Row>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            rows.extend(h.join().expect("a comparison thread panicked"));
+        }
+    });
+    rows.sort_by_key(|r| r.0);
+    rows
+}
+
+fn median(v: &mut [u32]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_unstable();
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] as f64 } else { (v[n / 2 - 1] + v[n / 2]) as f64 / 2.0 })
+}
+
+/// The comparison as a table, with the parameters that matter and a verdict.
+pub fn render(base: &Scenario, rows: &[Row]) -> String {
+    use std::fmt::Write;
+    let show = |a: Option<u32>| a.map_or("never".to_string(), |v| v.to_string());
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "leader arrival at the region centre, {} ({}x{}, region {}x{} at ({}, {}), {} random obstacle areas), Nc = {}",
+        base.name, base.width, base.height, base.region_w, base.region_h, base.region_x, base.region_y, base.random_obstacles, base.steps
+    );
+    let _ = writeln!(
+        out,
+        "sensorLD = {}, rho = {}, lambda = {} / {} / {}, guiding field E = {}, G = {}, d = {}, warm-up {} steps",
+        base.sensor_ld, base.rho, base.lambda_ta, base.lambda_th, base.lambda_tr, base.nav_e, base.nav_g, base.nav_d, base.nav_warmup
+    );
+    let _ = writeln!(out, "{:>6} {:>8} {:>8}  first", "seed", "vector", "scalar");
+    let (mut vs, mut ss) = (Vec::new(), Vec::new());
+    let (mut vwins, mut swins, mut ties) = (0, 0, 0);
+    for &(seed, v, s) in rows {
+        let first = match (v, s) {
+            (Some(a), Some(b)) if a < b => "vector",
+            (Some(a), Some(b)) if a > b => "scalar",
+            (Some(_), None) => "vector",
+            (None, Some(_)) => "scalar",
+            _ => "tie",
+        };
+        match first {
+            "vector" => vwins += 1,
+            "scalar" => swins += 1,
+            _ => ties += 1,
+        }
+        vs.extend(v);
+        ss.extend(s);
+        let _ = writeln!(out, "{seed:>6} {:>8} {:>8}  {first}", show(v), show(s));
+    }
+    let med = |v: &mut Vec<u32>| median(v).map_or("-".to_string(), |m| format!("{m}"));
+    let range = |v: &[u32]| match (v.iter().min(), v.iter().max()) {
+        (Some(a), Some(b)) => format!("{a}-{b}"),
+        _ => "-".into(),
+    };
+    let (vr, sr) = (range(&vs), range(&ss));
+    let _ = writeln!(
+        out,
+        "median {:>8} {:>8}  (range vector {vr}, scalar {sr}; arrived {}/{} and {}/{})",
+        med(&mut vs),
+        med(&mut ss),
+        vs.len(),
+        rows.len(),
+        ss.len(),
+        rows.len()
+    );
+    let _ = writeln!(out, "paper  {:>8} {:>8}  (one run, Fig. 10)", PAPER_ARRIVAL.0, PAPER_ARRIVAL.1);
+    let _ = writeln!(out, "vector first on {vwins} seeds, scalar first on {swins}, ties {ties}");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrival_is_reported_and_matches_the_run_folder_event() {
+        let mut s = msgs::scenario::nav_100();
+        s.steps = 150;
+        let a = leader_arrival(&s).expect("the leader of nav-100 seed 1 arrives within 150 steps");
+        // the same run, recorded: the event is at the same step
+        let dir = std::env::temp_dir().join(format!("swarm-compare-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let opts = crate::config::RawRunOptions {
+            scenario: "nav-100".into(),
+            steps: Some(150),
+            out: dir.clone(),
+            in_process: true,
+            lookahead: 8,
+            stall_timeout_s: 30,
+            ..Default::default()
+        }
+        .check()
+        .unwrap();
+        let summary = crate::run::run_in_process(&opts).unwrap();
+        assert_eq!(summary["leader_arrival_step"].as_u64(), Some(a as u64));
+        let _ = std::fs::remove_dir_all(&dir);
+        let rows = vec![(1, Some(a), Some(a + 5)), (2, None, Some(9))];
+        let text = render(&s, &rows);
+        assert!(text.contains("vector first on 1 seeds, scalar first on 1"), "{text}");
+    }
+}
