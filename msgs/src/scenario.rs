@@ -250,7 +250,7 @@ fn default_nav_g() -> f64 {
     0.9
 }
 fn default_nav_d() -> f64 {
-    1.0
+    100.0
 }
 fn default_nav_warmup() -> u32 {
     1500
@@ -787,10 +787,11 @@ pub fn paper_100() -> Scenario {
 }
 
 /// `nav-100`: the whole mission of Section 5 (Table 2): a 100x100 task space with two
-/// walls and 8 obstacle areas drawn from the seed, a 20x20 target region with 6 targets in
-/// the north-east, one leader (UAV 0, sensorLD = 5, rho = 2) and 8 followers starting
-/// together in the south-west; Nc = 500. After the leader arrives, the group detects and
-/// revisits (T = 100) inside the region.
+/// walls and 16 obstacle areas drawn from
+/// the seed, a 20x20 target region with 6 targets in the east (centre (80, 55)), one leader
+/// (UAV 0, sensorLD = 5, rho = 2) and 8 followers starting together in the south-west;
+/// Nc = 500. After the leader arrives, the group detects and revisits (T = 100) inside the
+/// region.
 pub fn nav_100() -> Scenario {
     let mut uavs = vec![UavStart { x: 14, y: 14, heading: Heading::NE }];
     for y in [8, 10] {
@@ -803,15 +804,15 @@ pub fn nav_100() -> Scenario {
         100,
         500,
         100,
-        vec![[73, 74], [86, 72], [79, 87], [71, 84], [84, 81], [77, 78]],
+        vec![[73, 49], [86, 47], [79, 62], [71, 59], [84, 56], [77, 53]],
         // Walls: one across the diagonal south-west of the middle, one along the east.
-        vec![area(30, 46, 26, 2), area(62, 20, 2, 30)],
+        vec![area(30, 46, 26, 2), area(62, 12, 2, 28)],
         uavs,
     );
     s.mission = Mission::Navigate;
-    s.random_obstacles = 8;
+    s.random_obstacles = 16;
     s.region_x = 70;
-    s.region_y = 70;
+    s.region_y = 45;
     s.region_w = 20;
     s.region_h = 20;
     s
