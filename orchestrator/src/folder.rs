@@ -412,9 +412,16 @@ pub struct Summary {
     pub leader: Option<String>,
     #[serde(default)]
     pub leader_arrival_step: Option<u32>,
-    /// Runs that lost UAVs on purpose: the ids, or their number.
+    /// A planned failure (`--lose-uavs K --lose-at S`): which UAVs were lost after which step.
     #[serde(default)]
-    pub lost_uavs: Option<serde_json::Value>,
+    pub lost: Option<Lost>,
+}
+
+/// `summary.json`'s `"lost"`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Lost {
+    pub after_step: u32,
+    pub uavs: Vec<u32>,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -422,17 +429,6 @@ pub struct Responses {
     pub mean: Option<f64>,
     pub median: Option<f64>,
     pub all: Vec<u32>,
-}
-
-impl Summary {
-    /// How many UAVs the run lost on purpose (`lost_uavs` as a list or a number).
-    pub fn lost_count(&self) -> Option<u32> {
-        match &self.lost_uavs {
-            Some(serde_json::Value::Array(a)) => Some(a.len() as u32),
-            Some(serde_json::Value::Number(n)) => n.as_u64().map(|n| n as u32),
-            _ => None,
-        }
-    }
 }
 
 pub fn read_summary(dir: &Path) -> Result<Summary, FolderError> {

@@ -3,9 +3,11 @@
 //! * [`world`]: the in-process reference run (every tile and UAV in one process).
 //! * [`record`]: merging step reports and writing the run folder.
 //! * [`run`]: the `run` command, in-process or multi-process.
+//! * [`compare`]: the `nav-compare` command (vector against scalar leader, Fig. 10).
 //! * [`folder`]: reading a run folder back; [`plot`] and [`run_plots`]: its pictures.
 //! * [`sweep`]: grids of runs over parameters and seeds.
 
+pub mod compare;
 pub mod config;
 pub mod folder;
 pub mod multi;
