@@ -66,6 +66,20 @@ pub struct World {
     pub scenario: Option<String>,
     #[serde(default)]
     pub seed: Option<u64>,
+    /// Start cells of the UAVs.
+    #[serde(default)]
+    pub uavs: Vec<Start>,
+    /// Navigation runs: the leader's id.
+    #[serde(default)]
+    pub leader: Option<u32>,
+}
+
+/// A UAV's start in `world.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Start {
+    pub id: u32,
+    pub x: f64,
+    pub y: f64,
 }
 
 impl World {
@@ -403,6 +417,9 @@ pub struct Summary {
     pub uavs: u32,
     pub targets: u32,
     pub targets_found: u32,
+    /// The step each target was first found, by target id.
+    #[serde(default)]
+    pub first_found_step: Vec<Option<u32>>,
     pub first_all_found_step: Option<u32>,
     pub coverage: f64,
     pub revisits: u32,

@@ -6,6 +6,7 @@
 //! * [`compare`]: the `nav-compare` command (vector against scalar leader, Fig. 10).
 //! * [`folder`]: reading a run folder back; [`plot`] and [`run_plots`]: its pictures.
 //! * [`sweep`]: grids of runs over parameters and seeds.
+//! * [`report`]: the paper's experiments from their run folders, into `REPORT.md`.
 
 pub mod compare;
 pub mod config;
@@ -13,6 +14,7 @@ pub mod folder;
 pub mod multi;
 pub mod plot;
 pub mod record;
+pub mod report;
 pub mod run;
 pub mod run_plots;
 pub mod sweep;

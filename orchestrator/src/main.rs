@@ -42,6 +42,20 @@ enum Cmd {
     },
     /// Run a grid of in-process runs over parameters and seeds; write sweep.csv and sweep.png.
     Sweep(SweepArgs),
+    /// Write DIR/REPORT.md and DIR/figures/ from the experiment folders reproduce-paper.sh
+    /// writes under DIR: paper-50/{pheromone,exhaustive}/seed-N, paper-100/..., fig7/,
+    /// robustness/<strategy>-lose-<K>/seed-N, nav-100/{vector,scalar}/seed-N. Absent
+    /// experiments are reported as not run.
+    Report {
+        /// The folder holding the experiment folders.
+        dir: PathBuf,
+    },
+    /// Print the --dump-fields steps of Fig. 7 for a paper-50 run: the step all targets are
+    /// first found and a step with the most revisit signals on ("A,B").
+    Fig7Steps {
+        /// A finished run folder.
+        run_dir: PathBuf,
+    },
     /// Redraw the plots/ of a run folder from its files.
     Plot {
         /// The run folder.
@@ -173,6 +187,8 @@ fn main() -> ExitCode {
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
         Cmd::Sweep(a) => sweep(a),
+        Cmd::Report { dir } => report_result(orchestrator::report::write_report(&dir).map(|p| p.display().to_string())),
+        Cmd::Fig7Steps { run_dir } => report_result(orchestrator::report::fig7_steps(&run_dir)),
         Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
             let mut s = match msgs::Scenario::load(&scenario) {
                 Ok(s) => s,
@@ -302,6 +318,20 @@ fn sweep(a: SweepArgs) -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(1)
+        }
+    }
+}
+
+/// Print what a report command made; exit 2 for bad input, 1 if writing failed.
+fn report_result(r: Result<String, orchestrator::report::ReportError>) -> ExitCode {
+    match r {
+        Ok(s) => {
+            println!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(if e.is_input() { 2 } else { 1 })
         }
     }
 }
