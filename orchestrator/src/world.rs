@@ -160,7 +160,7 @@ mod tests {
     }
 
     fn bits(r: &StepRecord) -> Vec<u64> {
-        r.fields.as_ref().unwrap().iter().flat_map(|c| [c.tau.to_bits(), c.eps.to_bits(), c.sigma.to_bits()]).collect()
+        r.fields.as_ref().unwrap().iter().flat_map(|c| [c.tau.to_bits(), c.eps.to_bits(), c.sigma.to_bits(), c.nav.to_bits()]).collect()
     }
 
     fn cuts(len: i32, raw: &[i32]) -> Vec<i32> {
@@ -206,6 +206,25 @@ mod tests {
         let tiled = records(&s, &tiling, 3);
         for (a, b) in whole.iter().zip(&tiled) {
             assert!(bits(a) == bits(b), "fields differ at step {}", a.step);
+        }
+    }
+
+    /// The whole navigation mission (leader, followers with peers across tile borders, the
+    /// guiding field, the switch to detection) gives the same bits on any cut of the map.
+    #[test]
+    fn navigation_tiled_equals_untiled() {
+        let mut s = msgs::scenario::nav_100();
+        s.seed = 5;
+        let whole = records(&s, &Tiling::single(100, 100), 90);
+        assert!(whole.iter().flat_map(|r| &r.events).any(|e| matches!(e, msgs::Event::LeaderArrived { .. })), "the leader never arrived");
+        for tiling in [Tiling { xs: vec![0, 33, 71, 100], ys: vec![0, 50, 100] }, Tiling { xs: vec![0, 100], ys: vec![0, 12, 55, 61, 100] }]
+        {
+            let tiled = records(&s, &tiling, 90);
+            for (a, b) in whole.iter().zip(&tiled) {
+                assert_eq!(a.moves, b.moves, "moves at step {} with {tiling:?}", a.step);
+                assert_eq!(a.events, b.events, "events at step {}", a.step);
+                assert!(bits(a) == bits(b), "fields differ at step {} with {tiling:?}", a.step);
+            }
         }
     }
 

@@ -541,3 +541,63 @@ pub fn warmup(s: &Scenario) -> Vec<f64> {
     let sources: Vec<bool> = map.cells().map(|c| region.contains(c) && !mask[map.index(c)]).collect();
     nav_warmup(&map, &sources, Diffusion { e: s.nav_e, g: s.nav_g, d: s.nav_d }, s.nav_warmup)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nav_scenario() -> Scenario {
+        let mut s = msgs::scenario::nav_100();
+        s.nav_warmup = 20; // the test is about windows, not the warm-up
+        s
+    }
+
+    #[test]
+    fn a_follower_is_served_its_peers_within_r() {
+        let s = nav_scenario();
+        let tile = TileModel::new(&s, &Tiling::single(100, 100), TileId::new(0, 0));
+        let starts = start_states(&s);
+        // follower 1 at (6, 8): followers 2 (8, 8) and 5 (6, 10) at 2, 6 (8, 10) at 2.83;
+        // 3 (10, 8) at exactly r = 4 is out (Eq. 17 is strict), the leader is never a peer
+        let w = tile.window(1, &starts[1]);
+        assert_eq!(w.peers.iter().map(|p| p.uav).collect::<Vec<_>>(), vec![2, 5, 6]);
+        assert_eq!(w.tau.len(), window_offsets(s.sd).len());
+        assert!(w.nav.is_empty());
+    }
+
+    #[test]
+    fn the_leader_gets_its_wider_window_with_the_guiding_field() {
+        let s = nav_scenario();
+        let tile = TileModel::new(&s, &Tiling::single(100, 100), TileId::new(0, 0));
+        let leader = start_states(&s)[0];
+        assert!(leader.leading());
+        let w = tile.window(1, &leader);
+        let n = window_offsets(s.leader_window()).len();
+        assert_eq!((w.tau.len(), w.nav.len(), w.peers.len()), (n, n, 0));
+        // the field grows toward the region (north-east of the leader at (14, 14))
+        let at = |dx: i32, dy: i32| w.nav[window_offsets(s.leader_window()).iter().position(|&o| o == (dx, dy)).unwrap()];
+        assert!(at(0, 0) >= 0.0);
+        // an arrived leader is served a detection window
+        let mut arrived = leader;
+        arrived.nav.as_mut().unwrap().arrived = true;
+        assert_eq!(tile.window(1, &arrived).tau.len(), window_offsets(s.sd).len());
+    }
+
+    #[test]
+    fn only_the_region_emits_the_guiding_field() {
+        let mut s = nav_scenario();
+        s.nav_warmup = 3;
+        let warm = warmup(&s);
+        let map = s.bounds();
+        let r = s.region();
+        // after 3 steps the field reaches at most 3 Moore steps beyond the region
+        let reach = r.grow_clipped(3, &map);
+        for c in map.cells() {
+            let v = warm[map.index(c)];
+            if !reach.contains(c) {
+                assert_eq!(v, 0.0, "{c} holds {v}");
+            }
+        }
+        assert!(warm[map.index(s.region_centre())] > 0.0);
+    }
+}
