@@ -20,6 +20,7 @@ Options (as for 'orchestrator run'):
   --out DIR          run folder                     [runs/<scenario>-seed<seed>]
   --dump-fields L    steps whose fields to dump, e.g. 1,50,185
   --strategy S       pheromone or exhaustive
+  --leader L         navigation (nav-100): vector or scalar leader
   --param k=v        override a scalar scenario key (repeatable)
   --lookahead N      steps place agents may run ahead of the recorder
   --force            overwrite a non-empty run folder
@@ -32,7 +33,7 @@ default run folder is under the repository root ($ROOT).
 EOF
 }
 
-scenario=paper-50 seed=1 tiles=2x2 out="" steps="" dump="" strategy="" lookahead="" run_name=""
+scenario=paper-50 seed=1 tiles=2x2 out="" steps="" dump="" strategy="" leader="" lookahead="" run_name=""
 force=0 quiet=0
 params=()
 
@@ -47,7 +48,7 @@ while (($#)); do
             ((has_eq)) && usage_error "option $opt takes no value"
             [[ "$opt" == --force ]] && force=1 || quiet=1
             shift; continue ;;
-        --scenario | --seed | --steps | --tiles | --out | --dump-fields | --strategy | --param | --lookahead | --run-name)
+        --scenario | --seed | --steps | --tiles | --out | --dump-fields | --strategy | --leader | --param | --lookahead | --run-name)
             if ((!has_eq)); then
                 (($# >= 2)) || usage_error "option $opt needs a value"
                 val="$2"; shift
@@ -63,6 +64,7 @@ while (($#)); do
         --out) out="$(abs_path "$val")" ;;
         --dump-fields) dump="$val" ;;
         --strategy) strategy="$val" ;;
+        --leader) leader="$val" ;;
         --param) params+=("$val") ;;
         --lookahead) lookahead="$val" ;;
         --run-name) run_name="$val" ;;
@@ -110,6 +112,7 @@ oargs=(run --external-agents --run-name "$run_name" --scenario "$scenario" --see
 [[ -n "$steps" ]] && oargs+=(--steps "$steps")
 [[ -n "$dump" ]] && oargs+=(--dump-fields "$dump")
 [[ -n "$strategy" ]] && oargs+=(--strategy "$strategy")
+[[ -n "$leader" ]] && oargs+=(--leader "$leader")
 [[ -n "$lookahead" ]] && oargs+=(--lookahead "$lookahead")
 for p in "${params[@]+"${params[@]}"}"; do oargs+=(--param "$p"); done
 ((force)) && oargs+=(--force)

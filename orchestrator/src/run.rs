@@ -60,8 +60,16 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
 /// A few lines for the terminal after a run.
 pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
     let rt = &s["runtime"];
+    let nav = match s.get("leader") {
+        Some(l) => format!(
+            "; {} leader arrived at step {}",
+            l.as_str().unwrap_or("?"),
+            s["leader_arrival_step"].as_u64().map_or("never".to_string(), |t| t.to_string())
+        ),
+        None => String::new(),
+    };
     format!(
-        "{} seed {}: {} steps, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {}); {} at {:.0} steps/s -> {}",
+        "{} seed {}: {} steps{nav}, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {}); {} at {:.0} steps/s -> {}",
         s["scenario"].as_str().unwrap_or("?"),
         s["seed"],
         s["steps"],
