@@ -863,6 +863,43 @@ mod tests {
     }
 
     #[test]
+    fn navigation_keys_are_checked() {
+        let e = err("base = \"nav-100\"\nregion_x = 95\n");
+        assert!(e.contains("region") && e.contains("95"), "{e}");
+        let e = err("base = \"nav-100\"\nv_max = 3.0\n");
+        assert!(e.contains("v_max") && e.contains('3'), "{e}");
+        let e = err("base = \"nav-100\"\nflock_h = 1.0\n");
+        assert!(e.contains("flock_h"), "{e}");
+        let e = err("base = \"nav-100\"\nleader = \"sideways\"\n");
+        assert!(e.contains("sideways") || e.contains("leader"), "{e}");
+        let e = err("base = \"nav-100\"\nrho = 5.0\n");
+        assert!(e.contains("rho"), "{e}");
+        // detection scenarios ignore the navigation keys
+        assert!(Scenario::from_toml("base = \"paper-50\"\nv_max = 30.0\n", "t").is_ok());
+    }
+
+    #[test]
+    fn seeded_obstacles_depend_on_the_seed_and_keep_clear_of_starts_targets_and_region() {
+        let mut s = nav_100();
+        let a = s.obstacle_areas();
+        assert_eq!(a.len(), s.obstacles.len() + 16);
+        s.seed = 2;
+        let b = s.obstacle_areas();
+        assert_ne!(a, b);
+        assert_eq!(b, s.obstacle_areas(), "deterministic");
+        let mask = s.obstacle_mask();
+        let map = s.bounds();
+        let region = s.region();
+        for c in s.uavs.iter().map(|u| Cell::new(u.x, u.y)).chain(s.target_cells()) {
+            assert!(!mask[map.index(c)], "{c} is covered");
+        }
+        for o in &b[s.obstacles.len()..] {
+            let r = Rect::new(o.x, o.y, o.w, o.h);
+            assert!(r.cells().all(|c| region.dist2_to(c) > 36), "{o:?} is too near the region");
+        }
+    }
+
+    #[test]
     fn with_param_sets_and_checks() {
         let s = paper_50();
         assert_eq!(s.with_param("p_random", "0.4").unwrap().p_random, 0.4);
