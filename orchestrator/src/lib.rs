@@ -4,12 +4,18 @@
 //! * [`record`]: merging step reports and writing the run folder.
 //! * [`run`]: the `run` command, in-process or multi-process.
 //! * [`compare`]: the `nav-compare` command (vector against scalar leader, Fig. 10).
+//! * [`folder`]: reading a run folder back; [`plot`] and [`run_plots`]: its pictures.
+//! * [`sweep`]: grids of runs over parameters and seeds.
 
 pub mod compare;
 pub mod config;
+pub mod folder;
 pub mod multi;
+pub mod plot;
 pub mod record;
 pub mod run;
+pub mod run_plots;
+pub mod sweep;
 pub mod world;
 
 pub use config::{RunOptions, UsageError};

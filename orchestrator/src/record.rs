@@ -96,7 +96,7 @@ pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
                     fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
                 }
             }
-            for sub in ["fields", "fields-nav"] {
+            for sub in ["fields", "fields-nav", "plots"] {
                 let f = dir.join(sub);
                 if f.exists() {
                     fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
