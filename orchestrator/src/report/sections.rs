@@ -295,23 +295,26 @@ fn fig4(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
                     g.runs[0].summary.uavs
                 )
             };
-            let (early, late) = find_gaps(g);
-            let pace = match (early, late) {
-                (Some(e), Some(l)) if l > e => format!(
-                    " As in the paper (Section 4.3.1), a new target takes longer to find later on: the mean gap between first finds is \
-                     {} steps over the first half of the targets and {} over the second (medians over the seeds).",
-                    stats::mean_steps(e),
-                    stats::mean_steps(l)
-                ),
-                (Some(e), Some(l)) => format!(
-                    " Unlike the paper (Section 4.3.1), later targets do not take longer to find: the mean gap between first finds is \
-                     {} steps over the first half of the targets and {} over the second (medians over the seeds).",
-                    stats::mean_steps(e),
-                    stats::mean_steps(l)
-                ),
-                _ => String::new(),
+            let _ = writeln!(s, "{sentence}\n");
+        }
+    }
+    for (m, groups) in MAPS.iter().zip(&e.maps) {
+        let Some(g) = &groups[0] else { continue };
+        if let (Some(early), Some(late)) = find_gaps(g) {
+            let verdict = if late > 1.25 * early {
+                "as in the paper (Section 4.3.1), a new target takes longer to find later on"
+            } else if late < 0.8 * early {
+                "unlike the paper (Section 4.3.1), later targets come faster, not slower"
+            } else {
+                "unlike the paper (Section 4.3.1), later targets do not take markedly longer to find"
             };
-            let _ = writeln!(s, "{sentence}{pace}\n");
+            let _ = writeln!(
+                s,
+                "On {m}, {verdict}: the mean gap between first finds is {} steps over the first half of the targets and {} over the \
+                 second (medians over the seeds).\n",
+                stats::mean_steps(early),
+                stats::mean_steps(late)
+            );
         }
     }
     s
@@ -401,6 +404,21 @@ fn fig5(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
             pct(a80, n),
             paper,
         ]);
+        if *m == "paper-100" && n > 0 {
+            let first: Vec<f64> = per_run.iter().flat_map(|v| v.iter().take(3).map(|&x| x as f64)).collect();
+            let rest: Vec<f64> = per_run.iter().flat_map(|v| v.iter().skip(3).map(|&x| x as f64)).collect();
+            if let (Some(f), Some(r)) = (spread(&first), spread(&rest)) {
+                let how = if f.mean > r.mean { "As in the paper, the first" } else { "Unlike the paper, the first" };
+                let _ = writeln!(
+                    after,
+                    "{how} three revisits of a {m} run take {} than the later ones (mean response {} against {} steps); the paper \
+                     puts it down to unvisited areas drawing the UAVs away.\n",
+                    if f.mean > r.mean { "longer" } else { "no longer" },
+                    stats::mean_steps(f.mean),
+                    stats::mean_steps(r.mean)
+                );
+            }
+        }
         if *m == "paper-50" && n > 0 {
             let verdict = if mid * 2 > n { "holds" } else { "differs" };
             claims.push(vec![
@@ -841,7 +859,8 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
     figs.push(("robustness.png".into(), c));
     let _ = writeln!(s, "![Robustness](figures/robustness.png)\n");
     let mut rows = Vec::new();
-    let mut loss_of: Vec<(String, u32, f64, f64)> = Vec::new();
+    // (strategy, K, coverage lost against K = 0, targets found, median steps to 90 % coverage)
+    let mut loss_of: Vec<(String, u32, f64, f64, Option<f64>)> = Vec::new();
     for (name, v) in &series {
         let base = v.iter().find(|x| x.0 == 0).and_then(|(_, g)| spread(&g.values(|s| Some(s.coverage)))).map(|s| s.median);
         for (k, g) in v {
@@ -862,7 +881,10 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
                 steps_to(g, 0.9),
             ]);
             if let (Some(b), Some(c)) = (base, cov) {
-                loss_of.push((name.clone(), *k, b - c.median, found.map_or(0.0, |f| f.median)));
+                let to90: Vec<f64> =
+                    g.runs.iter().filter_map(|r| stats::first_reaching(&r.coverage(), 0.9).map(|i| (i + 1) as f64)).collect();
+                let to90 = if to90.len() == g.runs.len() { spread(&to90).map(|s| s.median) } else { None };
+                loss_of.push((name.clone(), *k, b - c.median, found.map_or(0.0, |f| f.median), to90));
             }
         }
     }
@@ -893,8 +915,15 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
             if p.2 < x.2 && p.3 >= x.3 {
                 holds += 1;
             }
+            let slower = match (loss_of.iter().find(|x| x.0 == "pheromone" && x.1 == 0).and_then(|b| b.4), p.4) {
+                (Some(b), Some(now)) => {
+                    format!("; the swarm reaches 90 % coverage at step {} instead of {}", stats::steps(now), stats::steps(b))
+                }
+                _ => String::new(),
+            };
             parts.push(format!(
-                "with {k} lost the swarm's coverage falls by {} and the baseline's by {} (targets found {} against {})",
+                "with {} lost the swarm's final coverage falls by {} and the baseline's by {} (targets found {} against {}{slower})",
+                uavs(*k),
                 frac(p.2),
                 frac(x.2),
                 stats::steps(p.3),
