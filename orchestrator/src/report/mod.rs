@@ -71,6 +71,8 @@ pub struct Run {
     pub metrics: Vec<MetricRow>,
     /// How it ran, from `summary.json`'s `"runtime"`: e.g. `multi-process 2x2`.
     pub how: String,
+    /// `scenario.toml`.
+    pub scenario: toml::Table,
 }
 
 impl Run {
@@ -97,7 +99,8 @@ pub fn load_run(dir: &Path) -> Result<Run, ReportError> {
     .map_err(|e| FolderError::Malformed { path: dir.join("summary.json"), line: e.line(), reason: e.to_string() })?;
     let rt = &raw["runtime"];
     let how = format!("{} {}", rt["mode"].as_str().unwrap_or("?"), rt["tiles"].as_str().unwrap_or("?"));
-    Ok(Run { dir: dir.to_path_buf(), summary, metrics, how })
+    let scenario = folder::read_scenario_table(dir)?;
+    Ok(Run { dir: dir.to_path_buf(), summary, metrics, how, scenario })
 }
 
 /// The runs of one experiment folder, by seed.
@@ -245,6 +248,17 @@ pub struct Loss {
     pub group: Group,
 }
 
+/// The paths of one navigation run, for Figs. 9 and 10.
+#[derive(Debug, Clone)]
+pub struct NavPicture {
+    pub leader: String,
+    pub seed: u64,
+    pub world: folder::World,
+    pub traj: folder::Trajectories,
+    pub arrival: Option<u32>,
+    pub steps: u32,
+}
+
 /// Everything the report reads.
 #[derive(Debug, Clone)]
 pub struct Experiments {
@@ -256,6 +270,9 @@ pub struct Experiments {
     pub losses: Vec<Loss>,
     /// In the order of [`LEADERS`].
     pub nav: [Option<Group>; 2],
+    /// The first seed both leaders ran (or the first of the one that ran), in the order of
+    /// [`LEADERS`].
+    pub nav_pictures: Vec<NavPicture>,
 }
 
 /// Read every experiment under `root`.
@@ -298,12 +315,34 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
         load_group(root, &format!("{NAV}/vector"), Expect::Leader("vector"))?,
         load_group(root, &format!("{NAV}/scalar"), Expect::Leader("scalar"))?,
     ];
-    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav };
+    let nav_pictures = nav_pictures(&nav)?;
+    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures };
     let any = e.maps.iter().flatten().any(Option::is_some) || e.fig7.is_some() || !e.losses.is_empty() || e.nav.iter().any(Option::is_some);
     if !any {
         return Err(ReportError::Empty(root.to_path_buf()));
     }
     Ok(e)
+}
+
+fn nav_pictures(nav: &[Option<Group>; 2]) -> Result<Vec<NavPicture>, ReportError> {
+    let seed = match nav {
+        [Some(a), Some(b)] => a.seeds().into_iter().find(|x| b.seeds().contains(x)),
+        [Some(a), None] | [None, Some(a)] => a.seeds().first().copied(),
+        [None, None] => None,
+    };
+    let mut v = Vec::new();
+    for (l, g) in LEADERS.iter().zip(nav) {
+        let Some(run) = g.as_ref().and_then(|g| g.runs.iter().find(|r| Some(r.summary.seed) == seed)) else { continue };
+        v.push(NavPicture {
+            leader: l.to_string(),
+            seed: run.summary.seed,
+            world: folder::read_world(&run.dir)?,
+            traj: folder::read_trajectories(&run.dir)?,
+            arrival: run.summary.leader_arrival_step,
+            steps: run.summary.steps,
+        });
+    }
+    Ok(v)
 }
 
 fn load_fig7(dir: &Path) -> Result<Option<Fig7>, ReportError> {

@@ -110,9 +110,9 @@ fn parameters_section(e: &Experiments) -> String {
     if groups.is_empty() {
         return String::new();
     }
-    let tables: Vec<Option<toml::Table>> = groups.iter().map(|g| folder::read_scenario_table(&g.runs[0].dir).ok()).collect();
-    let value = |t: &Option<toml::Table>, k: &str| -> String {
-        match t.as_ref().and_then(|t| t.get(k)) {
+    let tables: Vec<&toml::Table> = groups.iter().map(|g| &g.runs[0].scenario).collect();
+    let value = |t: &toml::Table, k: &str| -> String {
+        match t.get(k) {
             Some(toml::Value::Array(a)) => a.len().to_string(),
             Some(toml::Value::String(s)) => s.clone(),
             Some(v) => v.to_string(),
@@ -540,8 +540,7 @@ fn fig6(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
             let last_below = (0..n).rev().find(|&i| bp.mean[i] < bx.mean[i]).map(|i| i + 1);
             let lanes = x
                 .as_ref()
-                .and_then(|g| folder::read_scenario_table(&g.runs[0].dir).ok())
-                .and_then(|t| t.get("sd").and_then(toml::Value::as_integer))
+                .and_then(|g| g.runs[0].scenario.get("sd").and_then(toml::Value::as_integer))
                 .map_or("2 SD + 1".to_string(), |sd| (2 * sd + 1).to_string());
             let flat = x.as_ref().map_or(steps, level);
             let where_below = match last_below {
@@ -661,12 +660,6 @@ fn fig7(e: &Experiments, figs: &mut Figures) -> String {
     s
 }
 
-fn arrivals(g: &Group) -> (Vec<f64>, usize) {
-    let v = g.values(|s| s.leader_arrival_step.map(f64::from));
-    let never = g.runs.len() - v.len();
-    (v, never)
-}
-
 fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> String {
     let mut s = String::from("## Figs. 9 and 10: navigation with vector and with scalar pheromones\n\n");
     let [v, sc] = &e.nav;
@@ -682,7 +675,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
             rows.push(vec![l.to_string(), "not run".into(), String::new(), String::new(), String::new(), paper.to_string()]);
             continue;
         };
-        let (vals, never) = arrivals(g);
+        let vals = g.values(|s| s.leader_arrival_step.map(f64::from));
         let sp = spread(&vals);
         meds[i] = sp;
         let (med, range) = median_range(sp, stats::steps);
@@ -694,36 +687,38 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
             range,
             paper.to_string(),
         ]);
-        let _ = never;
     }
-    // the first seed both have, for the pictures
-    let seed = match (v, sc) {
-        (Some(a), Some(b)) => a.seeds().into_iter().find(|x| b.seeds().contains(x)),
-        (Some(a), None) | (None, Some(a)) => a.seeds().first().copied(),
-        (None, None) => None,
+    let title = |p: &super::NavPicture| {
+        let when = p.arrival.map_or(format!("never arrived, steps 0-{}", p.steps), |a| format!("leader arrives at step {a}"));
+        format!("{} pheromones: {when}", p.leader)
     };
-    let mut panels: Vec<(String, folder::World, folder::Trajectories, u32)> = Vec::new();
-    for (l, g) in LEADERS.iter().zip([v, sc]) {
-        let Some(run) = g.as_ref().and_then(|g| g.runs.iter().find(|r| Some(r.summary.seed) == seed)) else { continue };
-        if let (Ok(w), Ok(t)) = (folder::read_world(&run.dir), folder::read_trajectories(&run.dir)) {
-            let upto = run.summary.leader_arrival_step.unwrap_or(run.summary.steps);
-            let when =
-                run.summary.leader_arrival_step.map_or(format!("never arrived, steps 0-{upto}"), |a| format!("leader arrives at step {a}"));
-            panels.push((format!("{l} pheromones: {when}"), w, t, upto));
-        }
-    }
-    if let Some((title, w, t, upto)) = panels.first().filter(|p| p.0.starts_with("vector")) {
+    let upto = |p: &super::NavPicture| p.arrival.unwrap_or(p.steps);
+    if let Some(p) = e.nav_pictures.iter().find(|p| p.leader == "vector") {
         let mut c = Canvas::new(760, 760, crate::plot::canvas::WHITE);
-        run_plots::draw_paths(&mut c, Rect::new(0, 0, 760, 760), &w.layer(), t, *upto, &format!("Fig. 9: {title}"));
+        run_plots::draw_paths(
+            &mut c,
+            Rect::new(0, 0, 760, 760),
+            &p.world.layer(),
+            &p.traj,
+            upto(p),
+            &format!("Fig. 9: seed {}, {}", p.seed, title(p)),
+        );
         figs.push(("fig9.png".into(), c));
         let _ = writeln!(s, "![Fig. 9](figures/fig9.png)\n");
     }
-    if !panels.is_empty() {
+    if let Some(first) = e.nav_pictures.first() {
         let mut c = Canvas::new(1400, 720, crate::plot::canvas::WHITE);
-        c.text_aligned(700, 6, &format!("Fig. 10: seed {}", seed.unwrap_or(0)), 2, colour::TEXT, Align::Centre);
-        for (i, (title, w, t, upto)) in panels.iter().enumerate() {
+        c.text_aligned(700, 6, &format!("Fig. 10: seed {}", first.seed), 2, colour::TEXT, Align::Centre);
+        for (i, p) in e.nav_pictures.iter().enumerate() {
             let letter = if i == 0 { "(a)" } else { "(b)" };
-            run_plots::draw_paths(&mut c, Rect::new(i as i32 * 700, 28, 700, 692), &w.layer(), t, *upto, &format!("{letter} {title}"));
+            run_plots::draw_paths(
+                &mut c,
+                Rect::new(i as i32 * 700, 28, 700, 692),
+                &p.world.layer(),
+                &p.traj,
+                upto(p),
+                &format!("{letter} {}", title(p)),
+            );
         }
         figs.push(("fig10.png".into(), c));
         let _ = writeln!(s, "![Fig. 10](figures/fig10.png)\n");
@@ -743,7 +738,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
                 }
             }
         }
-        let dist = a.runs.first().and_then(|r| folder::read_world(&r.dir).ok()).and_then(|w| {
+        let dist = e.nav_pictures.first().map(|p| &p.world).and_then(|w| {
             let leader = w.leader.unwrap_or(0);
             let st = w.uavs.iter().find(|u| u.id == leader)?;
             let c = w.target_region?.centre;
