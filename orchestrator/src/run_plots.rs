@@ -102,15 +102,17 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     }
     for f in &fields {
         let l = lambdas.expect("read when there are fields");
-        let mut c = Canvas::new(1000, 940, crate::plot::canvas::WHITE);
+        // a panel fits a map of up to about 370 cells a side at one pixel a cell; larger maps get larger panels
+        let (pw, ph) = (500.max(world.width + 130), 455.max(world.height + 85));
+        let mut c = Canvas::new(2 * pw as u32, (30 + 2 * ph) as u32, crate::plot::canvas::WHITE);
         let head = title(&world, &format!("pheromones at step {}", f.step));
-        c.text_aligned(500, 6, &head, 2, colour::TEXT, crate::plot::Align::Centre);
+        c.text_aligned(pw, 6, &head, 2, colour::TEXT, crate::plot::Align::Centre);
         let sum = f.weighted(l);
         let eq9 = eq9_title(l);
         let panels =
             [("target pheromone τ", &f.target), ("obstacle pheromone ε", &f.obstacle), ("path pheromone σ", &f.path), (eq9.as_str(), &sum)];
         for (i, (name, values)) in panels.iter().enumerate() {
-            map::heatmap(&mut c, panel(i), name, &layer, values);
+            map::heatmap(&mut c, panel(i, pw, ph), name, &layer, values);
         }
         written.push(save(&c, &out, &format!("fields_step_{:06}.png", f.step))?);
     }
@@ -132,9 +134,9 @@ pub fn eq9_title(l: folder::Lambdas) -> String {
     format!("Eq. 9: {} {} {}", term(l.ta, 'τ', true), term(l.th, 'ε', false), term(l.tr, 'σ', false))
 }
 
-/// Panel `i` of a 2x2 grid below a heading.
-fn panel(i: usize) -> Rect {
-    Rect::new((i % 2) as i32 * 500, 30 + (i / 2) as i32 * 455, 500, 455)
+/// Panel `i` of a 2x2 grid of `w x h` panels below a heading.
+fn panel(i: usize, w: i32, h: i32) -> Rect {
+    Rect::new((i % 2) as i32 * w, 30 + (i / 2) as i32 * h, w, h)
 }
 
 fn chart_canvas(ch: &Chart) -> Canvas {
@@ -147,7 +149,8 @@ fn chart_canvas(ch: &Chart) -> Canvas {
 /// The map with every UAV's path up to `step`; a navigation leader (mode `leader`) in black
 /// and wider. Also returns where the map is.
 pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &str) -> (Canvas, map::MapFrame) {
-    let side = 680;
+    // at least one pixel a cell
+    let side = 680.max(layer.width.max(layer.height) + 60);
     let mut c = Canvas::new(side as u32 + 140, side as u32 + 40, crate::plot::canvas::WHITE);
     let area = Rect::new(0, 0, side + 40, side + 40);
     let f = draw_paths(&mut c, area, layer, traj, step, heading);
@@ -231,6 +234,21 @@ mod tests {
         let p = c.get(lx as i32, ly as i32).unwrap();
         assert!(p.iter().all(|&v| v < 40), "the leader's path is black, not {p:?}");
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_map_larger_than_the_picture_still_fits() {
+        let layer = MapLayer { width: 900, height: 300, obstacles: vec![false; 900 * 300], targets: vec![(0, 899, 299)], region: None };
+        let traj = Trajectories { paths: vec![vec![folder::PathPoint { step: 0, x: 0.0, y: 0.0, mode: 0 }]], modes: vec!["start".into()] };
+        let (c, f) = paths_canvas(&layer, &traj, 0, "big");
+        assert!(f.cell >= 1);
+        let r = f.rect();
+        assert!(
+            r.x >= 0 && r.y >= 0 && r.right() <= c.width() as i32 && r.bottom() <= c.height() as i32,
+            "{r:?} in {}x{}",
+            c.width(),
+            c.height()
+        );
     }
 
     #[test]
