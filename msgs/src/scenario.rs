@@ -271,6 +271,51 @@ fn invalid(key: impl Into<String>, value: impl ToString, reason: impl Into<Strin
     ScenarioError::Invalid { key: key.into(), value: value.to_string(), reason: reason.into() }
 }
 
+/// `v` in `[0, 1)`.
+fn unit(key: &str, v: f64) -> Result<(), ScenarioError> {
+    closed_open(key, v, 0.0, 1.0, "must lie in [0, 1)")
+}
+
+/// `v` in `(0, 1)`.
+fn open(key: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must lie in (0, 1)"))
+    }
+}
+
+fn closed_open(key: &str, v: f64, lo: f64, hi: f64, reason: &str) -> Result<(), ScenarioError> {
+    if v.is_finite() && (lo..hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid(key, v, reason))
+    }
+}
+
+/// `v` finite and `>= 0`.
+fn nonneg(key: &str, v: f64) -> Result<(), ScenarioError> {
+    closed_open(key, v, 0.0, f64::INFINITY, "must be a finite number >= 0")
+}
+
+/// `v` finite and `> 0`.
+fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a finite number > 0"))
+    }
+}
+
+/// `v` in `[lo, hi]`.
+fn closed(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(invalid(key, v, format!("must lie in [{lo}, {hi}]")))
+    }
+}
+
 /// The names of the built-in presets.
 pub const PRESETS: [&str; 3] = ["paper-50", "paper-100", "nav-100"];
 
@@ -375,46 +420,21 @@ impl Scenario {
         if s.period < 1 {
             return Err(invalid("period", s.period, "the revisit period T must be at least 1"));
         }
-        let unit = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && (0.0..1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must lie in [0, 1)"))
-            }
-        };
         unit("e_tau", s.e_tau)?;
         unit("g_tau", s.g_tau)?;
         unit("e_eps", s.e_eps)?;
         unit("g_eps", s.g_eps)?;
         unit("path_recovery", s.path_recovery)?;
-        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a finite number >= 0"))
-            }
-        };
         nonneg("d_tau", s.d_tau)?;
         nonneg("d_eps", s.d_eps)?;
         nonneg("d0", s.d0)?;
         nonneg("alpha", s.alpha)?;
         nonneg("beta", s.beta)?;
-        if !(s.sigma0.is_finite() && s.sigma0 > 0.0) {
-            return Err(invalid("sigma0", s.sigma0, "must be a finite number > 0"));
-        }
+        positive("sigma0", s.sigma0)?;
         if !(s.sigma_min.is_finite() && s.sigma_min >= 0.0 && s.sigma_min <= s.sigma0) {
             return Err(invalid("sigma_min", s.sigma_min, format!("must lie in [0, sigma0 = {}]", s.sigma0)));
         }
-        if !(s.q.is_finite() && s.q > 0.0) {
-            return Err(invalid("q", s.q, "must be a finite number > 0"));
-        }
-        let closed = |key: &str, v: f64, lo: f64, hi: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(invalid(key, v, format!("must lie in [{lo}, {hi}]")))
-            }
-        };
+        positive("q", s.q)?;
         closed("lambda_ta", s.lambda_ta, 0.0, 1.0)?;
         closed("lambda_th", s.lambda_th, -1.0, 0.0)?;
         closed("lambda_tr", s.lambda_tr, 0.0, 1.0)?;
@@ -486,13 +506,6 @@ impl Scenario {
         if s.obstacle_mask()[map.index(c)] {
             return Err(invalid("region_x/region_y/region_w/region_h", format!("centre {c}"), "the region's centre lies on an obstacle"));
         }
-        let positive = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a finite number > 0"))
-            }
-        };
         positive("sensor_ld", s.sensor_ld)?;
         positive("rho", s.rho)?;
         positive("comm_r", s.comm_r)?;
@@ -510,29 +523,13 @@ impl Scenario {
         if s.v_max + 1.5 > s.sd as f64 {
             return Err(invalid("v_max", s.v_max, format!("a follower must see where it moves: v_max + 1.5 <= sd = {}", s.sd)));
         }
-        let open = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v > 0.0 && v < 1.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must lie in (0, 1)"))
-            }
-        };
         open("flock_h", s.flock_h)?;
         open("flock_eps", s.flock_eps)?;
-        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a finite number >= 0"))
-            }
-        };
         nonneg("c1", s.c1)?;
         nonneg("c2", s.c2)?;
         nonneg("nav_d", s.nav_d)?;
         for (key, v) in [("nav_e", s.nav_e), ("nav_g", s.nav_g)] {
-            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-                return Err(invalid(key, v, "must lie in [0, 1)"));
-            }
+            unit(key, v)?;
         }
         if s.nav_warmup > 100_000 {
             return Err(invalid("nav_warmup", s.nav_warmup, "at most 100000 steps"));
