@@ -57,7 +57,7 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
             std::thread::sleep(Duration::from_millis(10));
         }
     }
-    let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish after the kills");
+    let st = wait_run(&mut g, &b, Duration::from_secs(120), "after the kills");
     let out = g.children.remove(0).wait_with_output().unwrap();
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_run(&a, &b);
@@ -177,7 +177,7 @@ fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victim
             std::thread::sleep(Duration::from_millis(10));
         }
     }
-    let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish after the kills");
+    let st = wait_run(&mut g, &b, Duration::from_secs(120), "after the kills");
     let out = g.children.remove(0).wait_with_output().unwrap();
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_run(&a, &b);

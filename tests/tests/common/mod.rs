@@ -214,6 +214,28 @@ pub fn fault_events(dir: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// Wait for the run started by `start_run` (child 0 of `g`) writing `dir`; if it does not end
+/// within `deadline`, panic saying how far it got and what it printed (the guard then kills
+/// every process).
+pub fn wait_run(g: &mut Guard, dir: &Path, deadline: Duration, what: &str) -> std::process::ExitStatus {
+    if let Some(st) = g.wait(0, deadline) {
+        return st;
+    }
+    let recorded = std::fs::read_to_string(dir.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0);
+    let _ = g.children[0].kill();
+    let mut err = String::new();
+    if let Some(mut e) = g.children[0].stderr.take() {
+        use std::io::Read;
+        let _ = e.read_to_string(&mut err);
+    }
+    let tail: Vec<&str> = err.lines().rev().take(30).collect();
+    panic!(
+        "{what}: the run did not finish within {deadline:?}; {recorded} steps recorded; load {}; its last output:\n{}",
+        std::fs::read_to_string("/proc/loadavg").unwrap_or_default().trim(),
+        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+    );
+}
+
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary.json")).unwrap()
 }
