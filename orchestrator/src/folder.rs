@@ -370,6 +370,37 @@ pub fn read_fields(dir: &Path, step: u32, width: i32, height: i32) -> Result<Fie
     Ok(f)
 }
 
+/// The guiding field of a navigation run at `step` (`fields-nav/step_NNNNNN.csv`, `x,y,nav`),
+/// or `None` if the run wrote none (detection runs).
+pub fn read_nav_field(dir: &Path, step: u32, width: i32, height: i32) -> Result<Option<Vec<f64>>, FolderError> {
+    let path = dir.join(format!("fields-nav/step_{step:06}.csv"));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let csv = Csv::open(&path, &["x", "y", "nav"])?;
+    let n = (width * height) as usize;
+    let mut v = vec![f64::NAN; n];
+    let mut seen = vec![false; n];
+    for row in csv.rows() {
+        let (line, r) = row?;
+        let (x, y): (i32, i32) = (csv.parse(line, "x", r[0])?, csv.parse(line, "y", r[1])?);
+        if !(0..width).contains(&x) || !(0..height).contains(&y) {
+            return Err(malformed(&path, line, format!("cell ({x}, {y}) is outside the {width}x{height} map")));
+        }
+        let i = (y * width + x) as usize;
+        if seen[i] {
+            return Err(malformed(&path, line, format!("cell ({x}, {y}) listed twice")));
+        }
+        seen[i] = true;
+        v[i] = csv.float(line, "nav", r[2])?;
+    }
+    if let Some(i) = seen.iter().position(|s| !s) {
+        let lines = csv.text.lines().count();
+        return Err(malformed(&path, lines, format!("cell ({}, {}) is missing", i as i32 % width, i as i32 / width)));
+    }
+    Ok(Some(v))
+}
+
 /// The weights of Eq. (9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lambdas {

@@ -9,6 +9,7 @@
 //! | `paths.png` | every UAV's path over the map, obstacles, targets (and a target region) |
 //! | `paths_step_NNNNNN.png` | the paths up to each dumped step |
 //! | `fields_step_NNNNNN.png` | target, obstacle and path pheromone and their Eq. (9) sum at each dumped step |
+//! | `guiding_field_step_NNNNNN.png` | navigation runs: the target region's guiding field (log10) at each dumped step |
 //!
 //! Only model output is read (see [`crate::folder`]), so equivalent runs get identical files.
 
@@ -115,6 +116,15 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
             map::heatmap(&mut c, panel(i, pw, ph), name, &layer, values);
         }
         written.push(save(&c, &out, &format!("fields_step_{:06}.png", f.step))?);
+        // navigation: the region's guiding field, on a log scale (it spans many decades)
+        if let Some(nav) = folder::read_nav_field(dir, f.step, world.width, world.height)? {
+            let logv: Vec<f64> = nav.iter().map(|v| v.max(1e-12).log10()).collect();
+            let mut c = Canvas::new(pw as u32, (30 + ph) as u32, crate::plot::canvas::WHITE);
+            let head = title(&world, &format!("guiding field at step {}", f.step));
+            c.text_aligned(pw / 2, 10, &head, 1, colour::TEXT, crate::plot::Align::Centre);
+            map::heatmap(&mut c, panel(0, pw, ph), "log10 guiding field", &layer, &logv);
+            written.push(save(&c, &out, &format!("guiding_field_step_{:06}.png", f.step))?);
+        }
     }
     Ok(written)
 }
@@ -194,8 +204,8 @@ mod tests {
     use super::*;
 
     /// A hand-made navigation run folder: continuous positions, a leader, a target region.
-    fn nav_folder() -> PathBuf {
-        let d = std::env::temp_dir().join(format!("swarm-run-plots-{}", std::process::id()));
+    fn nav_folder(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swarm-run-plots-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         let world = r#"{"width": 40, "height": 30, "obstacles": [[10, 10], [11, 10]], "targets": [{"id": 0, "x": 30, "y": 20}],
@@ -218,7 +228,7 @@ mod tests {
 
     #[test]
     fn a_navigation_folder_gets_its_region_and_leader_drawn() {
-        let d = nav_folder();
+        let d = nav_folder("region");
         let files = write_run_plots(&d).unwrap();
         let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
         assert_eq!(names, ["targets_found.png", "coverage.png", "revisits.png", "paths.png"]);
@@ -233,6 +243,30 @@ mod tests {
         let (lx, ly) = f.point(2.0 + 1.4 * 10.0, 2.0 + 0.9 * 10.0);
         let p = c.get(lx as i32, ly as i32).unwrap();
         assert!(p.iter().all(|&v| v < 40), "the leader's path is black, not {p:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_dumped_guiding_field_gets_its_own_heatmap() {
+        let d = nav_folder("guiding");
+        std::fs::write(d.join("scenario.toml"), "lambda_ta = 1.0\nlambda_th = -0.3\nlambda_tr = 0.3\n").unwrap();
+        let (mut f, mut n) = (String::from("x,y,target,obstacle,path\n"), String::from("x,y,nav\n"));
+        for y in 0..30 {
+            for x in 0..40 {
+                f += &format!("{x},{y},0,0,2\n");
+                n += &format!("{x},{y},{}\n", 10f64.powi(x / 10));
+            }
+        }
+        std::fs::create_dir_all(d.join("fields")).unwrap();
+        std::fs::create_dir_all(d.join("fields-nav")).unwrap();
+        std::fs::write(d.join("fields/step_000010.csv"), f).unwrap();
+        std::fs::write(d.join("fields-nav/step_000010.csv"), &n).unwrap();
+        let files = write_run_plots(&d).unwrap();
+        assert!(files.iter().any(|p| p.ends_with("guiding_field_step_000010.png")), "{files:?}");
+        // a malformed guiding field is an error naming the file and the line
+        std::fs::write(d.join("fields-nav/step_000010.csv"), n.replace("0,0,1\n", "0,0,x\n")).unwrap();
+        let e = write_run_plots(&d).unwrap_err().to_string();
+        assert!(e.contains("fields-nav/step_000010.csv") && e.contains(":2"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 
