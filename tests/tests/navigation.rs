@@ -147,3 +147,39 @@ fn bad_navigation_options_exit_2_and_write_nothing() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The leader killed for good (`--no-respawn`): no beacon comes any more, and the followers,
+/// told the leader is lost, stop following and detect; the run ends normally.
+#[test]
+fn followers_carry_on_when_the_leader_is_lost_for_good() {
+    let d = tmp_dir("navleaderlost");
+    let out = d.join("multi");
+    let run = run_name("navleaderlost");
+    // a slow leader (rho 0.5), so that it is still leading when it is killed
+    let mut g = start_run(&run, &["--scenario", "nav-100", "--param", "rho=0.5", "--tiles", "2x2", "--no-respawn"], &out);
+    let pid = agent_pid(&out, "id", 0.into()).expect("the leader's pid");
+    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok();
+    assert!(exe.is_some_and(|e| e.ends_with("uav-agent")), "pid {pid} is not our leader");
+    // SAFETY: the pid of the leader our own orchestrator child started, checked just above.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "after the leader was lost");
+    assert!(st.success(), "the run failed after the leader was lost");
+    let lost: Vec<serde_json::Value> = fault_events(&out).into_iter().filter(|e| e["event"] == "agent_lost").collect();
+    assert!(lost.iter().any(|e| e["agent"] == "uav 0"), "{lost:?}");
+    let s = summary(&out);
+    assert!(s["leader_arrival_step"].is_null(), "the killed leader arrived: {s}");
+    // every follower ends detecting, none is still following
+    let traj = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let mut last_mode: std::collections::BTreeMap<String, String> = Default::default();
+    for l in traj.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        last_mode.insert(f[1].to_string(), f[5].to_string());
+    }
+    for k in 1..=8 {
+        let m = &last_mode[&k.to_string()];
+        assert!(m != "follower" && m != "start", "follower {k} ends in mode {m}");
+    }
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}

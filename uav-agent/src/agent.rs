@@ -72,6 +72,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     };
     // The leader's state after each step, as broadcast; after step 0 everyone knows it.
     let mut beacons: BTreeMap<u32, Option<Nav>> = BTreeMap::from([(0, starts[0].nav)]);
+    let mut leader_lost = false;
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     let mut links: HashMap<TileId, Link> = HashMap::new();
     let mut dropped = 0u32;
@@ -112,6 +113,15 @@ pub fn run(args: AgentArgs) -> Result<()> {
         for c in ctl {
             match c {
                 Ok(Control::RunUntil(_)) => started = true,
+                // The leader is gone for good (`--no-respawn`): no beacon will come; its
+                // followers stop following and detect (when depends on timing, as every
+                // no-respawn loss does).
+                Ok(Control::Lost(0)) if navigates && !is_leader => {
+                    if !leader_lost {
+                        warn!(step, "the leader is lost; following ends");
+                    }
+                    leader_lost = true;
+                }
                 Ok(Control::Locate(_) | Control::Lost(_)) => {}
                 Ok(Control::Rollback { epoch: e, step: r }) if e > epoch => {
                     let Some(&(_, s)) = history.iter().find(|(t, _)| *t == r) else {
@@ -191,7 +201,12 @@ pub fn run(args: AgentArgs) -> Result<()> {
         if let Some((w, tile)) = &served {
             // A navigating follower also needs the leader's state after the last step.
             let needs_beacon = navigates && !is_leader && state.nav.is_some();
-            let leader = if needs_beacon { beacons.get(&(step - 1)).copied() } else { Some(None) };
+            let leader = match beacons.get(&(step - 1)) {
+                _ if !needs_beacon => Some(None),
+                Some(b) => Some(*b),
+                None if leader_lost => Some(None),
+                None => None,
+            };
             if let Some(leader) = leader {
                 let tile = *tile;
                 let m =
