@@ -209,6 +209,44 @@ mod tests {
         }
     }
 
+    /// A small navigation map with a communication radius and a cut drawn at random.
+    fn small_nav(seed: u64, comm_r: f64) -> Scenario {
+        let mut s = msgs::scenario::nav_100();
+        s.width = 40;
+        s.height = 36;
+        s.seed = seed;
+        s.region_x = 26;
+        s.region_y = 22;
+        s.region_w = 10;
+        s.region_h = 10;
+        s.targets = vec![[28, 24], [33, 29], [30, 30]];
+        s.obstacles = vec![ObstacleArea { x: 16, y: 12, w: 2, h: 9 }];
+        s.random_obstacles = 3;
+        s.nav_warmup = 300;
+        s.comm_r = comm_r;
+        s.period = 20;
+        s.validate().unwrap();
+        s
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+        /// Followers' peers, the leader's wide window and the guiding field cross any cut of
+        /// the map unchanged, whatever the communication radius.
+        #[test]
+        fn navigation_on_random_cuts_and_radii(seed in 1u64..500, r in 1.0f64..7.0, xs in proptest::collection::vec(any::<i32>(), 0..3), ys in proptest::collection::vec(any::<i32>(), 0..3)) {
+            let s = small_nav(seed, r);
+            let tiling = Tiling { xs: cuts(s.width, &xs), ys: cuts(s.height, &ys) };
+            let whole = records(&s, &Tiling::single(s.width, s.height), 70);
+            let tiled = records(&s, &tiling, 70);
+            for (a, b) in whole.iter().zip(&tiled) {
+                prop_assert_eq!(&a.moves, &b.moves, "moves at step {} with {:?}", a.step, tiling);
+                prop_assert_eq!(&a.events, &b.events);
+                prop_assert!(bits(a) == bits(b), "fields differ at step {} with {:?}", a.step, tiling);
+            }
+        }
+    }
+
     /// The whole navigation mission (leader, followers with peers across tile borders, the
     /// guiding field, the switch to detection) gives the same bits on any cut of the map.
     #[test]

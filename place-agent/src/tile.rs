@@ -59,9 +59,10 @@ pub struct NavTileParams {
 
 impl NavTileParams {
     /// How far (cells) outside the tile a follower's cell may be and still be a peer of a
-    /// UAV in the tile.
+    /// UAV in the tile: positions within `r` of each other, each within half a diagonal of
+    /// its cell's point, are cells within `r + sqrt 2`.
     pub fn reach(&self) -> i32 {
-        self.comm_r.ceil() as i32 + 1
+        (self.comm_r + std::f64::consts::SQRT_2).ceil() as i32
     }
 }
 
