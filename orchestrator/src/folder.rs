@@ -341,33 +341,41 @@ pub fn field_path(dir: &Path, step: u32) -> PathBuf {
     dir.join(format!("fields/step_{step:06}.csv"))
 }
 
-/// Read the fields of `step` for a `width x height` map; every cell must be there once.
-pub fn read_fields(dir: &Path, step: u32, width: i32, height: i32) -> Result<Fields, FolderError> {
-    let path = field_path(dir, step);
-    let csv = Csv::open(&path, &["x", "y", "target", "obstacle", "path"])?;
+/// Read a per-cell CSV of a `width x height` map (columns `x,y,` then `names`): every cell
+/// must be there once. Returns one column of values per name, row-major.
+fn read_cell_columns(path: &Path, names: &[&str], width: i32, height: i32) -> Result<Vec<Vec<f64>>, FolderError> {
+    let header: Vec<&str> = ["x", "y"].iter().chain(names).copied().collect();
+    let csv = Csv::open(path, &header)?;
     let n = (width * height) as usize;
-    let mut f = Fields { step, target: vec![f64::NAN; n], obstacle: vec![f64::NAN; n], path: vec![f64::NAN; n] };
+    let mut cols = vec![vec![f64::NAN; n]; names.len()];
     let mut seen = vec![false; n];
     for row in csv.rows() {
         let (line, r) = row?;
         let (x, y): (i32, i32) = (csv.parse(line, "x", r[0])?, csv.parse(line, "y", r[1])?);
         if !(0..width).contains(&x) || !(0..height).contains(&y) {
-            return Err(malformed(&path, line, format!("cell ({x}, {y}) is outside the {width}x{height} map")));
+            return Err(malformed(path, line, format!("cell ({x}, {y}) is outside the {width}x{height} map")));
         }
         let i = (y * width + x) as usize;
         if seen[i] {
-            return Err(malformed(&path, line, format!("cell ({x}, {y}) listed twice")));
+            return Err(malformed(path, line, format!("cell ({x}, {y}) listed twice")));
         }
         seen[i] = true;
-        f.target[i] = csv.float(line, "target", r[2])?;
-        f.obstacle[i] = csv.float(line, "obstacle", r[3])?;
-        f.path[i] = csv.float(line, "path", r[4])?;
+        for (k, name) in names.iter().enumerate() {
+            cols[k][i] = csv.float(line, name, r[2 + k])?;
+        }
     }
     if let Some(i) = seen.iter().position(|s| !s) {
         let lines = csv.text.lines().count();
-        return Err(malformed(&path, lines, format!("cell ({}, {}) is missing", i as i32 % width, i as i32 / width)));
+        return Err(malformed(path, lines, format!("cell ({}, {}) is missing", i as i32 % width, i as i32 / width)));
     }
-    Ok(f)
+    Ok(cols)
+}
+
+/// Read the fields of `step` for a `width x height` map; every cell must be there once.
+pub fn read_fields(dir: &Path, step: u32, width: i32, height: i32) -> Result<Fields, FolderError> {
+    let mut cols = read_cell_columns(&field_path(dir, step), &["target", "obstacle", "path"], width, height)?;
+    let (path, obstacle, target) = (cols.pop().expect("3"), cols.pop().expect("3"), cols.pop().expect("3"));
+    Ok(Fields { step, target, obstacle, path })
 }
 
 /// The guiding field of a navigation run at `step` (`fields-nav/step_NNNNNN.csv`, `x,y,nav`),
@@ -377,28 +385,7 @@ pub fn read_nav_field(dir: &Path, step: u32, width: i32, height: i32) -> Result<
     if !path.exists() {
         return Ok(None);
     }
-    let csv = Csv::open(&path, &["x", "y", "nav"])?;
-    let n = (width * height) as usize;
-    let mut v = vec![f64::NAN; n];
-    let mut seen = vec![false; n];
-    for row in csv.rows() {
-        let (line, r) = row?;
-        let (x, y): (i32, i32) = (csv.parse(line, "x", r[0])?, csv.parse(line, "y", r[1])?);
-        if !(0..width).contains(&x) || !(0..height).contains(&y) {
-            return Err(malformed(&path, line, format!("cell ({x}, {y}) is outside the {width}x{height} map")));
-        }
-        let i = (y * width + x) as usize;
-        if seen[i] {
-            return Err(malformed(&path, line, format!("cell ({x}, {y}) listed twice")));
-        }
-        seen[i] = true;
-        v[i] = csv.float(line, "nav", r[2])?;
-    }
-    if let Some(i) = seen.iter().position(|s| !s) {
-        let lines = csv.text.lines().count();
-        return Err(malformed(&path, lines, format!("cell ({}, {}) is missing", i as i32 % width, i as i32 / width)));
-    }
-    Ok(Some(v))
+    Ok(read_cell_columns(&path, &["nav"], width, height)?.pop())
 }
 
 /// The weights of Eq. (9).
