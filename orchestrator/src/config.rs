@@ -94,6 +94,19 @@ pub struct RawRunOptions {
     pub lose_at: u32,
 }
 
+/// Apply `--param key=value` overrides, in order; each is checked by [`Scenario::with_param`].
+pub fn apply_params(mut scenario: Scenario, params: &[String]) -> Result<Scenario, msgs::ScenarioError> {
+    for p in params {
+        let (k, v) = p.split_once('=').ok_or_else(|| msgs::ScenarioError::Invalid {
+            key: p.clone(),
+            value: String::new(),
+            reason: "expected key=value".into(),
+        })?;
+        scenario = scenario.with_param(k.trim(), v.trim())?;
+    }
+    Ok(scenario)
+}
+
 /// Parse `1,50,185` into sorted, unique steps within `1..=steps`.
 pub fn parse_dump_steps(s: &str, steps: u32) -> Result<Vec<u32>, UsageError> {
     let mut v = Vec::new();
@@ -118,14 +131,7 @@ impl RawRunOptions {
         if let Some(st) = &self.strategy {
             scenario.strategy = Strategy::parse(st).ok_or_else(|| UsageError::Strategy(st.clone()))?;
         }
-        for p in &self.params {
-            let (k, v) = p.split_once('=').ok_or_else(|| msgs::ScenarioError::Invalid {
-                key: p.clone(),
-                value: String::new(),
-                reason: "expected key=value".into(),
-            })?;
-            scenario = scenario.with_param(k.trim(), v.trim())?;
-        }
+        scenario = apply_params(scenario, &self.params)?;
         if let Some(l) = &self.leader {
             scenario.leader = msgs::scenario::LeaderMode::parse(l).ok_or_else(|| UsageError::Leader(l.clone()))?;
             if !scenario.navigates() {

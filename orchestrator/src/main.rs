@@ -190,23 +190,10 @@ fn main() -> ExitCode {
         Cmd::Report { dir } => report_result(orchestrator::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::report::fig7_steps(&run_dir)),
         Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
-            let mut s = match msgs::Scenario::load(&scenario) {
+            let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::config::apply_params(s, &params)) {
                 Ok(s) => s,
                 Err(e) => return usage(e.into()),
             };
-            for p in &params {
-                let Some((k, v)) = p.split_once('=') else {
-                    return usage(UsageError::Scenario(msgs::ScenarioError::Invalid {
-                        key: p.clone(),
-                        value: String::new(),
-                        reason: "expected key=value".into(),
-                    }));
-                };
-                s = match s.with_param(k.trim(), v.trim()) {
-                    Ok(s) => s,
-                    Err(e) => return usage(e.into()),
-                };
-            }
             if !s.navigates() {
                 eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
                 return ExitCode::from(2);
