@@ -3,7 +3,7 @@
 //! whole paper-100 run of 10,000 steps in-process.
 
 use msgs::{Scenario, TileId, Tiling};
-use orchestrator::world::World;
+use orchestrator::runtime::world::World;
 use place_agent::TileModel;
 use std::hint::black_box;
 use std::time::Instant;

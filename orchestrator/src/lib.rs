@@ -1,23 +1,32 @@
-//! The orchestrator: keeps the step clock, supervises the agents and records the run.
+//! The orchestrator: keeps the step clock, supervises the agents and records the run; and
+//! reads run folders back, draws them and reports on them.
 //!
-//! * [`world`]: the in-process reference run (every tile and UAV in one process).
-//! * [`record`]: merging step reports and writing the run folder.
-//! * [`run`]: the `run` command, in-process or multi-process.
-//! * [`compare`]: the `nav-compare` command (vector against scalar leader, Fig. 10).
-//! * [`folder`]: reading a run folder back; [`plot`] and [`run_plots`]: its pictures.
-//! * [`sweep`]: grids of runs over parameters and seeds.
-//! * [`report`]: the paper's experiments from their run folders, into `REPORT.md`.
+//! Two module trees with one-way imports, composed only here and in [`experiments`]:
+//! * [`runtime`]: running a scenario. [`runtime::config`] (options, checked before anything
+//!   is written), [`runtime::world`] (the in-process reference run), [`runtime::record`]
+//!   (merging step reports, writing the run folder), [`runtime::multi`] (the multi-process
+//!   supervisor), [`runtime::run`]. It never draws and never reads a run folder back.
+//! * [`analysis`]: a finished run folder in, pictures and text out. [`analysis::folder`]
+//!   (reading a folder back), [`analysis::plot`] and [`analysis::run_plots`] (its pictures),
+//!   [`analysis::report`] (the paper's experiments, into `REPORT.md`). It never runs a model.
+//! * [`experiments`]: many runs, then their analysis: [`experiments::sweep`] and
+//!   [`experiments::compare`] (`nav-compare`).
+//!
+//! `tests/layout.rs` checks that `runtime` and `analysis` never import each other.
 
-pub mod compare;
-pub mod config;
-pub mod folder;
-pub mod multi;
-pub mod plot;
-pub mod record;
-pub mod report;
-pub mod run;
-pub mod run_plots;
-pub mod sweep;
-pub mod world;
+pub mod analysis;
+pub mod experiments;
+pub mod runtime;
 
-pub use config::{RunOptions, UsageError};
+pub use runtime::config::{RunOptions, UsageError};
+
+use anyhow::{Context, Result};
+
+/// `orchestrator run`: a run (in-process or multi-process) and then its `plots/`, drawn from
+/// the finished folder's files.
+pub fn run(o: &RunOptions) -> Result<serde_json::Value> {
+    let summary = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::run::run_multi_process(o)? };
+    analysis::run_plots::write_run_plots(&o.out)
+        .with_context(|| format!("the run folder {} is complete, but drawing its plots failed", o.out.display()))?;
+    Ok(summary)
+}

@@ -1,7 +1,7 @@
 //! `orchestrator`: parse the command line, set up tracing, call the library.
 
 use clap::{Parser, Subcommand};
-use orchestrator::config::RawRunOptions;
+use orchestrator::runtime::config::RawRunOptions;
 use orchestrator::UsageError;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -187,10 +187,10 @@ fn main() -> ExitCode {
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
         Cmd::Sweep(a) => sweep(a),
-        Cmd::Report { dir } => report_result(orchestrator::report::write_report(&dir).map(|p| p.display().to_string())),
-        Cmd::Fig7Steps { run_dir } => report_result(orchestrator::report::fig7_steps(&run_dir)),
+        Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
+        Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
         Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
-            let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::config::apply_params(s, &params)) {
+            let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params)) {
                 Ok(s) => s,
                 Err(e) => return usage(e.into()),
             };
@@ -203,8 +203,8 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let rows = orchestrator::compare::compare(&s, first_seed, seeds, jobs);
-            print!("{}", orchestrator::compare::render(&s, &rows));
+            let rows = orchestrator::experiments::compare::compare(&s, first_seed, seeds, jobs);
+            print!("{}", orchestrator::experiments::compare::render(&s, &rows));
             ExitCode::SUCCESS
         }
         Cmd::Run(a) => {
@@ -237,11 +237,9 @@ fn main() -> ExitCode {
                 Ok(o) => o,
                 Err(e) => return usage(e),
             };
-            let result =
-                if opts.in_process { orchestrator::run::run_in_process(&opts) } else { orchestrator::run::run_multi_process(&opts) };
-            match result {
+            match orchestrator::run(&opts) {
                 Ok(summary) => {
-                    println!("{}", orchestrator::run::short_summary(&summary, &opts.out));
+                    println!("{}", orchestrator::runtime::run::short_summary(&summary, &opts.out));
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -255,7 +253,7 @@ fn main() -> ExitCode {
 
 /// `orchestrator sweep`: exit 2 for bad input (nothing written), 1 if a run fails.
 fn sweep(a: SweepArgs) -> ExitCode {
-    use orchestrator::sweep;
+    use orchestrator::experiments::sweep;
     let keys: Vec<&str> = a.params.iter().map(|p| p.split('=').next().unwrap_or("").trim()).collect();
     let base = std::path::Path::new(&a.scenario).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let req = sweep::SweepRequest {
@@ -310,7 +308,7 @@ fn sweep(a: SweepArgs) -> ExitCode {
 }
 
 /// Print what a report command made; exit 2 for bad input, 1 if writing failed.
-fn report_result(r: Result<String, orchestrator::report::ReportError>) -> ExitCode {
+fn report_result(r: Result<String, orchestrator::analysis::report::ReportError>) -> ExitCode {
     match r {
         Ok(s) => {
             println!("{s}");
@@ -330,12 +328,12 @@ fn plot(dir: &std::path::Path) -> ExitCode {
         eprintln!("error: {} is not a folder", dir.display());
         return ExitCode::from(2);
     }
-    match orchestrator::run_plots::write_run_plots(dir) {
+    match orchestrator::analysis::run_plots::write_run_plots(dir) {
         Ok(files) => {
             println!("{} plots in {}", files.len(), dir.join("plots").display());
             ExitCode::SUCCESS
         }
-        Err(e @ orchestrator::run_plots::PlotError::Folder(_)) => {
+        Err(e @ orchestrator::analysis::run_plots::PlotError::Folder(_)) => {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }

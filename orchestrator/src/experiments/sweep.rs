@@ -11,9 +11,9 @@
 //!
 //! Every combination is checked ([`plan`]) before anything is written.
 
-use crate::config::{RawRunOptions, RunOptions};
-use crate::folder::{self, Summary};
-use crate::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use crate::analysis::folder::{self, Summary};
+use crate::analysis::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use crate::runtime::config::{RawRunOptions, RunOptions};
 use crate::UsageError;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -263,7 +263,7 @@ pub fn prepare_out(out: &Path, force: bool) -> Result<()> {
 
 /// Run one point and read its row back from the folder it wrote.
 pub fn run_point(p: &Point) -> Result<Row> {
-    crate::run::run_in_process(&p.options).with_context(|| format!("run {}", p.folder.display()))?;
+    crate::run(&p.options).with_context(|| format!("run {}", p.folder.display()))?;
     let s = folder::read_summary(&p.options.out)?;
     Ok(Row::from_summary(p, &s))
 }
@@ -344,8 +344,8 @@ pub fn plot(plan: &Plan, rows: &[Row], title: &str) -> Canvas {
         ("final coverage", "coverage", |r| Some(r.final_coverage)),
         ("mean revisit response", "steps", |r| r.mean_revisit_response),
     ];
-    let mut c = Canvas::new(1380, 500, crate::plot::canvas::WHITE);
-    c.text_aligned(690, 6, title, 2, colour::TEXT, crate::plot::Align::Centre);
+    let mut c = Canvas::new(1380, 500, crate::analysis::plot::canvas::WHITE);
+    c.text_aligned(690, 6, title, 2, colour::TEXT, crate::analysis::plot::Align::Centre);
     for (m, (name, unit, get)) in metrics.iter().enumerate() {
         let mut ch = Chart::new(*name, Axis::new(plan.params[xi].key.clone()), Axis::new(*unit));
         ch.x.range = Some((lo - pad, hi + pad));

@@ -95,13 +95,13 @@ impl World {
     }
 
     /// The map layer of the plots: obstacles, targets, target region.
-    pub fn layer(&self) -> crate::plot::map::MapLayer {
-        crate::plot::map::MapLayer {
+    pub fn layer(&self) -> crate::analysis::plot::map::MapLayer {
+        crate::analysis::plot::map::MapLayer {
             width: self.width,
             height: self.height,
             obstacles: self.obstacle_mask(),
             targets: self.targets.iter().map(|t| (t.id, t.x, t.y)).collect(),
-            region: self.target_region.map(|r| crate::plot::map::Region {
+            region: self.target_region.map(|r| crate::analysis::plot::map::Region {
                 x: r.x,
                 y: r.y,
                 w: r.w,

@@ -3,11 +3,11 @@
 
 use super::stats::{self, band, frac, median_range, spread, Spread};
 use super::{Experiments, Group, Loss, LEADERS, MAPS, PAPER_ALL_FOUND_50, PAPER_ARRIVAL, PAPER_FIG7C, PAPER_REVISIT_50};
-use crate::folder;
-use crate::plot::chart::nice_step;
-use crate::plot::map;
-use crate::plot::{colour, Align, Axis, Canvas, Chart, Guide, Legend, Rect, Series};
-use crate::run_plots;
+use crate::analysis::folder;
+use crate::analysis::plot::chart::nice_step;
+use crate::analysis::plot::map;
+use crate::analysis::plot::{colour, Align, Axis, Canvas, Chart, Guide, Legend, Rect, Series};
+use crate::analysis::run_plots;
 use std::fmt::Write;
 
 type Figures = Vec<(String, Canvas)>;
@@ -189,7 +189,7 @@ fn parameters_section(e: &Experiments) -> String {
 }
 
 /// A mean line over a min–max band.
-fn band_series(ch: &mut Chart, b: &stats::Band, col: crate::plot::Rgb, name: &str) {
+fn band_series(ch: &mut Chart, b: &stats::Band, col: crate::analysis::plot::Rgb, name: &str) {
     ch.add(Series::band("", col, &b.x, &b.min, &b.max).with_alpha(0.22));
     ch.add(Series::line(name, col, b.x.iter().copied().zip(b.mean.iter().copied()).collect()).with_width(2.0));
 }
@@ -203,7 +203,7 @@ fn x_limit(last: u32, steps: u32) -> f64 {
 }
 
 fn canvas(ch: &Chart) -> Canvas {
-    let mut c = Canvas::new(820, 480, crate::plot::canvas::WHITE);
+    let mut c = Canvas::new(820, 480, crate::analysis::plot::canvas::WHITE);
     let r = c.rect();
     ch.draw(&mut c, r);
     c
@@ -605,7 +605,7 @@ fn fig7(e: &Experiments, figs: &mut Figures) -> String {
         return s;
     };
     let (a, b) = super::fig7_steps_of(&f.run.summary, &f.events);
-    let mut c = Canvas::new(1000, 960, crate::plot::canvas::WHITE);
+    let mut c = Canvas::new(1000, 960, crate::analysis::plot::canvas::WHITE);
     c.text_aligned(500, 6, &format!("Fig. 7: {} seed {}", f.run.summary.scenario, f.run.summary.seed), 2, colour::TEXT, Align::Centre);
     let panel = |i: i32| Rect::new((i % 2) * 500, 34 + (i / 2) * 463, 500, 463);
     let layer = f.world.layer();
@@ -694,7 +694,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
     };
     let upto = |p: &super::NavPicture| p.arrival.unwrap_or(p.steps);
     if let Some(p) = e.nav_pictures.iter().find(|p| p.leader == "vector") {
-        let mut c = Canvas::new(760, 760, crate::plot::canvas::WHITE);
+        let mut c = Canvas::new(760, 760, crate::analysis::plot::canvas::WHITE);
         run_plots::draw_paths(
             &mut c,
             Rect::new(0, 0, 760, 760),
@@ -707,7 +707,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
         let _ = writeln!(s, "![Fig. 9](figures/fig9.png)\n");
     }
     if let Some(first) = e.nav_pictures.first() {
-        let mut c = Canvas::new(1400, 720, crate::plot::canvas::WHITE);
+        let mut c = Canvas::new(1400, 720, crate::analysis::plot::canvas::WHITE);
         c.text_aligned(700, 6, &format!("Fig. 10: seed {}", first.seed), 2, colour::TEXT, Align::Centre);
         for (i, p) in e.nav_pictures.iter().enumerate() {
             let letter = if i == 0 { "(a)" } else { "(b)" };
@@ -805,7 +805,7 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
          coverage and targets found at the end, for the pheromone swarm and the exhaustive baseline. K = 0 are the intact runs of Figs. 4-6.\n",
         after_text.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")
     );
-    let mut c = Canvas::new(1240, 500, crate::plot::canvas::WHITE);
+    let mut c = Canvas::new(1240, 500, crate::analysis::plot::canvas::WHITE);
     c.text_aligned(
         620,
         6,

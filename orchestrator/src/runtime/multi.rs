@@ -6,10 +6,10 @@
 //! early, a handshake that does not complete, or a step that makes no progress ends the run
 //! with an error that names the agent. It never computes pheromones or decisions.
 
-use crate::config::RunOptions;
-use crate::record::{merge, prepare_dir, Recorder};
-use crate::run::progress_bar;
-use crate::world::start_states;
+use crate::runtime::config::RunOptions;
+use crate::runtime::record::{merge, prepare_dir, Recorder};
+use crate::runtime::run::progress_bar;
+use crate::runtime::world::start_states;
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Kind, Limits, Notifier};
 use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileId, ToOrchestrator};

@@ -2,12 +2,11 @@
 //! pheromones over many seeds (the comparison of Fig. 10), from in-process runs that stop
 //! when the leader arrives (or after Nc steps).
 
-use crate::world::World;
+use crate::runtime::world::World;
 use msgs::scenario::LeaderMode;
 use msgs::{Event, Scenario, Tiling};
 
-/// The paper's arrival steps (Fig. 10): vector, scalar.
-pub const PAPER_ARRIVAL: (u32, u32) = (67, 102);
+pub use crate::analysis::report::PAPER_ARRIVAL;
 
 /// The step at which the leader of `s` reaches the centre of the target region, if it does
 /// within `s.steps`.
@@ -128,7 +127,7 @@ mod tests {
         // the same run, recorded: the event is at the same step
         let dir = std::env::temp_dir().join(format!("swarm-compare-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let opts = crate::config::RawRunOptions {
+        let opts = crate::runtime::config::RawRunOptions {
             scenario: "nav-100".into(),
             steps: Some(150),
             out: dir.clone(),
@@ -139,7 +138,7 @@ mod tests {
         }
         .check()
         .unwrap();
-        let summary = crate::run::run_in_process(&opts).unwrap();
+        let summary = crate::run(&opts).unwrap();
         assert_eq!(summary["leader_arrival_step"].as_u64(), Some(a as u64));
         let _ = std::fs::remove_dir_all(&dir);
         let rows = vec![(1, Some(a), Some(a + 5)), (2, None, Some(9))];

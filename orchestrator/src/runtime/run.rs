@@ -1,10 +1,11 @@
-//! `orchestrator run`: the in-process reference run and (in [`crate::multi`]) the
-//! multi-process run, both recording through [`crate::record`].
+//! The in-process reference run and (in [`crate::runtime::multi`]) the multi-process run,
+//! both recording through [`crate::runtime::record`]. Neither draws anything: pictures are
+//! [`crate::analysis`]'s, and [`crate::run`] composes the two.
 
-use crate::config::RunOptions;
-use crate::record::{merge, prepare_dir, Recorder};
-use crate::world::{start_states, World};
-use anyhow::{Context, Result};
+use crate::runtime::config::RunOptions;
+use crate::runtime::record::{merge, prepare_dir, Recorder};
+use crate::runtime::world::{start_states, World};
+use anyhow::Result;
 use serde_json::json;
 use std::time::Instant;
 
@@ -55,16 +56,7 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
         "steps_per_s": o.steps as f64 / secs.max(1e-9),
         "dropped_messages": 0,
     }))?;
-    finish_run(&o.out)?;
     Ok(summary)
-}
-
-/// What every run does once its folder is complete, in-process or multi-process: draw
-/// `plots/` from the folder's files.
-pub fn finish_run(dir: &std::path::Path) -> Result<()> {
-    crate::run_plots::write_run_plots(dir)
-        .with_context(|| format!("the run folder {} is complete, but drawing its plots failed", dir.display()))?;
-    Ok(())
 }
 
 /// A few lines for the terminal after a run.
@@ -97,7 +89,7 @@ pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
 
 /// The multi-process run: every place agent and UAV its own process.
 pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
-    let m = crate::multi::MultiOptions {
+    let m = crate::runtime::multi::MultiOptions {
         spawn: !o.external_agents,
         respawn_uavs: !o.no_respawn,
         restart_places: !o.no_checkpoints,
@@ -106,7 +98,5 @@ pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
         chaos_seed: o.chaos_seed,
         ..Default::default()
     };
-    let summary = crate::multi::run_multi_process(o, &m)?;
-    finish_run(&o.out)?;
-    Ok(summary)
+    crate::runtime::multi::run_multi_process(o, &m)
 }

@@ -128,7 +128,7 @@ pub use place_agent::tile::start_states;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{merge, StepRecord};
+    use crate::runtime::record::{merge, StepRecord};
     use msgs::scenario::ObstacleArea;
     use proptest::prelude::*;
 

@@ -19,8 +19,8 @@
 mod sections;
 pub mod stats;
 
-use crate::folder::{self, FolderError, MetricRow, Summary};
-use crate::run_plots::PlotError;
+use crate::analysis::folder::{self, FolderError, MetricRow, Summary};
+use crate::analysis::run_plots::PlotError;
 use std::path::{Path, PathBuf};
 
 /// All five targets of the 50x50 map first found at this step (one run, Fig. 7a).
@@ -29,7 +29,8 @@ pub const PAPER_ALL_FOUND_50: u32 = 185;
 pub const PAPER_REVISIT_50: (u32, u32) = (20, 80);
 /// Fig. 7c: the target pheromone at step 670, when three targets signal.
 pub const PAPER_FIG7C: (u32, u32) = (670, 3);
-pub use crate::compare::PAPER_ARRIVAL;
+/// The paper's leader arrival steps (Fig. 10): vector, scalar.
+pub const PAPER_ARRIVAL: (u32, u32) = (67, 102);
 
 /// The maps of Figs. 4-6.
 pub const MAPS: [&str; 2] = ["paper-50", "paper-100"];
@@ -430,7 +431,7 @@ pub fn write_report(root: &Path) -> Result<PathBuf, ReportError> {
     }
     std::fs::create_dir_all(&fdir).map_err(|er| ReportError::Write { path: fdir.clone(), source: er })?;
     for (name, canvas) in &figures {
-        crate::run_plots::save(canvas, &fdir, name)?;
+        crate::analysis::run_plots::save(canvas, &fdir, name)?;
     }
     let p = root.join("REPORT.md");
     std::fs::write(&p, md).map_err(|er| ReportError::Write { path: p.clone(), source: er })?;

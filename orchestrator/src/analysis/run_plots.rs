@@ -11,11 +11,11 @@
 //! | `fields_step_NNNNNN.png` | target, obstacle and path pheromone and their Eq. (9) sum at each dumped step |
 //! | `guiding_field_step_NNNNNN.png` | navigation runs: the target region's guiding field (log10) at each dumped step |
 //!
-//! Only model output is read (see [`crate::folder`]), so equivalent runs get identical files.
+//! Only model output is read (see [`crate::analysis::folder`]), so equivalent runs get identical files.
 
-use crate::folder::{self, FolderError, Trajectories, World};
-use crate::plot::map::{self, MapLayer};
-use crate::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use crate::analysis::folder::{self, FolderError, Trajectories, World};
+use crate::analysis::plot::map::{self, MapLayer};
+use crate::analysis::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
 use std::path::{Path, PathBuf};
 
 /// Why the plots of a run could not be written.
@@ -105,9 +105,9 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         let l = lambdas.expect("read when there are fields");
         // a panel fits a map of up to about 370 cells a side at one pixel a cell; larger maps get larger panels
         let (pw, ph) = (500.max(world.width + 130), 455.max(world.height + 85));
-        let mut c = Canvas::new(2 * pw as u32, (30 + 2 * ph) as u32, crate::plot::canvas::WHITE);
+        let mut c = Canvas::new(2 * pw as u32, (30 + 2 * ph) as u32, crate::analysis::plot::canvas::WHITE);
         let head = title(&world, &format!("pheromones at step {}", f.step));
-        c.text_aligned(pw, 6, &head, 2, colour::TEXT, crate::plot::Align::Centre);
+        c.text_aligned(pw, 6, &head, 2, colour::TEXT, crate::analysis::plot::Align::Centre);
         let sum = f.weighted(l);
         let eq9 = eq9_title(l);
         let panels =
@@ -119,9 +119,9 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         // navigation: the region's guiding field, on a log scale (it spans many decades)
         if let Some(nav) = folder::read_nav_field(dir, f.step, world.width, world.height)? {
             let logv: Vec<f64> = nav.iter().map(|v| v.max(1e-12).log10()).collect();
-            let mut c = Canvas::new(pw as u32, (30 + ph) as u32, crate::plot::canvas::WHITE);
+            let mut c = Canvas::new(pw as u32, (30 + ph) as u32, crate::analysis::plot::canvas::WHITE);
             let head = title(&world, &format!("guiding field at step {}", f.step));
-            c.text_aligned(pw / 2, 10, &head, 1, colour::TEXT, crate::plot::Align::Centre);
+            c.text_aligned(pw / 2, 10, &head, 1, colour::TEXT, crate::analysis::plot::Align::Centre);
             map::heatmap(&mut c, panel(0, pw, ph), "log10 guiding field", &layer, &logv);
             written.push(save(&c, &out, &format!("guiding_field_step_{:06}.png", f.step))?);
         }
@@ -150,7 +150,7 @@ fn panel(i: usize, w: i32, h: i32) -> Rect {
 }
 
 fn chart_canvas(ch: &Chart) -> Canvas {
-    let mut c = Canvas::new(820, 480, crate::plot::canvas::WHITE);
+    let mut c = Canvas::new(820, 480, crate::analysis::plot::canvas::WHITE);
     let r = c.rect();
     ch.draw(&mut c, r);
     c
@@ -161,7 +161,7 @@ fn chart_canvas(ch: &Chart) -> Canvas {
 pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &str) -> (Canvas, map::MapFrame) {
     // at least one pixel a cell
     let side = 680.max(layer.width.max(layer.height) + 60);
-    let mut c = Canvas::new(side as u32 + 140, side as u32 + 40, crate::plot::canvas::WHITE);
+    let mut c = Canvas::new(side as u32 + 140, side as u32 + 40, crate::analysis::plot::canvas::WHITE);
     let area = Rect::new(0, 0, side + 40, side + 40);
     let f = draw_paths(&mut c, area, layer, traj, step, heading);
     // legend of the UAV colours
@@ -177,9 +177,9 @@ pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &
     (c, f)
 }
 
-fn uav_colour(traj: &Trajectories, k: usize) -> crate::plot::Rgb {
+fn uav_colour(traj: &Trajectories, k: usize) -> crate::analysis::plot::Rgb {
     if traj.ever(k, "leader") {
-        crate::plot::canvas::BLACK
+        crate::analysis::plot::canvas::BLACK
     } else {
         colour::series(k)
     }

@@ -1,0 +1,7 @@
+//! A finished run folder in, pictures and text out: nothing here runs a model (see
+//! [`crate::runtime`]).
+
+pub mod folder;
+pub mod plot;
+pub mod report;
+pub mod run_plots;

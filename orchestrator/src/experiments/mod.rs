@@ -1,0 +1,5 @@
+//! Many runs, then their analysis: the only place besides [`crate::run`] that uses both
+//! [`crate::runtime`] and [`crate::analysis`].
+
+pub mod compare;
+pub mod sweep;

@@ -1,0 +1,8 @@
+//! Running a scenario: options, the in-process reference, the multi-process supervisor and
+//! the recorder. Nothing here draws or reads a run folder back (see [`crate::analysis`]).
+
+pub mod config;
+pub mod multi;
+pub mod record;
+pub mod run;
+pub mod world;
