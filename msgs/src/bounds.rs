@@ -149,6 +149,8 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             fields: Some(vec![CellFields { tau: 0.0, eps: 0.0, sigma: 0.0, nav: 0.0 }; own.area()]),
             dropped: u32::MAX,
             messages: u64::MAX,
+            wakeups: u64::MAX,
+            healed: u32::MAX,
             checkpoint: Some(checkpoint),
         }),
     })

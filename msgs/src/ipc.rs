@@ -432,54 +432,144 @@ pub fn process_alive(pid: u32) -> bool {
     unsafe { libc::kill(pid as i32, 0) == 0 }
 }
 
-/// The interval every agent's WaitSet also wakes on: it checks that the orchestrator lives
-/// and re-examines its ports, so a wake-up that went missing costs at most this long.
+/// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
+/// lives, heals a listener that missed a wake-up and re-examines every port, so a wake-up
+/// that went missing costs at most this long.
 pub const AGENT_TICK: Duration = Duration::from_millis(100);
 
-/// What ended one [`wait_once`].
+/// What ended one wait of a [`Waiter`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wake {
-    /// A notification arrived (and was drained) or nothing in particular.
+    /// A notification arrived (and was drained), or a signal other than SIGINT/SIGTERM
+    /// interrupted the wait (SIGTSTP, SIGCONT, SIGUSR1, ...: they never end a run).
     Activity,
-    /// The interval attachment fired.
+    /// The interval fired.
     Tick,
     /// SIGINT or SIGTERM: the process should end.
     Terminate,
 }
 
-/// Block on the process's WaitSet until its listener is notified or its interval ticks;
-/// drains the listener so the WaitSet does not spin. Every process waits only here (or in
-/// [`wait_any`]).
-pub fn wait_once(
-    ws: &iceoryx2::waitset::WaitSet<Svc>,
-    events: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
-    tick: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
-    listener: &Listener,
-) -> Result<Wake, IpcError> {
-    wait_any(ws, &[(events, listener)], tick)
+/// Counters of a [`Waiter`], cumulative since it was made.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WaitStats {
+    /// Returns from the WaitSet (notifications and ticks).
+    pub wakeups: u64,
+    /// Of which the interval fired.
+    pub ticks: u64,
+    /// Listeners found on a tick with notifications pending but a file descriptor that was
+    /// not readable: the lost wake-up of upstream iceoryx2 (see
+    /// `docs/upstream-iceoryx2-event-race.md`), healed by draining them. With the patched
+    /// `iceoryx2-cal` of this workspace it stays 0.
+    pub healed: u64,
+    /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
+    /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
+    /// it, so a paused run resumes rather than fails.
+    pub paused: Duration,
 }
 
-/// [`wait_once`] over several listeners.
-pub fn wait_any(
-    ws: &iceoryx2::waitset::WaitSet<Svc>,
-    listeners: &[(&iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>, &Listener)],
-    tick: &iceoryx2::waitset::WaitSetGuard<'_, '_, Svc>,
-) -> Result<Wake, IpcError> {
-    use iceoryx2::waitset::WaitSetRunResult;
-    let mut ticked = false;
-    let r = ws
-        .wait_and_process_once(|id| {
-            if let Some((_, l)) = listeners.iter().find(|(g, _)| id.has_event_from(g)) {
-                drain_events(l);
-            } else if id.has_event_from(tick) {
-                ticked = true;
+/// How a process sleeps: one WaitSet over its listeners and an interval tick. Every process
+/// of the run waits only here.
+///
+/// Each wake drains the listeners whose descriptor fired (else the WaitSet would spin).
+/// Each tick also drains every other listener and counts those that held notifications
+/// without a readable descriptor ([`WaitStats::healed`]): a listener left in that state by
+/// the upstream race would never wake the process again, so this bounds what any lost
+/// wake-up costs to one tick, whatever the iceoryx2 build.
+pub struct Waiter {
+    ws: iceoryx2::waitset::WaitSet<Svc>,
+    listeners: Vec<Listener>,
+    tick: Duration,
+    stats: WaitStats,
+    last_return: Instant,
+}
+
+/// What the callback of [`Waiter::run`] asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+impl Waiter {
+    pub fn new(listeners: Vec<Listener>, tick: Duration) -> Result<Waiter, IpcError> {
+        let ws = WaitSetBuilder::new().create::<Svc>().map_err(|e| port_err("waitset", "create", e))?;
+        Ok(Waiter { ws, listeners, tick, stats: WaitStats::default(), last_return: Instant::now() })
+    }
+
+    pub fn stats(&self) -> WaitStats {
+        self.stats
+    }
+
+    /// Call `on_wake` once at once, then after every wake, until it returns
+    /// [`Flow::Stop`] or an error, or SIGINT/SIGTERM arrives (then `Ok(Wake::Terminate)`;
+    /// otherwise `Ok(Wake::Activity)`).
+    pub fn run<E: From<IpcError>>(&mut self, mut on_wake: impl FnMut(Wake, &WaitStats) -> Result<Flow, E>) -> Result<Wake, E> {
+        use iceoryx2::waitset::WaitSetRunResult;
+        let guards = self
+            .listeners
+            .iter()
+            .map(|l| self.ws.attach_notification(l))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| port_err("waitset", "attach listener", e))?;
+        let tick = self.ws.attach_interval(self.tick).map_err(|e| port_err("waitset", "attach interval", e))?;
+        let mut fired = vec![false; self.listeners.len()];
+        let mut wake = Wake::Activity;
+        loop {
+            if on_wake(wake, &self.stats)? == Flow::Stop {
+                return Ok(Wake::Activity);
             }
-            CallbackProgression::Continue
-        })
-        .map_err(|e| port_err("waitset", "wait", e))?;
-    Ok(match r {
-        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => Wake::Terminate,
-        _ if ticked => Wake::Tick,
-        _ => Wake::Activity,
-    })
+            fired.iter_mut().for_each(|f| *f = false);
+            let mut ticked = false;
+            let r = self
+                .ws
+                .wait_and_process_once(|id| {
+                    if let Some(i) = guards.iter().position(|g| id.has_event_from(g)) {
+                        fired[i] = true;
+                    } else if id.has_event_from(&tick) {
+                        ticked = true;
+                    }
+                    CallbackProgression::Continue
+                })
+                .map_err(|e| port_err("waitset", "wait", e))?;
+            let now = Instant::now();
+            let gap = now.duration_since(self.last_return);
+            if gap > 2 * self.tick {
+                self.stats.paused += gap - 2 * self.tick;
+            }
+            self.last_return = now;
+            self.stats.wakeups += 1;
+            for (l, f) in self.listeners.iter().zip(&fired) {
+                if *f {
+                    drain_events(l);
+                } else if ticked && drain_stuck(l) {
+                    self.stats.healed += 1;
+                }
+            }
+            if ticked {
+                self.stats.ticks += 1;
+            }
+            wake = match r {
+                WaitSetRunResult::TerminationRequest => return Ok(Wake::Terminate),
+                // EINTR: some signal. SIGINT is reported as a termination request by the
+                // next wait; any other signal must not end the run.
+                WaitSetRunResult::Interrupt => Wake::Activity,
+                _ if ticked => Wake::Tick,
+                _ => Wake::Activity,
+            };
+        }
+    }
+}
+
+/// Drain a listener that did not fire; true if it held notifications although its
+/// descriptor was not readable (the stuck state of the upstream race).
+fn drain_stuck(l: &Listener) -> bool {
+    use iceoryx2::prelude::FileDescriptorBased;
+    // SAFETY: the descriptor belongs to `l`, which outlives this call; poll only reads it.
+    let fd = unsafe { l.file_descriptor().native_handle() };
+    let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+    // SAFETY: one valid pollfd, timeout 0 (never blocks).
+    let readable = unsafe { libc::poll(&mut p, 1, 0) } > 0 && p.revents & libc::POLLIN != 0;
+    let mut n = 0u64;
+    let _ = l.try_wait(|_| n += 1);
+    !readable && n > 0
 }

@@ -247,6 +247,10 @@ pub struct StepReport {
     pub dropped: u32,
     /// Messages this agent has sent or received since it started (cumulative).
     pub messages: u64,
+    /// Times this agent's process woke up since it started (cumulative; 0 in-process).
+    pub wakeups: u64,
+    /// Lost wake-ups its ticks healed since it started (cumulative; see `ipc::WaitStats`).
+    pub healed: u32,
     /// The tile's state after this step, for a restart (when the run keeps copies).
     pub checkpoint: Option<TileCheckpoint>,
 }

@@ -14,7 +14,7 @@
 
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
-use msgs::ipc::{self, Active, Bus, Kind, Limits, Listener, Notifier, Pub, Server, Sub};
+use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Listener, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
 use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -81,6 +81,8 @@ struct Agent {
     snapshots: VecDeque<Snapshot>,
     /// UAVs that died for good (`--no-respawn`).
     lost: std::collections::BTreeSet<u16>,
+    /// The waiter's counters, as of the last wake.
+    wait_stats: WaitStats,
 }
 
 /// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
@@ -143,10 +145,11 @@ pub fn run(args: AgentArgs) -> Result<()> {
         epoch,
         snapshots,
         lost: Default::default(),
+        wait_stats: WaitStats::default(),
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
-    let result = agent.event_loop(&bus, ports, &listener);
+    let result = agent.event_loop(&bus, ports, listener);
     info!(step = agent.step, dropped = agent.dropped, "exiting");
     result
 }
@@ -193,29 +196,15 @@ fn drop_msg(counter: &mut u32, what: &str, why: impl std::fmt::Display) {
 }
 
 impl Agent {
-    fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: &Listener) -> Result<()> {
-        use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
-        let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
-        let guard = ws.attach_notification(listener).map_err(|e| anyhow::anyhow!("waitset attach: {e:?}"))?;
-        let tick = ws.attach_interval(ipc::AGENT_TICK).map_err(|e| anyhow::anyhow!("waitset interval: {e:?}"))?;
+    /// Sleep on the tile's listener; after every wake take in what arrived and advance as
+    /// far as the protocol allows. The tick checks that the orchestrator lives.
+    fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: Listener) -> Result<()> {
+        let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?;
         let mut last_progress = Instant::now();
         let mut last_step = 0;
-        loop {
-            self.pump(bus, &mut ports)?;
-            if self.shutdown {
-                return Ok(());
-            }
-            if self.step != last_step {
-                last_step = self.step;
-                last_progress = Instant::now();
-            }
-            let wake = ipc::wait_once(&ws, &guard, &tick, listener)?;
-            let ticked = wake == ipc::Wake::Tick;
-            if wake == ipc::Wake::Terminate {
-                info!("termination requested");
-                return Ok(());
-            }
-            if ticked {
+        let end = waiter.run(|wake, stats| -> Result<Flow> {
+            self.wait_stats = *stats;
+            if wake == Wake::Tick {
                 if !ipc::process_alive(self.cfg.orchestrator_pid) {
                     bail!("tile {}: the orchestrator (pid {}) is gone; exiting", self.id, self.cfg.orchestrator_pid);
                 }
@@ -224,7 +213,17 @@ impl Agent {
                     last_progress = Instant::now();
                 }
             }
+            self.pump(bus, &mut ports)?;
+            if self.step != last_step {
+                last_step = self.step;
+                last_progress = Instant::now();
+            }
+            Ok(if self.shutdown { Flow::Stop } else { Flow::Continue })
+        })?;
+        if end == Wake::Terminate {
+            info!("termination requested");
         }
+        Ok(())
     }
 
     fn drop_msg(&mut self, what: &str, why: impl std::fmt::Display) {
@@ -480,6 +479,8 @@ impl Agent {
                         fields: dump.then(|| self.model.fields()),
                         dropped: self.dropped,
                         messages: self.messages + 1,
+                        wakeups: self.wait_stats.wakeups,
+                        healed: self.wait_stats.healed as u32,
                         checkpoint: if self.cfg.checkpoints { self.snapshots.back().map(|s| s.cp.clone()) } else { None },
                     };
                     ipc::publish(

@@ -1,4 +1,4 @@
-//! The uav-agent process: a thin iceoryx2 adapter around [`decide`].
+//! The uav-agent process: a thin iceoryx2 adapter around [`act`].
 //!
 //! Per step the UAV wakes once: the window of step `t` arrives from the place agent that
 //! owns its cell; it decides, reports the move to that place agent, and asks the owner of
@@ -11,11 +11,20 @@
 //! broadcast service (`swarm/leader`, with history for followers that join late) and wakes
 //! the followers; a follower decides step `t` once it has both its window and the leader's
 //! state after `t-1`.
+//!
+//! The states of one UAV ([`Phase`]), and what moves it on:
+//!
+//! ```text
+//! Idle ──first RunUntil──▶ Ready ──query sent──▶ Querying ──window──▶ Served
+//! Served ──beacon of t-1 (if a follower)──▶ decide t, report ──▶ Ready (t+1) | Finished
+//! a restarted UAV starts in Ready; Rollback{epoch > own} ──▶ Ready (the step after it)
+//! Shutdown, SIGINT, SIGTERM ──▶ exit 0;  orchestrator gone, no window in time ──▶ exit 1
+//! ```
 
 use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
-use msgs::ipc::{self, Bus, Client, Kind, Limits, Notifier, Pending};
-use msgs::{service, Beacon, Control, Nav, Role, Stamped, Strategy, TileId, UavRequest, UavState, Window};
+use msgs::ipc::{self, Bus, Client, Flow, Kind, Limits, Notifier, Pending, Pub, Sub, WaitStats, Waiter, Wake};
+use msgs::{service, Beacon, Control, Nav, Role, RunConfig, Stamped, Strategy, TileId, UavRequest, UavState, Window};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
@@ -25,13 +34,64 @@ pub struct AgentArgs {
     pub run: String,
     pub id: u16,
     pub connect_timeout: Duration,
-    /// How long a query may wait for its window.
+    /// How long a query may wait for its window (time the process spent stopped, as under
+    /// Ctrl-Z, does not count).
     pub request_timeout: Duration,
 }
 
+/// The ports to one place agent, opened the first time the UAV is in its tile.
 struct Link {
     client: Client,
     event: Notifier,
+}
+
+/// Where one UAV is in its step.
+enum Phase {
+    /// Waiting for the clock to start (every server exists by then).
+    Idle,
+    /// About to ask the owner of its cell for the window of `step`.
+    Ready,
+    /// The query is pending at `tile`; `asked` is when, on the pause-free clock.
+    Querying { pending: Pending, tile: TileId, asked: Duration },
+    /// The window of `step` is here; a follower may still wait for the leader's beacon.
+    Served { window: Box<Window>, tile: TileId, since: Instant },
+    /// Every step is decided; waiting for `Shutdown`.
+    Finished,
+}
+
+/// The leader's radio (leader) or receiver of it (followers).
+// One per process: the size of the leader's ports does not matter.
+#[allow(clippy::large_enum_variant)]
+enum Radio {
+    None,
+    Leader { publisher: Pub, event: Notifier },
+    Follower { subscriber: Sub },
+}
+
+/// The protocol state of one UAV.
+struct Uav {
+    id: u16,
+    cfg: RunConfig,
+    run: u64,
+    request_timeout: Duration,
+    brain: Brain,
+    route: Option<Route>,
+    phase: Phase,
+    /// The step being decided, and the state after the step before it.
+    step: u32,
+    state: UavState,
+    epoch: u32,
+    /// The state after each recent step: what a roll-back returns to.
+    history: VecDeque<(u32, UavState)>,
+    /// The leader's state after each step, as broadcast; after step 0 everyone knows it.
+    beacons: BTreeMap<u32, Option<Nav>>,
+    leader_lost: bool,
+    links: HashMap<TileId, Link>,
+    radio: Radio,
+    control: Sub,
+    dropped: u32,
+    stats: WaitStats,
+    started: Instant,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -45,219 +105,269 @@ pub fn run(args: AgentArgs) -> Result<()> {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
     }
     bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
-    let brain = Brain::from_scenario(&cfg.scenario);
-    let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
-    let starts = msgs::start_states_of(&cfg.scenario);
-    let (mut step, mut state) = cfg.resume.unwrap_or((1, starts[args.id as usize]));
     let control = bus.subscriber(&service::control(), Kind::Control).context("control subscriber")?;
-    let listener = bus.listener(&service::uav_event(args.id)).context("uav listener")?;
-    // Navigation: the leader's radio, or a follower's receiver of it.
+    let mut listeners = vec![bus.listener(&service::uav_event(args.id)).context("uav listener")?];
     let navigates = cfg.scenario.navigates();
-    let is_leader = navigates && args.id == 0;
-    let beacon_pub = if is_leader {
-        Some((
-            bus.publisher(&service::leader_beacon(), Kind::Beacon, msgs::bounds::beacon()).context("leader beacon publisher")?,
-            bus.notifier(&service::leader_event()).context("leader event notifier")?,
-        ))
-    } else {
-        None
-    };
-    let beacon_sub = if navigates && !is_leader {
-        Some((
-            bus.subscriber(&service::leader_beacon(), Kind::Beacon).context("leader beacon subscriber")?,
-            bus.listener(&service::leader_event()).context("leader event listener")?,
-        ))
-    } else {
-        None
-    };
-    // The leader's state after each step, as broadcast; after step 0 everyone knows it.
-    let mut beacons: BTreeMap<u32, Option<Nav>> = BTreeMap::from([(0, starts[0].nav)]);
-    let mut leader_lost = false;
-    ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
-    let mut links: HashMap<TileId, Link> = HashMap::new();
-    let mut dropped = 0u32;
-
-    use msgs::ipc::iceoryx2::port::update_connections::UpdateConnections;
-    use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
-    let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
-    let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
-    let beacon_guard = match &beacon_sub {
-        Some((_, l)) => Some(ws.attach_notification(l).map_err(|e| anyhow!("waitset attach: {e:?}"))?),
-        None => None,
-    };
-    let tick = ws.attach_interval(ipc::AGENT_TICK).map_err(|e| anyhow!("waitset interval: {e:?}"))?;
-    let publish_beacon = |b: Beacon, epoch: u32| -> Result<()> {
-        if let Some((p, n)) = &beacon_pub {
-            ipc::publish(p, bus.run, &Stamped { epoch, body: b }, "leader beacon")?;
-            ipc::notify(n);
+    let radio = match (navigates, args.id == 0) {
+        (false, _) => Radio::None,
+        (true, true) => Radio::Leader {
+            publisher: bus.publisher(&service::leader_beacon(), Kind::Beacon, msgs::bounds::beacon()).context("leader beacon publisher")?,
+            event: bus.notifier(&service::leader_event()).context("leader event notifier")?,
+        },
+        (true, false) => {
+            listeners.push(bus.listener(&service::leader_event()).context("leader event listener")?);
+            Radio::Follower { subscriber: bus.subscriber(&service::leader_beacon(), Kind::Beacon).context("leader beacon subscriber")? }
         }
-        Ok(())
     };
+    let mut uav = Uav::new(&args, cfg, bus.run, control, radio);
+    ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     // A (re)started leader says where it is, for followers that wait on it.
-    publish_beacon(Beacon { step: step - 1, nav: state.nav }, cfg.epoch)?;
+    uav.publish_beacon(uav.step - 1)?;
+    let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?;
+    let end = waiter.run(|wake, stats| uav.on_wake(&bus, wake, stats))?;
+    if end == Wake::Terminate {
+        info!("termination requested");
+    }
+    Ok(())
+}
 
-    // Wait for the clock to start before the first query (every server exists by then).
-    // A restarted UAV joins a running clock.
-    let mut started = cfg.resume.is_some();
-    let mut pending: Option<(Pending, TileId, Instant)> = None;
-    // A window received, waiting for the leader's state (followers).
-    let mut served: Option<(Window, TileId)> = None;
-    let mut waiting_since = Instant::now();
-    let mut finished = step > cfg.steps;
-    let mut epoch = cfg.epoch;
-    // The state after each recent step: what a roll-back returns to.
-    let mut history: VecDeque<(u32, UavState)> = VecDeque::from([(step - 1, state)]);
-    loop {
+impl Uav {
+    fn new(args: &AgentArgs, cfg: RunConfig, run: u64, control: Sub, radio: Radio) -> Uav {
+        let starts = msgs::start_states_of(&cfg.scenario);
+        let (step, state) = cfg.resume.unwrap_or((1, starts[args.id as usize]));
+        let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
+        Uav {
+            id: args.id,
+            run,
+            request_timeout: args.request_timeout,
+            brain: Brain::from_scenario(&cfg.scenario),
+            route,
+            // A restarted UAV joins a running clock.
+            phase: match cfg.resume {
+                Some((step, _)) if step > cfg.steps => Phase::Finished,
+                Some(_) => Phase::Ready,
+                None => Phase::Idle,
+            },
+            step,
+            state,
+            epoch: cfg.epoch,
+            history: VecDeque::from([(step - 1, state)]),
+            beacons: BTreeMap::from([(0, starts[0].nav)]),
+            leader_lost: false,
+            links: HashMap::new(),
+            radio,
+            control,
+            dropped: 0,
+            stats: WaitStats::default(),
+            started: Instant::now(),
+            cfg,
+        }
+    }
+
+    fn on_wake(&mut self, bus: &Bus, wake: Wake, stats: &WaitStats) -> Result<Flow> {
+        self.stats = *stats;
+        if wake == Wake::Tick {
+            if !ipc::process_alive(self.cfg.orchestrator_pid) {
+                bail!("uav {}: the orchestrator (pid {}) is gone; exiting (dropped {})", self.id, self.cfg.orchestrator_pid, self.dropped);
+            }
+            // deliver the beacon history to followers that joined since (restarts)
+            if let Radio::Leader { publisher, .. } = &self.radio {
+                use msgs::ipc::iceoryx2::port::update_connections::UpdateConnections;
+                let _ = publisher.update_connections();
+            }
+        }
+        if self.on_control()? == Flow::Stop {
+            return Ok(Flow::Stop);
+        }
+        self.on_beacons()?;
+        self.advance(bus)?;
+        Ok(Flow::Continue)
+    }
+
+    /// Control messages: the clock, roll-backs, the leader's loss, shutdown.
+    fn on_control(&mut self) -> Result<Flow> {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
-        ipc::drain(&control, bus.run, &mut ctl)?;
+        ipc::drain(&self.control, self.run, &mut ctl)?;
         for c in ctl {
             match c {
-                Ok(Control::RunUntil(_)) => started = true,
+                Ok(Control::RunUntil(_)) if matches!(self.phase, Phase::Idle) => self.phase = Phase::Ready,
+                Ok(Control::RunUntil(_)) => {}
                 // The leader is gone for good (`--no-respawn`): no beacon will come; its
                 // followers stop following and detect (when depends on timing, as every
                 // no-respawn loss does).
-                Ok(Control::Lost(0)) if navigates && !is_leader => {
-                    if !leader_lost {
-                        warn!(step, "the leader is lost; following ends");
+                Ok(Control::Lost(0)) if matches!(self.radio, Radio::Follower { .. }) => {
+                    if !self.leader_lost {
+                        warn!(step = self.step, "the leader is lost; following ends");
                     }
-                    leader_lost = true;
+                    self.leader_lost = true;
                 }
                 Ok(Control::Locate(_) | Control::Lost(_)) => {}
-                Ok(Control::Rollback { epoch: e, step: r }) if e > epoch => {
-                    let Some(&(_, s)) = history.iter().find(|(t, _)| *t == r) else {
-                        let have: Vec<u32> = history.iter().map(|(t, _)| *t).collect();
-                        bail!("uav {}: cannot roll back to step {r}: states of steps {have:?} only", args.id);
-                    };
-                    info!(epoch = e, step = r, "rolled back");
-                    epoch = e;
-                    state = s;
-                    step = r + 1;
-                    history.retain(|(t, _)| *t <= r);
-                    finished = step > cfg.steps;
-                    pending = None;
-                    served = None;
-                    started = true;
-                }
+                Ok(Control::Rollback { epoch, step }) if epoch > self.epoch => self.rollback(epoch, step)?,
                 Ok(Control::Rollback { .. }) => {}
                 Ok(Control::Shutdown) => {
-                    info!(step, "shutdown");
-                    return Ok(());
+                    info!(step = self.step, "shutdown");
+                    return Ok(Flow::Stop);
                 }
                 Err(e) => {
-                    dropped += 1;
+                    self.dropped += 1;
                     warn!(%e, "dropped a control message");
                 }
             }
         }
-        if let Some((sub, _)) = &beacon_sub {
-            let mut got: Vec<Result<Stamped<Beacon>, _>> = Vec::new();
-            ipc::drain(sub, bus.run, &mut got)?;
-            for b in got {
-                match b {
-                    // The leader is deterministic: a beacon of any epoch holds the same state.
-                    Ok(b) => {
-                        beacons.insert(b.body.step, b.body.nav);
-                    }
-                    Err(e) => {
-                        dropped += 1;
-                        warn!(%e, "dropped a beacon");
-                    }
-                }
-            }
-            let keep = step.saturating_sub(cfg.lookahead + 16);
-            beacons.retain(|&t, _| t >= keep);
-        }
-        if started && pending.is_none() && served.is_none() && !finished {
-            let tile = cfg.tiling.owner(state.cell);
-            let link = link(&bus, &mut links, tile)?;
-            let p = ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Query { step, state } }, "query")?;
-            ipc::notify(&link.event);
-            pending = Some((p, tile, Instant::now()));
-        }
-        if let Some((p, tile, since)) = &pending {
-            let (tile, since) = (*tile, *since);
-            let mut window = None;
-            while let Some(resp) = p.receive().map_err(|e| anyhow!("window from tile {tile}: {e:?}"))? {
-                match msgs::decode::<Stamped<Window>>(bus.run, resp.payload()) {
-                    Ok(w) if w.epoch == epoch => window = Some(w.body),
-                    Ok(w) => {
-                        dropped += 1;
-                        warn!(epoch = w.epoch, "dropped a window of another epoch");
-                    }
-                    Err(e) => {
-                        dropped += 1;
-                        warn!(%e, "dropped a window");
-                    }
-                }
-            }
-            if let Some(w) = window {
-                pending = None;
-                served = Some((w, tile));
-                waiting_since = Instant::now();
-            } else if since.elapsed() > args.request_timeout {
-                bail!("uav {}: place agent {tile} did not answer the query for step {step} within {:?}", args.id, args.request_timeout);
-            }
-        }
-        if let Some((w, tile)) = &served {
-            // A navigating follower also needs the leader's state after the last step.
-            let needs_beacon = navigates && !is_leader && state.nav.is_some();
-            let leader = match beacons.get(&(step - 1)) {
-                _ if !needs_beacon => Some(None),
-                Some(b) => Some(*b),
-                None if leader_lost => Some(None),
-                None => None,
-            };
-            if let Some(leader) = leader {
-                let tile = *tile;
-                let m =
-                    act(&brain, route.as_ref(), w, state, step, leader.as_ref()).with_context(|| format!("uav {} step {step}", args.id))?;
-                served = None;
-                let link = link(&bus, &mut links, tile)?;
-                drop(ipc::request(&link.client, bus.run, &Stamped { epoch, body: UavRequest::Report(m) }, "report")?);
-                ipc::notify(&link.event);
-                debug!(step, to = %m.to, mode = m.mode.name(), "moved");
-                state = m.state_after();
-                if is_leader {
-                    publish_beacon(Beacon { step, nav: state.nav }, epoch)?;
-                }
-                history.push_back((step, state));
-                while history.len() > cfg.lookahead as usize + 4 {
-                    history.pop_front();
-                }
-                if step == cfg.lose_at && cfg.lose_uavs.contains(&args.id) {
-                    // A planned failure (--lose-uavs): die like a crash, after this step.
-                    warn!(step, "planned loss: this UAV dies now");
-                    ipc::kill_self();
-                }
-                if step == cfg.steps {
-                    finished = true;
-                } else {
-                    step += 1;
-                }
-                continue;
-            } else if waiting_since.elapsed() > Duration::from_secs(10) {
-                warn!(step, "still waiting for the leader's state after step {}", step - 1);
-                waiting_since = Instant::now();
-            }
-        }
-        let wake = match (&beacon_guard, &beacon_sub) {
-            (Some(g), Some((_, l))) => ipc::wait_any(&ws, &[(&guard, &listener), (g, l)], &tick)?,
-            _ => ipc::wait_once(&ws, &guard, &tick, &listener)?,
+        Ok(Flow::Continue)
+    }
+
+    fn rollback(&mut self, epoch: u32, r: u32) -> Result<()> {
+        let Some(&(_, s)) = self.history.iter().find(|(t, _)| *t == r) else {
+            let have: Vec<u32> = self.history.iter().map(|(t, _)| *t).collect();
+            bail!("uav {}: cannot roll back to step {r}: states of steps {have:?} only", self.id);
         };
-        let ticked = wake == ipc::Wake::Tick;
-        if ticked {
-            // deliver the beacon history to followers that joined since (restarts)
-            if let Some((p, _)) = &beacon_pub {
-                let _ = p.update_connections();
+        info!(epoch, step = r, "rolled back");
+        self.epoch = epoch;
+        self.state = s;
+        self.step = r + 1;
+        self.history.retain(|(t, _)| *t <= r);
+        self.phase = if self.step > self.cfg.steps { Phase::Finished } else { Phase::Ready };
+        Ok(())
+    }
+
+    fn on_beacons(&mut self) -> Result<()> {
+        let Radio::Follower { subscriber } = &self.radio else { return Ok(()) };
+        let mut got: Vec<Result<Stamped<Beacon>, _>> = Vec::new();
+        ipc::drain(subscriber, self.run, &mut got)?;
+        for b in got {
+            match b {
+                // The leader is deterministic: a beacon of any epoch holds the same state.
+                Ok(b) => {
+                    self.beacons.insert(b.body.step, b.body.nav);
+                }
+                Err(e) => {
+                    self.dropped += 1;
+                    warn!(%e, "dropped a beacon");
+                }
             }
         }
-        if wake == ipc::Wake::Terminate {
-            info!("termination requested");
-            return Ok(());
+        let keep = self.step.saturating_sub(self.cfg.lookahead + 16);
+        self.beacons.retain(|&t, _| t >= keep);
+        Ok(())
+    }
+
+    /// Move through the phases as far as what has arrived allows.
+    fn advance(&mut self, bus: &Bus) -> Result<()> {
+        loop {
+            let next = match std::mem::replace(&mut self.phase, Phase::Idle) {
+                Phase::Ready => self.query(bus)?,
+                Phase::Querying { pending, tile, asked } => self.await_window(pending, tile, asked)?,
+                Phase::Served { window, tile, since } => self.decide(bus, window, tile, since)?,
+                idle_or_finished => {
+                    self.phase = idle_or_finished;
+                    return Ok(());
+                }
+            };
+            let (phase, moved_on) = next;
+            self.phase = phase;
+            if !moved_on {
+                return Ok(());
+            }
         }
-        if ticked && !ipc::process_alive(cfg.orchestrator_pid) {
-            bail!("uav {}: the orchestrator (pid {}) is gone; exiting (dropped {dropped})", args.id, cfg.orchestrator_pid);
+    }
+
+    /// The pause-free clock: time since the process started, minus time it was stopped.
+    fn clock(&self) -> Duration {
+        self.started.elapsed().saturating_sub(self.stats.paused)
+    }
+
+    /// Ask the owner of the UAV's cell for the window of `step`.
+    fn query(&mut self, bus: &Bus) -> Result<(Phase, bool)> {
+        let tile = self.cfg.tiling.owner(self.state.cell);
+        let l = link(bus, &mut self.links, tile)?;
+        let body = Stamped { epoch: self.epoch, body: UavRequest::Query { step: self.step, state: self.state } };
+        let pending = ipc::request(&l.client, self.run, &body, "query")?;
+        ipc::notify(&l.event);
+        Ok((Phase::Querying { pending, tile, asked: self.clock() }, true))
+    }
+
+    fn await_window(&mut self, pending: Pending, tile: TileId, asked: Duration) -> Result<(Phase, bool)> {
+        let mut window = None;
+        while let Some(resp) = pending.receive().map_err(|e| anyhow!("window from tile {tile}: {e:?}"))? {
+            match msgs::decode::<Stamped<Window>>(self.run, resp.payload()) {
+                Ok(w) if w.epoch == self.epoch => window = Some(w.body),
+                Ok(w) => {
+                    self.dropped += 1;
+                    warn!(epoch = w.epoch, "dropped a window of another epoch");
+                }
+                Err(e) => {
+                    self.dropped += 1;
+                    warn!(%e, "dropped a window");
+                }
+            }
         }
+        match window {
+            Some(w) => Ok((Phase::Served { window: Box::new(w), tile, since: Instant::now() }, true)),
+            None if self.clock().saturating_sub(asked) > self.request_timeout => bail!(
+                "uav {}: place agent {tile} did not answer the query for step {} within {:?}",
+                self.id,
+                self.step,
+                self.request_timeout
+            ),
+            None => Ok((Phase::Querying { pending, tile, asked }, false)),
+        }
+    }
+
+    /// Decide the step once the leader's state after the step before is known (followers),
+    /// report the move to the tile that served the window, and move on.
+    fn decide(&mut self, bus: &Bus, window: Box<Window>, tile: TileId, since: Instant) -> Result<(Phase, bool)> {
+        let step = self.step;
+        let needs_beacon = matches!(self.radio, Radio::Follower { .. }) && self.state.nav.is_some();
+        let leader = match self.beacons.get(&(step - 1)) {
+            _ if !needs_beacon => Some(None),
+            Some(b) => Some(*b),
+            None if self.leader_lost => Some(None),
+            None => None,
+        };
+        let Some(leader) = leader else {
+            if since.elapsed() > Duration::from_secs(10) {
+                warn!(step, "still waiting for the leader's state after step {}", step - 1);
+                return Ok((Phase::Served { window, tile, since: Instant::now() }, false));
+            }
+            return Ok((Phase::Served { window, tile, since }, false));
+        };
+        let m = act(&self.brain, self.route.as_ref(), &window, self.state, step, leader.as_ref())
+            .with_context(|| format!("uav {} step {step}", self.id))?;
+        let l = link(bus, &mut self.links, tile)?;
+        drop(ipc::request(&l.client, self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) }, "report")?);
+        debug!(step, to = %m.to, mode = m.mode.name(), "moved");
+        self.state = m.state_after();
+        let last = step == self.cfg.steps;
+        let dies = step == self.cfg.lose_at && self.cfg.lose_uavs.contains(&self.id);
+        // The report and the next query usually go to the same tile: then one notification
+        // (the query's) wakes it for both.
+        if last || dies || self.cfg.tiling.owner(self.state.cell) != tile {
+            ipc::notify(&l.event);
+        }
+        self.publish_beacon(step)?;
+        self.history.push_back((step, self.state));
+        while self.history.len() > self.cfg.lookahead as usize + 4 {
+            self.history.pop_front();
+        }
+        if dies {
+            // A planned failure (--lose-uavs): die like a crash, after this step.
+            warn!(step, "planned loss: this UAV dies now");
+            ipc::kill_self();
+        }
+        if last {
+            return Ok((Phase::Finished, false));
+        }
+        self.step += 1;
+        Ok((Phase::Ready, true))
+    }
+
+    fn publish_beacon(&self, step: u32) -> Result<()> {
+        if let Radio::Leader { publisher, event } = &self.radio {
+            ipc::publish(publisher, self.run, &Stamped { epoch: self.epoch, body: Beacon { step, nav: self.state.nav } }, "leader beacon")?;
+            ipc::notify(event);
+        }
+        Ok(())
     }
 }
 

@@ -1,8 +1,12 @@
 //! Running a scenario: options, the in-process reference, the multi-process supervisor and
 //! the recorder. Nothing here draws or reads a run folder back (see [`crate::analysis`]).
 
+pub mod children;
 pub mod config;
 pub mod multi;
 pub mod record;
 pub mod run;
+pub mod supervisor;
 pub mod world;
+
+pub use config::RunOptions;

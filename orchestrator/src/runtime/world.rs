@@ -91,6 +91,8 @@ impl World {
                 fields: dump.then(|| tile.fields()),
                 dropped: 0,
                 messages: 0,
+                wakeups: 0,
+                healed: 0,
                 checkpoint: None,
             });
         }

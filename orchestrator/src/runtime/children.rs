@@ -1,0 +1,122 @@
+//! The agent processes the orchestrator starts: spawning, reaping, and what `/proc` says
+//! of them.
+
+use crate::runtime::config::RunOptions;
+use anyhow::{anyhow, bail, Context, Result};
+use msgs::ipc;
+use msgs::Role;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Children started by this process; all of them are killed and reaped on drop, so no
+/// failure path leaves an agent behind.
+#[derive(Default)]
+pub struct Children {
+    pub list: Vec<(Role, Child)>,
+}
+
+impl Children {
+    pub fn spawn(&mut self, role: Role, mut cmd: Command) -> Result<u32> {
+        let child = cmd.spawn().with_context(|| format!("starting {} ({:?})", role_name(role), cmd.get_program()))?;
+        let pid = child.id();
+        self.list.push((role, child));
+        Ok(pid)
+    }
+
+    /// The first child that has exited, with its status; it is removed from the list.
+    pub fn first_exited(&mut self) -> Option<(Role, u32, std::process::ExitStatus)> {
+        for i in 0..self.list.len() {
+            if let Ok(Some(st)) = self.list[i].1.try_wait() {
+                let (role, c) = self.list.remove(i);
+                return Some((role, c.id(), st));
+            }
+        }
+        None
+    }
+
+    /// Wait up to `grace` for every child to exit, then kill the rest. Reaps all.
+    pub fn finish(&mut self, grace: Duration) {
+        let deadline = Instant::now() + grace;
+        for (_, c) in &mut self.list {
+            loop {
+                match c.try_wait() {
+                    Ok(Some(_)) => break,
+                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+                    _ => {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        break;
+                    }
+                }
+            }
+        }
+        self.list.clear();
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.list {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn role_name(r: Role) -> String {
+    match r {
+        Role::Place(t) => format!("place agent {t}"),
+        Role::Uav(k) => format!("uav {k}"),
+    }
+}
+
+/// Where the agent binaries are: `--bin-dir`, else beside this executable.
+pub fn bin_dir(o: &RunOptions) -> Result<PathBuf> {
+    if let Some(d) = &o.bin_dir {
+        return Ok(d.clone());
+    }
+    let exe = std::env::current_exe().context("locating the orchestrator executable")?;
+    let dir = exe.parent().ok_or_else(|| anyhow!("{} has no folder", exe.display()))?;
+    // test binaries live in target/<profile>/deps
+    if dir.ends_with("deps") {
+        return Ok(dir.parent().expect("deps has a parent").to_path_buf());
+    }
+    Ok(dir.to_path_buf())
+}
+
+pub fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<Command> {
+    let path = bin.join(name);
+    if !path.exists() {
+        bail!("{} not found; build it with `cargo build --release` or pass --bin-dir", path.display());
+    }
+    let mut c = Command::new(path);
+    c.arg("--run").arg(run).args(extra).stdin(Stdio::null());
+    Ok(c)
+}
+
+/// Whether process `pid` has exited (gone, or a zombie nobody has reaped yet).
+pub fn process_gone(pid: u32) -> bool {
+    if !ipc::process_alive(pid) {
+        return true;
+    }
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.rsplit_once(") ").is_some_and(|(_, rest)| rest.starts_with('Z')))
+        .unwrap_or(true)
+}
+
+/// Peak resident memory (KiB) and context switches of a live process, from /proc.
+pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let field =
+        |k: &str| s.lines().find(|l| l.starts_with(k)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<u64>().ok());
+    Some((field("VmHWM:")?, field("voluntary_ctxt_switches:")? + field("nonvoluntary_ctxt_switches:").unwrap_or(0)))
+}
+
+/// The command line of the agent for `role` in run `run`.
+pub fn role_cmd(bin: &Path, run: &str, role: Role) -> Result<Command> {
+    match role {
+        Role::Place(t) => agent_cmd(bin, "place-agent", run, &["--tile".into(), format!("{},{}", t.tx, t.ty)]),
+        Role::Uav(k) => agent_cmd(bin, "uav-agent", run, &["--id".into(), k.to_string()]),
+    }
+}

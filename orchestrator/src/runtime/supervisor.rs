@@ -1,0 +1,630 @@
+//! The multi-process run's supervisor: the step clock, the handshake, merging step reports
+//! into the run folder, and replacing agents that die. It never computes pheromones or
+//! decisions.
+//!
+//! ```text
+//!            every role ready                      last step recorded
+//! Handshake ─────────────────▶ Running ───────────────────────────────▶ done (Shutdown)
+//!                               │   ▲
+//!      a place agent dies       │   │ every replacement ready: Rollback{epoch, frozen}
+//!                               ▼   │
+//!                  Recovering { frozen, replacing }   (another death joins it: epoch + 1)
+//! ```
+//!
+//! A UAV that dies does not change the phase: it is located and restarted while the clock
+//! runs ([`Supervisor::on_death`], [`Supervisor::answer_located`]). Each method below
+//! handles one kind of event; [`Supervisor::on_wake`] calls them in a fixed order.
+
+use crate::runtime::children::{proc_stats, process_gone, role_cmd, role_name, Children};
+use crate::runtime::multi::MultiOptions;
+use crate::runtime::record::{merge, Recorder};
+use crate::runtime::run::progress_bar;
+use crate::runtime::world::start_states;
+use crate::runtime::RunOptions;
+use anyhow::{anyhow, bail, Context, Result};
+use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
+use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileCheckpoint, TileId, ToOrchestrator, UavState};
+use serde_json::json;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// Where the run is.
+enum Phase {
+    /// Agents are starting: each hello is answered with the configuration; the clock starts
+    /// once every role has said `ready`.
+    Handshake,
+    /// The clock runs.
+    Running,
+    /// Place agents are being replaced; the run is frozen at `frozen`, the last recorded
+    /// step, which every agent rolls back to once every replacement is ready.
+    Recovering { frozen: u32, replacing: BTreeMap<TileId, PlaceRestart> },
+}
+
+/// A place agent being replaced.
+struct PlaceRestart {
+    died: Instant,
+    ready: bool,
+}
+
+/// A UAV being restarted.
+struct Restart {
+    died: Instant,
+    /// The replacement's hello, answered once the UAV is located.
+    hello: Option<Active>,
+    located: Option<(u32, UavState)>,
+    /// When `Locate` was last published for it (asked again every second until answered).
+    asked: Instant,
+}
+
+/// Who a control message wakes.
+#[derive(Clone, Copy)]
+enum Audience {
+    Tiles,
+    All,
+}
+
+/// The orchestrator's ports.
+struct Ports {
+    config: Server,
+    control: Pub,
+    reports: Sub,
+    tile_events: Vec<Notifier>,
+    uav_events: Vec<Notifier>,
+}
+
+/// Figures of the run, for `summary.json`'s `"runtime"`.
+#[derive(Default)]
+struct Tally {
+    dropped: u32,
+    /// The tiles' own counters, as of the last merged step.
+    agent_dropped: u32,
+    messages: u64,
+    place_wakeups: u64,
+    healed: u64,
+    stale: u64,
+    chaos_kills: u32,
+    /// When the last chaos kill was sent, and how long each death took to be noticed.
+    killed_at: Option<Instant>,
+    detections: Vec<f64>,
+    recoveries: Vec<f64>,
+    lost: BTreeSet<u16>,
+}
+
+pub struct Supervisor<'a> {
+    o: &'a RunOptions,
+    m: &'a MultiOptions,
+    children: &'a mut Children,
+    bin: PathBuf,
+    bus: Bus,
+    ports: Ports,
+    rec: Recorder,
+    run_cfg: RunConfig,
+    tiles: Vec<TileId>,
+    by_tile: HashMap<TileId, usize>,
+    roles: Vec<Role>,
+    phase: Phase,
+    hello: BTreeMap<Role, u32>,
+    ready: BTreeSet<Role>,
+    restarting: BTreeMap<u16, Restart>,
+    /// Each tile's state after the last recorded step: what its replacement starts from.
+    checkpoints: HashMap<TileId, TileCheckpoint>,
+    epoch: u32,
+    /// The next step to record, and the reports received for it and later ones.
+    next: u32,
+    pending: BTreeMap<u32, Vec<StepReport>>,
+    /// The last `RunUntil` published.
+    published: u32,
+    begin: Instant,
+    started: Option<Instant>,
+    last_progress: Instant,
+    chaos_state: u64,
+    tally: Tally,
+    stats: WaitStats,
+    pb: indicatif::ProgressBar,
+}
+
+impl<'a> Supervisor<'a> {
+    /// Open the orchestrator's ports, start the agents (unless a launch script does) and
+    /// write step 0.
+    pub fn start(o: &'a RunOptions, m: &'a MultiOptions, children: &'a mut Children) -> Result<(Supervisor<'a>, Waiter)> {
+        let tiles: Vec<TileId> = o.tiling.tiles().collect();
+        let n_uavs = o.scenario.n_uavs();
+        let mut bus = Bus::new(&o.run_name, "orchestrator").with_context(|| format!("creating the node of run {}", o.run_name))?;
+        bus.limits = Some(Limits::for_run(tiles.len(), n_uavs, o.lookahead));
+        let run_cfg = RunConfig {
+            scenario: o.scenario.clone(),
+            tiling: o.tiling.clone(),
+            steps: o.steps,
+            dump_steps: o.dump_steps.clone(),
+            lookahead: o.lookahead,
+            resume: None,
+            orchestrator_pid: std::process::id(),
+            epoch: 0,
+            tile_resume: None,
+            checkpoints: m.restart_places,
+            lose_at: o.lose_at,
+            lose_uavs: o.lose_uavs.clone(),
+        };
+        let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
+        let ports = Ports {
+            config: bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?,
+            control: bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?,
+            reports: bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?,
+            tile_events: tiles
+                .iter()
+                .map(|&t| bus.notifier(&service::tile_event(t)))
+                .collect::<Result<_, _>>()
+                .context("tile notifiers")?,
+            uav_events: (0..n_uavs as u16)
+                .map(|k| bus.notifier(&service::uav_event(k)))
+                .collect::<Result<_, _>>()
+                .context("uav notifiers")?,
+        };
+        let waiter = Waiter::new(vec![bus.listener(&service::orchestrator_event()).context("orchestrator listener")?], ipc::AGENT_TICK)?;
+        let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
+        roles.extend((0..n_uavs as u16).map(Role::Uav));
+        // Replacements are started from here even when a launch script started the originals.
+        let bin = crate::runtime::children::bin_dir(o)?;
+        if m.spawn {
+            for &role in &roles {
+                children.spawn(role, role_cmd(&bin, &o.run_name, role)?)?;
+            }
+        }
+        let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
+        rec.plan_loss(o.lose_at, &o.lose_uavs);
+        let sup = Supervisor {
+            by_tile: tiles.iter().enumerate().map(|(i, t)| (*t, i)).collect(),
+            tiles,
+            roles,
+            bin,
+            bus,
+            ports,
+            rec,
+            run_cfg,
+            phase: Phase::Handshake,
+            hello: BTreeMap::new(),
+            ready: BTreeSet::new(),
+            restarting: BTreeMap::new(),
+            checkpoints: HashMap::new(),
+            epoch: 0,
+            next: 1,
+            pending: BTreeMap::new(),
+            published: 0,
+            begin: Instant::now(),
+            started: None,
+            last_progress: Instant::now(),
+            chaos_state: m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15,
+            tally: Tally::default(),
+            stats: WaitStats::default(),
+            pb: progress_bar(o.progress, o.steps),
+            o,
+            m,
+            children,
+        };
+        Ok((sup, waiter))
+    }
+
+    /// Run to the end: the finished run's summary, or an error naming what went wrong.
+    pub fn run(mut self, mut waiter: Waiter) -> Result<serde_json::Value> {
+        let end = waiter.run(|wake, stats| {
+            self.stats = *stats;
+            self.on_wake(wake)
+        })?;
+        if end == Wake::Terminate {
+            let _ = self.broadcast(Control::Shutdown, Audience::All);
+            bail!("interrupted at step {}; the run folder holds steps 1..{}", self.next, self.next - 1);
+        }
+        self.finish()
+    }
+
+    /// Everything one wake-up can move on, in order.
+    fn on_wake(&mut self, wake: Wake) -> Result<Flow> {
+        self.on_hellos()?;
+        if matches!(self.phase, Phase::Handshake) && self.ready.len() == self.roles.len() {
+            self.start_clock()?;
+        }
+        self.on_reports()?;
+        self.record_complete_steps()?;
+        self.ask_locate_again()?;
+        self.answer_located()?;
+        self.finish_recovery()?;
+        if self.next > self.o.steps && !matches!(self.phase, Phase::Recovering { .. }) {
+            return Ok(Flow::Stop);
+        }
+        self.advance_clock()?;
+        if wake == Wake::Tick {
+            self.on_tick()?;
+        }
+        Ok(Flow::Continue)
+    }
+
+    /// Publish `c` on the control service and wake its audience.
+    fn broadcast(&self, c: Control, to: Audience) -> Result<()> {
+        ipc::publish(&self.ports.control, self.bus.run, &c, "control")?;
+        match to {
+            Audience::Tiles => self.ports.tile_events.iter().for_each(ipc::notify),
+            Audience::All => self.ports.tile_events.iter().chain(&self.ports.uav_events).for_each(ipc::notify),
+        }
+        Ok(())
+    }
+
+    fn respond(&self, active: &Active, cfg: &RunConfig) -> Result<()> {
+        Ok(ipc::respond(active, self.bus.run, cfg, "config")?)
+    }
+
+    /// Hellos: hand out the configuration; note who is ready.
+    fn on_hellos(&mut self) -> Result<()> {
+        while let Some(active) = self.ports.config.receive().map_err(|e| anyhow!("config service: {e:?}"))? {
+            let h = match msgs::decode::<Hello>(self.bus.run, active.payload()) {
+                Ok(h) => h,
+                Err(e) => {
+                    self.tally.dropped += 1;
+                    warn!(%e, "dropped a hello");
+                    continue;
+                }
+            };
+            let known = self.roles.contains(&h.role);
+            match h.role {
+                Role::Place(t) if self.replacing(t) => self.replacement_hello(t, h, &active)?,
+                _ if known && h.ready => {
+                    if self.hello.get(&h.role) == Some(&h.pid) {
+                        self.ready.insert(h.role);
+                    } else {
+                        self.tally.dropped += 1;
+                        warn!(role = %role_name(h.role), pid = h.pid, "ready from an agent that did not say hello");
+                    }
+                }
+                Role::Uav(k) if self.restarting.contains_key(&k) => {
+                    self.hello.insert(h.role, h.pid);
+                    self.restarting.get_mut(&k).expect("checked").hello = Some(active);
+                    write_agents(&self.o.out, &self.hello)?;
+                }
+                _ if known => {
+                    self.respond(&active, &self.run_cfg)?;
+                    if let Some(old) = self.hello.insert(h.role, h.pid) {
+                        warn!(role = %role_name(h.role), old, new = h.pid, "agent said hello twice");
+                    }
+                }
+                _ => {
+                    // Answer anyway: the agent checks its role against the run and exits
+                    // with an error that says why.
+                    self.respond(&active, &self.run_cfg)?;
+                    self.tally.dropped += 1;
+                    warn!(role = ?h.role, "hello from an agent this run does not have");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn replacing(&self, t: TileId) -> bool {
+        matches!(&self.phase, Phase::Recovering { replacing, .. } if replacing.contains_key(&t))
+    }
+
+    /// A replacement place agent: its first hello gets the kept checkpoint and the new
+    /// epoch; its `ready` counts towards the roll-back.
+    fn replacement_hello(&mut self, t: TileId, h: Hello, active: &Active) -> Result<()> {
+        let Phase::Recovering { frozen, replacing } = &mut self.phase else { unreachable!("checked by replacing()") };
+        if h.ready {
+            replacing.get_mut(&t).expect("checked").ready = true;
+            return Ok(());
+        }
+        let tile_resume = (*frozen > 0).then(|| self.checkpoints[&t].clone());
+        self.hello.insert(h.role, h.pid);
+        write_agents(&self.o.out, &self.hello)?;
+        let cfg = RunConfig { epoch: self.epoch, tile_resume, ..self.run_cfg.clone() };
+        self.respond(active, &cfg)
+    }
+
+    /// Every agent is ready: the clock starts, so no message is sent before its receivers exist.
+    fn start_clock(&mut self) -> Result<()> {
+        write_agents(&self.o.out, &self.hello)?;
+        self.published = self.o.steps.min(self.o.lookahead);
+        self.broadcast(Control::RunUntil(self.published), Audience::All)?;
+        self.phase = Phase::Running;
+        self.started = Some(Instant::now());
+        self.last_progress = Instant::now();
+        info!(agents = self.roles.len(), setup_ms = self.begin.elapsed().as_millis() as u64, "all agents ready; clock started");
+        Ok(())
+    }
+
+    /// Step reports (and `Located` answers) from the place agents.
+    fn on_reports(&mut self) -> Result<()> {
+        let mut got: Vec<Result<ToOrchestrator, _>> = Vec::new();
+        ipc::drain(&self.ports.reports, self.bus.run, &mut got)?;
+        let recovering = matches!(self.phase, Phase::Recovering { .. });
+        for r in got {
+            match r {
+                Ok(ToOrchestrator::Located { uav, step, state }) => {
+                    if let Some(r) = self.restarting.get_mut(&uav) {
+                        r.located = Some((step, state));
+                    }
+                }
+                Ok(ToOrchestrator::Step { epoch, .. }) if epoch != self.epoch || recovering => self.tally.stale += 1,
+                Ok(ToOrchestrator::Step { report: r, .. })
+                    if r.step >= self.next && r.step <= self.o.steps && self.by_tile.contains_key(&r.tile) =>
+                {
+                    let v = self.pending.entry(r.step).or_default();
+                    if v.iter().any(|x| x.tile == r.tile) {
+                        self.tally.dropped += 1;
+                        warn!(step = r.step, tile = %r.tile, "duplicate report dropped");
+                    } else {
+                        v.push(*r);
+                    }
+                }
+                Ok(ToOrchestrator::Step { report: r, .. }) => {
+                    self.tally.dropped += 1;
+                    warn!(step = r.step, tile = %r.tile, "report for no pending step dropped");
+                }
+                Err(e) => {
+                    self.tally.dropped += 1;
+                    warn!(%e, "dropped a report");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Merge every step all tiles have reported into the run folder, in order.
+    fn record_complete_steps(&mut self) -> Result<()> {
+        while self.pending.get(&self.next).is_some_and(|v| v.len() == self.tiles.len()) {
+            let mut v = self.pending.remove(&self.next).expect("checked");
+            for r in &mut v {
+                if let Some(cp) = r.checkpoint.take() {
+                    self.checkpoints.insert(r.tile, cp);
+                }
+            }
+            v.sort_by_key(|r| self.by_tile[&r.tile]);
+            self.tally.agent_dropped = v.iter().map(|r| r.dropped).sum();
+            self.tally.messages = v.iter().map(|r| r.messages).sum();
+            self.tally.place_wakeups = v.iter().map(|r| r.wakeups).sum();
+            self.tally.healed = v.iter().map(|r| r.healed as u64).sum();
+            let record = merge(self.next, v, &self.o.tiling, &self.o.scenario);
+            self.rec.step(&record)?;
+            self.chaos_kill();
+            self.next += 1;
+            self.last_progress = Instant::now();
+            if self.next.is_multiple_of(64) {
+                self.pb.set_position(self.next as u64);
+            }
+        }
+        Ok(())
+    }
+
+    /// `--chaos-every N`: after recording a multiple of N (not the last step), with no
+    /// recovery under way, SIGKILL one child chosen by an LCG of the chaos seed.
+    fn chaos_kill(&mut self) {
+        let (every, next) = (self.m.chaos_every, self.next);
+        let calm = matches!(self.phase, Phase::Running) && self.restarting.is_empty();
+        if every == 0 || !next.is_multiple_of(every) || next >= self.o.steps || !calm {
+            return;
+        }
+        self.chaos_state = self.chaos_state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let i = ((self.chaos_state >> 33) as usize) % self.children.list.len().max(1);
+        if let Some((role, c)) = self.children.list.get_mut(i) {
+            info!(victim = %role_name(*role), pid = c.id(), step = next, "chaos: SIGKILL");
+            let _ = c.kill();
+            self.tally.chaos_kills += 1;
+            self.tally.killed_at = Some(Instant::now());
+        }
+    }
+
+    /// A place agent always knows where a UAV is (the one that expects its next query,
+    /// also after the last step); a `Locate` lost to a full control buffer is asked again.
+    fn ask_locate_again(&mut self) -> Result<()> {
+        let again: Vec<u16> = self
+            .restarting
+            .iter()
+            .filter(|(_, r)| r.located.is_none() && r.asked.elapsed() > Duration::from_secs(1))
+            .map(|(k, _)| *k)
+            .collect();
+        for k in again {
+            self.broadcast(Control::Locate(k), Audience::Tiles)?;
+            self.restarting.get_mut(&k).expect("listed").asked = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Restarting UAVs: answer the replacement's hello once a place agent has said where
+    /// it resumes.
+    fn answer_located(&mut self) -> Result<()> {
+        let done: Vec<u16> = self.restarting.iter().filter(|(_, r)| r.hello.is_some() && r.located.is_some()).map(|(k, _)| *k).collect();
+        for k in done {
+            let r = self.restarting.remove(&k).expect("listed");
+            let resume = r.located.expect("filtered");
+            let cfg = RunConfig { resume: Some(resume), epoch: self.epoch, ..self.run_cfg.clone() };
+            self.respond(r.hello.as_ref().expect("filtered"), &cfg)?;
+            let ms = r.died.elapsed().as_secs_f64() * 1e3;
+            self.tally.recoveries.push(ms);
+            let pid = self.hello.get(&Role::Uav(k));
+            self.rec.note_event(&json!({"step": self.next, "event": "agent_restarted", "agent": format!("uav {k}"), "pid": pid, "resume_step": resume.0, "recovery_ms": ms}))?;
+            info!(uav = k, resume_step = resume.0, ms, "uav restarted");
+        }
+        Ok(())
+    }
+
+    /// Once every replacement is ready, everyone rolls back to the last recorded step.
+    fn finish_recovery(&mut self) -> Result<()> {
+        let Phase::Recovering { frozen, replacing } = &self.phase else { return Ok(()) };
+        if !replacing.values().all(|r| r.ready) {
+            return Ok(());
+        }
+        let frozen = *frozen;
+        let Phase::Recovering { replacing, .. } = std::mem::replace(&mut self.phase, Phase::Running) else { unreachable!() };
+        self.broadcast(Control::Rollback { epoch: self.epoch, step: frozen }, Audience::All)?;
+        for (t, r) in replacing {
+            let ms = r.died.elapsed().as_secs_f64() * 1e3;
+            self.tally.recoveries.push(ms);
+            let pid = self.hello.get(&Role::Place(t));
+            self.rec.note_event(&json!({"step": self.next, "event": "agent_restarted", "agent": format!("place {t}"), "pid": pid, "resume_step": frozen + 1, "epoch": self.epoch, "recovery_ms": ms}))?;
+            info!(tile = %t, epoch = self.epoch, step = frozen, ms, "place agent replaced; rolled back");
+        }
+        self.last_progress = Instant::now();
+        Ok(())
+    }
+
+    /// Open the clock up to `lookahead` steps past the last recorded one, half a lookahead
+    /// at a time (or to the end).
+    fn advance_clock(&mut self) -> Result<()> {
+        if self.started.is_none() {
+            return Ok(());
+        }
+        let want = self.o.steps.min(self.next - 1 + self.o.lookahead);
+        if want > self.published && (want - self.published >= (self.o.lookahead / 2).max(1) || want == self.o.steps) {
+            self.published = want;
+            self.broadcast(Control::RunUntil(want), Audience::Tiles)?;
+        }
+        Ok(())
+    }
+
+    /// Supervision: deaths, a handshake that does not complete, a run that makes no progress.
+    fn on_tick(&mut self) -> Result<()> {
+        while let Some((role, pid, status)) = self.next_death() {
+            self.on_death(role, pid, status)?;
+        }
+        if matches!(self.phase, Phase::Handshake) && self.begin.elapsed() > self.m.handshake_timeout {
+            let missing: Vec<String> = self.roles.iter().filter(|r| !self.ready.contains(r)).map(|r| role_name(*r)).collect();
+            bail!("agents did not say hello within {:?}: {}", self.m.handshake_timeout, missing.join(", "));
+        }
+        if self.started.is_some() && self.last_progress.elapsed() > self.m.stall_timeout {
+            let have: Vec<TileId> = self.pending.get(&self.next).map(|v| v.iter().map(|r| r.tile).collect()).unwrap_or_default();
+            let missing: Vec<String> = self.tiles.iter().filter(|t| !have.contains(t)).map(|t| t.to_string()).collect();
+            let _ = self.broadcast(Control::Shutdown, Audience::All);
+            bail!("no progress for {:?} at step {}: no report yet from tiles {}", self.m.stall_timeout, self.next, missing.join(", "));
+        }
+        Ok(())
+    }
+
+    /// A child that exited, or (agents started by a launch script) an agent whose process
+    /// is gone or a zombie its launcher has not reaped yet.
+    fn next_death(&mut self) -> Option<(Role, u32, String)> {
+        if let Some((r, p, st)) = self.children.first_exited() {
+            return Some((r, p, st.to_string()));
+        }
+        if self.m.spawn {
+            return None;
+        }
+        self.hello
+            .iter()
+            .filter(|(role, _)| !self.children.list.iter().any(|(r, _)| r == *role))
+            .filter(|(role, _)| match role {
+                Role::Uav(k) => !self.restarting.contains_key(k) && !self.tally.lost.contains(k),
+                Role::Place(t) => !self.replacing(*t),
+            })
+            .find(|(_, pid)| process_gone(**pid))
+            .map(|(r, p)| (*r, *p, "gone".to_string()))
+    }
+
+    fn on_death(&mut self, role: Role, pid: u32, status: String) -> Result<()> {
+        if let Some(k) = self.tally.killed_at.take() {
+            self.tally.detections.push(k.elapsed().as_secs_f64() * 1e3);
+        }
+        let next = self.next;
+        match role {
+            // A planned loss (--lose-uavs) is never replaced.
+            Role::Uav(k) if self.m.respawn_uavs && !self.o.lose_uavs.contains(&k) => {
+                warn!(uav = k, pid, %status, "uav died; restarting it");
+                self.rec
+                    .note_event(&json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": status}))?;
+                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+                self.restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
+                self.broadcast(Control::Locate(k), Audience::Tiles)
+            }
+            Role::Uav(k) => {
+                warn!(uav = k, pid, %status, "uav died; the swarm carries on without it");
+                self.rec
+                    .note_event(&json!({"step": next, "event": "agent_lost", "agent": format!("uav {k}"), "pid": pid, "status": status}))?;
+                self.tally.lost.insert(k);
+                self.broadcast(Control::Lost(k), Audience::Tiles)
+            }
+            Role::Place(t) if self.m.restart_places => {
+                warn!(tile = %t, pid, %status, "place agent died; replacing it");
+                self.rec.note_event(
+                    &json!({"step": next, "event": "agent_died", "agent": format!("place {t}"), "pid": pid, "status": status}),
+                )?;
+                if !matches!(self.phase, Phase::Recovering { .. }) {
+                    // roll back to the last recorded step; what came after is redone
+                    self.phase = Phase::Recovering { frozen: next - 1, replacing: BTreeMap::new() };
+                    self.pending.clear();
+                }
+                self.epoch += 1;
+                let cleaned = self.bus.cleanup_dead();
+                info!(cleaned, "removed what dead nodes left");
+                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+                if let Phase::Recovering { replacing, .. } = &mut self.phase {
+                    replacing.insert(t, PlaceRestart { died: Instant::now(), ready: false });
+                }
+                Ok(())
+            }
+            Role::Place(_) => {
+                let _ = self.broadcast(Control::Shutdown, Audience::All);
+                bail!("{} (pid {pid}) exited with {status} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1)
+            }
+        }
+    }
+
+    /// The last step is recorded: read the agents' figures while they live, end them, write
+    /// `summary.json`.
+    fn finish(self) -> Result<serde_json::Value> {
+        let shm = ipc::shm_usage(&self.o.run_name);
+        let stats: HashMap<Role, (u64, u64)> = self.hello.iter().filter_map(|(role, pid)| Some((*role, proc_stats(*pid)?))).collect();
+        self.broadcast(Control::Shutdown, Audience::All)?;
+        self.pb.finish_and_clear();
+        let o = self.o;
+        let secs = self.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0);
+        let agents: Vec<serde_json::Value> = self
+            .hello
+            .iter()
+            .map(|(role, pid)| {
+                let s = stats.get(role);
+                json!({"role": role_name(*role), "pid": pid, "peak_rss_kib": s.map(|s| s.0), "context_switches": s.map(|s| s.1)})
+            })
+            .collect();
+        let switches: u64 = stats.values().map(|s| s.1).sum();
+        let t = &self.tally;
+        let per_step = |x: f64| x / o.steps.max(1) as f64;
+        self.rec.finish(json!({
+            "mode": "multi-process",
+            "tiles": format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
+            "processes": self.roles.len() + 1,
+            "wall_clock_s": secs,
+            "steps_per_s": o.steps as f64 / secs.max(1e-9),
+            "setup_s": self.started.map(|s| (s - self.begin).as_secs_f64()),
+            "dropped_messages": t.dropped + t.agent_dropped,
+            "restarts": t.recoveries.len(),
+            "stale_reports": t.stale,
+            "chaos_kills": t.chaos_kills,
+            "lost_uavs": t.lost,
+            "detection_ms": t.detections,
+            "checkpoints": self.m.restart_places,
+            "recovery_ms": t.recoveries,
+            "messages_per_step": per_step(t.messages as f64),
+            "agent_context_switches_per_step": per_step(switches as f64),
+            "place_wakeups_per_step": per_step(t.place_wakeups as f64) / self.tiles.len() as f64,
+            "orchestrator_wakeups_per_step": per_step(self.stats.wakeups as f64),
+            "healed_wakeups": t.healed + self.stats.healed,
+            "shm_files": shm.0,
+            "shm_bytes": shm.1,
+            "shm_mapped_bytes": shm.2,
+            "agents": agents,
+        }))
+    }
+}
+
+fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
+    let v: Vec<serde_json::Value> = hello
+        .iter()
+        .map(|(role, pid)| match role {
+            Role::Place(t) => json!({"kind": "place", "tile": format!("{},{}", t.tx, t.ty), "pid": pid}),
+            Role::Uav(k) => json!({"kind": "uav", "id": k, "pid": pid}),
+        })
+        .collect();
+    let all = json!({"orchestrator": std::process::id(), "agents": v});
+    // Written aside and renamed, so that a reader (kill-agent.sh, a test) never sees half a file.
+    let p = dir.join("agents.json");
+    let tmp = dir.join(".agents.json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&all)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &p).with_context(|| format!("renaming {} to {}", tmp.display(), p.display()))
+}
