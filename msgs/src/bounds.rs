@@ -156,6 +156,11 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     })
 }
 
+/// A tile's progress ([`crate::progress`]).
+pub fn progress() -> usize {
+    len(&u64::MAX)
+}
+
 /// The [`Border`] message tile `t` sends its neighbours.
 pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let own = tiling.rect(t);

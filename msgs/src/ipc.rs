@@ -76,6 +76,10 @@ pub enum Kind {
     /// The leader -> every follower: the newest samples win, and late joiners get the
     /// recent history.
     Beacon,
+    /// A place agent -> the tiles within two of it: how far it has published
+    /// ([`crate::progress`]). Only the newest value matters: safe overflow, history 1, and
+    /// a reader that stops reading never blocks the writer.
+    Progress,
 }
 
 /// One process's view of a run's shared memory.
@@ -122,6 +126,8 @@ impl Bus {
             Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
             Kind::Neighbours => (2, 18, 4, 0),
             Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
+            // the 24 tiles within two, and a replacement of each
+            Kind::Progress => (2, 2 * 24 + 4, 2, 1),
             Kind::Requests => unreachable!("requests are request-response"),
         };
         let sname = Self::name(name)?;
@@ -135,7 +141,7 @@ impl Bus {
                 .subscriber_max_buffer_size(buffer)
                 .subscriber_max_borrowed_samples(1)
                 .history_size(history)
-                .enable_safe_overflow(kind == Kind::Beacon)
+                .enable_safe_overflow(matches!(kind, Kind::Beacon | Kind::Progress))
                 .open_or_create()
         })
         .map_err(|e| port_err("publish-subscribe service", name, e))
@@ -146,7 +152,7 @@ impl Bus {
         // The orchestrator must never block on an agent that stopped reading (a stopped or
         // dying process): control messages to a full buffer are dropped for that agent only.
         // Every other stream is lossless and bounded by the protocol (see ARCHITECTURE.md).
-        let backpressure = if matches!(kind, Kind::Control | Kind::Beacon) {
+        let backpressure = if matches!(kind, Kind::Control | Kind::Beacon | Kind::Progress) {
             BackpressureStrategy::DiscardData
         } else {
             BackpressureStrategy::RetryUntilDelivered

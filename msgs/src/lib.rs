@@ -8,6 +8,7 @@ pub mod bounds;
 pub mod grid;
 #[cfg(feature = "ipc")]
 pub mod ipc;
+pub mod progress;
 pub mod scenario;
 pub mod service;
 pub mod wire;

@@ -37,6 +37,10 @@ pub fn tile_moves(t: TileId) -> String {
 pub fn tile_border(t: TileId) -> String {
     format!("swarm/tile/{t}/border")
 }
+/// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
+pub fn tile_progress(t: TileId) -> String {
+    format!("swarm/tile/{t}/progress")
+}
 /// Event: wakes the place agent of tile `t`.
 pub fn tile_event(t: TileId) -> String {
     format!("swarm/tile/{t}")

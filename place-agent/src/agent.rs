@@ -15,6 +15,7 @@
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Listener, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
+use msgs::progress::{completes, progress, Exchange};
 use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -47,6 +48,12 @@ struct Ports {
     moves_subs: Vec<(TileId, Sub)>,
     border_subs: Vec<(TileId, Sub)>,
     neighbour_events: Vec<Notifier>,
+    /// This tile's progress, and that of the tiles within two of it (the newest value
+    /// read so far of each).
+    progress: Pub,
+    boards: Vec<(TileId, Sub, std::cell::Cell<u64>)>,
+    /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
+    second: Vec<Vec<TileId>>,
     orchestrator_event: Notifier,
     uav_events: HashMap<u16, Notifier>,
 }
@@ -158,6 +165,8 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
     use msgs::bounds;
     let c = |what: &str| format!("tile {id}: opening {what}");
     let s = &cfg.scenario;
+    let second: Vec<Vec<TileId>> =
+        neighbours.iter().map(|&n| cfg.tiling.neighbours(n).into_iter().filter(|&m| m != id).collect()).collect();
     Ok(Ports {
         server: bus.server(&service::tile_requests(id), bounds::window_for(s)).with_context(|| c("request server"))?,
         moves_pub: bus
@@ -185,6 +194,20 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
             .map(|&n| bus.notifier(&service::tile_event(n)))
             .collect::<Result<_, _>>()
             .with_context(|| c("neighbour events"))?,
+        progress: bus
+            .publisher(&service::tile_progress(id), Kind::Progress, bounds::progress())
+            .with_context(|| c("progress publisher"))?,
+        boards: second
+            .iter()
+            .flatten()
+            .chain(neighbours)
+            .copied()
+            .collect::<std::collections::BTreeSet<TileId>>()
+            .into_iter()
+            .map(|t| Ok((t, bus.subscriber(&service::tile_progress(t), Kind::Progress)?, std::cell::Cell::new(0))))
+            .collect::<Result<_, ipc::IpcError>>()
+            .with_context(|| c("progress subscribers"))?,
+        second,
         orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
         uav_events: HashMap::new(),
     })
@@ -319,8 +342,33 @@ impl Agent {
     fn publish_border(&mut self, p: &mut Ports, t: u32) -> Result<()> {
         let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
         ipc::publish(&p.border_pub, self.run, &Stamped { epoch: self.epoch, body: border }, "border")?;
-        p.neighbour_events.iter().for_each(ipc::notify);
         self.messages += 1;
+        self.announce(p, progress(self.epoch, t, Exchange::Border))?;
+        Ok(())
+    }
+
+    /// After publishing an exchange: write this tile's progress, then wake each neighbour
+    /// whose input for that exchange is now complete, and only those ([`msgs::progress`]).
+    fn announce(&mut self, p: &Ports, mine: u64) -> Result<()> {
+        ipc::publish(&p.progress, self.run, &mine, "progress")?;
+        std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
+        let mut got: Vec<Result<u64, _>> = Vec::new();
+        for (t, sub, last) in &p.boards {
+            got.clear();
+            ipc::drain(sub, self.run, &mut got)?;
+            for v in got.drain(..) {
+                match v {
+                    Ok(v) => last.set(last.get().max(v)),
+                    Err(e) => drop_msg(&mut self.dropped, "progress", format!("from {t}: {e}")),
+                }
+            }
+        }
+        let read = |t: &TileId| p.boards.iter().find(|(b, _, _)| b == t).map_or(0, |(_, _, v)| v.get());
+        for (i, n) in self.neighbours.iter().enumerate() {
+            if completes(mine, read(n), p.second[i].iter().map(read)) {
+                ipc::notify(&p.neighbour_events[i]);
+            }
+        }
         Ok(())
     }
 
@@ -436,7 +484,7 @@ impl Agent {
                         "moves",
                     )?;
                     self.messages += 1;
-                    p.neighbour_events.iter().for_each(ipc::notify);
+                    self.announce(p, progress(self.epoch, self.step, Exchange::Moves))?;
                     self.phase = Phase::Moves;
                 }
                 Phase::Moves => {
