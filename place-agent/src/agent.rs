@@ -90,6 +90,8 @@ struct Agent {
     lost: std::collections::BTreeSet<u16>,
     /// The waiter's counters, as of the last wake.
     wait_stats: WaitStats,
+    /// Reused for reading progress values.
+    board_buf: Vec<Result<u64, msgs::WireError>>,
 }
 
 /// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
@@ -153,6 +155,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         snapshots,
         lost: Default::default(),
         wait_stats: WaitStats::default(),
+        board_buf: Vec::new(),
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -352,20 +355,34 @@ impl Agent {
     fn announce(&mut self, p: &Ports, mine: u64) -> Result<()> {
         ipc::publish(&p.progress, self.run, &mine, "progress")?;
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
-        let mut got: Vec<Result<u64, _>> = Vec::new();
-        for (t, sub, last) in &p.boards {
-            got.clear();
-            ipc::drain(sub, self.run, &mut got)?;
-            for v in got.drain(..) {
-                match v {
-                    Ok(v) => last.set(last.get().max(v)),
-                    Err(e) => drop_msg(&mut self.dropped, "progress", format!("from {t}: {e}")),
+        // Read lazily: a neighbour that has not published this exchange rules itself out
+        // before its own neighbours are read.
+        let mut fresh = vec![false; p.boards.len()];
+        let mut read = |t: &TileId| -> Result<u64> {
+            let Ok(i) = p.boards.binary_search_by_key(t, |(b, _, _)| *b) else { return Ok(0) };
+            let (_, sub, last) = &p.boards[i];
+            if !fresh[i] {
+                fresh[i] = true;
+                self.board_buf.clear();
+                ipc::drain(sub, self.run, &mut self.board_buf)?;
+                for v in self.board_buf.drain(..) {
+                    match v {
+                        Ok(v) => last.set(last.get().max(v)),
+                        Err(e) => drop_msg(&mut self.dropped, "progress", format!("from {t}: {e}")),
+                    }
                 }
             }
-        }
-        let read = |t: &TileId| p.boards.iter().find(|(b, _, _)| b == t).map_or(0, |(_, _, v)| v.get());
+            Ok(last.get())
+        };
         for (i, n) in self.neighbours.iter().enumerate() {
-            if completes(mine, read(n), p.second[i].iter().map(read)) {
+            if read(n)? < mine {
+                continue;
+            }
+            let mut others = Vec::with_capacity(p.second[i].len());
+            for m in &p.second[i] {
+                others.push(read(m)?);
+            }
+            if completes(mine, read(n)?, others) {
                 ipc::notify(&p.neighbour_events[i]);
             }
         }
