@@ -61,6 +61,28 @@ enum Cmd {
         /// The run folder.
         run_dir: PathBuf,
     },
+    /// Multi-process against in-process: steps/s (median of --runs), wake-ups, messages,
+    /// memory, healed wake-ups, and whether the folders are identical (exit 1 if not).
+    Bench {
+        /// Preset or TOML file (ignored with --suite).
+        #[arg(long, default_value = "paper-100")]
+        scenario: String,
+        #[arg(long, default_value = "4x4")]
+        tiles: String,
+        #[arg(long, default_value_t = 2000)]
+        steps: u32,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Multi-process runs per case.
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// The three cases with targets: paper-100 4x4, paper-50 2x2, nav-100 4x4.
+        #[arg(long)]
+        suite: bool,
+        /// Keep the run folders here (otherwise a temporary folder, removed).
+        #[arg(long)]
+        keep: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -186,6 +208,7 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
+        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, keep } => bench(scenario, tiles, steps, seed, runs, suite, keep),
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
@@ -347,4 +370,52 @@ fn plot(dir: &std::path::Path) -> ExitCode {
 fn usage(e: UsageError) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
+}
+
+/// `orchestrator bench`: exit 2 for bad input, 1 if a run fails or a folder differs.
+fn bench(scenario: String, tiles: String, steps: u32, seed: Option<u64>, runs: usize, suite: bool, keep: Option<PathBuf>) -> ExitCode {
+    use orchestrator::experiments::bench;
+    if runs == 0 {
+        eprintln!("error: --runs must be at least 1, not 0");
+        return ExitCode::from(2);
+    }
+    let cases = if suite {
+        bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
+    } else {
+        vec![(bench::Case { scenario, tiles, steps, seed }, None)]
+    };
+    let (dir, remove) = match bench::work_dir(keep.as_deref()) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::from(1);
+        }
+    };
+    let mut ok = true;
+    for (i, (case, target)) in cases.iter().enumerate() {
+        match bench::measure(case, runs, &dir.join(format!("case-{i}"))) {
+            Ok(m) => {
+                ok &= m.diffs.iter().all(|d| d.is_empty());
+                println!("{}", bench::render(&m, *target));
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                let bad_input = e.chain().any(|c| c.to_string().contains("scenario") || c.downcast_ref::<UsageError>().is_some());
+                if remove {
+                    let _ = std::fs::remove_dir_all(&dir);
+                }
+                return ExitCode::from(if bad_input { 2 } else { 1 });
+            }
+        }
+    }
+    if remove {
+        let _ = std::fs::remove_dir_all(&dir);
+    } else {
+        println!("run folders kept in {}", dir.display());
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }

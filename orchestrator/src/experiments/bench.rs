@@ -1,0 +1,159 @@
+//! `orchestrator bench`: the multi-process run against the in-process reference of the same
+//! scenario. Each case runs in-process once and multi-process `runs` times (each run its own
+//! iceoryx2 namespace); it prints the median and the spread of steps/s, wake-ups, messages,
+//! context switches, memory and shared memory, the healed lost wake-ups, and whether every
+//! multi-process folder is the in-process one (the equivalence rule). Figures, never
+//! assertions: the exit status says only whether the folders were identical.
+
+use crate::analysis::equal::differences;
+use crate::runtime::config::RawRunOptions;
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One scenario, tiling and length.
+#[derive(Debug, Clone)]
+pub struct Case {
+    pub scenario: String,
+    pub tiles: String,
+    pub steps: u32,
+    pub seed: Option<u64>,
+}
+
+/// The cases of the issue "Runs that never crawl", with their targets in steps/s.
+pub fn suite() -> Vec<(Case, f64)> {
+    let c = |s: &str, t: &str, n| Case { scenario: s.into(), tiles: t.into(), steps: n, seed: None };
+    vec![(c("paper-100", "4x4", 2000), 1000.0), (c("paper-50", "2x2", 3000), 2500.0), (c("nav-100", "4x4", 500), 600.0)]
+}
+
+/// What one case measured.
+pub struct Measured {
+    pub case: Case,
+    pub inproc: Value,
+    pub multi: Vec<Value>,
+    /// Per multi-process run: the files that differ from the in-process folder.
+    pub diffs: Vec<Vec<String>>,
+}
+
+fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> Result<crate::RunOptions> {
+    RawRunOptions {
+        scenario: c.scenario.clone(),
+        seed: c.seed,
+        steps: Some(c.steps),
+        out: out.to_path_buf(),
+        tiles: Some(c.tiles.clone()),
+        in_process,
+        force: true,
+        lookahead: 8,
+        run_name,
+        stall_timeout_s: 30,
+        ..Default::default()
+    }
+    .check()
+    .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Run one case: in-process once, then multi-process `runs` times, into `dir`.
+pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
+    let ref_dir = dir.join("in-process");
+    let inproc = crate::runtime::run::run_in_process(&options(c, &ref_dir, true, None)?).context("the in-process run")?;
+    let mut multi = Vec::new();
+    let mut diffs = Vec::new();
+    for i in 0..runs {
+        let out = dir.join(format!("multi-{i}"));
+        let name = format!("bench{}_{}_{i}", std::process::id(), c.scenario.replace(|ch: char| !ch.is_ascii_alphanumeric(), ""));
+        let s = crate::runtime::run::run_multi_process(&options(c, &out, false, Some(name))?)
+            .with_context(|| format!("multi-process run {} of {} {}", i + 1, c.scenario, c.tiles))?;
+        diffs.push(differences(&ref_dir, &out)?);
+        multi.push(s);
+    }
+    Ok(Measured { case: c.clone(), inproc, multi, diffs })
+}
+
+fn median(v: Vec<f64>) -> f64 {
+    crate::analysis::report::stats::spread(&v).map_or(f64::NAN, |s| s.median)
+}
+
+/// The table of one case.
+pub fn render(m: &Measured, target: Option<f64>) -> String {
+    let rt = |s: &Value, k: &str| s["runtime"][k].as_f64().unwrap_or(f64::NAN);
+    let col = |k: &str| m.multi.iter().map(|s| rt(s, k)).collect::<Vec<f64>>();
+    let sps = col("steps_per_s");
+    let med = median(sps.clone());
+    let ips = rt(&m.inproc, "steps_per_s");
+    let spread = sps.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", ");
+    let rss: Vec<f64> = m
+        .multi
+        .iter()
+        .flat_map(|s| s["runtime"]["agents"].as_array().cloned().unwrap_or_default())
+        .filter_map(|a| a["peak_rss_kib"].as_f64())
+        .map(|k| k / 1024.0)
+        .collect();
+    let same = m.diffs.iter().filter(|d| d.is_empty()).count();
+    let first = &m.multi[0];
+    let mut rows: Vec<(String, String)> = vec![
+        (
+            "case".into(),
+            format!("{} on {} tiles, {} steps, {} processes", m.case.scenario, m.case.tiles, m.case.steps, first["runtime"]["processes"]),
+        ),
+        ("steps/s multi-process".into(), format!("median {med:.0} of {} runs ({spread})", sps.len())),
+        ("steps/s in-process".into(), format!("{ips:.0} (multi / in-process {:.3})", med / ips)),
+        ("place wake-ups per tile and step".into(), format!("{:.2}", median(col("place_wakeups_per_step")))),
+        ("orchestrator wake-ups per step".into(), format!("{:.2}", median(col("orchestrator_wakeups_per_step")))),
+        ("messages per step".into(), format!("{:.1}", median(col("messages_per_step")))),
+        ("agent context switches per step".into(), format!("{:.1}", median(col("agent_context_switches_per_step")))),
+        ("healed lost wake-ups".into(), format!("{} (all runs)", col("healed_wakeups").iter().sum::<f64>())),
+        ("start-up (hello to clock)".into(), format!("{:.2} s", median(col("setup_s")))),
+        (
+            "peak RSS per agent".into(),
+            format!("max {:.1} MiB, median {:.1} MiB", rss.iter().cloned().fold(0.0, f64::max), median(rss.clone())),
+        ),
+        ("shared memory".into(), format!("{:.1} MiB in {} files", median(col("shm_bytes")) / 1048576.0, median(col("shm_files")))),
+        ("dropped messages".into(), format!("{}", col("dropped_messages").iter().sum::<f64>())),
+        ("run folders identical".into(), format!("{same} of {} multi-process runs", m.diffs.len())),
+    ];
+    if let Some(t) = target {
+        rows.insert(2, ("target".into(), format!("{t:.0} steps/s: {}", if med >= t { "met" } else { "missed" })));
+    }
+    for d in m.diffs.iter().filter(|d| !d.is_empty()) {
+        rows.push(("differing files".into(), d.join(", ")));
+    }
+    let w = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+    let mut s = String::new();
+    for (k, v) in rows {
+        let _ = writeln!(s, "{k:<w$}  {v}");
+    }
+    s
+}
+
+/// Where the folders go: `keep`, or a fresh temporary folder removed afterwards.
+pub fn work_dir(keep: Option<&Path>) -> Result<(PathBuf, bool)> {
+    match keep {
+        Some(d) => Ok((d.to_path_buf(), false)),
+        None => {
+            let d = std::env::temp_dir().join(format!("swarm-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+            Ok((d, true))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_empty() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(vec![]).is_nan());
+    }
+
+    #[test]
+    fn the_suite_holds_the_three_targets() {
+        let s = suite();
+        assert_eq!(s.len(), 3);
+        assert!(s.iter().all(|(c, t)| *t > 0.0 && c.steps > 0));
+    }
+}
