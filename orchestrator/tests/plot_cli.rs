@@ -48,33 +48,42 @@ fn a_run_writes_valid_pngs_and_plot_redraws_them_identically() {
     let d = tmp("redraw");
     run_small(&d);
     let names: Vec<String> = plot_files(&d).into_iter().map(|f| f.0).collect();
-    assert_eq!(
-        names,
-        [
-            "coverage.png",
-            "fields_step_000060.png",
-            "fields_step_000120.png",
-            "paths.png",
-            "paths_step_000060.png",
-            "paths_step_000120.png",
-            "revisits.png",
-            "targets_found.png"
-        ]
-    );
-    for n in &names {
-        let (w, h, px) = decode(&d.join("plots").join(n));
-        assert!(w >= 400 && h >= 300, "{n} is {w}x{h}");
-        // a picture, not a blank page: several distinct colours
+    let stems = [
+        "coverage",
+        "fields_step_000060",
+        "fields_step_000120",
+        "paths",
+        "paths_step_000060",
+        "paths_step_000120",
+        "revisits",
+        "targets_found",
+    ];
+    let want: Vec<String> = stems.iter().flat_map(|s| [format!("{s}.png"), format!("{s}.svg")]).collect();
+    assert_eq!(names, want);
+    for n in stems {
+        let (w, h, px) = decode(&d.join("plots").join(format!("{n}.png")));
+        assert!(w >= 800 && h >= 500, "{n} is {w}x{h}");
+        // a picture, not a blank page: several distinct colours, and anti-aliased text
         let mut colours: Vec<&[u8]> = px.chunks(3).collect();
         colours.sort_unstable();
         colours.dedup();
-        assert!(colours.len() >= 3, "{n} has only {} colours", colours.len());
+        assert!(colours.len() >= 20, "{n} has only {} colours", colours.len());
+        // the SVG: a document of half the PNG's size with real text in it
+        let svg = std::fs::read_to_string(d.join("plots").join(format!("{n}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{n}.svg is not an SVG document");
+        assert!(svg.contains(&format!(r#"width="{}""#, w / 2)) && svg.contains(&format!(r#"height="{}""#, h / 2)), "{n}.svg size");
+        assert!(svg.contains("<text") && svg.contains("paper-50"), "{n}.svg has no title text");
     }
+    // the fields figure of this 50x50 map is square-ish: its panels follow the map, no empty half
+    let (w, h, _) = decode(&d.join("plots/fields_step_000060.png"));
+    assert!((h as f64) < 1.2 * w as f64 && (h as f64) > 0.8 * w as f64, "fields figure {w}x{h}");
     let before = plot_files(&d);
     std::fs::write(d.join("plots/stale.png"), b"old").unwrap();
     let o = orchestrator().arg("plot").arg(&d).output().unwrap();
     assert!(o.status.success(), "plot failed: {}", String::from_utf8_lossy(&o.stderr));
-    assert!(before == plot_files(&d), "plot drew different bytes than the run (or left stale.png)");
+    let after = plot_files(&d);
+    let differ: Vec<&String> = before.iter().zip(&after).filter(|(a, b)| a != b).map(|(a, _)| &a.0).collect();
+    assert!(before.len() == after.len() && differ.is_empty(), "plot drew different bytes than the run (or left stale.png): {differ:?}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

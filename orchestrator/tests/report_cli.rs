@@ -137,10 +137,13 @@ fn the_report_shows_the_numbers_of_the_runs() {
     // Fig. 7 at the all-found step; experiments not run say so
     assert!(row(&md, &["(a), (b)"])[1] == format!("step {all_found}"));
     assert!(md.contains("**Not run**: no `paper-100/pheromone/` runs."), "{md}");
-    for f in ["fig4_paper-50.png", "fig5_paper-50.png", "fig6_paper-50.png", "fig7.png", "fig9.png", "fig10.png", "robustness.png"] {
-        let b = std::fs::read(root.join("figures").join(f)).unwrap_or_else(|_| panic!("no figures/{f}"));
+    for f in ["fig4_paper-50", "fig5_paper-50", "fig6_paper-50", "fig7", "fig9", "fig10", "robustness"] {
+        let b = std::fs::read(root.join("figures").join(format!("{f}.png"))).unwrap_or_else(|_| panic!("no figures/{f}.png"));
         assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
-        assert!(md.contains(&format!("(figures/{f})")), "REPORT.md does not show {f}");
+        let svg = std::fs::read_to_string(root.join("figures").join(format!("{f}.svg"))).unwrap_or_else(|_| panic!("no figures/{f}.svg"));
+        assert!(svg.starts_with("<svg") && svg.contains("<text"), "figures/{f}.svg");
+        assert!(md.contains(&format!("](figures/{f}.svg)")), "REPORT.md does not show {f}.svg");
+        assert!(md.contains(&format!("](figures/{f}.png)")), "REPORT.md does not link {f}.png");
     }
 
     // a run in the wrong folder is bad input: exit 2, naming it

@@ -98,6 +98,8 @@ fn two_values_and_two_seeds_give_the_four_single_runs() {
     assert!(some_revisits, "the test runs should have revisits, to check the mean response");
     let png = std::fs::read(sweep.join("sweep.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(sweep.join("sweep.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("final coverage"), "sweep.svg");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -3,19 +3,22 @@
 //!
 //! | file | content |
 //! |---|---|
-//! | `targets_found.png` | targets found (first visits) against step |
-//! | `coverage.png` | global coverage against step |
-//! | `revisits.png` | the response of each revisit, in order |
-//! | `paths.png` | every UAV's path over the map, obstacles, targets (and a target region) |
-//! | `paths_step_NNNNNN.png` | the paths up to each dumped step |
-//! | `fields_step_NNNNNN.png` | target, obstacle and path pheromone and their Eq. (9) sum at each dumped step |
-//! | `guiding_field_step_NNNNNN.png` | navigation runs: the target region's guiding field (log10) at each dumped step |
+//! | `targets_found` | targets found (first visits) against step |
+//! | `coverage` | global coverage against step |
+//! | `revisits` | the response of each revisit, in order |
+//! | `paths` | every UAV's path over the map, obstacles, targets (and a target region) |
+//! | `paths_step_NNNNNN` | the paths up to each dumped step |
+//! | `fields_step_NNNNNN` | target, obstacle and path pheromone and their Eq. (9) sum at each dumped step |
+//! | `guiding_field_step_NNNNNN` | navigation runs: the target region's guiding field (log10) at each dumped step |
+//!
+//! Each is written twice, `NAME.png` (raster, twice the logical size) and `NAME.svg` (vector).
 //!
 //! Only model output is read (see [`crate::analysis::folder`]), so equivalent runs get identical files.
 
 use crate::analysis::folder::{self, FolderError, Trajectories, World};
+use crate::analysis::plot::font;
 use crate::analysis::plot::map::{self, MapLayer};
-use crate::analysis::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use crate::analysis::plot::{colour, size, Align, Axis, Canvas, Chart, Legend, Rect, SaveError, Series};
 use std::path::{Path, PathBuf};
 
 /// Why the plots of a run could not be written.
@@ -26,13 +29,13 @@ pub enum PlotError {
     Folder(#[from] FolderError),
     #[error("writing {}: {source}", path.display())]
     Write { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Save(#[from] SaveError),
 }
 
-/// Save `c` as `dir/name`.
-pub fn save(c: &Canvas, dir: &Path, name: &str) -> Result<PathBuf, PlotError> {
-    let p = dir.join(name);
-    c.save_png(&p).map_err(|e| PlotError::Write { path: p.clone(), source: e })?;
-    Ok(p)
+/// Save `c` as `dir/stem.png` and `dir/stem.svg`; returns both paths.
+pub fn save(c: &Canvas, dir: &Path, stem: &str) -> Result<[PathBuf; 2], PlotError> {
+    Ok(c.save(dir, stem)?)
 }
 
 fn title(world: &World, what: &str) -> String {
@@ -70,7 +73,7 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     );
     ch.legend = Legend::Hidden;
     ch.add(Series::steps("", colour::series(0), found));
-    written.push(save(&chart_canvas(&ch), &out, "targets_found.png")?);
+    written.extend(save(&chart_canvas(&ch), &out, "targets_found")?);
 
     let mut ch = Chart::new(
         title(&world, "global coverage"),
@@ -79,7 +82,7 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     );
     ch.legend = Legend::Hidden;
     ch.add(Series::line("", colour::series(2), metrics.iter().map(|m| (m.step as f64, m.coverage)).collect()));
-    written.push(save(&chart_canvas(&ch), &out, "coverage.png")?);
+    written.extend(save(&chart_canvas(&ch), &out, "coverage")?);
 
     let pts: Vec<(f64, f64)> = events.revisits.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r.2 as f64)).collect();
     let mut ch = Chart::new(title(&world, "revisit responses"), Axis::new("revisit (in order)"), Axis::new("response (steps)"));
@@ -93,21 +96,22 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         ch.add(Series::line("", colour::lighten(colour::series(3), 0.5), pts.clone()).with_width(1.0));
         ch.add(Series::points("", colour::series(3), pts, 3.0));
     }
-    written.push(save(&chart_canvas(&ch), &out, "revisits.png")?);
+    written.extend(save(&chart_canvas(&ch), &out, "revisits")?);
 
     let layer = world.layer();
-    written.push(save(&paths_canvas(&layer, &traj, last, &title(&world, &format!("paths, steps 0-{last}"))).0, &out, "paths.png")?);
+    written.extend(save(&paths_canvas(&layer, &traj, last, &title(&world, &format!("paths, steps 0-{last}"))).0, &out, "paths")?);
     for f in &fields {
         let t = title(&world, &format!("paths, steps 0-{}", f.step));
-        written.push(save(&paths_canvas(&layer, &traj, f.step, &t).0, &out, &format!("paths_step_{:06}.png", f.step))?);
+        written.extend(save(&paths_canvas(&layer, &traj, f.step, &t).0, &out, &format!("paths_step_{:06}", f.step))?);
     }
     for f in &fields {
         let l = lambdas.expect("read when there are fields");
-        // a panel fits a map of up to about 370 cells a side at one pixel a cell; larger maps get larger panels
-        let (pw, ph) = (500.max(world.width + 130), 455.max(world.height + 85));
-        let mut c = Canvas::new(2 * pw as u32, (30 + 2 * ph) as u32, crate::analysis::plot::canvas::WHITE);
+        // four panels, each exactly the map's shape plus its ticks and colour bar
+        let cell = map::cell_for(world.width, world.height, 300);
+        let (pw, ph) = map::panel_size(world.width, world.height, cell, true, map::BAR);
+        let mut c = Canvas::new(2 * pw as u32, (HEAD + 2 * ph) as u32);
         let head = title(&world, &format!("pheromones at step {}", f.step));
-        c.text_aligned(pw, 6, &head, 2, colour::TEXT, crate::analysis::plot::Align::Centre);
+        c.text(pw as f64, 8.0, &head, size::TITLE, colour::TEXT, Align::Centre);
         let sum = f.weighted(l);
         let eq9 = eq9_title(l);
         let panels =
@@ -115,15 +119,15 @@ pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         for (i, (name, values)) in panels.iter().enumerate() {
             map::heatmap(&mut c, panel(i, pw, ph), name, &layer, values);
         }
-        written.push(save(&c, &out, &format!("fields_step_{:06}.png", f.step))?);
+        written.extend(save(&c, &out, &format!("fields_step_{:06}", f.step))?);
         // navigation: the region's guiding field, on a log scale (it spans many decades)
         if let Some(nav) = folder::read_nav_field(dir, f.step, world.width, world.height)? {
             let logv: Vec<f64> = nav.iter().map(|v| v.max(1e-12).log10()).collect();
-            let mut c = Canvas::new(pw as u32, (30 + ph) as u32, crate::analysis::plot::canvas::WHITE);
+            let mut c = Canvas::new(pw as u32, (HEAD + ph) as u32);
             let head = title(&world, &format!("guiding field at step {}", f.step));
-            c.text_aligned(pw / 2, 10, &head, 1, colour::TEXT, crate::analysis::plot::Align::Centre);
+            c.text(pw as f64 / 2.0, 8.0, &head, size::LABEL, colour::TEXT, Align::Centre);
             map::heatmap(&mut c, panel(0, pw, ph), "log10 guiding field", &layer, &logv);
-            written.push(save(&c, &out, &format!("guiding_field_step_{:06}.png", f.step))?);
+            written.extend(save(&c, &out, &format!("guiding_field_step_{:06}", f.step))?);
         }
     }
     Ok(written)
@@ -144,13 +148,19 @@ pub fn eq9_title(l: folder::Lambdas) -> String {
     format!("Eq. 9: {} {} {}", term(l.ta, 'τ', true), term(l.th, 'ε', false), term(l.tr, 'σ', false))
 }
 
+/// The height of a figure's heading line.
+pub const HEAD: i32 = 30;
+
 /// Panel `i` of a 2x2 grid of `w x h` panels below a heading.
-fn panel(i: usize, w: i32, h: i32) -> Rect {
-    Rect::new((i % 2) as i32 * w, 30 + (i / 2) as i32 * h, w, h)
+pub fn panel(i: usize, w: i32, h: i32) -> Rect {
+    Rect::new((i % 2) as i32 * w, HEAD + (i / 2) as i32 * h, w, h)
 }
 
+/// The size of a one-chart figure.
+pub const CHART: (u32, u32) = (640, 400);
+
 fn chart_canvas(ch: &Chart) -> Canvas {
-    let mut c = Canvas::new(820, 480, crate::analysis::plot::canvas::WHITE);
+    let mut c = Canvas::new(CHART.0, CHART.1);
     let r = c.rect();
     ch.draw(&mut c, r);
     c
@@ -159,20 +169,26 @@ fn chart_canvas(ch: &Chart) -> Canvas {
 /// The map with every UAV's path up to `step`; a navigation leader (mode `leader`) in black
 /// and wider. Also returns where the map is.
 pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &str) -> (Canvas, map::MapFrame) {
-    // at least one pixel a cell
-    let side = 680.max(layer.width.max(layer.height) + 60);
-    let mut c = Canvas::new(side as u32 + 140, side as u32 + 40, crate::analysis::plot::canvas::WHITE);
-    let area = Rect::new(0, 0, side + 40, side + 40);
-    let f = draw_paths(&mut c, area, layer, traj, step, heading);
-    // legend of the UAV colours
-    let x = side + 40;
-    c.text(x, 60, "UAV", 1, colour::TEXT);
-    for (k, _) in traj.paths.iter().enumerate().take(40) {
-        let y = 76 + 14 * k as i32;
-        let col = uav_colour(traj, k);
-        c.fill_rect(Rect::new(x, y, 16, 8), col);
-        let lead = if traj.ever(k, "leader") { " leader" } else { "" };
-        c.text(x + 22, y, &format!("{k}{lead}"), 1, colour::TEXT);
+    // the map at a whole number of pixels a cell, about 560 on its longer side
+    let cell = map::cell_for(layer.width, layer.height, 560);
+    let (pw, ph) = map::panel_size(layer.width, layer.height, cell, true, 0);
+    // the UAV legend in columns beside the map, as many rows as the map is tall
+    const ROW: i32 = 17;
+    let n = traj.paths.len().min(64) as i32;
+    let rows = ((ph - 40) / ROW).max(1);
+    let cols = ((n + rows - 1) / rows).max(1);
+    let col_w = 24 + font::text_width("00 leader", size::TICK).ceil() as i32 + 10;
+    let h = ph.max(40 + rows.min(n.max(1)) * ROW + 8);
+    let mut c = Canvas::new((pw + cols * col_w + 8) as u32, h as u32);
+    let f = draw_paths(&mut c, Rect::new(0, 0, pw, ph), layer, traj, step, heading);
+    let x0 = pw;
+    c.text(x0 as f64, (f.top - 2) as f64, "UAV", size::LABEL, colour::TEXT, Align::Left);
+    for k in 0..n {
+        let (x, y) = (x0 + (k / rows) * col_w, f.top + 20 + ROW * (k % rows));
+        let col = uav_colour(traj, k as usize);
+        c.fill_rect(Rect::new(x, y + 3, 16, 9), col);
+        let lead = if traj.ever(k as usize, "leader") { " leader" } else { "" };
+        c.text_middle((x + 22) as f64, (y + 7) as f64, &format!("{k}{lead}"), size::TICK, colour::TEXT, Align::Left);
     }
     (c, f)
 }
@@ -231,12 +247,25 @@ mod tests {
         let d = nav_folder("region");
         let files = write_run_plots(&d).unwrap();
         let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
-        assert_eq!(names, ["targets_found.png", "coverage.png", "revisits.png", "paths.png"]);
+        assert_eq!(
+            names,
+            [
+                "targets_found.png",
+                "targets_found.svg",
+                "coverage.png",
+                "coverage.svg",
+                "revisits.png",
+                "revisits.svg",
+                "paths.png",
+                "paths.svg"
+            ]
+        );
         // redraw the map and look at the region's outline and the leader's path
         let world = folder::read_world(&d).unwrap();
         let traj = folder::read_trajectories(&d).unwrap();
         assert!(traj.ever(0, "leader"));
         let (c, f) = paths_canvas(&world.layer(), &traj, 20, "t");
+        let c = c.raster().unwrap();
         let (x, _) = f.point(24.5, 20.0);
         let (_, y) = f.point(24.5, 17.0);
         assert_eq!(c.get(x.round() as i32, y as i32), Some(colour::REGION), "left edge of the region");
@@ -263,6 +292,7 @@ mod tests {
         std::fs::write(d.join("fields-nav/step_000010.csv"), &n).unwrap();
         let files = write_run_plots(&d).unwrap();
         assert!(files.iter().any(|p| p.ends_with("guiding_field_step_000010.png")), "{files:?}");
+        assert!(files.iter().any(|p| p.ends_with("guiding_field_step_000010.svg")), "{files:?}");
         // a malformed guiding field is an error naming the file and the line
         std::fs::write(d.join("fields-nav/step_000010.csv"), n.replace("0,0,1\n", "0,0,x\n")).unwrap();
         let e = write_run_plots(&d).unwrap_err().to_string();

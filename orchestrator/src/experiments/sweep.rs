@@ -7,12 +7,12 @@
 //! `orchestrator run --in-process --param key=value ... --seed s` writes. Runs go in
 //! parallel on up to `--jobs` threads. `OUT/sweep.csv` gets one row per run in grid order
 //! (first key outermost, seeds innermost) whatever order they finish in, with the figures
-//! read back from each run's `summary.json`; `OUT/sweep.png` plots them.
+//! read back from each run's `summary.json`; `OUT/sweep.png` and `OUT/sweep.svg` plot them.
 //!
 //! Every combination is checked ([`plan`]) before anything is written.
 
 use crate::analysis::folder::{self, Summary};
-use crate::analysis::plot::{colour, Axis, Canvas, Chart, Legend, Rect, Series};
+use crate::analysis::plot::{colour, size, Align, Axis, Canvas, Chart, Legend, Rect, Series};
 use crate::runtime::config::{RawRunOptions, RunOptions};
 use crate::UsageError;
 use anyhow::{bail, Context, Result};
@@ -306,12 +306,12 @@ pub fn run_all(plan: &Plan, done: &(dyn Fn(usize, &Row) + Sync)) -> Result<Vec<R
     Ok(rows)
 }
 
-/// Write `sweep.csv` and `sweep.png` into the sweep folder.
+/// Write `sweep.csv`, `sweep.png` and `sweep.svg` into the sweep folder; returns the CSV's
+/// and the PNG's paths.
 pub fn write_outputs(plan: &Plan, rows: &[Row], title: &str) -> Result<(PathBuf, PathBuf)> {
     let c = plan.out.join("sweep.csv");
     std::fs::write(&c, csv(&plan.params, rows)).with_context(|| format!("writing {}", c.display()))?;
-    let p = plan.out.join("sweep.png");
-    plot(plan, rows, title).save_png(&p).with_context(|| format!("writing {}", p.display()))?;
+    let [p, _svg] = plot(plan, rows, title).save(&plan.out, "sweep")?;
     Ok((c, p))
 }
 
@@ -344,8 +344,8 @@ pub fn plot(plan: &Plan, rows: &[Row], title: &str) -> Canvas {
         ("final coverage", "coverage", |r| Some(r.final_coverage)),
         ("mean revisit response", "steps", |r| r.mean_revisit_response),
     ];
-    let mut c = Canvas::new(1380, 500, crate::analysis::plot::canvas::WHITE);
-    c.text_aligned(690, 6, title, 2, colour::TEXT, crate::analysis::plot::Align::Centre);
+    let mut c = Canvas::new(1320, 30 + 400);
+    c.text(660.0, 8.0, title, size::TITLE, colour::TEXT, Align::Centre);
     for (m, (name, unit, get)) in metrics.iter().enumerate() {
         let mut ch = Chart::new(*name, Axis::new(plan.params[xi].key.clone()), Axis::new(*unit));
         ch.x.range = Some((lo - pad, hi + pad));
@@ -379,7 +379,7 @@ pub fn plot(plan: &Plan, rows: &[Row], title: &str) -> Canvas {
         if m == 1 && !empty {
             ch.y.range = Some((0.0, 1.0));
         }
-        ch.draw(&mut c, Rect::new(m as i32 * 460, 34, 460, 466));
+        ch.draw(&mut c, Rect::new(m as i32 * 440, 30, 440, 400));
     }
     c
 }

@@ -1,11 +1,19 @@
-//! An RGB raster with anti-aliased strokes, discs and bitmap text, encoded as PNG.
+//! A figure as a list of drawing operations in logical pixels, rendered by plotters twice:
+//! to a PNG at [`PNG_SCALE`] times the logical size (plotters' bitmap backend, text
+//! anti-aliased from the bundled font) and to an SVG of the logical size (plotters' SVG
+//! backend, real text elements).
 //!
-//! Everything is integer or plain `f64` arithmetic in a fixed order, so the same drawing
-//! calls give the same bytes on every run (the run folder's PNGs are compared byte for
-//! byte between equivalent runs).
+//! Rendering is a pure function of the operations: no time stamps, no hash-map order, no
+//! system font; the PNG is encoded here with fixed settings. Equal inputs give byte-identical
+//! PNG and SVG files (the run folder's plots are compared byte for byte between equivalent
+//! runs).
 
+use super::chart::Chart;
 use super::font;
-use std::path::Path;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::{Path, PathBuf};
 
 /// A colour, 8 bits a channel.
 pub type Rgb = [u8; 3];
@@ -13,7 +21,10 @@ pub type Rgb = [u8; 3];
 pub const WHITE: Rgb = [255, 255, 255];
 pub const BLACK: Rgb = [0, 0, 0];
 
-/// A rectangle of pixels `[x, x+w) x [y, y+h)`, `y` growing downwards.
+/// The PNG has this many pixels per logical pixel on each axis (the SVG has one).
+pub const PNG_SCALE: u32 = 2;
+
+/// A rectangle of logical pixels `[x, x+w) x [y, y+h)`, `y` growing downwards.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Rect {
     pub x: i32,
@@ -46,315 +57,245 @@ pub enum Align {
     Right,
 }
 
-/// An RGB image.
-#[derive(Debug, Clone)]
+/// Text sizes in logical pixels: figures are laid out so that these stay readable when a
+/// figure is scaled to a column width.
+pub mod size {
+    pub const TITLE: f64 = 17.0;
+    pub const LABEL: f64 = 14.0;
+    pub const TICK: f64 = 12.5;
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Op {
+    Fill { r: Rect, c: Rgb, alpha: f64 },
+    Outline { r: Rect, c: Rgb },
+    Path { pts: Vec<(f64, f64)>, width: f64, c: Rgb, alpha: f64 },
+    Disc { x: f64, y: f64, r: f64, c: Rgb, alpha: f64 },
+    Ring { x: f64, y: f64, r: f64, width: f64, c: Rgb },
+    Text { x: f64, y: f64, s: String, size: f64, c: Rgb, h: Align, middle: bool, up: bool },
+    Chart { area: Rect, chart: Box<Chart> },
+}
+
+/// A figure: a white page of `w x h` logical pixels and what is drawn on it, in order.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Canvas {
     w: u32,
     h: u32,
-    px: Vec<u8>,
-    /// Coverage of the stroke being drawn (see [`Canvas::stroke`]), and the pixels it touched.
-    mask: Vec<f32>,
-    touched: Vec<u32>,
+    ops: Vec<Op>,
 }
 
-/// Blend `c` over `old` with opacity `a` in 0..=255, rounding to nearest.
-fn mix(old: u8, c: u8, a: u32) -> u8 {
-    ((old as u32 * (255 - a) + c as u32 * a + 127) / 255) as u8
+/// The rendered PNG pixels (RGB, `PNG_SCALE` per logical pixel), for tests and checks.
+#[derive(Debug, Clone)]
+pub struct Raster {
+    pub w: u32,
+    pub h: u32,
+    pub px: Vec<u8>,
 }
 
-/// Opacity 0..=1 as 0..=255.
-fn alpha8(a: f64) -> u32 {
-    (a.clamp(0.0, 1.0) * 255.0).round() as u32
+impl Raster {
+    /// The colour at logical pixel `(x, y)` (the middle of its block); None outside.
+    pub fn get(&self, x: i32, y: i32) -> Option<Rgb> {
+        let s = PNG_SCALE as i64;
+        let (px, py) = (x as i64 * s + s / 2, y as i64 * s + s / 2);
+        (x >= 0 && y >= 0 && px < self.w as i64 && py < self.h as i64).then(|| {
+            let i = (py as usize * self.w as usize + px as usize) * 3;
+            [self.px[i], self.px[i + 1], self.px[i + 2]]
+        })
+    }
 }
 
-/// Distance from `(px, py)` to the segment `(ax, ay)-(bx, by)`.
-fn segment_distance(px: f64, py: f64, ax: f64, ay: f64, bx: f64, by: f64) -> f64 {
-    let (dx, dy) = (bx - ax, by - ay);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 { (((px - ax) * dx + (py - ay) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    let (qx, qy) = (ax + t * dx - px, ay + t * dy - py);
-    (qx * qx + qy * qy).sqrt()
+pub(crate) fn colour(c: Rgb, alpha: f64) -> RGBAColor {
+    RGBColor(c[0], c[1], c[2]).mix(alpha.clamp(0.0, 1.0))
 }
+
+pub(crate) fn text_style(size: f64, c: Rgb, h: Align, middle: bool, up: bool, s: f64) -> TextStyle<'static> {
+    let hp = match h {
+        Align::Left => HPos::Left,
+        Align::Centre => HPos::Center,
+        Align::Right => HPos::Right,
+    };
+    let mut t = TextStyle::from((font::FAMILY, size * s).into_font());
+    t.color = RGBColor(c[0], c[1], c[2]).to_backend_color();
+    let t = t.pos(Pos::new(hp, if middle { VPos::Center } else { VPos::Top }));
+    if up {
+        t.transform(FontTransform::Rotate270)
+    } else {
+        t
+    }
+}
+
+type Fallible = Result<(), String>;
 
 impl Canvas {
-    /// A `w x h` image filled with `bg`. Panics on a zero or absurd size (a caller bug).
-    pub fn new(w: u32, h: u32, bg: Rgb) -> Canvas {
-        assert!(w > 0 && h > 0 && (w as u64) * (h as u64) <= 64 << 20, "canvas size {w}x{h}");
-        let mut px = Vec::with_capacity(w as usize * h as usize * 3);
-        for _ in 0..w as usize * h as usize {
-            px.extend_from_slice(&bg);
-        }
-        Canvas { w, h, px, mask: Vec::new(), touched: Vec::new() }
+    /// A `w x h` white figure. Panics on a zero or absurd size (a caller bug).
+    pub fn new(w: u32, h: u32) -> Canvas {
+        assert!(w > 0 && h > 0 && (w as u64) * (h as u64) <= 16 << 20, "canvas size {w}x{h}");
+        Canvas { w, h, ops: Vec::new() }
     }
-
     pub fn width(&self) -> u32 {
         self.w
     }
-
     pub fn height(&self) -> u32 {
         self.h
     }
-
     /// The whole canvas as a rectangle.
     pub fn rect(&self) -> Rect {
         Rect::new(0, 0, self.w as i32, self.h as i32)
     }
-
-    fn index(&self, x: i64, y: i64) -> Option<usize> {
-        (x >= 0 && y >= 0 && x < self.w as i64 && y < self.h as i64).then(|| (y as usize * self.w as usize + x as usize) * 3)
-    }
-
-    /// The colour at `(x, y)`; None outside.
-    pub fn get(&self, x: i32, y: i32) -> Option<Rgb> {
-        self.index(x as i64, y as i64).map(|i| [self.px[i], self.px[i + 1], self.px[i + 2]])
-    }
-
-    /// Set one pixel (ignored outside).
-    pub fn set(&mut self, x: i32, y: i32, c: Rgb) {
-        if let Some(i) = self.index(x as i64, y as i64) {
-            self.px[i..i + 3].copy_from_slice(&c);
-        }
-    }
-
-    fn blend_index(&mut self, i: usize, c: Rgb, a: u32) {
-        for (p, &v) in self.px[i..i + 3].iter_mut().zip(&c) {
-            *p = mix(*p, v, a);
-        }
-    }
-
-    /// Blend `c` with opacity `alpha` (0..=1) over one pixel.
-    pub fn blend(&mut self, x: i32, y: i32, c: Rgb, alpha: f64) {
-        if let Some(i) = self.index(x as i64, y as i64) {
-            self.blend_index(i, c, alpha8(alpha));
-        }
-    }
-
-    /// Fill `r` (clipped) with `c`.
     pub fn fill_rect(&mut self, r: Rect, c: Rgb) {
         self.fill_rect_alpha(r, c, 1.0);
     }
-
-    /// Fill `r` (clipped) with `c` at opacity `alpha`.
     pub fn fill_rect_alpha(&mut self, r: Rect, c: Rgb, alpha: f64) {
-        let a = alpha8(alpha);
-        let (x0, x1) = (r.x.max(0), r.right().min(self.w as i32));
-        let (y0, y1) = (r.y.max(0), r.bottom().min(self.h as i32));
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let i = (y as usize * self.w as usize + x as usize) * 3;
-                if a == 255 {
-                    self.px[i..i + 3].copy_from_slice(&c);
-                } else {
-                    self.blend_index(i, c, a);
-                }
-            }
+        if r.w > 0 && r.h > 0 {
+            self.ops.push(Op::Fill { r, c, alpha });
         }
     }
-
-    /// A one-pixel outline just inside `r`.
+    /// A one-pixel frame just inside `r`.
     pub fn outline(&mut self, r: Rect, c: Rgb) {
-        if r.w <= 0 || r.h <= 0 {
-            return;
-        }
-        self.fill_rect(Rect::new(r.x, r.y, r.w, 1), c);
-        self.fill_rect(Rect::new(r.x, r.bottom() - 1, r.w, 1), c);
-        self.fill_rect(Rect::new(r.x, r.y, 1, r.h), c);
-        self.fill_rect(Rect::new(r.right() - 1, r.y, 1, r.h), c);
+        self.ops.push(Op::Outline { r, c });
     }
-
-    /// Fill the vertical interval `[y0, y1)` (pixel coordinates, in either order) of column
-    /// `x` at opacity `alpha`; pixels the interval covers in part get that part of `alpha`.
-    pub fn vspan(&mut self, x: i32, y0: f64, y1: f64, c: Rgb, alpha: f64) {
-        let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
-        if !(lo.is_finite() && hi.is_finite()) {
-            return;
-        }
-        for y in lo.floor() as i64..hi.ceil() as i64 {
-            let cover = ((y + 1) as f64).min(hi) - (y as f64).max(lo);
-            if cover > 0.0 {
-                if let Some(i) = self.index(x as i64, y) {
-                    self.blend_index(i, c, alpha8(alpha * cover.min(1.0)));
-                }
-            }
-        }
-    }
-
-    fn mask_put(&mut self, x: i64, y: i64, cov: f64) {
-        if cov <= 0.0 || x < 0 || y < 0 || x >= self.w as i64 || y >= self.h as i64 {
-            return;
-        }
-        let i = y as usize * self.w as usize + x as usize;
-        let cov = cov.min(1.0) as f32;
-        if self.mask[i] == 0.0 {
-            self.touched.push(i as u32);
-        }
-        if cov > self.mask[i] {
-            self.mask[i] = cov;
-        }
-    }
-
-    fn mask_segment(&mut self, a: (f64, f64), b: (f64, f64), width: f64) {
-        let hw = width / 2.0;
-        let reach = hw + 1.0;
-        let x0 = (a.0.min(b.0) - reach).floor().max(-1.0) as i64;
-        let x1 = (a.0.max(b.0) + reach).ceil().min(self.w as f64) as i64;
-        let y0 = (a.1.min(b.1) - reach).floor().max(-1.0) as i64;
-        let y1 = (a.1.max(b.1) + reach).ceil().min(self.h as f64) as i64;
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let d = segment_distance(x as f64 + 0.5, y as f64 + 0.5, a.0, a.1, b.0, b.1);
-                self.mask_put(x, y, hw + 0.5 - d);
-            }
-        }
-    }
-
-    /// Blend the coverage gathered in the mask with `c` at `alpha`, once per pixel, and clear it.
-    fn mask_flush(&mut self, c: Rgb, alpha: f64) {
-        let touched = std::mem::take(&mut self.touched);
-        for &i in &touched {
-            let cov = self.mask[i as usize] as f64;
-            self.mask[i as usize] = 0.0;
-            self.blend_index(i as usize * 3, c, alpha8(alpha * cov));
-        }
-        self.touched = touched;
-        self.touched.clear();
-    }
-
-    fn mask_ready(&mut self) {
-        let n = self.w as usize * self.h as usize;
-        if self.mask.len() != n {
-            self.mask = vec![0.0; n];
-        }
-    }
-
-    /// An anti-aliased polyline through `points` (pixel coordinates, `(0, 0)` the top-left
-    /// corner of the top-left pixel), `width` pixels wide, at opacity `alpha`. Every pixel is
-    /// blended once, so joints of a translucent line are not darker. Non-finite points break
-    /// the line.
+    /// A polyline through `points`, `width` pixels wide.
     pub fn stroke(&mut self, points: &[(f64, f64)], width: f64, c: Rgb, alpha: f64) {
-        if points.is_empty() {
-            return;
+        if !points.is_empty() {
+            self.ops.push(Op::Path { pts: points.to_vec(), width, c, alpha });
         }
-        self.mask_ready();
-        let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
-        if points.len() == 1 && finite(&points[0]) {
-            self.mask_segment(points[0], points[0], width);
-        }
-        for w in points.windows(2) {
-            if finite(&w[0]) && finite(&w[1]) {
-                self.mask_segment(w[0], w[1], width);
-            }
-        }
-        self.mask_flush(c, alpha);
     }
-
-    /// A straight line, `width` pixels wide.
     pub fn line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, c: Rgb) {
         self.stroke(&[a, b], width, c, 1.0);
     }
-
-    /// A dashed straight line: `dash` pixels drawn, `gap` pixels left out.
-    pub fn dashed_line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, dash: f64, gap: f64, c: Rgb) {
-        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
-        if len <= 0.0 || dash <= 0.0 {
-            return;
-        }
-        self.mask_ready();
-        let (ux, uy) = ((b.0 - a.0) / len, (b.1 - a.1) / len);
-        let mut s = 0.0;
-        while s < len {
-            let e = (s + dash).min(len);
-            self.mask_segment((a.0 + ux * s, a.1 + uy * s), (a.0 + ux * e, a.1 + uy * e), width);
-            s = e + gap;
-        }
-        self.mask_flush(c, 1.0);
+    pub fn disc(&mut self, x: f64, y: f64, r: f64, c: Rgb, alpha: f64) {
+        self.ops.push(Op::Disc { x, y, r, c, alpha });
+    }
+    pub fn ring(&mut self, x: f64, y: f64, r: f64, width: f64, c: Rgb) {
+        self.ops.push(Op::Ring { x, y, r, width, c });
+    }
+    /// Text whose top edge is at `y`, anchored at `x` as `align` says.
+    pub fn text(&mut self, x: f64, y: f64, s: &str, size: f64, c: Rgb, align: Align) {
+        self.ops.push(Op::Text { x, y, s: s.to_string(), size, c, h: align, middle: false, up: false });
+    }
+    /// Text centred vertically on `y`.
+    pub fn text_middle(&mut self, x: f64, y: f64, s: &str, size: f64, c: Rgb, align: Align) {
+        self.ops.push(Op::Text { x, y, s: s.to_string(), size, c, h: align, middle: true, up: false });
+    }
+    /// Text reading upwards, centred on `(x, y)`.
+    pub fn text_up(&mut self, x: f64, y: f64, s: &str, size: f64, c: Rgb) {
+        self.ops.push(Op::Text { x, y, s: s.to_string(), size, c, h: Align::Centre, middle: true, up: true });
+    }
+    /// A chart drawn by plotters into `area`.
+    pub fn chart(&mut self, area: Rect, chart: &Chart) {
+        self.ops.push(Op::Chart { area, chart: Box::new(chart.clone()) });
     }
 
-    /// A filled anti-aliased disc of radius `r` centred on `(cx, cy)`.
-    pub fn disc(&mut self, cx: f64, cy: f64, r: f64, c: Rgb, alpha: f64) {
-        self.mask_ready();
-        self.mask_segment((cx, cy), (cx, cy), 2.0 * r);
-        self.mask_flush(c, alpha);
-    }
-
-    /// A ring (circle outline) of radius `r`, `width` pixels wide.
-    pub fn ring(&mut self, cx: f64, cy: f64, r: f64, width: f64, c: Rgb) {
-        self.mask_ready();
-        let reach = r + width / 2.0 + 1.0;
-        for y in (cy - reach).floor() as i64..=(cy + reach).ceil() as i64 {
-            for x in (cx - reach).floor() as i64..=(cx + reach).ceil() as i64 {
-                let d = ((x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2)).sqrt();
-                self.mask_put(x, y, width / 2.0 + 0.5 - (d - r).abs());
-            }
-        }
-        self.mask_flush(c, 1.0);
-    }
-
-    /// Draw `s` with its top-left corner at `(x, y)`, each glyph pixel `scale` pixels square.
-    pub fn text(&mut self, x: i32, y: i32, s: &str, scale: i32, c: Rgb) {
-        let scale = scale.max(1);
-        for (n, ch) in s.chars().enumerate() {
-            let g = font::glyph(ch);
-            let gx = x + n as i32 * font::ADVANCE * scale;
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..8 {
-                    if bits & (1 << col) != 0 {
-                        self.fill_rect(Rect::new(gx + col * scale, y + row as i32 * scale, scale, scale), c);
+    fn render<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: f64) -> Fallible {
+        font::ensure();
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE_RGB).map_err(e)?;
+        let p = |v: f64| (v * s).round() as i32;
+        for op in &self.ops {
+            match op {
+                Op::Fill { r, c, alpha } => {
+                    let rect = Rectangle::new(
+                        [(p(r.x as f64), p(r.y as f64)), (p(r.right() as f64), p(r.bottom() as f64))],
+                        colour(*c, *alpha).filled(),
+                    );
+                    root.draw(&rect).map_err(e)?;
+                }
+                Op::Outline { r, c } => {
+                    let (x0, y0, x1, y1) = (p(r.x as f64), p(r.y as f64), p(r.right() as f64), p(r.bottom() as f64));
+                    let w = PNG_SCALE.min(s as u32).max(1) as i32;
+                    for band in [[(x0, y0), (x1, y0 + w)], [(x0, y1 - w), (x1, y1)], [(x0, y0), (x0 + w, y1)], [(x1 - w, y0), (x1, y1)]] {
+                        root.draw(&Rectangle::new(band, colour(*c, 1.0).filled())).map_err(e)?;
                     }
+                }
+                Op::Path { pts, width, c, alpha } => {
+                    let px: Vec<(i32, i32)> = pts.iter().map(|&(x, y)| (p(x), p(y))).collect();
+                    let style = ShapeStyle { color: colour(*c, *alpha), filled: false, stroke_width: ((width * s).round() as u32).max(1) };
+                    root.draw(&PathElement::new(px, style)).map_err(e)?;
+                }
+                Op::Disc { x, y, r, c, alpha } => {
+                    root.draw(&Circle::new((p(*x), p(*y)), ((r * s).round() as i32).max(1), colour(*c, *alpha).filled())).map_err(e)?;
+                }
+                Op::Ring { x, y, r, width, c } => {
+                    let style = ShapeStyle { color: colour(*c, 1.0), filled: false, stroke_width: ((width * s).round() as u32).max(1) };
+                    root.draw(&Circle::new((p(*x), p(*y)), ((r * s).round() as i32).max(1), style)).map_err(e)?;
+                }
+                Op::Text { x, y, s: text, size, c, h, middle, up } => {
+                    root.draw(&Text::new(text.clone(), (p(*x), p(*y)), text_style(*size, *c, *h, *middle, *up, s))).map_err(e)?;
+                }
+                Op::Chart { area, chart } => {
+                    let sub = root.clone().shrink((p(area.x as f64), p(area.y as f64)), (p(area.w as f64) as u32, p(area.h as f64) as u32));
+                    chart.render(&sub, s)?;
                 }
             }
         }
+        root.present().map_err(e)
     }
 
-    /// Draw `s` anchored at `(x, y)`: `y` is the top, `x` the left, centre or right end.
-    pub fn text_aligned(&mut self, x: i32, y: i32, s: &str, scale: i32, c: Rgb, align: Align) {
-        let w = font::text_width(s, scale);
-        let x = match align {
-            Align::Left => x,
-            Align::Centre => x - w / 2,
-            Align::Right => x - w,
-        };
-        self.text(x, y, s, scale, c);
-    }
-
-    /// Draw `s` turned 90 degrees counter-clockwise (reading upwards), centred vertically
-    /// on `cy`, its glyph tops at column `x`.
-    pub fn text_up(&mut self, x: i32, cy: i32, s: &str, scale: i32, c: Rgb) {
-        let scale = scale.max(1);
-        let w = font::text_width(s, scale);
-        let bottom = cy + w / 2;
-        for (n, ch) in s.chars().enumerate() {
-            let g = font::glyph(ch);
-            let gy = bottom - (n as i32 + 1) * font::ADVANCE * scale;
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..8 {
-                    if bits & (1 << col) != 0 {
-                        // glyph (col, row) -> (row, 7 - col): turned counter-clockwise
-                        self.fill_rect(Rect::new(x + row as i32 * scale, gy + (7 - col) * scale, scale, scale), c);
-                    }
-                }
-            }
+    /// The rendered pixels of the PNG.
+    pub fn raster(&self) -> Result<Raster, String> {
+        let (w, h) = (self.w * PNG_SCALE, self.h * PNG_SCALE);
+        let mut px = vec![255u8; w as usize * h as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut px, (w, h)).into_drawing_area();
+            self.render(&root, PNG_SCALE as f64)?;
         }
+        Ok(Raster { w, h, px })
     }
 
-    /// The image as PNG bytes (8-bit RGB, no time stamp or other varying chunk).
-    pub fn encode_png(&self) -> Vec<u8> {
+    /// The figure as PNG bytes (8-bit RGB, no time stamp or other varying chunk).
+    pub fn encode_png(&self) -> Result<Vec<u8>, String> {
+        let r = self.raster()?;
         let mut out = Vec::new();
         {
-            let mut enc = png::Encoder::new(&mut out, self.w, self.h);
+            let mut enc = png::Encoder::new(&mut out, r.w, r.h);
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
             enc.set_compression(png::Compression::Default);
             enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
-            let mut wr = enc.write_header().expect("writing PNG to memory cannot fail");
-            wr.write_image_data(&self.px).expect("the buffer has the size of the image");
+            let mut wr = enc.write_header().map_err(|e| e.to_string())?;
+            wr.write_image_data(&r.px).map_err(|e| e.to_string())?;
         }
-        out
+        Ok(out)
     }
 
-    /// Write the image as a PNG file.
-    pub fn save_png(&self, path: &Path) -> std::io::Result<()> {
-        std::fs::write(path, self.encode_png())
+    /// The figure as an SVG document.
+    pub fn encode_svg(&self) -> Result<String, String> {
+        let mut out = String::new();
+        {
+            let root = SVGBackend::with_string(&mut out, (self.w, self.h)).into_drawing_area();
+            self.render(&root, 1.0)?;
+        }
+        Ok(out)
+    }
+
+    /// Write `dir/stem.png` and `dir/stem.svg`; returns both paths.
+    pub fn save(&self, dir: &Path, stem: &str) -> Result<[PathBuf; 2], SaveError> {
+        let png = dir.join(format!("{stem}.png"));
+        let svg = dir.join(format!("{stem}.svg"));
+        let bytes = self.encode_png().map_err(|m| SaveError::Draw { path: png.clone(), message: m })?;
+        std::fs::write(&png, bytes).map_err(|e| SaveError::Write { path: png.clone(), source: e })?;
+        let text = self.encode_svg().map_err(|m| SaveError::Draw { path: svg.clone(), message: m })?;
+        std::fs::write(&svg, text).map_err(|e| SaveError::Write { path: svg.clone(), source: e })?;
+        Ok([png, svg])
+    }
+}
+
+const WHITE_RGB: RGBColor = RGBColor(255, 255, 255);
+
+/// Why a figure could not be saved.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    #[error("drawing {}: {message}", path.display())]
+    Draw { path: PathBuf, message: String },
+    #[error("writing {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
+impl SaveError {
+    pub fn path(&self) -> &Path {
+        match self {
+            SaveError::Draw { path, .. } | SaveError::Write { path, .. } => path,
+        }
     }
 }
 
@@ -371,103 +312,57 @@ mod tests {
     }
 
     #[test]
-    fn png_round_trips_every_pixel() {
-        let mut c = Canvas::new(7, 5, WHITE);
-        c.set(0, 0, [1, 2, 3]);
-        c.set(6, 4, [200, 100, 50]);
+    fn png_holds_the_drawn_pixels_at_the_png_scale() {
+        let mut c = Canvas::new(7, 5);
         c.fill_rect(Rect::new(2, 1, 2, 2), [9, 9, 9]);
-        let bytes = c.encode_png();
+        let bytes = c.encode_png().unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
         let (info, px) = decode(&bytes);
-        assert_eq!((info.width, info.height, info.color_type), (7, 5, png::ColorType::Rgb));
-        assert_eq!(px, c.px);
+        assert_eq!((info.width, info.height), (7 * PNG_SCALE, 5 * PNG_SCALE));
+        let r = c.raster().unwrap();
+        assert_eq!(r.px, px);
+        assert_eq!(r.get(2, 1), Some([9, 9, 9]));
+        assert_eq!(r.get(3, 2), Some([9, 9, 9]));
+        assert_eq!(r.get(4, 2), Some(WHITE));
+        assert_eq!(r.get(1, 1), Some(WHITE));
+        assert_eq!(r.get(7, 0), None);
     }
 
     #[test]
-    fn the_same_drawing_gives_the_same_bytes() {
+    fn text_is_anti_aliased() {
+        let mut c = Canvas::new(120, 40);
+        c.text(4.0, 4.0, "Swarm 42", size::TITLE, BLACK, Align::Left);
+        let r = c.raster().unwrap();
+        let mut greys: Vec<u8> = r.px.chunks(3).filter(|p| p[0] == p[1] && p[1] == p[2]).map(|p| p[0]).collect();
+        greys.sort_unstable();
+        greys.dedup();
+        // black, white and many shades between: glyph edges are blended, not 1-bit
+        assert!(greys.len() > 20, "{} grey levels", greys.len());
+        assert!(greys.contains(&0) || greys[0] < 40, "no dark ink: {greys:?}");
+    }
+
+    #[test]
+    fn svg_has_the_logical_size_and_real_text() {
+        let mut c = Canvas::new(200, 100);
+        c.text(10.0, 10.0, "coverage & step", size::LABEL, BLACK, Align::Left);
+        c.fill_rect(Rect::new(0, 50, 20, 10), [255, 0, 0]);
+        let svg = c.encode_svg().unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{svg}");
+        assert!(svg.contains(r#"width="200""#) && svg.contains(r#"height="100""#), "{svg}");
+        assert!(svg.contains("coverage &amp; step") && svg.contains("sans-serif"), "{svg}");
+        assert!(svg.contains("#FF0000"), "{svg}");
+    }
+
+    #[test]
+    fn equal_figures_render_equal_bytes() {
         let draw = || {
-            let mut c = Canvas::new(60, 40, WHITE);
-            c.stroke(&[(1.0, 1.0), (30.5, 20.2), (59.0, 3.0)], 1.7, [200, 0, 0], 0.6);
-            c.disc(20.0, 20.0, 5.5, [0, 0, 200], 0.5);
-            c.text(2, 30, "ab12", 1, BLACK);
-            c.encode_png()
+            let mut c = Canvas::new(90, 60);
+            c.stroke(&[(3.0, 3.0), (80.0, 50.0), (10.0, 55.0)], 1.5, [0, 0, 200], 0.6);
+            c.disc(40.0, 30.0, 6.0, [200, 0, 0], 0.5);
+            c.text_up(8.0, 30.0, "y", size::TICK, BLACK);
+            c
         };
-        assert_eq!(draw(), draw());
-    }
-
-    #[test]
-    fn fill_rect_is_clipped() {
-        let mut c = Canvas::new(4, 4, WHITE);
-        c.fill_rect(Rect::new(-2, -2, 4, 4), BLACK);
-        assert_eq!(c.get(0, 0), Some(BLACK));
-        assert_eq!(c.get(1, 1), Some(BLACK));
-        assert_eq!(c.get(2, 2), Some(WHITE));
-        assert_eq!(c.get(4, 0), None);
-    }
-
-    #[test]
-    fn a_line_covers_its_pixels_and_not_others() {
-        let mut c = Canvas::new(20, 10, WHITE);
-        c.line((2.0, 5.5), (18.0, 5.5), 1.0, BLACK);
-        for x in 3..17 {
-            assert_eq!(c.get(x, 5), Some(BLACK), "pixel {x},5");
-        }
-        assert_eq!(c.get(10, 2), Some(WHITE));
-        assert_eq!(c.get(10, 8), Some(WHITE));
-    }
-
-    #[test]
-    fn translucent_joints_are_blended_once() {
-        let mut c = Canvas::new(20, 20, WHITE);
-        // a path that doubles back over itself: every pixel still gets one blend
-        c.stroke(&[(2.0, 10.5), (18.0, 10.5), (2.0, 10.5)], 1.0, BLACK, 0.5);
-        let v = c.get(10, 10).unwrap()[0];
-        assert!((126..=129).contains(&v), "half-blended white over black gives {v}");
-    }
-
-    #[test]
-    fn blending_rounds_to_nearest() {
-        assert_eq!(mix(255, 0, 255), 0);
-        assert_eq!(mix(0, 255, 0), 0);
-        assert_eq!(mix(0, 255, 128), 128);
-        assert_eq!(mix(100, 100, 77), 100);
-    }
-
-    #[test]
-    fn text_draws_ink_within_its_box() {
-        let mut c = Canvas::new(40, 12, WHITE);
-        c.text(1, 1, "Hi", 1, BLACK);
-        let ink: Vec<(i32, i32)> =
-            (0..40).flat_map(|x| (0..12).map(move |y| (x, y))).filter(|&(x, y)| c.get(x, y) == Some(BLACK)).collect();
-        assert!(!ink.is_empty());
-        assert!(ink.iter().all(|&(x, y)| (1..17).contains(&x) && (1..9).contains(&y)), "{ink:?}");
-    }
-
-    #[test]
-    fn upward_text_is_the_transpose_of_the_glyph() {
-        let mut c = Canvas::new(10, 10, WHITE);
-        c.text_up(1, 5, "L", 1, BLACK);
-        let mut h = Canvas::new(10, 10, WHITE);
-        h.text(1, 1, "L", 1, BLACK);
-        let count = |c: &Canvas| (0..10).flat_map(|x| (0..10).map(move |y| (x, y))).filter(|&(x, y)| c.get(x, y) == Some(BLACK)).count();
-        assert_eq!(count(&c), count(&h));
-        // the foot of the L (bottom row of the glyph, left column) ends up on the right, at the bottom
-        let g = font::glyph('L');
-        let last_row = (0..8).rev().find(|&r| g[r] != 0).unwrap() as i32;
-        assert!((0..10).any(|y| c.get(1 + last_row, y) == Some(BLACK)));
-    }
-
-    #[test]
-    fn vspan_fills_between_its_ends() {
-        let mut c = Canvas::new(3, 10, WHITE);
-        c.vspan(1, 5.0, 2.0, BLACK, 1.0);
-        for y in 2..5 {
-            assert_eq!(c.get(1, y), Some(BLACK), "y {y}");
-        }
-        assert_eq!(c.get(1, 1), Some(WHITE));
-        assert_eq!(c.get(1, 5), Some(WHITE));
-        c.vspan(2, 1.5, 2.0, BLACK, 1.0);
-        assert_eq!(c.get(2, 1), Some([127, 127, 127]));
-        assert_eq!(c.get(0, 3), Some(WHITE));
+        assert_eq!(draw().encode_png().unwrap(), draw().encode_png().unwrap());
+        assert_eq!(draw().encode_svg().unwrap(), draw().encode_svg().unwrap());
     }
 }

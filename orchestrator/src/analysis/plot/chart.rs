@@ -1,9 +1,12 @@
-//! Line charts: axes with "nice" ticks, grid, lines, step lines, points, bands (mean and
-//! spread), dashed reference lines and a legend, drawn into a rectangle of a [`Canvas`].
+//! Line charts, drawn by plotters: axes, grid, lines, step lines, points, bands (mean and
+//! spread), dashed reference lines and a legend, in a rectangle of a [`Canvas`]. The tick
+//! helpers ([`nice_step`] ...) are also used by the colour bars of [`super::map`].
 
-use super::canvas::{Align, Canvas, Rect, Rgb, WHITE};
+use super::canvas::{self, size, Align, Canvas, Rect, Rgb};
 use super::colour;
 use super::font;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
 /// How a series is drawn.
 #[derive(Debug, Clone, PartialEq)]
@@ -193,28 +196,6 @@ pub fn nice_range(lo: f64, hi: f64, max_ticks: usize) -> ((f64, f64), f64) {
     ((lo2, hi2), step)
 }
 
-/// Maps data coordinates into a plot rectangle.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frame {
-    pub plot: Rect,
-    pub x: (f64, f64),
-    pub y: (f64, f64),
-}
-
-impl Frame {
-    pub fn px(&self, x: f64) -> f64 {
-        self.plot.x as f64 + (x - self.x.0) / (self.x.1 - self.x.0) * self.plot.w as f64
-    }
-    pub fn py(&self, y: f64) -> f64 {
-        self.plot.bottom() as f64 - (y - self.y.0) / (self.y.1 - self.y.0) * self.plot.h as f64
-    }
-    /// A data point in pixels, held to within one pixel of the plot.
-    pub fn point(&self, p: (f64, f64)) -> (f64, f64) {
-        let r = self.plot;
-        (self.px(p.0).clamp(r.x as f64 - 1.0, r.right() as f64 + 1.0), self.py(p.1).clamp(r.y as f64 - 1.0, r.bottom() as f64 + 1.0))
-    }
-}
-
 fn data_range<'a>(values: impl Iterator<Item = f64> + 'a) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -225,17 +206,27 @@ fn data_range<'a>(values: impl Iterator<Item = f64> + 'a) -> (f64, f64) {
     (lo, hi)
 }
 
-/// The range and the labelled ticks of an axis.
-fn resolve(axis: &Axis, data: (f64, f64), max_ticks: usize) -> ((f64, f64), Vec<(f64, String)>) {
-    let (range, step) = match axis.range {
-        Some((lo, hi)) if lo < hi => ((lo, hi), nice_step(hi - lo, max_ticks)),
-        _ => nice_range(data.0, data.1, max_ticks),
-    };
-    let ticks = match &axis.ticks {
-        Some(t) => t.iter().filter(|(v, _)| *v >= range.0 && *v <= range.1).cloned().collect(),
-        None => tick_values(range.0, range.1, step).into_iter().map(|v| (v, format_tick(v, step))).collect(),
-    };
-    (range, ticks)
+/// The range of an axis: fixed, or the data widened to whole tick steps.
+fn resolve(axis: &Axis, data: (f64, f64), max_ticks: usize) -> (f64, f64) {
+    match axis.range {
+        Some((lo, hi)) if lo < hi => (lo, hi),
+        _ => nice_range(data.0, data.1, max_ticks).0,
+    }
+}
+
+/// A tick label without trailing zeros (`0.30000000000000004` is `0.3`, `1500.0` is `1500`).
+pub fn short_number(v: f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+fn style(c: Rgb, alpha: f64, width: f64, s: f64) -> ShapeStyle {
+    ShapeStyle { color: canvas::colour(c, alpha), filled: false, stroke_width: ((width * s).round() as u32).max(1) }
 }
 
 impl Chart {
@@ -248,173 +239,172 @@ impl Chart {
         self
     }
 
-    /// Draw into `area`; returns the frame of the plot (for drawing more on top).
-    pub fn draw(&self, c: &mut Canvas, area: Rect) -> Frame {
-        c.fill_rect(area, WHITE);
+    /// Draw into `area` of `c` (rendered by plotters when the canvas is encoded).
+    pub fn draw(&self, c: &mut Canvas, area: Rect) {
+        c.chart(area, self);
+    }
+
+    /// The x and y ranges the chart shows.
+    pub fn ranges(&self, area: Rect) -> ((f64, f64), (f64, f64)) {
         let xs = data_range(
             self.series.iter().flat_map(|s| s.extent().map(|p| p.0)).chain(self.guides.iter().filter(|g| g.vertical).map(|g| g.at)),
         );
         let ys = data_range(
             self.series.iter().flat_map(|s| s.extent().map(|p| p.1)).chain(self.guides.iter().filter(|g| !g.vertical).map(|g| g.at)),
         );
-        let (xr, xticks) = resolve(&self.x, xs, ((area.w - 80) / 70).max(2) as usize);
-        let (yr, yticks) = resolve(&self.y, ys, ((area.h - 60) / 40).max(2) as usize);
-        let ytick_w = yticks.iter().map(|(_, l)| font::text_width(l, 1)).max().unwrap_or(0);
-        let title_h = if self.title.is_empty() { 4 } else { 2 * font::HEIGHT + 10 };
-        let left = 8 + if self.y.label.is_empty() { 0 } else { font::HEIGHT + 6 } + ytick_w + 6;
-        let bottom = 6 + font::HEIGHT + 6 + if self.x.label.is_empty() { 0 } else { font::HEIGHT + 6 };
-        let plot = area.inset(left, title_h, 16, bottom);
-        let f = Frame { plot, x: xr, y: yr };
-        if plot.w < 4 || plot.h < 4 {
-            return f;
-        }
-        // title and axis labels
+        (resolve(&self.x, xs, Self::max_ticks(area.w, 80)), resolve(&self.y, ys, Self::max_ticks(area.h, 45)))
+    }
+
+    fn max_ticks(pixels: i32, per: i32) -> usize {
+        ((pixels - 80) / per).max(2) as usize
+    }
+
+    /// Draw with plotters into `area` (`s` device pixels per logical pixel).
+    pub fn render<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, s: f64) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let (w, h) = area.dim_in_pixel();
+        let logical = Rect::new(0, 0, (w as f64 / s) as i32, (h as f64 / s) as i32);
+        let (xr, yr) = self.ranges(logical);
+        let px = |v: f64| (v * s).round() as i32;
+        let tick_font = (font::FAMILY, size::TICK * s).into_font().color(&RGBColor(colour::TEXT[0], colour::TEXT[1], colour::TEXT[2]));
+        // room for the y tick labels: the widest label plotters may print, at most 8 characters
+        let (ylo, yhi) = yr;
+        let ytick_w = [ylo, yhi, (ylo + yhi) / 2.0, ylo + (yhi - ylo) * 0.1]
+            .iter()
+            .map(|&v| {
+                font::text_width(&short_number(v), size::TICK).max(font::text_width(&short_number(nice_step(yhi - ylo, 10)), size::TICK))
+            })
+            .fold(0.0, f64::max)
+            + 10.0;
+        let mut b = ChartBuilder::on(area);
         if !self.title.is_empty() {
-            let scale = if font::text_width(&self.title, 2) <= area.w - 8 { 2 } else { 1 };
-            c.text_aligned(area.x + area.w / 2, area.y + 4, &self.title, scale, colour::TEXT, Align::Centre);
+            b.caption(&self.title, (font::FAMILY, size::TITLE * s).into_font());
         }
-        if !self.x.label.is_empty() {
-            c.text_aligned(plot.x + plot.w / 2, area.bottom() - font::HEIGHT - 4, &self.x.label, 1, colour::TEXT, Align::Centre);
+        b.margin(px(8.0)).margin_right(px(18.0));
+        b.x_label_area_size(px(if self.x.label.is_empty() { 24.0 } else { 44.0 }));
+        b.y_label_area_size(px(ytick_w + if self.y.label.is_empty() { 4.0 } else { 24.0 }));
+        let mut ch = b.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(e)?;
+        let grid = RGBColor(colour::GRID[0], colour::GRID[1], colour::GRID[2]);
+        let axis = RGBColor(colour::AXIS[0], colour::AXIS[1], colour::AXIS[2]);
+        {
+            let mut mesh = ch.configure_mesh();
+            mesh.label_style(tick_font.clone())
+                .axis_desc_style((font::FAMILY, size::LABEL * s).into_font())
+                .bold_line_style(grid.stroke_width(1))
+                .light_line_style(TRANSPARENT)
+                .axis_style(axis.stroke_width(px(1.0).max(1) as u32))
+                .set_all_tick_mark_size(px(4.0))
+                .x_desc(self.x.label.as_str())
+                .y_desc(self.y.label.as_str())
+                .x_labels(if self.x.ticks.is_some() { 0 } else { Self::max_ticks(logical.w, 80) })
+                .y_labels(if self.y.ticks.is_some() { 0 } else { Self::max_ticks(logical.h, 45) })
+                .x_label_formatter(&|v| short_number(*v))
+                .y_label_formatter(&|v| short_number(*v));
+            if self.x.ticks.is_some() {
+                mesh.disable_x_mesh();
+            }
+            if self.y.ticks.is_some() {
+                mesh.disable_y_mesh();
+            }
+            mesh.draw().map_err(e)?;
         }
-        if !self.y.label.is_empty() {
-            c.text_up(area.x + 6, plot.y + plot.h / 2, &self.y.label, 1, colour::TEXT);
+        // fixed tick labels (categorical axes), drawn where the chart maps them
+        let base = area.get_base_pixel();
+        let to_area = |p: (i32, i32)| (p.0 - base.0, p.1 - base.1);
+        for (v, l) in self.x.ticks.iter().flatten().filter(|(v, _)| *v >= xr.0 && *v <= xr.1) {
+            let (x, y) = to_area(ch.backend_coord(&(*v, yr.0)));
+            area.draw(&PathElement::new(vec![(x, y), (x, y + px(4.0))], axis)).map_err(e)?;
+            let st = canvas::text_style(size::TICK, colour::TEXT, Align::Centre, false, false, s);
+            area.draw(&Text::new(l.clone(), (x, y + px(6.0)), st)).map_err(e)?;
         }
-        // grid and ticks
-        for (v, l) in &xticks {
-            let x = f.px(*v).round() as i32;
-            c.fill_rect(Rect::new(x, plot.y, 1, plot.h), colour::GRID);
-            c.fill_rect(Rect::new(x, plot.bottom(), 1, 4), colour::AXIS);
-            c.text_aligned(x, plot.bottom() + 6, l, 1, colour::TEXT, Align::Centre);
+        for (v, l) in self.y.ticks.iter().flatten().filter(|(v, _)| *v >= yr.0 && *v <= yr.1) {
+            let (x, y) = to_area(ch.backend_coord(&(xr.0, *v)));
+            area.draw(&PathElement::new(vec![(x - px(4.0), y), (x, y)], axis)).map_err(e)?;
+            let st = canvas::text_style(size::TICK, colour::TEXT, Align::Right, true, false, s);
+            area.draw(&Text::new(l.clone(), (x - px(6.0), y), st)).map_err(e)?;
         }
-        for (v, l) in &yticks {
-            let y = f.py(*v).round() as i32;
-            c.fill_rect(Rect::new(plot.x, y, plot.w, 1), colour::GRID);
-            c.fill_rect(Rect::new(plot.x - 4, y, 4, 1), colour::AXIS);
-            c.text_aligned(plot.x - 6, y - font::HEIGHT / 2, l, 1, colour::TEXT, Align::Right);
-        }
-        for s in &self.series {
-            draw_series(c, &f, s);
-        }
-        for g in &self.guides {
-            let (a, b, lx, ly) = if g.vertical {
-                let x = f.px(g.at);
-                ((x, plot.y as f64), (x, plot.bottom() as f64), x as i32 + 3, plot.y + 3)
-            } else {
-                let y = f.py(g.at);
-                (
-                    (plot.x as f64, y),
-                    (plot.right() as f64, y),
-                    plot.right() - 3 - font::text_width(&g.label, 1),
-                    y as i32 - font::HEIGHT - 2,
-                )
+        for series in &self.series {
+            let st = match series.style {
+                Style::Line { width } | Style::Steps { width } => style(series.colour, series.alpha, width, s),
+                _ => style(series.colour, series.alpha, 1.0, s),
             };
-            if g.at >= if g.vertical { xr.0 } else { yr.0 } && g.at <= if g.vertical { xr.1 } else { yr.1 } {
-                c.dashed_line(a, b, 1.2, 6.0, 4.0, g.colour);
-                c.text(lx, ly, &g.label, 1, g.colour);
+            let finite: Vec<(f64, f64)> = series.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let anno = match &series.style {
+                Style::Line { .. } => ch.draw_series(LineSeries::new(finite, st)).map_err(e)?,
+                Style::Steps { .. } => {
+                    let mut pts = Vec::with_capacity(finite.len() * 2);
+                    for (i, &p) in finite.iter().enumerate() {
+                        if i > 0 {
+                            pts.push((p.0, finite[i - 1].1));
+                        }
+                        pts.push(p);
+                    }
+                    ch.draw_series(LineSeries::new(pts, st)).map_err(e)?
+                }
+                Style::Points { radius } => {
+                    let r = ((radius * s).round() as i32).max(1);
+                    let fill = canvas::colour(series.colour, series.alpha).filled();
+                    ch.draw_series(finite.iter().map(|&p| Circle::new(p, r, fill))).map_err(e)?
+                }
+                Style::Band { upper } => {
+                    let mut poly: Vec<(f64, f64)> = Vec::new();
+                    let mut back: Vec<(f64, f64)> = Vec::new();
+                    for (p, u) in series.points.iter().zip(upper) {
+                        if p.0.is_finite() && p.1.is_finite() && u.is_finite() {
+                            poly.push((p.0, *u));
+                            back.push(*p);
+                        }
+                    }
+                    poly.extend(back.into_iter().rev());
+                    let fill = canvas::colour(series.colour, series.alpha).filled();
+                    ch.draw_series(std::iter::once(Polygon::new(poly, fill))).map_err(e)?
+                }
+            };
+            if !series.name.is_empty() {
+                let (c, a, kind) = (series.colour, series.alpha, series.style.clone());
+                anno.label(series.name.as_str()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                    match kind {
+                        Style::Points { .. } => Circle::new((x + px(9.0), y), px(3.5), canvas::colour(c, 1.0).filled()).into_dyn(),
+                        Style::Band { .. } => {
+                            Rectangle::new([(x, y - px(5.0)), (x + px(18.0), y + px(5.0))], canvas::colour(c, a.max(0.3)).filled())
+                                .into_dyn()
+                        }
+                        _ => PathElement::new(vec![(x, y), (x + px(18.0), y)], style(c, 1.0, 2.0, s)).into_dyn(),
+                    }
+                });
             }
         }
-        c.outline(Rect::new(plot.x - 1, plot.y - 1, plot.w + 2, plot.h + 2), colour::AXIS);
+        for g in self.guides.iter().filter(|g| if g.vertical { g.at >= xr.0 && g.at <= xr.1 } else { g.at >= yr.0 && g.at <= yr.1 }) {
+            let (a, b) = if g.vertical { ((g.at, yr.1), (g.at, yr.0)) } else { ((xr.0, g.at), (xr.1, g.at)) };
+            ch.draw_series(DashedLineSeries::new(vec![a, b], px(6.0), px(4.0), style(g.colour, 1.0, 1.2, s))).map_err(e)?;
+            let (anchor, offset, align) =
+                if g.vertical { (a, (px(3.0), px(3.0)), Align::Left) } else { (b, (-px(3.0), -px(size::TICK + 3.0)), Align::Right) };
+            let st = canvas::text_style(size::TICK, g.colour, align, false, false, s);
+            ch.plotting_area().draw(&(EmptyElement::at(anchor) + Text::new(g.label.clone(), offset, st))).map_err(e)?;
+        }
         if let Some(n) = &self.note {
-            c.text_aligned(plot.x + plot.w / 2, plot.y + plot.h / 2 - font::HEIGHT / 2, n, 1, colour::TEXT, Align::Centre);
+            let st = canvas::text_style(size::LABEL, colour::TEXT, Align::Centre, true, false, s);
+            let mid = ((xr.0 + xr.1) / 2.0, (yr.0 + yr.1) / 2.0);
+            ch.plotting_area().draw(&Text::new(n.clone(), mid, st)).map_err(e)?;
         }
-        draw_legend(c, plot, &self.series, self.legend);
-        f
-    }
-}
-
-fn draw_series(c: &mut Canvas, f: &Frame, s: &Series) {
-    match &s.style {
-        Style::Line { width } => {
-            let pts: Vec<(f64, f64)> = s.points.iter().map(|&p| f.point(p)).collect();
-            c.stroke(&pts, *width, s.colour, s.alpha);
+        if self.legend != Legend::Hidden && self.series.iter().any(|s| !s.name.is_empty()) {
+            let pos = match self.legend {
+                Legend::TopLeft => SeriesLabelPosition::UpperLeft,
+                Legend::TopRight => SeriesLabelPosition::UpperRight,
+                Legend::BottomLeft => SeriesLabelPosition::LowerLeft,
+                Legend::BottomRight | Legend::Hidden => SeriesLabelPosition::LowerRight,
+            };
+            ch.configure_series_labels()
+                .position(pos)
+                .margin(px(8.0))
+                .legend_area_size(px(24.0))
+                .background_style(WHITE.mix(0.88))
+                .border_style(grid)
+                .label_font((font::FAMILY, size::LABEL * s).into_font())
+                .draw()
+                .map_err(e)?;
         }
-        Style::Steps { width } => {
-            let mut pts = Vec::with_capacity(s.points.len() * 2);
-            for (i, &p) in s.points.iter().enumerate() {
-                if i > 0 {
-                    pts.push(f.point((p.0, s.points[i - 1].1)));
-                }
-                pts.push(f.point(p));
-            }
-            c.stroke(&pts, *width, s.colour, s.alpha);
-        }
-        Style::Points { radius } => {
-            for &p in s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
-                let (x, y) = f.point(p);
-                c.disc(x, y, *radius, s.colour, s.alpha);
-            }
-        }
-        Style::Band { upper } => draw_band(c, f, &s.points, upper, s.colour, s.alpha),
-    }
-}
-
-/// Fill between the lower points and `upper`, one blend per pixel column.
-fn draw_band(c: &mut Canvas, f: &Frame, lower: &[(f64, f64)], upper: &[f64], colour: Rgb, alpha: f64) {
-    let plot = f.plot;
-    let mut span: Vec<Option<(f64, f64)>> = vec![None; plot.w as usize];
-    let pts: Vec<((f64, f64), (f64, f64))> = lower
-        .iter()
-        .zip(upper)
-        .filter(|(p, u)| p.0.is_finite() && p.1.is_finite() && u.is_finite())
-        .map(|(&p, &u)| (f.point(p), f.point((p.0, u))))
-        .collect();
-    let mut put = |col: i64, a: f64, b: f64| {
-        if col >= plot.x as i64 && col < plot.right() as i64 {
-            let e = &mut span[(col - plot.x as i64) as usize];
-            let (lo, hi) = (a.min(b), a.max(b));
-            *e = Some(match *e {
-                Some((l, h)) => (l.min(lo), h.max(hi)),
-                None => (lo, hi),
-            });
-        }
-    };
-    for (i, &(lo, hi)) in pts.iter().enumerate() {
-        put(lo.0.floor() as i64, lo.1, hi.1);
-        if let Some(&(lo2, hi2)) = pts.get(i + 1) {
-            let (xa, xb) = (lo.0, lo2.0);
-            if xb > xa {
-                let mut col = xa.floor() as i64;
-                while (col as f64) < xb {
-                    let t = ((col as f64 + 0.5 - xa) / (xb - xa)).clamp(0.0, 1.0);
-                    put(col, lo.1 + (lo2.1 - lo.1) * t, hi.1 + (hi2.1 - hi.1) * t);
-                    col += 1;
-                }
-            }
-        }
-    }
-    for (i, s) in span.iter().enumerate() {
-        if let Some((a, b)) = s {
-            c.vspan(plot.x + i as i32, *a, *b, colour, alpha);
-        }
-    }
-}
-
-fn draw_legend(c: &mut Canvas, plot: Rect, series: &[Series], pos: Legend) {
-    let named: Vec<&Series> = series.iter().filter(|s| !s.name.is_empty()).collect();
-    if named.is_empty() || pos == Legend::Hidden {
-        return;
-    }
-    let row = font::HEIGHT + 6;
-    let w = 8 + 22 + named.iter().map(|s| font::text_width(&s.name, 1)).max().unwrap_or(0) + 8;
-    let h = 6 + row * named.len() as i32;
-    let (x, y) = match pos {
-        Legend::TopLeft => (plot.x + 8, plot.y + 8),
-        Legend::TopRight => (plot.right() - w - 8, plot.y + 8),
-        Legend::BottomLeft => (plot.x + 8, plot.bottom() - h - 8),
-        Legend::BottomRight | Legend::Hidden => (plot.right() - w - 8, plot.bottom() - h - 8),
-    };
-    let r = Rect::new(x, y, w, h);
-    c.fill_rect_alpha(r, WHITE, 0.88);
-    c.outline(r, colour::GRID);
-    for (i, s) in named.iter().enumerate() {
-        let cy = (y + 6 + row * i as i32 + font::HEIGHT / 2) as f64;
-        let sx = (x + 8) as f64;
-        match s.style {
-            Style::Points { .. } => c.disc(sx + 9.0, cy, 3.0, s.colour, 1.0),
-            Style::Band { .. } => c.fill_rect_alpha(Rect::new(x + 8, cy as i32 - 4, 18, 9), s.colour, s.alpha.max(0.3)),
-            _ => c.line((sx, cy), (sx + 18.0, cy), 2.0, s.colour),
-        }
-        c.text(x + 8 + 22, y + 6 + row * i as i32, &s.name, 1, colour::TEXT);
+        Ok(())
     }
 }
 
@@ -454,40 +444,52 @@ mod tests {
         assert_eq!(nice_range(f64::INFINITY, f64::NEG_INFINITY, 5), ((0.0, 1.0), 0.2));
     }
 
-    #[test]
-    fn frame_maps_corners() {
-        let f = Frame { plot: Rect::new(10, 20, 100, 50), x: (0.0, 10.0), y: (0.0, 1.0) };
-        assert_eq!((f.px(0.0), f.py(0.0)), (10.0, 70.0));
-        assert_eq!((f.px(10.0), f.py(1.0)), (110.0, 20.0));
-        assert_eq!(f.point((1e9, -1e9)), (111.0, 71.0));
+    /// Rows of the rendered chart with at least `min` pixels of colour `want` (within 60).
+    fn rows_with(c: &Canvas, want: Rgb, min: usize) -> Vec<i32> {
+        let r = c.raster().unwrap();
+        (0..c.height() as i32)
+            .filter(|&y| {
+                (0..c.width() as i32)
+                    .filter(|&x| r.get(x, y).is_some_and(|p| (0..3).all(|k| (p[k] as i32 - want[k] as i32).abs() < 60)))
+                    .count()
+                    >= min
+            })
+            .collect()
     }
 
     #[test]
     fn a_chart_draws_its_series_inside_the_plot() {
-        let mut c = Canvas::new(400, 300, WHITE);
+        let mut c = Canvas::new(400, 300);
         let mut ch = Chart::new("t", Axis::new("x"), Axis::new("y").range(0.0, 1.0));
         ch.add(Series::line("a", [255, 0, 0], vec![(0.0, 0.5), (10.0, 0.5)]));
-        let r = c.rect();
-        let f = ch.draw(&mut c, r);
-        // the series is a red horizontal line across the middle of the plot
-        let y = f.py(0.5).floor() as i32;
-        let red = (f.plot.x + 20..f.plot.right() - 20).filter(|&x| c.get(x, y).is_some_and(|p| p[0] > 200 && p[1] < 80)).count();
-        assert!(red as i32 >= f.plot.w - 60, "{red} red pixels of {}", f.plot.w);
-        // nothing red far outside the plot
-        assert!((0..400).all(|x| c.get(x, 2).is_some_and(|p| !(p[0] > 200 && p[1] < 80))));
+        ch.draw(&mut c, Rect::new(0, 0, 400, 300));
+        // the series is a red horizontal line across most of the width, about half-way down
+        let rows = rows_with(&c, [255, 0, 0], 250);
+        assert!(!rows.is_empty(), "no red line");
+        assert!(rows.iter().all(|&y| y > 100 && y < 200), "{rows:?}");
+        // the legend shows the name next to a short red sample; nothing red in the title band
+        assert!(rows_with(&c, [255, 0, 0], 1).iter().all(|&y| y > 20), "red above the plot");
     }
 
     #[test]
     fn a_band_fills_between_its_edges() {
-        let mut c = Canvas::new(300, 200, WHITE);
+        let mut c = Canvas::new(300, 200);
         let mut ch = Chart::new("", Axis::new("").range(0.0, 10.0), Axis::new("").range(0.0, 10.0));
         ch.legend = Legend::Hidden;
         ch.add(Series::band("", [0, 0, 255], &[0.0, 10.0], &[2.0, 2.0], &[8.0, 8.0]).with_alpha(1.0));
-        let r = c.rect();
-        let f = ch.draw(&mut c, r);
-        let x = f.px(5.0) as i32;
-        assert_eq!(c.get(x, f.py(5.0) as i32), Some([0, 0, 255]));
-        assert_ne!(c.get(x + 3, f.py(9.5) as i32), Some([0, 0, 255]));
-        assert_ne!(c.get(x + 3, f.py(0.5) as i32), Some([0, 0, 255]));
+        ch.draw(&mut c, Rect::new(0, 0, 300, 200));
+        let rows = rows_with(&c, [0, 0, 255], 150);
+        assert!(rows.len() > 60, "{} blue rows", rows.len());
+        // filled between 2 and 8 of 0..10: not up to the top or bottom of the plot
+        let (top, bottom) = (rows[0], rows[rows.len() - 1]);
+        assert!(top > 25 && bottom < 160, "{top}..{bottom}");
+    }
+
+    #[test]
+    fn short_numbers() {
+        assert_eq!(short_number(0.30000000000000004), "0.3");
+        assert_eq!(short_number(1500.0), "1500");
+        assert_eq!(short_number(-0.0), "0");
+        assert_eq!(short_number(0.25), "0.25");
     }
 }

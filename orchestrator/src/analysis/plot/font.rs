@@ -1,30 +1,32 @@
-//! The one font of the plots: the public-domain 8x8 bitmap glyphs of the `font8x8` crate,
-//! compiled into the binary, so a plot looks the same on a machine with no fonts installed.
-//!
-//! Covered: ASCII, Latin-1 (e.g. `×`, `±`, `°`) and Greek (e.g. `τ`, `ε`, `σ`, `λ`); any
-//! other character is drawn as `?`.
+//! The one typeface of every figure: DejaVu Sans (`orchestrator/fonts/DejaVuSans.ttf`, from
+//! Debian's `fonts-dejavu-core`, Bitstream Vera licence in
+//! `orchestrator/fonts/DejaVuSans-LICENSE.txt`), compiled into the binary and registered with
+//! plotters' `ab_glyph` renderer as `sans-serif`, so no font is looked up on the system. SVG
+//! files name the family `sans-serif` and let the viewer typeset it.
 
-use font8x8::legacy::{BASIC_LEGACY, GREEK_LEGACY, LATIN_LEGACY};
+use plotters::style::{FontDesc, FontFamily, FontStyle};
+use std::sync::Once;
 
-/// Horizontal advance of one glyph at scale 1 (pixels).
-pub const ADVANCE: i32 = 8;
-/// Height of one glyph at scale 1 (pixels).
-pub const HEIGHT: i32 = 8;
+static TTF: &[u8] = include_bytes!("../../../fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
 
-/// The 8 rows of `c`, top first; bit `i` of a row is column `i` from the left.
-pub fn glyph(c: char) -> [u8; 8] {
-    let u = c as u32;
-    match u {
-        0x20..=0x7e => BASIC_LEGACY[u as usize],
-        0xa0..=0xff => LATIN_LEGACY[(u - 0xa0) as usize],
-        0x390..=0x3c9 => GREEK_LEGACY[(u - 0x390) as usize],
-        _ => BASIC_LEGACY[b'?' as usize],
-    }
+/// The family name figures use.
+pub const FAMILY: &str = "sans-serif";
+
+/// Register the bundled font (once per process). Every drawing and measuring entry point
+/// calls this first.
+pub fn ensure() {
+    REGISTER.call_once(|| {
+        if plotters::style::register_font(FAMILY, FontStyle::Normal, TTF).is_err() {
+            panic!("the bundled DejaVuSans.ttf is not a valid font");
+        }
+    });
 }
 
-/// Width in pixels of `s` drawn at `scale`.
-pub fn text_width(s: &str, scale: i32) -> i32 {
-    s.chars().count() as i32 * ADVANCE * scale.max(1)
+/// The width in pixels of `s` at `size` pixels (the advance widths of the bundled font).
+pub fn text_width(s: &str, size: f64) -> f64 {
+    ensure();
+    FontDesc::new(FontFamily::Name(FAMILY), size, FontStyle::Normal).box_size(s).map_or(0.0, |(w, _)| w as f64)
 }
 
 #[cfg(test)]
@@ -32,19 +34,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn glyphs_for_ascii_latin_and_greek() {
-        assert_eq!(glyph(' '), [0; 8]);
-        assert_ne!(glyph('A'), [0; 8]);
-        assert_ne!(glyph('A'), glyph('B'));
-        assert_ne!(glyph('×'), [0; 8]);
-        assert_ne!(glyph('τ'), [0; 8]);
-        assert_ne!(glyph('σ'), glyph('τ'));
-        assert_eq!(glyph('\u{4e00}'), glyph('?'));
-    }
-
-    #[test]
-    fn width_counts_characters_not_bytes() {
-        assert_eq!(text_width("abc", 1), 24);
-        assert_eq!(text_width("τσ", 2), 32);
+    fn the_bundled_font_measures_text() {
+        let w = text_width("step", 14.0);
+        assert!(w > 14.0 && w < 60.0, "{w}");
+        assert!(text_width("stepstep", 14.0) > 1.8 * w);
+        assert!(text_width("step", 28.0) > 1.8 * w);
+        assert_eq!(text_width("", 14.0), 0.0);
     }
 }

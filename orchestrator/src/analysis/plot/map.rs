@@ -1,7 +1,7 @@
 //! Map pictures: a grid map with its obstacles, targets and target region, UAV paths over
 //! it, and heatmaps of a field with a colour bar. Map `y` grows to the north (up).
 
-use super::canvas::{Align, Canvas, Rect, Rgb, WHITE};
+use super::canvas::{size, Align, Canvas, Rect, Rgb, WHITE};
 use super::chart::{decimals, nice_step, tick_values};
 use super::colour;
 use super::font;
@@ -57,39 +57,54 @@ pub struct Region {
     pub centre: (f64, f64),
 }
 
+/// Space around the map of a panel: `(left, top, bottom)` in pixels, for a map `height`
+/// cells tall, with or without a title.
+fn margins(height: i32, title: bool) -> (i32, i32, i32) {
+    let top = if title { (size::LABEL + 14.0) as i32 } else { 8 };
+    let left = 8 + font::text_width(&height.to_string(), size::TICK).ceil() as i32 + 8;
+    let bottom = (size::TICK + 14.0) as i32;
+    (left, top, bottom)
+}
+
+/// The whole number of pixels a cell gets so that the longer side of a `width x height` map
+/// is about `side` pixels (at least one pixel a cell).
+pub fn cell_for(width: i32, height: i32, side: i32) -> i32 {
+    (side / width.max(height).max(1)).max(1)
+}
+
+/// The size of a panel that holds a `width x height` map at `cell` pixels a cell exactly,
+/// with `right` pixels on its right (a colour bar): panels follow the map's aspect ratio.
+pub fn panel_size(width: i32, height: i32, cell: i32, title: bool, right: i32) -> (i32, i32) {
+    let (left, top, bottom) = margins(height, title);
+    (left + cell * width + right + 10, top + cell * height + bottom)
+}
+
 /// Reserve a map panel in `area`: a title above, coordinate ticks left and below, and
 /// `right` pixels free on the right (for a colour bar). The cell size is the largest whole
-/// number of pixels that fits.
+/// number of pixels that fits (exactly the `cell` of [`panel_size`] for an area of that size).
 pub fn frame(c: &mut Canvas, area: Rect, title: &str, width: i32, height: i32, right: i32) -> MapFrame {
-    let top = if title.is_empty() { 6 } else { 2 * font::HEIGHT + 10 };
-    let left = 8 + font::text_width(&height.to_string(), 1) + 6;
-    let bottom = 6 + font::HEIGHT + 8;
+    let (left, top, bottom) = margins(height, !title.is_empty());
     let avail = area.inset(left, top, right + 10, bottom);
     let cell = (avail.w / width.max(1)).min(avail.h / height.max(1)).max(1);
     let (mw, mh) = (cell * width, cell * height);
     let f = MapFrame { left: avail.x + (avail.w - mw).max(0) / 2, top: avail.y, cell, width, height };
     if !title.is_empty() {
-        let cx = f.left + mw / 2;
-        let scale = if font::text_width(title, 2) <= area.w - 8 { 2 } else { 1 };
-        c.text_aligned(
-            cx.clamp(area.x + font::text_width(title, scale) / 2, area.right() - font::text_width(title, scale) / 2),
-            area.y + 4,
-            title,
-            scale,
-            colour::TEXT,
-            Align::Centre,
-        );
+        let cx = (f.left + mw / 2) as f64;
+        let half = font::text_width(title, size::LABEL) / 2.0;
+        let lo = area.x as f64 + half + 2.0;
+        let hi = (area.right() as f64 - half - 2.0).max(lo);
+        c.text(cx.clamp(lo, hi), (area.y + 6) as f64, title, size::LABEL, colour::TEXT, Align::Centre);
     }
-    let step = nice_step(width.max(height) as f64, 5).max(1.0) as i32;
+    let step = nice_step(width.max(height) as f64, (width.max(height) * cell / 70).clamp(2, 8) as usize).max(1.0) as i32;
     for v in tick_values(0.0, (width - 1) as f64, step as f64) {
         let (x, _) = f.point(v, 0.0);
         c.fill_rect(Rect::new(x as i32, f.top + mh, 1, 4), colour::AXIS);
-        c.text_aligned(x as i32, f.top + mh + 6, &(v as i32).to_string(), 1, colour::TEXT, Align::Centre);
+        c.text(x, (f.top + mh + 5) as f64, &(v as i32).to_string(), size::TICK, colour::TEXT, Align::Centre);
     }
     for v in tick_values(0.0, (height - 1) as f64, step as f64) {
         let (_, y) = f.point(0.0, v);
         c.fill_rect(Rect::new(f.left - 4, y as i32, 4, 1), colour::AXIS);
-        c.text_aligned(f.left - 6, y as i32 - font::HEIGHT / 2, &(v as i32).to_string(), 1, colour::TEXT, Align::Right);
+        c.text_middle((f.left - 6) as f64, y, &(v as i32).to_string(), size::TICK, colour::TEXT, Align::Right);
     }
     f
 }
@@ -124,23 +139,39 @@ pub fn draw_marks(c: &mut Canvas, f: &MapFrame, layer: &MapLayer, target_colour:
         let (px, py) = f.point(x as f64, y as f64);
         c.ring(px, py, r, 2.0, target_colour);
         if labels {
-            c.text(px as i32 + r as i32 + 1, py as i32 - r as i32 - font::HEIGHT + 2, &id.to_string(), 1, target_colour);
+            c.text(px + r + 1.0, py - r - size::TICK + 2.0, &id.to_string(), size::TICK, target_colour, Align::Left);
         }
     }
     c.outline(Rect::new(f.left - 1, f.top - 1, f.width * f.cell + 2, f.height * f.cell + 2), colour::AXIS);
 }
 
+/// The room a heatmap's colour bar takes right of the map.
+pub const BAR: i32 = 84;
+
 /// A heatmap of `values` (row-major, `y` outer) from their smallest to their largest value
 /// with viridis, and a colour bar to the right of the map.
 pub fn heatmap(c: &mut Canvas, area: Rect, title: &str, layer: &MapLayer, values: &[f64]) -> MapFrame {
     let (lo, hi) = finite_range(values);
-    let f = frame(c, area, title, layer.width, layer.height, 76);
+    let f = frame(c, area, title, layer.width, layer.height, BAR);
     let span = if hi > lo { hi - lo } else { 1.0 };
     for y in 0..layer.height {
-        for x in 0..layer.width {
-            let v = values.get((y * layer.width + x) as usize).copied().unwrap_or(f64::NAN);
-            let t = if hi > lo { (v - lo) / span } else { 0.5 };
-            c.fill_rect(f.cell_rect(x, y), colour::viridis(t));
+        // one rectangle per run of cells of equal colour in a row (smaller SVG files)
+        let mut run: Option<(i32, Rgb)> = None;
+        for x in 0..=layer.width {
+            let col = (x < layer.width).then(|| {
+                let v = values.get((y * layer.width + x) as usize).copied().unwrap_or(f64::NAN);
+                colour::viridis(if hi > lo { (v - lo) / span } else { 0.5 })
+            });
+            match (run, col) {
+                (Some((_, a)), Some(b)) if a == b => {}
+                _ => {
+                    if let Some((x0, a)) = run {
+                        let r = f.cell_rect(x0, y);
+                        c.fill_rect(Rect::new(r.x, r.y, (x - x0) * f.cell, f.cell), a);
+                    }
+                    run = col.map(|b| (x, b));
+                }
+            }
         }
     }
     draw_marks(c, &f, layer, WHITE, false);
@@ -169,9 +200,9 @@ fn bar_tick(v: f64, step: f64) -> String {
 
 /// A vertical viridis bar over `r` for `[lo, hi]`, ticks on its right.
 pub fn colour_bar(c: &mut Canvas, r: Rect, lo: f64, hi: f64) {
-    for i in 0..r.h {
-        let t = 1.0 - (i as f64 + 0.5) / r.h as f64;
-        c.fill_rect(Rect::new(r.x, r.y + i, r.w, 1), colour::viridis(t));
+    for i in (0..r.h).step_by(2) {
+        let t = 1.0 - (i as f64 + 1.0) / r.h as f64;
+        c.fill_rect(Rect::new(r.x, r.y + i, r.w, 2.min(r.h - i)), colour::viridis(t));
     }
     c.outline(Rect::new(r.x - 1, r.y - 1, r.w + 2, r.h + 2), colour::AXIS);
     let y_of = |v: f64| if hi > lo { r.bottom() as f64 - (v - lo) / (hi - lo) * r.h as f64 } else { (r.y + r.h / 2) as f64 };
@@ -187,7 +218,7 @@ pub fn colour_bar(c: &mut Canvas, r: Rect, lo: f64, hi: f64) {
     for (v, l) in ticks {
         let y = y_of(v).round() as i32;
         c.fill_rect(Rect::new(r.right(), y, 4, 1), colour::AXIS);
-        c.text(r.right() + 6, (y - font::HEIGHT / 2).clamp(r.y - font::HEIGHT / 2, r.bottom() - font::HEIGHT / 2), &l, 1, colour::TEXT);
+        c.text_middle((r.right() + 8) as f64, y as f64, &l, size::TICK, colour::TEXT, Align::Left);
     }
 }
 
@@ -224,12 +255,13 @@ mod tests {
     fn heatmap_colours_follow_the_values() {
         let layer = MapLayer { width: 4, height: 2, obstacles: vec![false; 8], targets: vec![], region: None };
         let values = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
-        let mut c = Canvas::new(300, 200, WHITE);
+        let mut c = Canvas::new(300, 200);
         let r = c.rect();
         let f = heatmap(&mut c, r, "h", &layer, &values);
+        let raster = c.raster().unwrap();
         let centre = |x, y| {
             let r = f.cell_rect(x, y);
-            c.get(r.x + r.w / 2, r.y + r.h / 2).unwrap()
+            raster.get(r.x + r.w / 2, r.y + r.h / 2).unwrap()
         };
         assert_eq!(centre(0, 0), colour::viridis(0.0));
         assert_eq!(centre(3, 1), colour::viridis(1.0));
@@ -239,11 +271,11 @@ mod tests {
     #[test]
     fn a_constant_field_is_one_colour() {
         let layer = MapLayer { width: 3, height: 3, obstacles: vec![false; 9], targets: vec![], region: None };
-        let mut c = Canvas::new(200, 200, WHITE);
+        let mut c = Canvas::new(200, 200);
         let r = c.rect();
         let f = heatmap(&mut c, r, "", &layer, &[2.0; 9]);
         let r = f.cell_rect(1, 1);
-        assert_eq!(c.get(r.x + 1, r.y + 1), Some(colour::viridis(0.5)));
+        assert_eq!(c.raster().unwrap().get(r.x + 1, r.y + 1), Some(colour::viridis(0.5)));
     }
 
     #[test]
@@ -251,14 +283,30 @@ mod tests {
         let mut obstacles = vec![false; 6];
         obstacles[4] = true; // (1, 1)
         let layer = MapLayer { width: 3, height: 2, obstacles, targets: vec![], region: None };
-        let mut c = Canvas::new(200, 160, WHITE);
+        let mut c = Canvas::new(200, 160);
         let r = c.rect();
         let f = frame(&mut c, r, "", 3, 2, 0);
         draw_cells(&mut c, &f, &layer);
+        let raster = c.raster().unwrap();
         let r = f.cell_rect(1, 1);
-        assert_eq!(c.get(r.x + 1, r.y + 1), Some(colour::OBSTACLE));
+        assert_eq!(raster.get(r.x + 1, r.y + 1), Some(colour::OBSTACLE));
         let r = f.cell_rect(1, 0);
-        assert_eq!(c.get(r.x + 1, r.y + 1), Some(colour::FREE));
+        assert_eq!(raster.get(r.x + 1, r.y + 1), Some(colour::FREE));
+    }
+
+    #[test]
+    fn a_panel_of_its_own_size_fits_the_map_without_empty_bands() {
+        for (w, h) in [(67, 41), (50, 50), (100, 100), (41, 67), (900, 300)] {
+            let cell = cell_for(w, h, 320);
+            let (pw, ph) = panel_size(w, h, cell, true, BAR);
+            let mut c = Canvas::new(pw as u32, ph as u32);
+            let f = frame(&mut c, Rect::new(0, 0, pw, ph), "a title", w, h, BAR);
+            assert_eq!(f.cell, cell, "{w}x{h}");
+            let (left, top, bottom) = margins(h, true);
+            assert_eq!((f.left, f.top), (left, top), "{w}x{h}");
+            assert_eq!(ph - (f.top + h * cell), bottom, "{w}x{h}: band under the map");
+            assert_eq!(pw - (f.left + w * cell), BAR + 10, "{w}x{h}: band right of the map");
+        }
     }
 
     #[test]

@@ -1,10 +1,10 @@
-//! Drawing PNG pictures with nothing from the system: a raster [`canvas`], the bitmap
-//! [`font`] compiled in, [`chart`]s (lines, steps, points, bands, legend), [`map`]s
-//! (obstacles, targets, paths, heatmaps with a colour bar) and [`colour`]s.
+//! Figures with nothing from the system, drawn by plotters: a [`canvas`] (a figure as a list
+//! of drawing operations, rendered to PNG and SVG), the bundled [`font`], [`chart`]s (lines,
+//! steps, points, bands, guides, legend), [`map`]s (obstacles, targets, paths, heatmaps with
+//! a colour bar, panels sized to the map) and [`colour`]s.
 //!
 //! The output is a pure function of the drawing calls: no time stamps, no font lookup, no
-//! floating-point functions whose last bits vary (only `+ - * / sqrt`), so equal inputs give
-//! byte-identical PNG files.
+//! hash-map order, so equal inputs give byte-identical PNG and SVG files.
 
 pub mod canvas;
 pub mod chart;
@@ -12,5 +12,5 @@ pub mod colour;
 pub mod font;
 pub mod map;
 
-pub use canvas::{Align, Canvas, Rect, Rgb};
+pub use canvas::{size, Align, Canvas, Raster, Rect, Rgb, SaveError};
 pub use chart::{Axis, Chart, Guide, Legend, Series, Style};

@@ -1,6 +1,6 @@
 //! `orchestrator report DIR`: the paper's experiments, read back from the run folders
 //! `launch-scripts/reproduce-paper.sh` writes under `DIR`, into `DIR/REPORT.md` and the
-//! figures `DIR/figures/*.png`.
+//! figures `DIR/figures/*.png` and `*.svg`.
 //!
 //! Layout (every run folder `seed-<N>/` is an ordinary run folder):
 //!
@@ -60,7 +60,7 @@ pub enum ReportError {
 impl ReportError {
     /// Bad input (a missing, malformed or mixed-up run folder) rather than a failure to write.
     pub fn is_input(&self) -> bool {
-        !matches!(self, ReportError::Write { .. } | ReportError::Plot(PlotError::Write { .. }))
+        !matches!(self, ReportError::Write { .. } | ReportError::Plot(PlotError::Write { .. } | PlotError::Save(_)))
     }
 }
 
@@ -421,7 +421,7 @@ pub fn fig7_steps(dir: &Path) -> Result<String, ReportError> {
     }
 }
 
-/// Write `root/REPORT.md` and `root/figures/*.png`; returns the report's path.
+/// Write `root/REPORT.md` and `root/figures/*.png` and `*.svg`; returns the report's path.
 pub fn write_report(root: &Path) -> Result<PathBuf, ReportError> {
     let e = load(root)?;
     let (md, figures) = sections::render(&e);

@@ -6,11 +6,17 @@ use super::{Experiments, Group, Loss, LEADERS, MAPS, PAPER_ALL_FOUND_50, PAPER_A
 use crate::analysis::folder;
 use crate::analysis::plot::chart::nice_step;
 use crate::analysis::plot::map;
-use crate::analysis::plot::{colour, Align, Axis, Canvas, Chart, Guide, Legend, Rect, Series};
+use crate::analysis::plot::{colour, size, Align, Axis, Canvas, Chart, Guide, Legend, Rect, Series};
 use crate::analysis::run_plots;
 use std::fmt::Write;
 
+/// Each figure's file stem (`figures/STEM.png` and `figures/STEM.svg`) and canvas.
 type Figures = Vec<(String, Canvas)>;
+
+/// The markdown of a figure: the SVG shown, the PNG linked beside it.
+fn figure_md(alt: &str, stem: &str) -> String {
+    format!("![{alt}](figures/{stem}.svg)\n\n[PNG](figures/{stem}.png)\n")
+}
 
 const NOT_RUN: &str = "**Not run**: ";
 
@@ -203,7 +209,7 @@ fn x_limit(last: u32, steps: u32) -> f64 {
 }
 
 fn canvas(ch: &Chart) -> Canvas {
-    let mut c = Canvas::new(820, 480, crate::analysis::plot::canvas::WHITE);
+    let mut c = Canvas::new(run_plots::CHART.0, run_plots::CHART.1);
     let r = c.rect();
     ch.draw(&mut c, r);
     c
@@ -253,8 +259,8 @@ fn fig4(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
                 colour: colour::series(3),
             });
         }
-        let name = format!("fig4_{m}.png");
-        let _ = writeln!(s, "![Fig. 4, {m}](figures/{name})\n");
+        let name = format!("fig4_{m}");
+        let _ = writeln!(s, "{}", figure_md(&format!("Fig. 4, {m}"), &name));
         figs.push((name, canvas(&ch)));
         let (med, range) = median_range(sp, stats::steps);
         let paper = if *m == "paper-50" { format!("{PAPER_ALL_FOUND_50} (one run, Fig. 7a)") } else { "not given".into() };
@@ -385,8 +391,8 @@ fn fig5(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
                 }
             }
         }
-        let name = format!("fig5_{m}.png");
-        let _ = writeln!(s, "![Fig. 5, {m}](figures/{name})\n");
+        let name = format!("fig5_{m}");
+        let _ = writeln!(s, "{}", figure_md(&format!("Fig. 5, {m}"), &name));
         figs.push((name, canvas(&ch)));
         let sp = spread(&pooled.iter().map(|&x| x as f64).collect::<Vec<_>>());
         let (med, range) = median_range(sp, stats::steps);
@@ -511,10 +517,11 @@ fn fig6(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> S
                 band_series(&mut ch, b, colour::series(i * 3), &format!("{what} ({} runs)", g.runs.len()));
             }
         }
-        let name = format!("fig6_{m}.png");
+        let name = format!("fig6_{m}");
         let _ = writeln!(
             s,
-            "![Fig. 6, {m}](figures/{name})\n\nSteps 0–{xmax} shown; after that every curve stays within 0.5 % of its final value.\n"
+            "{}\nSteps 0–{xmax} shown; after that every curve stays within 0.5 % of its final value.\n",
+            figure_md(&format!("Fig. 6, {m}"), &name)
         );
         figs.push((name, canvas(&ch)));
         let checkpoints: Vec<u32> = [50, 100, 250, 500, 1000].into_iter().filter(|&c| c < steps).collect();
@@ -605,12 +612,15 @@ fn fig7(e: &Experiments, figs: &mut Figures) -> String {
         return s;
     };
     let (a, b) = super::fig7_steps_of(&f.run.summary, &f.events);
-    let mut c = Canvas::new(1000, 960, crate::analysis::plot::canvas::WHITE);
-    c.text_aligned(500, 6, &format!("Fig. 7: {} seed {}", f.run.summary.scenario, f.run.summary.seed), 2, colour::TEXT, Align::Centre);
-    let panel = |i: i32| Rect::new((i % 2) * 500, 34 + (i / 2) * 463, 500, 463);
     let layer = f.world.layer();
+    let cell = map::cell_for(layer.width, layer.height, 340);
+    let (pw, ph) = map::panel_size(layer.width, layer.height, cell, true, map::BAR);
+    let mut c = Canvas::new(2 * pw as u32, (run_plots::HEAD + 2 * ph) as u32);
+    let head = format!("Fig. 7: {} seed {}", f.run.summary.scenario, f.run.summary.seed);
+    c.text(pw as f64, 8.0, &head, size::TITLE, colour::TEXT, Align::Centre);
+    let panel = |i: i32| run_plots::panel(i as usize, pw, ph);
     let missing = |c: &mut Canvas, r: Rect, what: &str| {
-        c.text_aligned(r.x + r.w / 2, r.y + r.h / 2, what, 1, colour::TEXT, Align::Centre);
+        c.text_middle((r.x + r.w / 2) as f64, (r.y + r.h / 2) as f64, what, size::LABEL, colour::TEXT, Align::Centre);
     };
     match (a, &f.found) {
         (Some(a), Some(fa)) => {
@@ -631,8 +641,8 @@ fn fig7(e: &Experiments, figs: &mut Figures) -> String {
         (Some(b), None) => missing(&mut c, panel(2), &format!("(c), (d): no fields dumped at step {b}")),
         (None, _) => missing(&mut c, panel(2), "(c), (d): no revisit signal in this run"),
     }
-    figs.push(("fig7.png".into(), c));
-    let _ = writeln!(s, "![Fig. 7](figures/fig7.png)\n");
+    figs.push(("fig7".into(), c));
+    let _ = writeln!(s, "{}", figure_md("Fig. 7", "fig7"));
     let on = b.map(|b| super::signals_on(&f.events, b));
     let rows = vec![
         vec![
@@ -694,34 +704,29 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
     };
     let upto = |p: &super::NavPicture| p.arrival.unwrap_or(p.steps);
     if let Some(p) = e.nav_pictures.iter().find(|p| p.leader == "vector") {
-        let mut c = Canvas::new(760, 760, crate::analysis::plot::canvas::WHITE);
-        run_plots::draw_paths(
-            &mut c,
-            Rect::new(0, 0, 760, 760),
-            &p.world.layer(),
-            &p.traj,
-            upto(p),
-            &format!("Fig. 9: seed {}, {}", p.seed, title(p)),
-        );
-        figs.push(("fig9.png".into(), c));
-        let _ = writeln!(s, "![Fig. 9](figures/fig9.png)\n");
+        let (c, _) = run_plots::paths_canvas(&p.world.layer(), &p.traj, upto(p), &format!("Fig. 9: seed {}, {}", p.seed, title(p)));
+        figs.push(("fig9".into(), c));
+        let _ = writeln!(s, "{}", figure_md("Fig. 9", "fig9"));
     }
     if let Some(first) = e.nav_pictures.first() {
-        let mut c = Canvas::new(1400, 720, crate::analysis::plot::canvas::WHITE);
-        c.text_aligned(700, 6, &format!("Fig. 10: seed {}", first.seed), 2, colour::TEXT, Align::Centre);
+        let layer = first.world.layer();
+        let cell = map::cell_for(layer.width, layer.height, 420);
+        let (pw, ph) = map::panel_size(layer.width, layer.height, cell, true, 0);
+        let mut c = Canvas::new(2 * pw as u32, (run_plots::HEAD + ph) as u32);
+        c.text(pw as f64, 8.0, &format!("Fig. 10: seed {}", first.seed), size::TITLE, colour::TEXT, Align::Centre);
         for (i, p) in e.nav_pictures.iter().enumerate() {
             let letter = if i == 0 { "(a)" } else { "(b)" };
             run_plots::draw_paths(
                 &mut c,
-                Rect::new(i as i32 * 700, 28, 700, 692),
+                Rect::new(i as i32 * pw, run_plots::HEAD, pw, ph),
                 &p.world.layer(),
                 &p.traj,
                 upto(p),
                 &format!("{letter} {}", title(p)),
             );
         }
-        figs.push(("fig10.png".into(), c));
-        let _ = writeln!(s, "![Fig. 10](figures/fig10.png)\n");
+        figs.push(("fig10".into(), c));
+        let _ = writeln!(s, "{}", figure_md("Fig. 10", "fig10"));
     }
     s += &table(&["leader", "runs", "arrived", "arrival step: median", "range", "paper"], &rows);
     s += "\n";
@@ -805,12 +810,12 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
          coverage and targets found at the end, for the pheromone swarm and the exhaustive baseline. K = 0 are the intact runs of Figs. 4-6.\n",
         after_text.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")
     );
-    let mut c = Canvas::new(1240, 500, crate::analysis::plot::canvas::WHITE);
-    c.text_aligned(
-        620,
-        6,
+    let mut c = Canvas::new(1100, 430);
+    c.text(
+        550.0,
+        8.0,
         &format!("Robustness: {scenario}, UAVs lost after step {}", after_text.first().copied().unwrap_or(0)),
-        2,
+        size::TITLE,
         colour::TEXT,
         Align::Centre,
     );
@@ -849,10 +854,10 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
             );
             ch.add(Series::points("", col, pts.iter().map(|p| (p.0 as f64, p.1.median)).collect(), 4.0));
         }
-        ch.draw(&mut c, Rect::new(pi as i32 * 620, 36, 620, 464));
+        ch.draw(&mut c, Rect::new(pi as i32 * 550, run_plots::HEAD, 550, 400));
     }
-    figs.push(("robustness.png".into(), c));
-    let _ = writeln!(s, "![Robustness](figures/robustness.png)\n");
+    figs.push(("robustness".into(), c));
+    let _ = writeln!(s, "{}", figure_md("Robustness", "robustness"));
     let mut rows = Vec::new();
     // (strategy, K, coverage lost against K = 0, targets found, median steps to 90 % coverage)
     let mut loss_of: Vec<(String, u32, f64, f64, Option<f64>)> = Vec::new();
