@@ -22,6 +22,8 @@ starts is ended when it finishes, fails or this script is interrupted.
   robustness/<s>-lose-K/       paper-50, the last K = 1, 2, 3 UAVs lost after step
                                --lose-at, swarm (seeds 1..S) and baseline      Section 4.3.3
   nav-100/{vector,scalar}/     navigation with either leader, seeds 1..S      Figs. 9, 10
+  nav-study/                   'orchestrator nav-study', 8 map kinds x 2S seeds,
+                               in-process: where vector pheromones beat scalar
 
 Options:
   --seeds S         seeds 1..S of every experiment                      [10]
@@ -72,7 +74,7 @@ done
 [[ "$lose_at" =~ ^[1-9][0-9]*$ ]] || usage_error "--lose-at wants a positive number, not '$lose_at'"
 [[ "$tiles" =~ ^[1-9][0-9]*[xX][1-9][0-9]*$ ]] || usage_error "--tiles wants AxB, not '$tiles'"
 
-EXPERIMENTS=(paper-50 paper-100 fig7 robustness nav-100 figures logs REPORT.md)
+EXPERIMENTS=(paper-50 paper-100 fig7 robustness nav-100 nav-study figures logs REPORT.md)
 if [[ -e "$out" ]]; then
     [[ -d "$out" ]] || usage_error "--out $out exists and is not a folder"
     for e in "${EXPERIMENTS[@]}"; do
@@ -173,6 +175,10 @@ for ((s = 1; s <= seeds; s++)); do
         run_one "nav-100 $leader leader seed $s" "nav-100/$leader/seed-$s" --scenario nav-100 --seed "$s" --leader "$leader"
     done
 done
+
+echo "nav-study: 8 map kinds x $((2 * seeds)) seeds, both leaders, in-process" >&2
+"$BIN/orchestrator" nav-study --seeds "$((2 * seeds))" --out "$out/nav-study" >"$out/logs/nav-study.log" 2>&1 ||
+    die "orchestrator nav-study failed (see $out/logs/nav-study.log)"
 
 "$BIN/orchestrator" report "$out" >/dev/null || die "orchestrator report $out failed"
 printf '%s: %d runs in %.0f s; report: %s\n' "${0##*/}" "$done_runs" "$(($(now_ns) - started_all))e-9" "$out/REPORT.md" >&2

@@ -35,6 +35,28 @@ enum Cmd {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// The leader's arrival with vector and with scalar pheromones over a family of
+    /// navigation maps drawn from each seed (obstacle density, U-shapes, corners, corridors,
+    /// the angle to the region); writes OUT/study.csv and OUT/nav-study.{png,svg}, which
+    /// `orchestrator report` puts into REPORT.md when OUT is DIR/nav-study.
+    NavStudy {
+        /// Comma-separated map kinds (default: all: open-0, open-22, open-45, sparse, dense,
+        /// u-shape, pocket, corridor).
+        #[arg(long)]
+        kinds: Option<String>,
+        /// Seeds 1..=N per map kind.
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        /// The step limit: a leader not arrived by then is trapped.
+        #[arg(long, default_value_t = 500)]
+        steps: u32,
+        /// The output folder.
+        #[arg(long, default_value = "runs/nav-study")]
+        out: PathBuf,
+        /// Threads (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Print a preset (or check a scenario file) as TOML.
     Scenario {
         /// A preset name (paper-50, paper-100, nav-100) or a TOML file.
@@ -189,6 +211,37 @@ fn main() -> ExitCode {
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
+        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => {
+            use orchestrator::experiments::nav_study;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let req = nav_study::StudyRequest { kinds, seeds, steps, jobs };
+            let kinds = match req.check() {
+                Ok(k) => k,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let rows = match nav_study::study(&kinds, seeds, steps, jobs) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            print!("{}", nav_study::render(&rows));
+            let title = format!("Navigation study: {} map kinds x {seeds} seeds, step limit {steps}", kinds.len());
+            match nav_study::write(&out, &rows, &title) {
+                Ok(p) => {
+                    println!("-> {}", p.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
             let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params)) {
                 Ok(s) => s,

@@ -137,6 +137,7 @@ fn the_report_shows_the_numbers_of_the_runs() {
     // Fig. 7 at the all-found step; experiments not run say so
     assert!(row(&md, &["(a), (b)"])[1] == format!("step {all_found}"));
     assert!(md.contains("**Not run**: no `paper-100/pheromone/` runs."), "{md}");
+    assert!(md.contains("**Not run**: no `nav-study/study.csv`"), "{md}");
     for f in ["fig4_paper-50", "fig5_paper-50", "fig6_paper-50", "fig7", "fig9", "fig10", "robustness"] {
         let b = std::fs::read(root.join("figures").join(format!("{f}.png"))).unwrap_or_else(|_| panic!("no figures/{f}.png"));
         assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");

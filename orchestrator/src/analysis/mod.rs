@@ -2,6 +2,7 @@
 //! [`crate::runtime`]).
 
 pub mod folder;
+pub mod nav_study;
 pub mod plot;
 pub mod report;
 pub mod run_plots;

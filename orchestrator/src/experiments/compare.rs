@@ -11,8 +11,50 @@ pub use crate::analysis::report::PAPER_ARRIVAL;
 /// The step at which the leader of `s` reaches the centre of the target region, if it does
 /// within `s.steps`.
 pub fn leader_arrival(s: &Scenario) -> Option<u32> {
+    leader_flight(s).arrival
+}
+
+/// A leader's flight: when it arrived (None: trapped, no arrival within `s.steps`), the
+/// length of its path until then (or until the last step) and the straight line from its
+/// start to the region's centre, in cells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flight {
+    pub arrival: Option<u32>,
+    pub path: f64,
+    pub straight: f64,
+}
+
+/// Run `s` in-process until its leader arrives (or for `s.steps` steps).
+pub fn leader_flight(s: &Scenario) -> Flight {
     let mut w = World::new(s, &Tiling::single(s.width, s.height));
-    (1..=s.steps).find(|&t| w.step(t, false).iter().any(|r| r.events.iter().any(|e| matches!(e, Event::LeaderArrived { .. }))))
+    let pos = |w: &World| w.uavs()[0].nav.map(|n| n.pos);
+    let start = s.uavs.first().map_or((0.0, 0.0), |u| (u.x as f64, u.y as f64));
+    let c = s.region_centre();
+    let straight = ((c.x as f64 - start.0).powi(2) + (c.y as f64 - start.1).powi(2)).sqrt();
+    let mut last = pos(&w);
+    let mut path = 0.0;
+    for t in 1..=s.steps {
+        let arrived = w.step(t, false).iter().any(|r| r.events.iter().any(|e| matches!(e, Event::LeaderArrived { .. })));
+        let now = pos(&w);
+        if let (Some(a), Some(b)) = (last, now) {
+            path += (b - a).length();
+        }
+        last = now.or(last);
+        if arrived {
+            return Flight { arrival: Some(t), path, straight };
+        }
+    }
+    Flight { arrival: None, path, straight }
+}
+
+/// `f` over `items` on up to `jobs` threads, results in the order of `items`.
+pub fn parallel<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let size = items.len().div_ceil(jobs.max(1)).max(1);
+    let f = &f;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items.chunks(size).map(|chunk| scope.spawn(move || chunk.iter().map(f).collect::<Vec<R>>())).collect();
+        handles.into_iter().flat_map(|h| h.join().expect("a comparison thread panicked")).collect()
+    })
 }
 
 /// One seed's arrival steps: (seed, vector, scalar).
@@ -21,33 +63,14 @@ pub type Row = (u64, Option<u32>, Option<u32>);
 /// Arrival steps for seeds `first..first+n`, both modes, in parallel over `jobs` threads.
 pub fn compare(base: &Scenario, first: u64, n: u64, jobs: usize) -> Vec<Row> {
     let seeds: Vec<u64> = (first..first + n).collect();
-    let mut rows: Vec<Row> = Vec::with_capacity(seeds.len());
-    let chunks: Vec<Vec<u64>> = seeds.chunks(seeds.len().div_ceil(jobs.max(1)).max(1)).map(|c| c.to_vec()).collect();
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = chunks
-            .into_iter()
-            .map(|chunk| {
-                scope.spawn(move || {
-                    chunk
-                        .into_iter()
-                        .map(|seed| {
-                            let mut s = base.clone();
-                            s.seed = seed;
-                            s.leader = LeaderMode::Vector;
-                            let v = leader_arrival(&s);
-                            s.leader = LeaderMode::Scalar;
-                            (seed, v, leader_arrival(&s))
-                        })
-                        .collect::<Vec<Row>>()
-                })
-            })
-            .collect();
-        for h in handles {
-            rows.extend(h.join().expect("a comparison thread panicked"));
-        }
-    });
-    rows.sort_by_key(|r| r.0);
-    rows
+    parallel(&seeds, jobs, |&seed| {
+        let mut s = base.clone();
+        s.seed = seed;
+        s.leader = LeaderMode::Vector;
+        let v = leader_arrival(&s);
+        s.leader = LeaderMode::Scalar;
+        (seed, v, leader_arrival(&s))
+    })
 }
 
 fn median(v: &mut [u32]) -> Option<f64> {

@@ -2,4 +2,5 @@
 //! [`crate::runtime`] and [`crate::analysis`].
 
 pub mod compare;
+pub mod nav_study;
 pub mod sweep;

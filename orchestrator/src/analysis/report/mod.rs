@@ -274,7 +274,12 @@ pub struct Experiments {
     /// The first seed both leaders ran (or the first of the one that ran), in the order of
     /// [`LEADERS`].
     pub nav_pictures: Vec<NavPicture>,
+    /// `nav-study/study.csv` (`orchestrator nav-study --out DIR/nav-study`), if there is one.
+    pub nav_study: Option<Vec<crate::analysis::nav_study::StudyRow>>,
 }
+
+/// The folder of the navigation study under the report's folder.
+pub const NAV_STUDY: &str = "nav-study";
 
 /// Read every experiment under `root`.
 pub fn load(root: &Path) -> Result<Experiments, ReportError> {
@@ -317,8 +322,14 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
         load_group(root, &format!("{NAV}/scalar"), Expect::Leader("scalar"))?,
     ];
     let nav_pictures = nav_pictures(&nav)?;
-    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures };
-    let any = e.maps.iter().flatten().any(Option::is_some) || e.fig7.is_some() || !e.losses.is_empty() || e.nav.iter().any(Option::is_some);
+    let study = root.join(NAV_STUDY).join("study.csv");
+    let nav_study = if study.exists() { Some(crate::analysis::nav_study::read_study(&study)?) } else { None };
+    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures, nav_study };
+    let any = e.maps.iter().flatten().any(Option::is_some)
+        || e.fig7.is_some()
+        || !e.losses.is_empty()
+        || e.nav.iter().any(Option::is_some)
+        || e.nav_study.is_some();
     if !any {
         return Err(ReportError::Empty(root.to_path_buf()));
     }

@@ -54,6 +54,7 @@ pub fn render(e: &Experiments) -> (String, Figures) {
     body += &fig6(e, &mut figs, &mut claims);
     body += &fig7(e, &mut figs);
     body += &nav(e, &mut figs, &mut claims);
+    body += &nav_study(e, &mut figs);
     body += &robustness(e, &mut figs, &mut claims);
     let mut md = String::from("# Shao et al. 2020, reproduced\n\n");
     md += "Written by `orchestrator report` from the run folders beside this file (made by \
@@ -777,6 +778,37 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
             verdict.into(),
         ]);
     }
+    s
+}
+
+fn nav_study(e: &Experiments, figs: &mut Figures) -> String {
+    use crate::analysis::nav_study as ns;
+    let mut s = String::from("## Where vector pheromones beat scalar ones: the navigation study\n\n");
+    let Some(rows) = &e.nav_study else {
+        let _ = writeln!(s, "{NOT_RUN}no `{}/study.csv` (`orchestrator nav-study --out DIR/{}`).\n", super::NAV_STUDY, super::NAV_STUDY);
+        return s;
+    };
+    let sums = ns::summarise(rows);
+    let seeds = sums.iter().map(|k| k.modes[0].runs).max().unwrap_or(0);
+    let _ = writeln!(
+        s,
+        "`orchestrator nav-study`: nav-100's leader, followers and guiding field on {} map kinds drawn from each seed ({} seeds each, \
+         in-process), the region's centre 70 cells from the start; the kinds are described in docs/MODEL.md section 5. \
+         Trapped = no arrival within the step limit; path / line = the leader's path length over the straight line from its \
+         start to the region's centre, over the runs that arrived.\n",
+        sums.len(),
+        seeds
+    );
+    figs.push(("nav_study".into(), ns::figure(rows, "Navigation study: vector against scalar pheromones")));
+    let _ = writeln!(s, "{}", figure_md("Navigation study", "nav_study"));
+    s += &ns::table(&sums);
+    let _ = writeln!(s, "\n{}\n", ns::verdict(&sums, PAPER_ARRIVAL));
+    s += "Why: the guiding field (docs/MODEL.md section 5) obeys Eqs. 1-4 over every cell, obstacle cells included, so it \
+          is a smooth hill around the region that walls do not bend; both leaders climb the same hill. On open ground the \
+          vector leader's sector sum of largest norm and the scalar leader's best-sector centroid point into the same \
+          sector, so their paths coincide; where a concave obstacle (a U, a corner, a wall with a corridor) lies across the \
+          straight line, the hill leads both into it, and the obstacle pheromone (`lambda_Th = -0.3`, deposited only on \
+          sensed cells) did not lead either out within the step limit on any seed of those kinds.\n\n";
     s
 }
 
