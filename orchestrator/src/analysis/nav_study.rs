@@ -266,7 +266,7 @@ pub fn figure(rows: &[StudyRow], title: &str) -> Canvas {
     let sums = summarise(rows);
     let kinds: Vec<&str> = sums.iter().map(|k| k.kind.as_str()).collect();
     let ticks: Vec<(f64, String)> = kinds.iter().enumerate().map(|(i, k)| (i as f64, k.to_string())).collect();
-    let (w, h) = (1320, 430);
+    let (w, h) = (1620, 430);
     let mut c = Canvas::new(w, h);
     c.text(w as f64 / 2.0, 8.0, title, size::TITLE, colour::TEXT, Align::Centre);
     let xr = (-0.5, kinds.len().max(1) as f64 - 0.5);
@@ -297,7 +297,7 @@ pub fn figure(rows: &[StudyRow], title: &str) -> Canvas {
             }
             ch.add(Series::points(format!("{m} pheromones"), col, pts, 5.0));
         }
-        ch.draw(&mut c, Rect::new(pi as i32 * 440, 30, 440, 400));
+        ch.draw(&mut c, Rect::new(pi as i32 * 540, 30, 540, 400));
     }
     c
 }

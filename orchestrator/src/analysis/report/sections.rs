@@ -807,8 +807,8 @@ fn nav_study(e: &Experiments, figs: &mut Figures) -> String {
           is a smooth hill around the region that walls do not bend; both leaders climb the same hill. On open ground the \
           vector leader's sector sum of largest norm and the scalar leader's best-sector centroid point into the same \
           sector, so their paths coincide; where a concave obstacle (a U, a corner, a wall with a corridor) lies across the \
-          straight line, the hill leads both into it, and the obstacle pheromone (`lambda_Th = -0.3`, deposited only on \
-          sensed cells) did not lead either out within the step limit on any seed of those kinds.\n\n";
+          straight line, the hill leads both into it, and what pulls a leader out is only the obstacle pheromone of the \
+          cells it has sensed (`lambda_Th = -0.3`); the trapped counts above say how often that sufficed.\n\n";
     s
 }
 
