@@ -174,6 +174,19 @@ mod tests {
     }
 
     #[test]
+    fn bad_requests_name_the_option_and_value() {
+        let ok = StudyRequest { kinds: Some("open-0, corridor".into()), seeds: 2, steps: 100, jobs: 1 };
+        assert_eq!(ok.check().unwrap(), ["open-0", "corridor"]);
+        assert_eq!(StudyRequest { kinds: None, ..ok.clone() }.check().unwrap().len(), KINDS.len());
+        let e = StudyRequest { kinds: Some("open-0,maze".into()), ..ok.clone() }.check().unwrap_err();
+        assert!(e.contains("--kinds") && e.contains("`maze`"), "{e}");
+        let e = StudyRequest { seeds: 0, ..ok.clone() }.check().unwrap_err();
+        assert!(e.contains("--seeds 0"), "{e}");
+        let e = StudyRequest { steps: 0, ..ok }.check().unwrap_err();
+        assert!(e.contains("--steps 0"), "{e}");
+    }
+
+    #[test]
     fn the_u_shape_lies_across_the_straight_line() {
         let (s, _) = map("u-shape", 4, 300).unwrap();
         let mask = s.obstacle_mask();
