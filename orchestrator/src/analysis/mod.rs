@@ -3,6 +3,7 @@
 
 pub mod equal;
 pub mod folder;
+pub mod nav_study;
 pub mod plot;
 pub mod report;
 pub mod run_plots;

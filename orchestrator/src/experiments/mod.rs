@@ -3,4 +3,5 @@
 
 pub mod bench;
 pub mod compare;
+pub mod nav_study;
 pub mod sweep;

@@ -1,6 +1,6 @@
 //! `orchestrator report DIR`: the paper's experiments, read back from the run folders
 //! `launch-scripts/reproduce-paper.sh` writes under `DIR`, into `DIR/REPORT.md` and the
-//! figures `DIR/figures/*.png`.
+//! figures `DIR/figures/*.png` and `*.svg`.
 //!
 //! Layout (every run folder `seed-<N>/` is an ordinary run folder):
 //!
@@ -60,7 +60,7 @@ pub enum ReportError {
 impl ReportError {
     /// Bad input (a missing, malformed or mixed-up run folder) rather than a failure to write.
     pub fn is_input(&self) -> bool {
-        !matches!(self, ReportError::Write { .. } | ReportError::Plot(PlotError::Write { .. }))
+        !matches!(self, ReportError::Write { .. } | ReportError::Plot(PlotError::Write { .. } | PlotError::Save(_)))
     }
 }
 
@@ -274,7 +274,12 @@ pub struct Experiments {
     /// The first seed both leaders ran (or the first of the one that ran), in the order of
     /// [`LEADERS`].
     pub nav_pictures: Vec<NavPicture>,
+    /// `nav-study/study.csv` (`orchestrator nav-study --out DIR/nav-study`), if there is one.
+    pub nav_study: Option<Vec<crate::analysis::nav_study::StudyRow>>,
 }
+
+/// The folder of the navigation study under the report's folder.
+pub const NAV_STUDY: &str = "nav-study";
 
 /// Read every experiment under `root`.
 pub fn load(root: &Path) -> Result<Experiments, ReportError> {
@@ -317,8 +322,14 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
         load_group(root, &format!("{NAV}/scalar"), Expect::Leader("scalar"))?,
     ];
     let nav_pictures = nav_pictures(&nav)?;
-    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures };
-    let any = e.maps.iter().flatten().any(Option::is_some) || e.fig7.is_some() || !e.losses.is_empty() || e.nav.iter().any(Option::is_some);
+    let study = root.join(NAV_STUDY).join("study.csv");
+    let nav_study = if study.exists() { Some(crate::analysis::nav_study::read_study(&study)?) } else { None };
+    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures, nav_study };
+    let any = e.maps.iter().flatten().any(Option::is_some)
+        || e.fig7.is_some()
+        || !e.losses.is_empty()
+        || e.nav.iter().any(Option::is_some)
+        || e.nav_study.is_some();
     if !any {
         return Err(ReportError::Empty(root.to_path_buf()));
     }
@@ -421,7 +432,7 @@ pub fn fig7_steps(dir: &Path) -> Result<String, ReportError> {
     }
 }
 
-/// Write `root/REPORT.md` and `root/figures/*.png`; returns the report's path.
+/// Write `root/REPORT.md` and `root/figures/*.png` and `*.svg`; returns the report's path.
 pub fn write_report(root: &Path) -> Result<PathBuf, ReportError> {
     let e = load(root)?;
     let (md, figures) = sections::render(&e);
