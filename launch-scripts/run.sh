@@ -106,8 +106,8 @@ trap 'echo "${0##*/}: interrupted; stopping run $run_name" >&2; exit 130' INT
 trap 'echo "${0##*/}: terminated; stopping run $run_name" >&2; exit 143' TERM
 
 # Files of an earlier, dead holder of this name (our pid is in it, so nobody alive uses it).
-remove_run_files "$run_name"
-
+# The orchestrator takes the run name's lock first and removes what a dead run of that name
+# left; a name in use by a live run is refused (status 2) before anything is touched.
 oargs=(run --external-agents --run-name "$run_name" --scenario "$scenario" --seed "$seed" --tiles "$tiles" --out "$out")
 [[ -n "$steps" ]] && oargs+=(--steps "$steps")
 [[ -n "$dump" ]] && oargs+=(--dump-fields "$dump")
@@ -132,6 +132,7 @@ if ! alive_child "$ORCH_PID"; then
     rc=0
     wait "$ORCH_PID" || rc=$?
     PIDS=()
+    CLEANED=1 # the run's files may belong to a live run of the same name: leave them
     cat "$TMP/orchestrator.out"
     echo "${0##*/}: the orchestrator exited at once with status $rc; no agents started" >&2
     exit "$rc"

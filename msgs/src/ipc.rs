@@ -33,6 +33,8 @@ pub enum IpcError {
     Port { what: &'static str, name: String, detail: String },
     #[error("no orchestrator serves run `{run}` (service `{name}` not found after {waited:?})")]
     NoOrchestrator { run: String, name: String, waited: Duration },
+    #[error("run name `{run}` is in use by a live run; choose another --run-name (nothing was touched)")]
+    RunInUse { run: String },
     #[error("request on `{name}` timed out after {waited:?}")]
     Timeout { name: String, waited: Duration },
     #[error(transparent)]
@@ -342,6 +344,30 @@ pub fn drain_events(l: &Listener) {
     let _ = l.try_wait(|_| {});
 }
 
+/// The exclusive right to run `run_name`: an advisory lock (`flock`) on
+/// `/tmp/iceoryx2/locks/<prefix>lock`, which the kernel releases when the holder dies, so a
+/// name freed by a SIGKILL can be reused at once. The file is never removed (removing a
+/// lock file races with the next locker); [`remove_run_files`] does not touch it.
+pub struct RunLock {
+    _file: std::fs::File,
+}
+
+impl RunLock {
+    pub fn acquire(run_name: &str) -> Result<RunLock, IpcError> {
+        use std::os::fd::AsRawFd;
+        let dir = Path::new("/tmp/iceoryx2/locks");
+        let path = dir.join(format!("{}lock", service::iox_prefix(run_name)));
+        let err = |detail: String| IpcError::Port { what: "run lock", name: path.display().to_string(), detail };
+        std::fs::create_dir_all(dir).map_err(|e| err(e.to_string()))?;
+        let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(|e| err(e.to_string()))?;
+        // SAFETY: flock on a descriptor this function owns.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            return Err(IpcError::RunInUse { run: run_name.to_string() });
+        }
+        Ok(RunLock { _file: file })
+    }
+}
+
 /// Remove every file of run `run_name` from `/dev/shm` and `/tmp/iceoryx2`. Call only when no
 /// process of the run is alive. Returns the number of files removed.
 pub fn remove_run_files(run_name: &str) -> usize {
@@ -421,6 +447,19 @@ pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(cra
 pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {
     drop(request(client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: true }, &service::config())?);
     Ok(())
+}
+
+/// Only SIGINT and SIGTERM end a run: ignore the signals whose default action would
+/// terminate a process but that nobody means as "stop the run" (SIGUSR1, SIGUSR2). Stop and
+/// continue (Ctrl-Z, `fg`) and SIGURG keep their defaults, which pause or do nothing. Call it
+/// first thing in `main`; agents inherit it across `exec`.
+pub fn ignore_stray_signals() {
+    for sig in [libc::SIGUSR1, libc::SIGUSR2] {
+        // SAFETY: setting a signal's disposition to SIG_IGN has no memory-safety preconditions.
+        unsafe {
+            libc::signal(sig, libc::SIG_IGN);
+        }
+    }
 }
 
 /// End this process with SIGKILL, as a crash would (planned failures).

@@ -213,6 +213,7 @@ struct RunArgs {
 }
 
 fn main() -> ExitCode {
+    msgs::ipc::ignore_stray_signals();
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
         .with_writer(std::io::stderr)
@@ -320,7 +321,10 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("error: {e:#}");
-                    ExitCode::from(1)
+                    // a run name in use is bad input: nothing was touched
+                    let in_use =
+                        e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::RunInUse { .. })));
+                    ExitCode::from(if in_use { 2 } else { 1 })
                 }
             }
         }

@@ -7,4 +7,6 @@ pub mod field;
 pub mod tile;
 
 pub use tile::{StepOutcome, TileModel, TileParams};
+/// The process: a thin iceoryx2 adapter around the model (feature `process`).
+#[cfg(feature = "process")]
 pub mod agent;

@@ -15,4 +15,6 @@ pub mod route;
 pub use decide::{decide, step_rng, UavParams, WindowError};
 pub use mission::{act, Brain};
 pub use route::Route;
+/// The process: a thin iceoryx2 adapter around the model (feature `process`).
+#[cfg(feature = "process")]
 pub mod agent;

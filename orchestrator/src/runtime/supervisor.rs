@@ -228,8 +228,8 @@ impl<'a> Supervisor<'a> {
         self.on_reports()?;
         self.record_complete_steps()?;
         self.ask_locate_again()?;
-        self.answer_located()?;
         self.finish_recovery()?;
+        self.answer_located()?;
         if self.next > self.o.steps && !matches!(self.phase, Phase::Recovering { .. }) {
             return Ok(Flow::Stop);
         }
@@ -337,11 +337,14 @@ impl<'a> Supervisor<'a> {
         let recovering = matches!(self.phase, Phase::Recovering { .. });
         for r in got {
             match r {
-                Ok(ToOrchestrator::Located { uav, step, state }) => {
+                // During a recovery the answer is of the old epoch: the UAV resumes from
+                // the checkpoints instead (finish_recovery).
+                Ok(ToOrchestrator::Located { uav, step, state }) if !recovering => {
                     if let Some(r) = self.restarting.get_mut(&uav) {
                         r.located = Some((step, state));
                     }
                 }
+                Ok(ToOrchestrator::Located { .. }) => {}
                 Ok(ToOrchestrator::Step { epoch, .. }) if epoch != self.epoch || recovering => self.tally.stale += 1,
                 Ok(ToOrchestrator::Step { report: r, .. })
                     if r.step >= self.next && r.step <= self.o.steps && self.by_tile.contains_key(&r.tile) =>
@@ -414,6 +417,9 @@ impl<'a> Supervisor<'a> {
     /// A place agent always knows where a UAV is (the one that expects its next query,
     /// also after the last step); a `Locate` lost to a full control buffer is asked again.
     fn ask_locate_again(&mut self) -> Result<()> {
+        if matches!(self.phase, Phase::Recovering { .. }) {
+            return Ok(()); // the checkpoints will say (finish_recovery)
+        }
         let again: Vec<u16> = self
             .restarting
             .iter()
@@ -430,6 +436,9 @@ impl<'a> Supervisor<'a> {
     /// Restarting UAVs: answer the replacement's hello once a place agent has said where
     /// it resumes.
     fn answer_located(&mut self) -> Result<()> {
+        if matches!(self.phase, Phase::Recovering { .. }) {
+            return Ok(());
+        }
         let done: Vec<u16> = self.restarting.iter().filter(|(_, r)| r.hello.is_some() && r.located.is_some()).map(|(k, _)| *k).collect();
         for k in done {
             let r = self.restarting.remove(&k).expect("listed");
@@ -454,6 +463,16 @@ impl<'a> Supervisor<'a> {
         let frozen = *frozen;
         let Phase::Recovering { replacing, .. } = std::mem::replace(&mut self.phase, Phase::Running) else { unreachable!() };
         self.broadcast(Control::Rollback { epoch: self.epoch, step: frozen }, Audience::All)?;
+        // A replacement knows the clock only from what it receives: the control history (one
+        // sample) may hold a `Locate` by now, so say it again.
+        self.broadcast(Control::RunUntil(self.published), Audience::Tiles)?;
+        // A UAV restarting meanwhile resumes where the roll-back puts it: its state after
+        // `frozen`, from the checkpoints (whatever a place agent said before is of the old
+        // epoch). Its hello is answered now that the roll-back is published.
+        let after = self.states_after(frozen);
+        for (k, r) in self.restarting.iter_mut() {
+            r.located = after.get(k).map(|s| (frozen + 1, *s));
+        }
         for (t, r) in replacing {
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             self.tally.recoveries.push(ms);
@@ -463,6 +482,15 @@ impl<'a> Supervisor<'a> {
         }
         self.last_progress = Instant::now();
         Ok(())
+    }
+
+    /// Every UAV's state after step `r`, the last recorded one: the start states, or the
+    /// `expected` of the tiles' checkpoints of `r`.
+    fn states_after(&self, r: u32) -> HashMap<u16, UavState> {
+        if r == 0 {
+            return start_states(&self.o.scenario).into_iter().map(|u| (u.uav, u)).collect();
+        }
+        self.checkpoints.values().filter(|cp| cp.step == r).flat_map(|cp| cp.expected.iter().map(|u| (u.uav, *u))).collect()
     }
 
     /// Open the clock up to `lookahead` steps past the last recorded one, half a lookahead
@@ -522,6 +550,9 @@ impl<'a> Supervisor<'a> {
             self.tally.detections.push(k.elapsed().as_secs_f64() * 1e3);
         }
         let next = self.next;
+        if matches!(self.phase, Phase::Handshake) {
+            return self.restart_during_handshake(role, pid, status);
+        }
         match role {
             // A planned loss (--lose-uavs) is never replaced.
             Role::Uav(k) if self.m.respawn_uavs && !self.o.lose_uavs.contains(&k) => {
@@ -563,6 +594,25 @@ impl<'a> Supervisor<'a> {
                 bail!("{} (pid {pid}) exited with {status} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1)
             }
         }
+    }
+
+    /// Before the clock starts nothing has happened that a replacement would need: start
+    /// the agent again as if for the first time (a UAV that must not be replaced is lost).
+    fn restart_during_handshake(&mut self, role: Role, pid: u32, status: String) -> Result<()> {
+        self.hello.remove(&role);
+        self.ready.remove(&role);
+        let replace = match role {
+            Role::Uav(k) => self.m.respawn_uavs && !self.o.lose_uavs.contains(&k),
+            Role::Place(_) => self.m.restart_places,
+        };
+        if !replace {
+            let _ = self.broadcast(Control::Shutdown, Audience::All);
+            bail!("{} (pid {pid}) exited with {status} before the run started", role_name(role));
+        }
+        warn!(agent = %role_name(role), pid, %status, "agent died before the run started; starting it again");
+        self.rec.note_event(&json!({"step": 0, "event": "agent_died", "agent": role_label(role), "pid": pid, "status": status}))?;
+        self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+        Ok(())
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write
@@ -610,6 +660,14 @@ impl<'a> Supervisor<'a> {
             "shm_mapped_bytes": shm.2,
             "agents": agents,
         }))
+    }
+}
+
+/// How `events.jsonl` names an agent: `uav K`, `place TX_TY`.
+fn role_label(role: Role) -> String {
+    match role {
+        Role::Uav(k) => format!("uav {k}"),
+        Role::Place(t) => format!("place {t}"),
     }
 }
 

@@ -1,0 +1,164 @@
+//! Faults and input that once broke a run (issue "Faults and bad input that break a run
+//! today"): a reused run name, signals other than SIGINT/SIGTERM, a place agent killed
+//! during the handshake, a UAV and a place agent dying together. Each run must end well and
+//! write the in-process folder.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::time::Duration;
+
+fn in_process(args: &[&str], out: &Path) {
+    let mut a = args.to_vec();
+    a.extend(["--in-process", "--out", out.to_str().unwrap()]);
+    let o = run_to_end(orchestrator(&a), Duration::from_secs(120));
+    assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn kill(pid: i32, sig: i32) {
+    // SAFETY: pids of our own orchestrator child and its agents, read from its run folder.
+    assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
+}
+
+fn all_pids(dir: &Path) -> Vec<i32> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("agents.json")).unwrap()).unwrap();
+    let mut p: Vec<i32> = v["agents"].as_array().unwrap().iter().map(|a| a["pid"].as_i64().unwrap() as i32).collect();
+    p.push(v["orchestrator"].as_i64().unwrap() as i32);
+    p
+}
+
+/// A second run with the name of a live one is refused at once (exit 2), touches nothing,
+/// and the live run finishes unharmed.
+#[test]
+fn a_run_name_in_use_is_refused_and_the_live_run_is_unharmed() {
+    let run = run_name("inuse");
+    let d = tmp_dir("inuse");
+    let args = ["--scenario", "paper-50", "--steps", "1500", "--tiles", "2x2", "--lookahead", "2"];
+    let mut g = start_run(&run, &args, &d.join("live"));
+    let second = d.join("second");
+    let mut a = args.to_vec();
+    a.extend(["--run-name", &run, "--out", second.to_str().unwrap()]);
+    let o = run_to_end(orchestrator(&a), Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&run) && err.contains("in use"), "{err}");
+    assert!(!second.exists(), "the refused run created its folder");
+    let st = wait_run(&mut g, &d.join("live"), Duration::from_secs(120), "the live run");
+    assert!(st.success(), "the live run failed after a second run tried its name");
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &d.join("live"));
+    // the name is free again once the run has ended (a SIGKILLed holder frees it too: the
+    // kernel drops the lock)
+    let again = d.join("again");
+    let b = ["--scenario", "paper-50", "--steps", "20", "--tiles", "2x2", "--run-name", &run, "--out", again.to_str().unwrap()];
+    let o = run_to_end(orchestrator(&b), Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// SIGUSR1, SIGURG, SIGCONT and a stop (SIGTSTP, as Ctrl-Z sends) followed by SIGCONT reach
+/// every process of a run: none of them ends it, and the folder is the in-process one.
+#[test]
+fn signals_other_than_int_and_term_never_end_a_run() {
+    let run = run_name("signals");
+    let d = tmp_dir("signals");
+    let args = ["--scenario", "paper-50", "--steps", "2000", "--tiles", "2x2", "--lookahead", "2"];
+    let out = d.join("multi");
+    let mut g = start_run(&run, &args, &out);
+    let pids = all_pids(&out);
+    for sig in [libc::SIGUSR1, libc::SIGURG, libc::SIGCONT] {
+        pids.iter().for_each(|&p| kill(p, sig));
+    }
+    pids.iter().for_each(|&p| kill(p, libc::SIGTSTP));
+    // stopped for longer than a UAV's 5 s query timeout: the pause must not count
+    std::thread::sleep(Duration::from_secs(6));
+    pids.iter().for_each(|&p| kill(p, libc::SIGCONT));
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "a signalled run");
+    assert!(st.success(), "the run ended with {st}: {}", stderr(&mut g));
+    assert!(fault_events(&out).is_empty(), "agents died: {:?}", fault_events(&out));
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &out);
+    drop(g);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A place agent killed before the clock starts is started again; the run is whole.
+#[test]
+fn a_place_agent_killed_during_the_handshake_is_started_again() {
+    let run = run_name("handshake");
+    let d = tmp_dir("handshake");
+    let out = d.join("multi");
+    let args = ["--scenario", "paper-50", "--steps", "200", "--tiles", "2x2"];
+    let mut g = Guard::default();
+    g.own_run(&run);
+    let mut a = args.to_vec();
+    a.extend(["--run-name", &run, "--out", out.to_str().unwrap()]);
+    let mut c = orchestrator(&a);
+    c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+    let orch = g.spawn(c);
+    // the agents are the orchestrator's children: the first place agent to appear dies
+    let t = std::time::Instant::now();
+    let victim = loop {
+        if let Some(p) = children_of(orch).into_iter().find(|&p| exe_name(p).as_deref() == Some("place-agent")) {
+            break p;
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "no place agent started");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    kill(victim, libc::SIGKILL);
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "a run whose place agent died in the handshake");
+    assert!(st.success(), "the run failed: {}", stderr(&mut g));
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &out);
+    drop(g);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A UAV and a place agent SIGKILLed together: both are replaced, the UAV resumes where the
+/// roll-back puts it, and the folder is the in-process one.
+#[test]
+fn a_uav_and_a_place_agent_dying_together_recover_to_the_same_bits() {
+    let run = run_name("together");
+    let d = tmp_dir("together");
+    let out = d.join("multi");
+    let args = ["--scenario", "paper-50", "--steps", "1200", "--tiles", "2x2"];
+    let mut g = start_run(&run, &args, &out);
+    std::thread::sleep(Duration::from_millis(150));
+    let place = agent_pid(&out, "tile", "0,1".into()).expect("tile 0,1");
+    let uav = agent_pid(&out, "id", 4.into()).expect("uav 4");
+    kill(place, libc::SIGKILL);
+    kill(uav, libc::SIGKILL);
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "a run with a UAV and a place agent killed together");
+    assert!(st.success(), "the run failed: {}", stderr(&mut g));
+    let s = summary(&out);
+    let restarts = s["runtime"]["restarts"].as_u64().unwrap();
+    assert!((2..=4).contains(&restarts), "{restarts} restarts (2 expected): {}", s["runtime"]);
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &out);
+    drop(g);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+fn children_of(pid: u32) -> Vec<i32> {
+    std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|p| p.parse().ok())
+        .collect()
+}
+
+fn exe_name(pid: i32) -> Option<String> {
+    std::fs::read_link(format!("/proc/{pid}/exe")).ok()?.file_name().map(|n| n.to_string_lossy().into_owned())
+}
+
+/// What the orchestrator (child 0) printed on stderr, once it has ended.
+fn stderr(g: &mut Guard) -> String {
+    let mut err = String::new();
+    if let Some(mut e) = g.children[0].stderr.take() {
+        use std::io::Read;
+        let _ = e.read_to_string(&mut err);
+    }
+    err
+}
