@@ -22,11 +22,13 @@ pub use runtime::config::{RunOptions, UsageError};
 
 use anyhow::{Context, Result};
 
-/// `orchestrator run`: a run (in-process or multi-process) and then its `plots/`, drawn from
-/// the finished folder's files.
+/// `orchestrator run`: a run (in-process or multi-process) and then its `plots/` and
+/// `view.html`, drawn from the finished folder's files.
 pub fn run(o: &RunOptions) -> Result<serde_json::Value> {
     let summary = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::run::run_multi_process(o)? };
     analysis::run_plots::write_run_plots(&o.out)
         .with_context(|| format!("the run folder {} is complete, but drawing its plots failed", o.out.display()))?;
+    analysis::view::write_view(&o.out)
+        .with_context(|| format!("the run folder {} is complete, but writing its view.html failed", o.out.display()))?;
     Ok(summary)
 }

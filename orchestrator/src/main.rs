@@ -56,8 +56,13 @@ enum Cmd {
         /// A finished run folder.
         run_dir: PathBuf,
     },
-    /// Redraw the plots/ of a run folder from its files.
+    /// Redraw the plots/ and view.html of a run folder from its files.
     Plot {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's files.
+    View {
         /// The run folder.
         run_dir: PathBuf,
     },
@@ -186,6 +191,7 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
+        Cmd::View { run_dir } => view(&run_dir),
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
@@ -331,7 +337,7 @@ fn plot(dir: &std::path::Path) -> ExitCode {
     match orchestrator::analysis::run_plots::write_run_plots(dir) {
         Ok(files) => {
             println!("{} plots in {}", files.len(), dir.join("plots").display());
-            ExitCode::SUCCESS
+            view(dir)
         }
         Err(e @ orchestrator::analysis::run_plots::PlotError::Folder(_)) => {
             eprintln!("error: {e}");
@@ -340,6 +346,30 @@ fn plot(dir: &std::path::Path) -> ExitCode {
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
+        }
+    }
+}
+
+/// `orchestrator view RUN_DIR` (and the end of `plot`): exit 2 for a missing or malformed run
+/// folder, 1 if the page cannot be written.
+fn view(dir: &std::path::Path) -> ExitCode {
+    use orchestrator::analysis::view;
+    if !dir.is_dir() {
+        eprintln!("error: {} is not a folder", dir.display());
+        return ExitCode::from(2);
+    }
+    match view::write_view(dir) {
+        Ok(p) => {
+            println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0));
+            ExitCode::SUCCESS
+        }
+        Err(e @ view::ViewError::Write { .. }) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
         }
     }
 }

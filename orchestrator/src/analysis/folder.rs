@@ -299,6 +299,91 @@ pub fn read_events(dir: &Path) -> Result<Events, FolderError> {
     Ok(ev)
 }
 
+/// Every line of `events.jsonl` for the replay page (`view.html`), in file order: the model
+/// events with all their fields, and, kept apart, the fault events (`agent_*`) with only
+/// their step, name and agent (never a pid or a time), which differ between equivalent runs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct EventLog {
+    pub model: Vec<LoggedEvent>,
+    pub faults: Vec<FaultEvent>,
+}
+
+/// A model event of `events.jsonl`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoggedEvent {
+    Found { step: u32, target: u32, uav: u32 },
+    Revisited { step: u32, target: u32, uav: u32, response: u32 },
+    Signal { step: u32, target: u32 },
+    ObstacleMarked { step: u32, x: i32, y: i32, uav: u32 },
+    LeaderArrived { step: u32, uav: u32 },
+}
+
+/// A fault event of `events.jsonl` (`agent_died`, `agent_restarted`, `agent_lost`, ...).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FaultEvent {
+    pub step: u32,
+    /// The event name, e.g. `agent_died`.
+    pub event: String,
+    /// e.g. `uav 3` or `place 1_0`.
+    pub agent: String,
+}
+
+pub fn read_event_log(dir: &Path) -> Result<EventLog, FolderError> {
+    let path = dir.join("events.jsonl");
+    let text = read(&path)?;
+    let mut log = EventLog::default();
+    for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let line = i + 1;
+        let v: serde_json::Value = serde_json::from_str(l).map_err(|e| malformed(&path, line, e.to_string()))?;
+        let kind = v["event"].as_str().ok_or_else(|| malformed(&path, line, "no \"event\" name"))?;
+        let num = |k: &str| -> Result<u32, FolderError> {
+            v[k].as_u64()
+                .and_then(|n| u32::try_from(n).ok())
+                .ok_or_else(|| malformed(&path, line, format!("{kind}: \"{k}\" is missing or not a whole number")))
+        };
+        let int = |k: &str| -> Result<i32, FolderError> {
+            v[k].as_i64()
+                .and_then(|n| i32::try_from(n).ok())
+                .ok_or_else(|| malformed(&path, line, format!("{kind}: \"{k}\" is missing or not an integer")))
+        };
+        let step = num("step")?;
+        let e = match kind {
+            "target_found" => LoggedEvent::Found { step, target: num("target")?, uav: num("uav")? },
+            "target_revisited" => LoggedEvent::Revisited { step, target: num("target")?, uav: num("uav")?, response: num("response")? },
+            "revisit_signal" => LoggedEvent::Signal { step, target: num("target")? },
+            "obstacle_marked" => LoggedEvent::ObstacleMarked { step, x: int("x")?, y: int("y")?, uav: num("uav")? },
+            "leader_arrived" => LoggedEvent::LeaderArrived { step, uav: num("uav")? },
+            k if k.starts_with("agent_") => {
+                let agent = v["agent"].as_str().unwrap_or("?").to_string();
+                log.faults.push(FaultEvent { step, event: k.to_string(), agent });
+                continue;
+            }
+            _ => continue,
+        };
+        log.model.push(e);
+    }
+    Ok(log)
+}
+
+/// The `heading` column of `trajectories.csv` as [`msgs::Heading`] indices (E = 0, counter-
+/// clockwise), per UAV in step order: aligned with [`Trajectories::paths`].
+pub fn read_headings(dir: &Path) -> Result<Vec<Vec<u8>>, FolderError> {
+    let path = dir.join("trajectories.csv");
+    let csv = Csv::open(&path, &["uav", "heading"])?;
+    let mut v: Vec<Vec<u8>> = Vec::new();
+    for row in csv.rows() {
+        let (line, f) = row?;
+        let k: u16 = csv.parse(line, "uav", f[0])?;
+        let h = msgs::Heading::parse(f[1])
+            .ok_or_else(|| malformed(&path, line, format!("heading `{}` is not one of E NE N NW W SW S SE", f[1])))?;
+        if v.len() <= k as usize {
+            v.resize_with(k as usize + 1, Vec::new);
+        }
+        v[k as usize].push(h.index());
+    }
+    Ok(v)
+}
+
 /// One `fields/step_NNNNNN.csv`: the three pheromones of every cell, row-major (`y` outer).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fields {
@@ -544,6 +629,33 @@ mod tests {
         assert_eq!(e.signals, vec![(9, 1)]);
         assert_eq!(e.revisits, vec![(12, 1, 3)]);
         assert_eq!(e.leader_arrived, Some((20, 0)));
+    }
+
+    #[test]
+    fn the_event_log_keeps_every_model_event_and_faults_apart() {
+        let d = dir_with(&[(
+            "events.jsonl",
+            "{\"step\":1,\"event\":\"obstacle_marked\",\"x\":4,\"y\":0,\"uav\":2}\n\
+             {\"step\":3,\"event\":\"target_found\",\"target\":1,\"uav\":0}\n\
+             {\"step\":4,\"event\":\"agent_died\",\"agent\":\"uav 2\",\"pid\":7}\n\
+             {\"step\":12,\"event\":\"target_revisited\",\"target\":1,\"uav\":3,\"response\":3}\n",
+        )]);
+        let e = read_event_log(&d).unwrap();
+        assert_eq!(
+            e.model,
+            vec![
+                LoggedEvent::ObstacleMarked { step: 1, x: 4, y: 0, uav: 2 },
+                LoggedEvent::Found { step: 3, target: 1, uav: 0 },
+                LoggedEvent::Revisited { step: 12, target: 1, uav: 3, response: 3 }
+            ]
+        );
+        assert_eq!(e.faults, vec![FaultEvent { step: 4, event: "agent_died".into(), agent: "uav 2".into() }]);
+        let d = dir_with(&[("events.jsonl", "{\"step\":1,\"event\":\"obstacle_marked\",\"x\":4}\n")]);
+        let err = read_event_log(&d).unwrap_err().to_string();
+        assert!(err.contains("events.jsonl:1") && err.contains("\"y\""), "{err}");
+        let d = dir_with(&[("trajectories.csv", "step,uav,x,y,heading,mode\n0,0,1,1,N,start\n0,1,1,1,SE,start\n1,0,1,1,Q,info\n")]);
+        let err = read_headings(&d).unwrap_err().to_string();
+        assert!(err.contains("trajectories.csv:4") && err.contains("`Q`"), "{err}");
     }
 
     #[test]

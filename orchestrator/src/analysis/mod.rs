@@ -5,3 +5,4 @@ pub mod folder;
 pub mod plot;
 pub mod report;
 pub mod run_plots;
+pub mod view;

@@ -127,7 +127,8 @@ pub fn run_to_end(cmd: Command, deadline: Duration) -> Output {
 
 /// Every file of run folder `a` equals the one in `b`, byte for byte, except `agents.json`,
 /// the `runtime` object of `summary.json` and the fault events (`agent_died`,
-/// `agent_restarted`) of `events.jsonl`. Returns the number of files compared.
+/// `agent_restarted`) of `events.jsonl` and of `view.html` (its one line
+/// `<script id="fault-events" ...>`). Returns the number of files compared.
 pub fn assert_same_run(a: &Path, b: &Path) -> usize {
     let files = |d: &Path| -> Vec<PathBuf> {
         let mut v = Vec::new();
@@ -161,6 +162,11 @@ pub fn assert_same_run(a: &Path, b: &Path) -> usize {
                 String::from_utf8_lossy(v).lines().filter(|l| !l.contains("\"event\":\"agent_")).map(str::to_string).collect()
             };
             assert!(model(&x) == model(&y), "events.jsonl differs between {} and {}", a.display(), b.display());
+        } else if f == Path::new("view.html") {
+            let model = |v: &[u8]| -> Vec<String> {
+                String::from_utf8_lossy(v).lines().filter(|l| !l.contains("<script id=\"fault-events\"")).map(str::to_string).collect()
+            };
+            assert!(model(&x) == model(&y), "view.html differs beyond its fault events between {} and {}", a.display(), b.display());
         } else {
             assert!(x == y, "{} differs between {} and {}", f.display(), a.display(), b.display());
         }
