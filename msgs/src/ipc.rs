@@ -277,6 +277,77 @@ impl Bus {
     }
 }
 
+/// Limits of the view services (`service::view`, `view_fields`, `view_event`): fixed, not
+/// from the run's size, so a watcher that comes before the orchestrator creates them with
+/// the same limits. A few watchers; frames are lossy (safe overflow, `DiscardData`).
+pub const VIEW_WATCHERS: usize = 4;
+/// Frames a watcher's subscriber holds before the oldest is overwritten.
+pub const VIEW_BUFFER: usize = 128;
+
+impl Bus {
+    fn view_pubsub(&self, name: &str) -> Result<PubSubFactory, IpcError> {
+        let sname = Self::name(name)?;
+        let buffer = if name == service::view() { VIEW_BUFFER } else { 2 };
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .publish_subscribe::<[u8]>()
+                .max_publishers(2)
+                .max_subscribers(VIEW_WATCHERS)
+                .max_nodes(VIEW_WATCHERS + 4)
+                .subscriber_max_buffer_size(buffer)
+                .subscriber_max_borrowed_samples(1)
+                .history_size(0)
+                .enable_safe_overflow(true)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("publish-subscribe service", name, e))
+    }
+
+    /// The orchestrator's publisher of a view service (`service::view` or `view_fields`):
+    /// never blocks, whatever the watchers do (a full buffer drops that watcher's oldest).
+    pub fn view_publisher(&self, name: &str, max_len: usize) -> Result<Pub, IpcError> {
+        self.view_pubsub(name)?
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .initial_max_slice_len(max_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", name, e))
+    }
+
+    /// A watcher's subscriber of a view service.
+    pub fn view_subscriber(&self, name: &str) -> Result<Sub, IpcError> {
+        self.view_pubsub(name)?.subscriber_builder().create().map_err(|e| port_err("subscriber", name, e))
+    }
+
+    fn view_event_service(&self) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
+        let name = service::view_event();
+        let sname = Self::name(&name)?;
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .event()
+                .max_listeners(VIEW_WATCHERS)
+                .max_notifiers(2)
+                .max_nodes(VIEW_WATCHERS + 4)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("event service", &name, e))
+    }
+
+    /// The orchestrator's notifier of `service::view_event`.
+    pub fn view_notifier(&self) -> Result<Notifier, IpcError> {
+        self.view_event_service()?.notifier_builder().create().map_err(|e| port_err("notifier", &service::view_event(), e))
+    }
+
+    /// A watcher's listener of `service::view_event`.
+    pub fn view_listener(&self) -> Result<Listener, IpcError> {
+        self.view_event_service()?.listener_builder().create().map_err(|e| port_err("listener", &service::view_event(), e))
+    }
+}
+
 /// `open_or_create` can fail while another process creates or cleans up the same service
 /// at the same moment (upstream #1578, #1584): retry a few times.
 fn retry<T, E: std::fmt::Debug>(mut f: impl FnMut() -> Result<T, E>) -> Result<T, E> {

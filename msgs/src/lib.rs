@@ -10,6 +10,7 @@ pub mod grid;
 pub mod ipc;
 pub mod scenario;
 pub mod service;
+pub mod view;
 pub mod wire;
 
 pub use glam::DVec2;

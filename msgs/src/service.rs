@@ -54,3 +54,16 @@ pub fn leader_beacon() -> String {
 pub fn leader_event() -> String {
     "swarm/leader/event".into()
 }
+/// Publish-subscribe: the orchestrator's [`crate::view::ViewFrame`] per merged step and per
+/// supervision tick, for watchers (`orchestrator watch`); lossy by design.
+pub fn view() -> String {
+    "swarm/view".into()
+}
+/// Publish-subscribe: the whole map's fields ([`crate::view::ViewFields`]) for watchers, now and then.
+pub fn view_fields() -> String {
+    "swarm/view/fields".into()
+}
+/// Event: wakes the watchers after a view frame.
+pub fn view_event() -> String {
+    "swarm/view/event".into()
+}

@@ -12,11 +12,15 @@
 //! * [`experiments`]: many runs, then their analysis: [`experiments::sweep`] and
 //!   [`experiments::compare`] (`nav-compare`).
 //!
+//! * [`watch`]: `orchestrator watch`, the live view of a running run: the runtime's view
+//!   frames (over iceoryx2) served as the analysis's page.
+//!
 //! `tests/layout.rs` checks that `runtime` and `analysis` never import each other.
 
 pub mod analysis;
 pub mod experiments;
 pub mod runtime;
+pub mod watch;
 
 pub use runtime::config::{RunOptions, UsageError};
 

@@ -61,6 +61,18 @@ enum Cmd {
         /// The run folder.
         run_dir: PathBuf,
     },
+    /// Serve the live view of a running multi-process run on 127.0.0.1 (the replay page,
+    /// streamed step by step); exits when the run ends.
+    Watch {
+        /// The run's name (`--run-name` of `orchestrator run`, its iceoryx2 namespace).
+        run_name: String,
+        /// The port on 127.0.0.1 (0: any free one; the address is printed).
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Seconds to wait for the run's first step.
+        #[arg(long, default_value_t = 60)]
+        wait_s: u64,
+    },
     /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's files.
     View {
         /// The run folder.
@@ -192,6 +204,20 @@ fn main() -> ExitCode {
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
         Cmd::View { run_dir } => view(&run_dir),
+        Cmd::Watch { run_name, port, wait_s } => {
+            let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
+            match orchestrator::watch::watch(&o) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e @ orchestrator::watch::WatchError::BadName(_)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),

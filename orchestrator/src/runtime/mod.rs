@@ -5,4 +5,5 @@ pub mod config;
 pub mod multi;
 pub mod record;
 pub mod run;
+pub mod view;
 pub mod world;

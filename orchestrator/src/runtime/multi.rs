@@ -232,6 +232,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
 
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
     rec.plan_loss(o.lose_at, &o.lose_uavs);
+    let mut view = crate::runtime::view::ViewPublisher::new(&bus, o, &roles);
     use msgs::ipc::iceoryx2::prelude::WaitSetBuilder;
     let ws = WaitSetBuilder::new().create::<ipc::Svc>().map_err(|e| anyhow!("waitset: {e:?}"))?;
     let guard = ws.attach_notification(&listener).map_err(|e| anyhow!("waitset attach: {e:?}"))?;
@@ -369,6 +370,7 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
             }
             let rec_step = merge(next, v, &o.tiling, &o.scenario);
             rec.step(&rec_step)?;
+            view.publish_step(&rec_step, &checkpoints, &hello, &crate::runtime::view::busy(&restarting, &replacing), &lost);
             if m.chaos_every > 0 && next.is_multiple_of(m.chaos_every) && next < o.steps && replacing.is_empty() && restarting.is_empty() {
                 chaos_state = chaos_state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 let i = ((chaos_state >> 33) as usize) % children.list.len().max(1);
@@ -444,6 +446,9 @@ fn orchestrate(o: &RunOptions, m: &MultiOptions, children: &mut Children) -> Res
 
         let wake = ipc::wait_once(&ws, &guard, &tick, &listener)?;
         let ticked = wake == ipc::Wake::Tick;
+        if ticked {
+            view.publish_health(next - 1, &hello, &crate::runtime::view::busy(&restarting, &replacing), &lost);
+        }
         if wake == ipc::Wake::Terminate {
             let _ = ipc::publish(&control, bus.run, &Control::Shutdown, "control");
             tile_events.iter().chain(&uav_events).for_each(ipc::notify);

@@ -355,7 +355,6 @@
       for (const [k, x, y, h, m] of f.moves) { const i = s * N + k; pos[2 * i] = x; pos[2 * i + 1] = y; head[i] = h; mode[i] = modeIndex(m); }
       found[s] = f.found; cov[s] = f.coverage;
       if (f.events.length) { for (const e of f.events) events.push(e); deriveEvents(); }
-      if (f.fields) addField(f.fields);
       if (s > last) setLast(s);
       dirtyChart = true;
       if ($("follow").checked) t = last;
@@ -365,6 +364,7 @@
       for (const [step, name, agent] of health.faults || []) events.push([step, 5, name, agent, 0]);
       if ((health.faults || []).length) events.sort((a, b) => a[0] - b[0]);
     });
+    src.addEventListener("fields", (ev) => { addField(JSON.parse(ev.data)); heatCache.clear(); });
     src.addEventListener("end", () => { ended = true; src.close(); draw(); });
     const redraw = () => { if (dirtyChart) { chartImage = null; dirtyChart = false; } if ($("follow").checked) slider.value = String(t); draw(); if (!ended) setTimeout(redraw, 100); };
     setTimeout(redraw, 100);

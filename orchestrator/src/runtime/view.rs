@@ -1,0 +1,228 @@
+//! The orchestrator's side of `orchestrator watch`: after each merged step, and on each
+//! supervision tick, a [`msgs::view::ViewFrame`] on `swarm/view` (moves, events, targets
+//! found, coverage, every agent's health); when a watcher is connected, at most
+//! [`FIELDS_EVERY`] apart, the whole map's fields on `swarm/view/fields`, assembled from the
+//! tiles' restart checkpoints of that step (or its dumped fields; none with
+//! `--no-checkpoints` outside dump steps).
+//!
+//! It only reads what the orchestrator already has and never fails the run: the services
+//! are lossy (safe overflow, `DiscardData`), a publishing error is logged once and the
+//! publisher goes quiet, and nothing here writes to the run folder, so the folder is the
+//! same with or without a watcher.
+
+use crate::runtime::config::RunOptions;
+use crate::runtime::record::StepRecord;
+use msgs::ipc::{self, Bus, Notifier, Pub};
+use msgs::view::{AgentHealth, AgentState, Health, ViewBody, ViewFields, ViewFrame, ViewStep};
+use msgs::{service, Role, TileCheckpoint, TileId};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::time::{Duration, Instant};
+use tracing::warn;
+
+/// The least time between two field frames.
+pub const FIELDS_EVERY: Duration = Duration::from_millis(250);
+
+struct Ports {
+    frames: Pub,
+    fields: Pub,
+    wake: Notifier,
+}
+
+/// Publishes the view of a multi-process run.
+pub struct ViewPublisher {
+    ports: Option<Ports>,
+    run: u64,
+    run_dir: String,
+    pid: u32,
+    steps: u32,
+    roles: Vec<Role>,
+    /// Every pid seen per role: restarts = pids - 1.
+    pids: BTreeMap<Role, BTreeSet<u32>>,
+    free_total: u32,
+    scenario: msgs::Scenario,
+    tiling: msgs::Tiling,
+    /// (when, step) of recent steps, for steps/s.
+    pace: std::collections::VecDeque<(Instant, u32)>,
+    last_fields: Option<Instant>,
+    watchers: usize,
+}
+
+/// The roles being replaced: UAVs in `restarting`, tiles in `replacing`.
+pub fn busy<A, B>(restarting: &BTreeMap<u16, A>, replacing: &BTreeMap<TileId, B>) -> Vec<Role> {
+    restarting.keys().map(|k| Role::Uav(*k)).chain(replacing.keys().map(|t| Role::Place(*t))).collect()
+}
+
+impl ViewPublisher {
+    /// Open the view services of `bus`'s run; if they cannot be opened the run goes on
+    /// without a view (logged).
+    pub fn new(bus: &Bus, o: &RunOptions, roles: &[Role]) -> ViewPublisher {
+        let run_dir = std::fs::canonicalize(&o.out).unwrap_or_else(|_| o.out.clone()).display().to_string();
+        let (w, h) = (o.scenario.width as usize, o.scenario.height as usize);
+        let window = msgs::window_offsets(o.scenario.sd).len();
+        let events = o.scenario.n_uavs() * (window + 2) + o.scenario.targets.len() + 1;
+        let frame_len = msgs::view::frame_bound(o.scenario.n_uavs(), events, roles.len(), run_dir.len());
+        let ports = (|| -> Result<Ports, ipc::IpcError> {
+            Ok(Ports {
+                frames: bus.view_publisher(&service::view(), frame_len)?,
+                fields: bus.view_publisher(&service::view_fields(), msgs::view::fields_bound(w, h, o.scenario.navigates()))?,
+                wake: bus.view_notifier()?,
+            })
+        })();
+        let ports = ports.map_err(|e| warn!(%e, "no view for watchers")).ok();
+        let free_total = o.scenario.obstacle_mask().iter().filter(|b| !**b).count() as u32;
+        ViewPublisher {
+            ports,
+            run: bus.run,
+            run_dir,
+            pid: std::process::id(),
+            steps: o.steps,
+            roles: roles.to_vec(),
+            pids: BTreeMap::new(),
+            free_total,
+            scenario: o.scenario.clone(),
+            tiling: o.tiling.clone(),
+            pace: Default::default(),
+            last_fields: None,
+            watchers: 0,
+        }
+    }
+
+    fn health(&mut self, step: u32, hello: &BTreeMap<Role, u32>, busy: &[Role], lost: &BTreeSet<u16>) -> Health {
+        for (r, p) in hello {
+            self.pids.entry(*r).or_default().insert(*p);
+        }
+        let now = Instant::now();
+        if self.pace.back().is_none_or(|b| b.1 != step) {
+            self.pace.push_back((now, step));
+        }
+        while self.pace.len() > 2 && now.duration_since(self.pace[0].0) > Duration::from_secs(1) {
+            self.pace.pop_front();
+        }
+        let steps_per_s = match (self.pace.front(), self.pace.back()) {
+            (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) as f64 / b.0.duration_since(a.0).as_secs_f64(),
+            _ => 0.0,
+        };
+        let agents = self
+            .roles
+            .iter()
+            .map(|r| AgentHealth {
+                role: *r,
+                state: match r {
+                    Role::Uav(k) if lost.contains(k) => AgentState::Lost,
+                    _ if busy.contains(r) => AgentState::Restarting,
+                    _ => AgentState::Alive,
+                },
+                restarts: self.pids.get(r).map_or(0, |p| p.len().saturating_sub(1) as u32),
+            })
+            .collect();
+        Health { step, steps_per_s, agents }
+    }
+
+    fn send<T: serde::Serialize>(&mut self, which: fn(&Ports) -> &Pub, body: &T) -> usize {
+        let Some(p) = &self.ports else { return 0 };
+        match ipc::publish(which(p), self.run, body, "view") {
+            Ok(n) => n,
+            Err(e) => {
+                warn!(%e, "view publishing failed; no more frames for watchers");
+                self.ports = None;
+                0
+            }
+        }
+    }
+
+    fn frame(&self, body: ViewBody) -> ViewFrame {
+        ViewFrame { run_dir: self.run_dir.clone(), orchestrator_pid: self.pid, steps: self.steps, body }
+    }
+
+    /// After a merged step (`rec`, the checkpoints of that step).
+    pub fn publish_step(
+        &mut self,
+        rec: &StepRecord,
+        checkpoints: &HashMap<TileId, TileCheckpoint>,
+        hello: &BTreeMap<Role, u32>,
+        busy: &[Role],
+        lost: &BTreeSet<u16>,
+    ) {
+        if self.ports.is_none() {
+            return;
+        }
+        let health = self.health(rec.step, hello, busy, lost);
+        let step = ViewStep {
+            step: rec.step,
+            moves: rec.moves.clone(),
+            events: rec.events.clone(),
+            found: rec.found,
+            coverage: rec.covered_free as f64 / self.free_total.max(1) as f64,
+            health,
+        };
+        let f = self.frame(ViewBody::Step(step));
+        self.watchers = self.send(|p| &p.frames, &f);
+        if self.watchers > 0 && self.last_fields.is_none_or(|t| t.elapsed() >= FIELDS_EVERY) {
+            if let Some(fields) = self.fields(rec, checkpoints) {
+                self.last_fields = Some(Instant::now());
+                self.send(|p| &p.fields, &fields);
+            }
+        }
+        if self.watchers > 0 {
+            if let Some(p) = &self.ports {
+                ipc::notify(&p.wake);
+            }
+        }
+    }
+
+    /// On a supervision tick: health only (shows a death and its restart as they happen).
+    pub fn publish_health(&mut self, step: u32, hello: &BTreeMap<Role, u32>, busy: &[Role], lost: &BTreeSet<u16>) {
+        if self.ports.is_none() {
+            return;
+        }
+        let h = self.health(step, hello, busy, lost);
+        let f = self.frame(ViewBody::Health(h));
+        self.watchers = self.send(|p| &p.frames, &f);
+        if self.watchers > 0 {
+            if let Some(p) = &self.ports {
+                ipc::notify(&p.wake);
+            }
+        }
+    }
+
+    /// The whole map's fields after `rec.step`: the dumped ones, else the checkpoints of
+    /// that step if every tile's is there.
+    fn fields(&self, rec: &StepRecord, checkpoints: &HashMap<TileId, TileCheckpoint>) -> Option<ViewFields> {
+        let map = self.scenario.bounds();
+        let n = map.area();
+        let nav = self.scenario.navigates();
+        let mut f = ViewFields {
+            step: rec.step,
+            width: self.scenario.width as u32,
+            height: self.scenario.height as u32,
+            target: vec![0.0; n],
+            obstacle: vec![0.0; n],
+            path: vec![0.0; n],
+            nav: if nav { vec![0.0; n] } else { Vec::new() },
+        };
+        if let Some(all) = &rec.fields {
+            for (i, c) in all.iter().enumerate().take(n) {
+                f.target[i] = c.tau as f32;
+                f.obstacle[i] = c.eps as f32;
+                f.path[i] = c.sigma as f32;
+                if nav {
+                    f.nav[i] = c.nav as f32;
+                }
+            }
+            return Some(f);
+        }
+        for t in self.tiling.tiles() {
+            let cp = checkpoints.get(&t).filter(|cp| cp.step == rec.step)?;
+            for (j, c) in self.tiling.rect(t).cells().enumerate() {
+                let i = map.index(c);
+                f.target[i] = *cp.tau.get(j)? as f32;
+                f.obstacle[i] = *cp.eps.get(j)? as f32;
+                f.path[i] = *cp.sigma.get(j)? as f32;
+                if nav {
+                    f.nav[i] = *cp.nav.get(j)? as f32;
+                }
+            }
+        }
+        Some(f)
+    }
+}
