@@ -26,6 +26,8 @@ Options (as for 'orchestrator run'):
   --force            overwrite a non-empty run folder
   --run-name NAME    iceoryx2 namespace of the run                [sh<pid>_<seed>]
   --quiet            no progress bar
+  --watch PORT       also serve the live view on http://127.0.0.1:PORT/
+                     ('orchestrator watch'; PORT 0 picks a free port)
   -h, --help         this text
 
 Relative --out and --scenario paths are taken from the current directory; the
@@ -34,7 +36,7 @@ EOF
 }
 
 scenario=paper-50 seed=1 tiles=2x2 out="" steps="" dump="" strategy="" leader="" lookahead="" run_name=""
-force=0 quiet=0
+force=0 quiet=0 watch=""
 params=()
 
 while (($#)); do
@@ -48,7 +50,7 @@ while (($#)); do
             ((has_eq)) && usage_error "option $opt takes no value"
             [[ "$opt" == --force ]] && force=1 || quiet=1
             shift; continue ;;
-        --scenario | --seed | --steps | --tiles | --out | --dump-fields | --strategy | --leader | --param | --lookahead | --run-name)
+        --scenario | --seed | --steps | --tiles | --out | --dump-fields | --strategy | --leader | --param | --lookahead | --run-name | --watch)
             if ((!has_eq)); then
                 (($# >= 2)) || usage_error "option $opt needs a value"
                 val="$2"; shift
@@ -68,6 +70,7 @@ while (($#)); do
         --param) params+=("$val") ;;
         --lookahead) lookahead="$val" ;;
         --run-name) run_name="$val" ;;
+        --watch) watch="$val" ;;
     esac
 done
 
@@ -83,6 +86,7 @@ if [[ -z "$run_name" ]]; then
     run_name="sh$$_${seed//[^A-Za-z0-9]/_}"
 fi
 [[ "$run_name" =~ ^[A-Za-z0-9_-]+$ ]] || usage_error "--run-name may only hold letters, digits, '_' and '-'"
+[[ -z "$watch" || "$watch" =~ ^[0-9]+$ && "$watch" -le 65535 ]] || usage_error "--watch '$watch': expected a port number (0-65535)"
 
 ensure_built
 
@@ -118,6 +122,14 @@ for p in "${params[@]+"${params[@]}"}"; do oargs+=(--param "$p"); done
 ((force)) && oargs+=(--force)
 ((quiet)) && oargs+=(--quiet)
 
+# The live view first, so that it sees the run from its first step; it exits with the run.
+WATCH_PID=""
+if [[ -n "$watch" ]]; then
+    "$BIN/orchestrator" watch "$run_name" --port "$watch" </dev/null &
+    WATCH_PID=$!
+    PIDS+=("$WATCH_PID")
+fi
+
 "$BIN/orchestrator" "${oargs[@]}" </dev/null >"$TMP/orchestrator.out" &
 ORCH_PID=$!
 PIDS+=("$ORCH_PID")
@@ -131,6 +143,7 @@ done
 if ! alive_child "$ORCH_PID"; then
     rc=0
     wait "$ORCH_PID" || rc=$?
+    [[ -n "$WATCH_PID" ]] && kill_reap "$WATCH_PID" 2>/dev/null
     PIDS=()
     cat "$TMP/orchestrator.out"
     echo "${0##*/}: the orchestrator exited at once with status $rc; no agents started" >&2
@@ -164,7 +177,10 @@ rc=0
 wait "$ORCH_PID" || rc=$?
 
 # The orchestrator told the agents to stop; give them a moment, then kill the rest.
-agents=("${PIDS[@]:1}")
+agents=()
+for p in "${PIDS[@]}"; do
+    [[ "$p" == "$ORCH_PID" || "$p" == "$WATCH_PID" ]] || agents+=("$p")
+done
 for _ in $(seq 60); do
     any=0
     for p in "${agents[@]}"; do
@@ -182,6 +198,13 @@ for p in "${agents[@]}"; do
     fi
 done
 kill_reap "${agents[@]}" 2>/dev/null
+if [[ -n "$WATCH_PID" ]]; then # it ends by itself within a second of the run's end
+    for _ in $(seq 40); do
+        alive_child "$WATCH_PID" || break
+        sleep 0.05
+    done
+    kill_reap "$WATCH_PID" 2>/dev/null
+fi
 PIDS=()
 remove_run_files "$run_name"
 CLEANED=1

@@ -65,8 +65,11 @@
   for (const f of FAULTS) events.push([f[0], 5, f[1], f[2], 0]);
   events.sort((a, b) => a[0] - b[0]);
   const targetIds = D.targets.map((t) => t[0]);
+  const bg = document.createElement("canvas"); bg.width = W * S; bg.height = H * S;
+  let bgKey = null; // what bg shows
   let targetState = null; // per target: {found, signals: [[on, off]]}
   let obstacleMarked = null; // cell index -> step marked
+  let markedSteps = []; // the steps of first marks, ascending
   function deriveEvents() {
     targetState = new Map(targetIds.map((id) => [id, { found: Infinity, signals: [] }]));
     obstacleMarked = new Map();
@@ -77,6 +80,8 @@
       else if (e[1] === 1 && t) { const s = t.signals[t.signals.length - 1]; if (s && s[1] === Infinity) s[1] = e[0]; }
       else if (e[1] === 3) { const i = e[3] * W + e[2]; if (!obstacleMarked.has(i)) obstacleMarked.set(i, e[0]); }
     }
+    markedSteps = Array.from(obstacleMarked.values()).sort((a, b) => a - b);
+    bgKey = null;
   }
   deriveEvents();
   function describe(e) {
@@ -154,18 +159,27 @@
   function drawMap() {
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.imageSmoothingEnabled = false;
-    ctx.fillStyle = "#ffffff"; ctx.fillRect(0, 0, map.width, map.height);
     const f = layer !== "none" ? fieldAt(t) : null;
     const h = f && f.layers[layer] ? heat(f, layer) : null;
-    if (h) ctx.drawImage(h.canvas, 0, 0, W * S, H * S);
     $("field-label").textContent = layer === "none" ? "" : h ? `fields of step ${f.step}` : "no fields dumped";
     drawLegend(h);
-    // obstacles: marked by step t dark, not yet marked light
-    for (const [x, y] of obstacles) {
-      const m = obstacleMarked.get(y * W + x);
-      ctx.fillStyle = m !== undefined && m <= t ? (h ? "rgba(60,60,60,0.75)" : "#5a5a5a") : (h ? "rgba(170,170,170,0.6)" : "#c8c8c8");
-      ctx.fillRect(x * S, (H - 1 - y) * S, S, S);
+    // the background (layer, obstacles: marked by step t dark, not yet marked light), cached
+    let marked = 0;
+    { let lo = 0, hi = markedSteps.length; while (lo < hi) { const m = (lo + hi) >> 1; if (markedSteps[m] <= t) lo = m + 1; else hi = m; } marked = lo; }
+    const key = (h ? f.step + "/" + layer : "none") + "/" + marked;
+    if (bgKey !== key) {
+      const g = bg.getContext("2d");
+      g.imageSmoothingEnabled = false;
+      g.fillStyle = "#ffffff"; g.fillRect(0, 0, bg.width, bg.height);
+      if (h) g.drawImage(h.canvas, 0, 0, W * S, H * S);
+      for (const [x, y] of obstacles) {
+        const m = obstacleMarked.get(y * W + x);
+        g.fillStyle = m !== undefined && m <= t ? (h ? "rgba(60,60,60,0.75)" : "#5a5a5a") : (h ? "rgba(170,170,170,0.6)" : "#c8c8c8");
+        g.fillRect(x * S, (H - 1 - y) * S, S, S);
+      }
+      bgKey = key;
     }
+    ctx.drawImage(bg, 0, 0);
     if (D.region) {
       const r = D.region;
       ctx.strokeStyle = "#e377c2"; ctx.lineWidth = 2; ctx.setLineDash([6, 4]);
@@ -364,7 +378,7 @@
       for (const [step, name, agent] of health.faults || []) events.push([step, 5, name, agent, 0]);
       if ((health.faults || []).length) events.sort((a, b) => a[0] - b[0]);
     });
-    src.addEventListener("fields", (ev) => { addField(JSON.parse(ev.data)); heatCache.clear(); });
+    src.addEventListener("fields", (ev) => { addField(JSON.parse(ev.data)); heatCache.clear(); bgKey = null; });
     src.addEventListener("end", () => { ended = true; src.close(); draw(); });
     const redraw = () => { if (dirtyChart) { chartImage = null; dirtyChart = false; } if ($("follow").checked) slider.value = String(t); draw(); if (!ended) setTimeout(redraw, 100); };
     setTimeout(redraw, 100);
