@@ -11,6 +11,7 @@ pub mod ipc;
 pub mod progress;
 pub mod scenario;
 pub mod service;
+pub mod view;
 pub mod wire;
 
 pub use glam::DVec2;

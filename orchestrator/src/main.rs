@@ -78,7 +78,7 @@ enum Cmd {
         /// A finished run folder.
         run_dir: PathBuf,
     },
-    /// Redraw the plots/ of a run folder from its files.
+    /// Redraw the plots/ and view.html of a run folder from its files.
     Plot {
         /// The run folder.
         run_dir: PathBuf,
@@ -104,6 +104,23 @@ enum Cmd {
         /// Keep the run folders here (otherwise a temporary folder, removed).
         #[arg(long)]
         keep: Option<PathBuf>,
+    },
+    /// Serve the live view of a running multi-process run on 127.0.0.1 (the replay page,
+    /// streamed step by step); exits when the run ends.
+    Watch {
+        /// The run's name (`--run-name` of `orchestrator run`, its iceoryx2 namespace).
+        run_name: String,
+        /// The port on 127.0.0.1 (0: any free one; the address is printed).
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Seconds to wait for the run's first step.
+        #[arg(long, default_value_t = 60)]
+        wait_s: u64,
+    },
+    /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's files.
+    View {
+        /// The run folder.
+        run_dir: PathBuf,
     },
 }
 
@@ -232,6 +249,21 @@ fn main() -> ExitCode {
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
         Cmd::Bench { scenario, tiles, steps, seed, runs, suite, keep } => bench(scenario, tiles, steps, seed, runs, suite, keep),
+        Cmd::View { run_dir } => view(&run_dir),
+        Cmd::Watch { run_name, port, wait_s } => {
+            let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
+            match orchestrator::watch::watch(&o) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e @ orchestrator::watch::WatchError::BadName(_)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
@@ -411,7 +443,7 @@ fn plot(dir: &std::path::Path) -> ExitCode {
     match orchestrator::analysis::run_plots::write_run_plots(dir) {
         Ok(files) => {
             println!("{} plots in {}", files.len(), dir.join("plots").display());
-            ExitCode::SUCCESS
+            view(dir)
         }
         Err(e @ orchestrator::analysis::run_plots::PlotError::Folder(_)) => {
             eprintln!("error: {e}");
@@ -420,6 +452,30 @@ fn plot(dir: &std::path::Path) -> ExitCode {
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
+        }
+    }
+}
+
+/// `orchestrator view RUN_DIR` (and the end of `plot`): exit 2 for a missing or malformed run
+/// folder, 1 if the page cannot be written.
+fn view(dir: &std::path::Path) -> ExitCode {
+    use orchestrator::analysis::view;
+    if !dir.is_dir() {
+        eprintln!("error: {} is not a folder", dir.display());
+        return ExitCode::from(2);
+    }
+    match view::write_view(dir) {
+        Ok(p) => {
+            println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0));
+            ExitCode::SUCCESS
+        }
+        Err(e @ view::ViewError::Write { .. }) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
         }
     }
 }

@@ -1,7 +1,8 @@
 //! Whether two run folders hold the same run: every file byte for byte, except
 //! `agents.json` (pids), the `"runtime"` object of `summary.json` (wall-clock and process
 //! figures) and the fault events of `events.jsonl` (`agent_died`, `agent_restarted`,
-//! `agent_lost`): the equivalence rule of ARCHITECTURE.md.
+//! `agent_lost`, also on their one line of `view.html`): the equivalence rule of
+//! ARCHITECTURE.md.
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +29,16 @@ pub fn model_events(text: &str) -> Vec<&str> {
     text.lines().filter(|l| !l.contains("\"event\":\"agent_")).collect()
 }
 
+/// The lines of `view.html` but the one that carries the fault events.
+fn model_page(text: &str) -> Vec<&str> {
+    text.lines().filter(|l| !l.contains("<script id=\"fault-events\"")).collect()
+}
+
+/// How many files of `d` the comparison looks at.
+pub fn compared(d: &Path) -> std::io::Result<usize> {
+    Ok(files(d)?.len())
+}
+
 fn ctx(d: &Path) -> impl Fn(std::io::Error) -> std::io::Error + '_ {
     move |e| std::io::Error::new(e.kind(), format!("{}: {e}", d.display()))
 }
@@ -50,6 +61,8 @@ pub fn differences(a: &Path, b: &Path) -> std::io::Result<Vec<String>> {
             strip(&x).is_some() && strip(&x) == strip(&y)
         } else if f == Path::new("events.jsonl") {
             model_events(&String::from_utf8_lossy(&x)) == model_events(&String::from_utf8_lossy(&y))
+        } else if f == Path::new("view.html") {
+            model_page(&String::from_utf8_lossy(&x)) == model_page(&String::from_utf8_lossy(&y))
         } else {
             x == y
         };

@@ -7,3 +7,4 @@ pub mod nav_study;
 pub mod plot;
 pub mod report;
 pub mod run_plots;
+pub mod view;

@@ -7,6 +7,7 @@ pub mod multi;
 pub mod record;
 pub mod run;
 pub mod supervisor;
+pub mod view;
 pub mod world;
 
 pub use config::RunOptions;

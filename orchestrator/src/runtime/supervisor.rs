@@ -19,6 +19,7 @@ use crate::runtime::children::{proc_stats, process_gone, role_cmd, role_name, Ch
 use crate::runtime::multi::MultiOptions;
 use crate::runtime::record::{merge, Recorder};
 use crate::runtime::run::progress_bar;
+use crate::runtime::view::ViewPublisher;
 use crate::runtime::world::start_states;
 use crate::runtime::RunOptions;
 use anyhow::{anyhow, bail, Context, Result};
@@ -123,6 +124,8 @@ pub struct Supervisor<'a> {
     tally: Tally,
     stats: WaitStats,
     pb: indicatif::ProgressBar,
+    /// Frames for `orchestrator watch` (never blocks, never changes the run).
+    view: ViewPublisher,
 }
 
 impl<'a> Supervisor<'a> {
@@ -174,7 +177,9 @@ impl<'a> Supervisor<'a> {
         }
         let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
         rec.plan_loss(o.lose_at, &o.lose_uavs);
+        let view = ViewPublisher::new(&bus, o, &roles);
         let sup = Supervisor {
+            view,
             by_tile: tiles.iter().enumerate().map(|(i, t)| (*t, i)).collect(),
             tiles,
             roles,
@@ -236,6 +241,7 @@ impl<'a> Supervisor<'a> {
         self.advance_clock()?;
         if wake == Wake::Tick {
             self.on_tick()?;
+            self.view.publish_health(self.next - 1, &self.hello, &self.busy(), &self.tally.lost);
         }
         Ok(Flow::Continue)
     }
@@ -297,6 +303,15 @@ impl<'a> Supervisor<'a> {
             }
         }
         Ok(())
+    }
+
+    /// The agents being replaced right now (for the live view).
+    fn busy(&self) -> Vec<Role> {
+        let mut v: Vec<Role> = self.restarting.keys().map(|&k| Role::Uav(k)).collect();
+        if let Phase::Recovering { replacing, .. } = &self.phase {
+            v.extend(replacing.keys().map(|&t| Role::Place(t)));
+        }
+        v
     }
 
     fn replacing(&self, t: TileId) -> bool {
@@ -386,6 +401,7 @@ impl<'a> Supervisor<'a> {
             self.tally.healed = v.iter().map(|r| r.healed as u64).sum();
             let record = merge(self.next, v, &self.o.tiling, &self.o.scenario);
             self.rec.step(&record)?;
+            self.view.publish_step(&record, &self.checkpoints, &self.hello, &self.busy(), &self.tally.lost);
             self.chaos_kill();
             self.next += 1;
             self.last_progress = Instant::now();

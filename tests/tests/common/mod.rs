@@ -125,47 +125,13 @@ pub fn run_to_end(cmd: Command, deadline: Duration) -> Output {
     child.wait_with_output().expect("output")
 }
 
-/// Every file of run folder `a` equals the one in `b`, byte for byte, except `agents.json`,
-/// the `runtime` object of `summary.json` and the fault events (`agent_died`,
-/// `agent_restarted`) of `events.jsonl`. Returns the number of files compared.
+/// Run folders `a` and `b` hold the same run (`orchestrator::analysis::equal::differences`:
+/// every file byte for byte except `agents.json`, the `runtime` object of `summary.json` and
+/// the fault events of `events.jsonl` and `view.html`). Returns the number of files compared.
 pub fn assert_same_run(a: &Path, b: &Path) -> usize {
-    let files = |d: &Path| -> Vec<PathBuf> {
-        let mut v = Vec::new();
-        let mut stack = vec![d.to_path_buf()];
-        while let Some(p) = stack.pop() {
-            for e in std::fs::read_dir(&p).unwrap().flatten() {
-                let q = e.path();
-                if q.is_dir() {
-                    stack.push(q);
-                } else {
-                    v.push(q.strip_prefix(d).unwrap().to_path_buf());
-                }
-            }
-        }
-        v.retain(|p| p != Path::new("agents.json"));
-        v.sort();
-        v
-    };
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa, fb, "the two run folders hold different files");
-    for f in &fa {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        if f == Path::new("summary.json") {
-            let mut jx: serde_json::Value = serde_json::from_slice(&x).unwrap();
-            let mut jy: serde_json::Value = serde_json::from_slice(&y).unwrap();
-            jx.as_object_mut().unwrap().remove("runtime");
-            jy.as_object_mut().unwrap().remove("runtime");
-            assert_eq!(jx, jy, "summary.json differs beyond its runtime figures");
-        } else if f == Path::new("events.jsonl") {
-            let model = |v: &[u8]| -> Vec<String> {
-                String::from_utf8_lossy(v).lines().filter(|l| !l.contains("\"event\":\"agent_")).map(str::to_string).collect()
-            };
-            assert!(model(&x) == model(&y), "events.jsonl differs between {} and {}", a.display(), b.display());
-        } else {
-            assert!(x == y, "{} differs between {} and {}", f.display(), a.display(), b.display());
-        }
-    }
-    fa.len()
+    let d = orchestrator::analysis::equal::differences(a, b).expect("both run folders readable");
+    assert!(d.is_empty(), "{} and {} differ in {d:?}", a.display(), b.display());
+    orchestrator::analysis::equal::compared(a).expect("run folder readable")
 }
 
 /// Start a multi-process `orchestrator run ARGS --run-name RUN --out OUT` (its stderr piped)
