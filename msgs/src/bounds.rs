@@ -100,7 +100,7 @@ pub fn control() -> usize {
 
 /// Any [`Hello`].
 pub fn hello() -> usize {
-    len(&Hello { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), pid: u32::MAX, ready: true })
+    len(&Hello { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), pid: u32::MAX, ready: true, token: u64::MAX })
 }
 
 /// The [`RunConfig`] `cfg` with any resume point (a restarted UAV's) or tile checkpoint;

@@ -489,6 +489,23 @@ pub fn shm_usage(run_name: &str) -> (usize, u64, u64) {
     (files, used, mapped)
 }
 
+/// The environment variable that carries a run's secret from its launcher to its agents.
+pub const TOKEN_VAR: &str = "SWARM_RUN_TOKEN";
+
+/// This process's run token: `SWARM_RUN_TOKEN`, or 0 (no launcher gave one: an impostor).
+pub fn run_token() -> u64 {
+    std::env::var(TOKEN_VAR).ok().and_then(|v| v.trim().parse().ok()).unwrap_or(0)
+}
+
+/// A fresh run token (never 0), from the kernel's random source.
+pub fn new_run_token() -> u64 {
+    use std::io::Read;
+    let mut b = [0u8; 8];
+    let ok = std::fs::File::open("/dev/urandom").and_then(|mut f| f.read_exact(&mut b)).is_ok();
+    let t = if ok { u64::from_le_bytes(b) } else { (std::process::id() as u64) << 32 ^ Instant::now().elapsed().as_nanos() as u64 };
+    t.max(1)
+}
+
 /// Say hello to the orchestrator of the bus's run and receive the run's configuration.
 /// The config service has no event of its own, so this start-up exchange polls with
 /// growing naps (at most 20 ms); it happens once per process.
@@ -496,7 +513,7 @@ pub fn shm_usage(run_name: &str) -> (usize, u64, u64) {
 pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(crate::RunConfig, Client), IpcError> {
     let client = bus.config_client(wait)?;
     let name = service::config();
-    let pending = request(&client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: false }, &name)?;
+    let pending = request(&client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: false, token: run_token() }, &name)?;
     let start = Instant::now();
     let mut nap = Duration::from_micros(200);
     loop {
@@ -516,7 +533,7 @@ pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(cra
 
 /// Tell the orchestrator that every port of this agent is open.
 pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {
-    drop(request(client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: true }, &service::config())?);
+    drop(request(client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: true, token: run_token() }, &service::config())?);
     Ok(())
 }
 

@@ -340,6 +340,10 @@ pub struct Hello {
     pub role: Role,
     pub pid: u32,
     pub ready: bool,
+    /// The run's secret (`SWARM_RUN_TOKEN`, handed out by whoever started the agent): a
+    /// process started by hand with the right `--run` but not by the launcher is no agent of
+    /// the run, and the orchestrator ignores it.
+    pub token: u64,
 }
 
 /// The run's configuration, handed to every agent.

@@ -243,16 +243,16 @@ fn agents_started_by_a_launcher_are_replaced_too() {
         "--out",
         b.to_str().unwrap(),
     ]);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    orch.env("SWARM_RUN_TOKEN", TOKEN).stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
     for t in ["0,0", "1,0", "0,1", "1,1"] {
         let mut c = std::process::Command::new(exe("place-agent"));
-        c.args(["--run", &run, "--tile", t]);
+        c.env("SWARM_RUN_TOKEN", TOKEN).args(["--run", &run, "--tile", t]);
         g.spawn(c);
     }
     for k in 0..8 {
         let mut c = std::process::Command::new(exe("uav-agent"));
-        c.args(["--run", &run, "--id", &k.to_string()]);
+        c.env("SWARM_RUN_TOKEN", TOKEN).args(["--run", &run, "--id", &k.to_string()]);
         g.spawn(c);
     }
     wait_for_start(&b);

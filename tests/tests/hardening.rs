@@ -58,23 +58,33 @@ fn a_run_name_in_use_is_refused_and_the_live_run_is_unharmed() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// SIGUSR1, SIGURG, SIGCONT and a stop (SIGTSTP, as Ctrl-Z sends) followed by SIGCONT reach
-/// every process of a run: none of them ends it, and the folder is the in-process one.
+/// SIGUSR1, SIGURG and SIGCONT reach every process of a run while it runs; then every
+/// process is stopped for longer than a UAV's 5 s query timeout (SIGSTOP: what Ctrl-Z does
+/// to a foreground job; a SIGTSTP sent by `kill` may be discarded outside a terminal) and
+/// continued; then SIGTSTP and SIGCONT. None of it ends the run, and the folder is the
+/// in-process one.
 #[test]
 fn signals_other_than_int_and_term_never_end_a_run() {
     let run = run_name("signals");
     let d = tmp_dir("signals");
-    let args = ["--scenario", "paper-50", "--steps", "2000", "--tiles", "2x2", "--lookahead", "2"];
+    let args = ["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--lookahead", "1"];
     let out = d.join("multi");
     let mut g = start_run(&run, &args, &out);
     let pids = all_pids(&out);
     for sig in [libc::SIGUSR1, libc::SIGURG, libc::SIGCONT] {
         pids.iter().for_each(|&p| kill(p, sig));
     }
-    pids.iter().for_each(|&p| kill(p, libc::SIGTSTP));
-    // stopped for longer than a UAV's 5 s query timeout: the pause must not count
+    pids.iter().for_each(|&p| kill(p, libc::SIGSTOP));
+    let recorded = std::fs::read_to_string(out.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0);
+    assert!(recorded < 3000, "the run ended before it could be stopped: raise --steps");
     std::thread::sleep(Duration::from_secs(6));
     pids.iter().for_each(|&p| kill(p, libc::SIGCONT));
+    for sig in [libc::SIGTSTP, libc::SIGCONT] {
+        // SAFETY: our own processes, as above; the run may have ended meanwhile (ESRCH).
+        pids.iter().for_each(|&p| unsafe {
+            libc::kill(p, sig);
+        });
+    }
     let st = wait_run(&mut g, &out, Duration::from_secs(120), "a signalled run");
     assert!(st.success(), "the run ended with {st}: {}", stderr(&mut g));
     assert!(fault_events(&out).is_empty(), "agents died: {:?}", fault_events(&out));
@@ -135,6 +145,33 @@ fn a_uav_and_a_place_agent_dying_together_recover_to_the_same_bits() {
     let s = summary(&out);
     let restarts = s["runtime"]["restarts"].as_u64().unwrap();
     assert!((2..=4).contains(&restarts), "{restarts} restarts (2 expected): {}", s["runtime"]);
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &out);
+    drop(g);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A place agent and a UAV started by hand with the run's name but not its token are not
+/// adopted: they give up, and the run goes on with its own agents, unharmed.
+#[test]
+fn impostors_without_the_run_token_are_ignored() {
+    let run = run_name("impostor");
+    let d = tmp_dir("impostor");
+    let out = d.join("multi");
+    let args = ["--scenario", "paper-50", "--steps", "1500", "--tiles", "2x2", "--lookahead", "2"];
+    let mut g = start_run(&run, &args, &out);
+    for (bin, extra) in [("place-agent", ["--tile", "0,0"]), ("uav-agent", ["--id", "3"])] {
+        let mut c = std::process::Command::new(exe(bin));
+        c.env_remove("SWARM_RUN_TOKEN").args(["--run", &run]).args(extra);
+        c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+        let o = run_to_end(c, Duration::from_secs(30));
+        assert!(!o.status.success(), "{bin} impostor was adopted: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "a run with impostors");
+    assert!(st.success(), "the run failed: {}", stderr(&mut g));
+    let s = summary(&out);
+    assert_eq!(s["runtime"]["restarts"], 0, "{}", s["runtime"]);
+    assert!(fault_events(&out).is_empty(), "{:?}", fault_events(&out));
     in_process(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);

@@ -114,9 +114,13 @@ pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
 }
 
 /// The command line of the agent for `role` in run `run`.
-pub fn role_cmd(bin: &Path, run: &str, role: Role) -> Result<Command> {
-    match role {
+/// The command line of the agent for `role` in run `run`, with the run's token in its
+/// environment (`ipc::TOKEN_VAR`).
+pub fn role_cmd(bin: &Path, run: &str, role: Role, token: u64) -> Result<Command> {
+    let mut c = match role {
         Role::Place(t) => agent_cmd(bin, "place-agent", run, &["--tile".into(), format!("{},{}", t.tx, t.ty)]),
         Role::Uav(k) => agent_cmd(bin, "uav-agent", run, &["--id".into(), k.to_string()]),
-    }
+    }?;
+    c.env(ipc::TOKEN_VAR, token.to_string());
+    Ok(c)
 }

@@ -126,6 +126,8 @@ pub struct Supervisor<'a> {
     pb: indicatif::ProgressBar,
     /// Frames for `orchestrator watch` (never blocks, never changes the run).
     view: ViewPublisher,
+    /// The run's secret: a hello without it is not from an agent of this run.
+    token: u64,
 }
 
 impl<'a> Supervisor<'a> {
@@ -170,15 +172,21 @@ impl<'a> Supervisor<'a> {
         roles.extend((0..n_uavs as u16).map(Role::Uav));
         // Replacements are started from here even when a launch script started the originals.
         let bin = crate::runtime::children::bin_dir(o)?;
+        // A launcher that starts the agents itself hands them and us the same token.
+        let token = match ipc::run_token() {
+            0 => ipc::new_run_token(),
+            t => t,
+        };
         if m.spawn {
             for &role in &roles {
-                children.spawn(role, role_cmd(&bin, &o.run_name, role)?)?;
+                children.spawn(role, role_cmd(&bin, &o.run_name, role, token)?)?;
             }
         }
         let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
         rec.plan_loss(o.lose_at, &o.lose_uavs);
         let view = ViewPublisher::new(&bus, o, &roles);
         let sup = Supervisor {
+            token,
             view,
             by_tile: tiles.iter().enumerate().map(|(i, t)| (*t, i)).collect(),
             tiles,
@@ -271,7 +279,21 @@ impl<'a> Supervisor<'a> {
                     continue;
                 }
             };
+            if h.token != self.token {
+                // Not started by this run's launcher: ignored (it gives up after its
+                // connect timeout) and counted.
+                self.tally.dropped += 1;
+                warn!(role = ?h.role, pid = h.pid, "hello without this run's token ignored");
+                continue;
+            }
             let known = self.roles.contains(&h.role);
+            let taken = !h.ready && self.hello.get(&h.role).is_some_and(|&p| p != h.pid) && !self.being_replaced(h.role);
+            if taken {
+                // One agent per role: the one that said hello first keeps it.
+                self.tally.dropped += 1;
+                warn!(role = %role_name(h.role), pid = h.pid, "a second agent for a role that has one; ignored");
+                continue;
+            }
             match h.role {
                 Role::Place(t) if self.replacing(t) => self.replacement_hello(t, h, &active)?,
                 _ if known && h.ready => {
@@ -289,9 +311,7 @@ impl<'a> Supervisor<'a> {
                 }
                 _ if known => {
                     self.respond(&active, &self.run_cfg)?;
-                    if let Some(old) = self.hello.insert(h.role, h.pid) {
-                        warn!(role = %role_name(h.role), old, new = h.pid, "agent said hello twice");
-                    }
+                    self.hello.insert(h.role, h.pid);
                 }
                 _ => {
                     // Answer anyway: the agent checks its role against the run and exits
@@ -312,6 +332,14 @@ impl<'a> Supervisor<'a> {
             v.extend(replacing.keys().map(|&t| Role::Place(t)));
         }
         v
+    }
+
+    /// Whether a new agent for `role` is expected (a restart or a replacement under way).
+    fn being_replaced(&self, role: Role) -> bool {
+        match role {
+            Role::Uav(k) => self.restarting.contains_key(&k),
+            Role::Place(t) => self.replacing(t),
+        }
     }
 
     fn replacing(&self, t: TileId) -> bool {
@@ -575,7 +603,7 @@ impl<'a> Supervisor<'a> {
                 warn!(uav = k, pid, %status, "uav died; restarting it");
                 self.rec
                     .note_event(&json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": status}))?;
-                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
                 self.restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
                 self.broadcast(Control::Locate(k), Audience::Tiles)
             }
@@ -599,7 +627,7 @@ impl<'a> Supervisor<'a> {
                 self.epoch += 1;
                 let cleaned = self.bus.cleanup_dead();
                 info!(cleaned, "removed what dead nodes left");
-                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
                 if let Phase::Recovering { replacing, .. } = &mut self.phase {
                     replacing.insert(t, PlaceRestart { died: Instant::now(), ready: false });
                 }
@@ -627,7 +655,7 @@ impl<'a> Supervisor<'a> {
         }
         warn!(agent = %role_name(role), pid, %status, "agent died before the run started; starting it again");
         self.rec.note_event(&json!({"step": 0, "event": "agent_died", "agent": role_label(role), "pid": pid, "status": status}))?;
-        self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
+        self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
         Ok(())
     }
 

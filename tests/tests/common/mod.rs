@@ -10,6 +10,10 @@ use std::time::{Duration, Instant};
 
 /// The folder holding `orchestrator`, `place-agent` and `uav-agent` of this build profile,
 /// built once per test binary if they are missing.
+/// The run token a test hands to an orchestrator started with `--external-agents` and to the
+/// agents it starts itself (`SWARM_RUN_TOKEN`): without it their hellos would be ignored.
+pub const TOKEN: &str = "4242";
+
 pub fn bin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
