@@ -68,10 +68,10 @@ remove_run_files() {
     local name="$1"
     [[ "$name" =~ ^[A-Za-z0-9_-]+$ ]] || die "refusing to clean run name '$name'"
     rm -f /dev/shm/iox2_"${name}"_* 2>/dev/null || true
-    if [[ -d /tmp/iceoryx2 ]]; then
-        find /tmp/iceoryx2 -name "iox2_${name}_*" -delete 2>/dev/null || true
-        if [[ -d /tmp/iceoryx2/nodes ]]; then
-            find /tmp/iceoryx2/nodes -mindepth 1 -maxdepth 1 -type d -empty -delete 2>/dev/null || true
+    if [[ -d /dev/shm/swarm-iceoryx2 ]]; then
+        find /dev/shm/swarm-iceoryx2 -name "iox2_${name}_*" -delete 2>/dev/null || true
+        if [[ -d /dev/shm/swarm-iceoryx2/nodes ]]; then
+            find /dev/shm/swarm-iceoryx2/nodes -mindepth 1 -maxdepth 1 -type d -empty -delete 2>/dev/null || true
         fi
     fi
 }
@@ -80,8 +80,8 @@ remove_run_files() {
 count_run_files() {
     local name="$1" n=0
     n=$(ls /dev/shm 2>/dev/null | grep -c "^iox2_${name}_" || true)
-    if [[ -d /tmp/iceoryx2 ]]; then
-        n=$((n + $(find /tmp/iceoryx2 -name "iox2_${name}_*" 2>/dev/null | wc -l)))
+    if [[ -d /dev/shm/swarm-iceoryx2 ]]; then
+        n=$((n + $(find /dev/shm/swarm-iceoryx2 -name "iox2_${name}_*" 2>/dev/null | wc -l)))
     fi
     echo "$n"
 }

@@ -93,11 +93,21 @@ pub struct Bus {
     pub node: Node<Svc>,
 }
 
-/// The iceoryx2 configuration of run `run_name`: its own prefix, no console logging.
+/// Where iceoryx2 keeps its node, service and port-tag files: on tmpfs beside the shared
+/// memory, not under `/tmp` (a disk here), because creating a port writes and fsyncs tag
+/// files, and UAVs and tiles open ports as the UAVs roam: on disk that cost was a visible
+/// part of every step. `iox2` (the CLI) finds it through a `config/iceoryx2.toml` with
+/// `root-path-unix` set to this.
+pub const ROOT_PATH: &str = "/dev/shm/swarm-iceoryx2/";
+
+/// The iceoryx2 configuration of run `run_name`: its own prefix, the tmpfs root path, no
+/// console logging.
 pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
     let mut cfg = Config::default();
     let prefix = service::iox_prefix(run_name);
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| port_err("prefix", &prefix, e))?;
+    let root = iceoryx2::prelude::Path::new(ROOT_PATH.as_bytes()).map_err(|e| port_err("root path", ROOT_PATH, e))?;
+    cfg.global.set_root_path(&root);
     Ok(cfg)
 }
 
@@ -439,7 +449,7 @@ impl RunLock {
     }
 }
 
-/// Remove every file of run `run_name` from `/dev/shm` and `/tmp/iceoryx2`. Call only when no
+/// Remove every file of run `run_name` from `/dev/shm` and the iceoryx2 root ([`ROOT_PATH`]). Call only when no
 /// process of the run is alive. Returns the number of files removed.
 pub fn remove_run_files(run_name: &str) -> usize {
     let prefix = service::iox_prefix(run_name);
@@ -454,10 +464,11 @@ pub fn remove_run_files(run_name: &str) -> usize {
         }
     };
     rm_prefixed(Path::new("/dev/shm"));
-    rm_prefixed(Path::new("/tmp/iceoryx2"));
-    rm_prefixed(Path::new("/tmp/iceoryx2/services"));
-    rm_prefixed(Path::new("/tmp/iceoryx2/nodes"));
-    if let Ok(rd) = std::fs::read_dir("/tmp/iceoryx2/nodes") {
+    let root = Path::new(ROOT_PATH);
+    rm_prefixed(root);
+    rm_prefixed(&root.join("services"));
+    rm_prefixed(&root.join("nodes"));
+    if let Ok(rd) = std::fs::read_dir(root.join("nodes")) {
         for e in rd.flatten() {
             let p = e.path();
             if p.is_dir() {
@@ -694,15 +705,24 @@ impl Waiter {
 }
 
 /// Drain a listener that did not fire; true if it held notifications although its
-/// descriptor was not readable (the stuck state of the upstream race).
+/// descriptor was not readable, and still is not a moment later (the stuck state of the
+/// upstream race). A notifier caught between setting its bit and sending its byte looks the
+/// same for a few microseconds: its byte arrives during the pause, and it is not counted.
 fn drain_stuck(l: &Listener) -> bool {
     use iceoryx2::prelude::FileDescriptorBased;
     // SAFETY: the descriptor belongs to `l`, which outlives this call; poll only reads it.
     let fd = unsafe { l.file_descriptor().native_handle() };
-    let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
-    // SAFETY: one valid pollfd, timeout 0 (never blocks).
-    let readable = unsafe { libc::poll(&mut p, 1, 0) } > 0 && p.revents & libc::POLLIN != 0;
+    let readable = || {
+        let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd, timeout 0 (never blocks).
+        unsafe { libc::poll(&mut p, 1, 0) > 0 && p.revents & libc::POLLIN != 0 }
+    };
+    let was_readable = readable();
     let mut n = 0u64;
     let _ = l.try_wait(|_| n += 1);
-    !readable && n > 0
+    if was_readable || n == 0 {
+        return false;
+    }
+    std::thread::sleep(Duration::from_micros(200));
+    !readable()
 }

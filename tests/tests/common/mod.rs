@@ -104,11 +104,23 @@ impl Drop for Guard {
 }
 
 /// The iceoryx2 files of run `run` still in /dev/shm.
+/// The iceoryx2 files of run `run` still in `/dev/shm` or under the iceoryx2 root.
 pub fn leftover_shm(run: &str) -> Vec<String> {
     let prefix = msgs::service::iox_prefix(run);
-    std::fs::read_dir("/dev/shm")
-        .map(|rd| rd.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect())
-        .unwrap_or_default()
+    let mut left = Vec::new();
+    let mut dirs = vec![PathBuf::from("/dev/shm"), PathBuf::from(msgs::ipc::ROOT_PATH)];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir() && e.path().starts_with(msgs::ipc::ROOT_PATH) {
+                dirs.push(e.path());
+            }
+            if name.starts_with(&prefix) {
+                left.push(e.path().display().to_string());
+            }
+        }
+    }
+    left
 }
 
 pub fn orchestrator(args: &[&str]) -> Command {
