@@ -161,7 +161,7 @@ pub fn progress() -> usize {
     len(&u64::MAX)
 }
 
-/// The [`Border`] message tile `t` sends its neighbours.
+/// The [`Border`] message tile `t` sends its neighbours (as a [`crate::BorderWire`]).
 pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let own = tiling.rect(t);
     let map = s.bounds();
@@ -183,7 +183,10 @@ pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             }
         })
         .collect();
-    len(&Stamped { epoch: u32::MAX, body: Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips } })
+    let border = Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips };
+    let enc = border.encode_strips();
+    let wire = crate::BorderWire { step: border.step, from: border.from, strips: enc.iter().map(|(t, b)| (*t, b.as_slice())).collect() };
+    len(&Stamped { epoch: u32::MAX, body: wire })
 }
 
 /// The part of `own` a neighbour with rectangle `to` needs in its halo of radius `r`.

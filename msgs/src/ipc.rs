@@ -414,6 +414,17 @@ pub fn drain<T: DeserializeOwned>(s: &Sub, run: u64, out: &mut Vec<Result<T, Wir
     }
 }
 
+/// Call `f` with the payload of every sample of `s` (for messages that borrow from it).
+pub fn for_each_sample(s: &Sub, mut f: impl FnMut(&[u8])) -> Result<(), IpcError> {
+    loop {
+        match s.receive() {
+            Ok(Some(sample)) => f(sample.payload()),
+            Ok(None) => return Ok(()),
+            Err(e) => return Err(port_err("receive", "subscriber", e)),
+        }
+    }
+}
+
 /// Wake the listener behind `n`.
 pub fn notify(n: &Notifier) {
     // A notify can only fail if the service is gone; the receiver's timeout covers that.

@@ -19,10 +19,10 @@ pub use grid::{Cell, Heading, Rect, TileId, Tiling};
 pub use scenario::{Scenario, ScenarioError, Strategy};
 pub use wire::*;
 
-use serde::{de::DeserializeOwned, Serialize};
+use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -42,8 +42,9 @@ pub fn encode<T: Serialize>(run: u64, body: &T) -> Vec<u8> {
     postcard::to_stdvec(&(PROTOCOL_VERSION, run, body)).expect("postcard encoding to a Vec cannot fail")
 }
 
-/// Decode a message of run `run`: version, run and length are all checked.
-pub fn decode<T: DeserializeOwned>(run: u64, bytes: &[u8]) -> Result<T, WireError> {
+/// Decode a message of run `run`: version, run and length are all checked. `T` may borrow
+/// from `bytes` (as [`BorderWire`] does).
+pub fn decode<'a, T: serde::Deserialize<'a>>(run: u64, bytes: &'a [u8]) -> Result<T, WireError> {
     let ((version, got_run), rest): ((u16, u64), &[u8]) =
         postcard::take_from_bytes(bytes).map_err(|e| WireError::Malformed(e.to_string()))?;
     if version != PROTOCOL_VERSION {
@@ -94,18 +95,18 @@ mod tests {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 4, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 5, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x04, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x05, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x04, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x05, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x04, 0x07, 0x09, 0x01];
+        let mut want = vec![0x05, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }

@@ -278,6 +278,43 @@ pub struct Border {
     pub strips: Vec<Strip>,
 }
 
+/// [`Border`] on the wire: every strip encoded on its own, so that each neighbour decodes
+/// only the strips addressed to it (a tile's border message holds the strips of all its
+/// neighbours; decoding all of them cost each receiver eight times the work).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BorderWire<'a> {
+    pub step: u32,
+    pub from: TileId,
+    /// `(to, postcard bytes of one Strip)`.
+    #[serde(borrow)]
+    pub strips: Vec<(TileId, &'a [u8])>,
+}
+
+impl Border {
+    /// Each strip's bytes, for [`BorderWire`].
+    pub fn encode_strips(&self) -> Vec<(TileId, Vec<u8>)> {
+        self.strips.iter().map(|s| (s.to, postcard::to_stdvec(s).expect("postcard encoding to a Vec cannot fail"))).collect()
+    }
+}
+
+impl BorderWire<'_> {
+    /// The strips addressed to `me`, decoded (each must be exactly one strip: trailing bytes
+    /// or garbage are an error).
+    pub fn strips_for(&self, me: TileId) -> Result<Vec<Strip>, crate::WireError> {
+        self.strips
+            .iter()
+            .filter(|(to, _)| *to == me)
+            .map(|(_, b)| {
+                let (s, rest): (Strip, &[u8]) = postcard::take_from_bytes(b).map_err(|e| crate::WireError::Malformed(e.to_string()))?;
+                if !rest.is_empty() {
+                    return Err(crate::WireError::Trailing(rest.len()));
+                }
+                Ok(s)
+            })
+            .collect()
+    }
+}
+
 /// The moves a tile received at `step`, passed on to its neighbours (for sensing, visits
 /// and Eq. 7 across the border).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

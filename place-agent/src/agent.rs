@@ -16,7 +16,9 @@ use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Listener, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
 use msgs::progress::{completes, progress, Exchange};
-use msgs::{service, Border, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest, UavState};
+use msgs::{
+    service, BorderWire, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToOrchestrator, UavRequest, UavState,
+};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
@@ -78,7 +80,8 @@ struct Agent {
     /// Queries for a later step, kept until that step is served.
     early: Vec<(u32, UavState, Active)>,
     nb_moves: BTreeMap<(u32, TileId), Vec<Move>>,
-    nb_borders: BTreeMap<(u32, TileId), Border>,
+    /// The strips each neighbour sent this tile, by step.
+    nb_borders: BTreeMap<(u32, TileId), Vec<Strip>>,
     dropped: u32,
     messages: u64,
     /// See [`msgs::Stamped`]: messages of another epoch are dropped.
@@ -312,29 +315,28 @@ impl Agent {
                 Ok(())
             }
             Phase::Borders => {
+                let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
                 for (from, sub) in &p.border_subs {
-                    if self.nb_borders.contains_key(&(self.step, *from)) {
+                    if self.nb_borders.contains_key(&(step, *from)) {
                         continue;
                     }
-                    let mut v: Vec<Result<Stamped<Border>, _>> = Vec::new();
-                    ipc::drain(sub, self.run, &mut v)?;
-                    for b in v {
-                        self.messages += 1;
-                        match b {
-                            Ok(s) if s.epoch != self.epoch => {
-                                drop_msg(&mut self.dropped, "border", format!("of epoch {} (now {})", s.epoch, self.epoch))
+                    let (dropped, messages, got) = (&mut self.dropped, &mut self.messages, &mut self.nb_borders);
+                    ipc::for_each_sample(sub, |bytes| {
+                        *messages += 1;
+                        match msgs::decode::<Stamped<BorderWire>>(run, bytes) {
+                            Ok(s) if s.epoch != epoch => drop_msg(dropped, "border", format!("of epoch {} (now {epoch})", s.epoch)),
+                            Ok(Stamped { body: b, .. }) if b.from == *from && b.step >= step => match b.strips_for(me) {
+                                Ok(strips) => {
+                                    got.insert((b.step, *from), strips);
+                                }
+                                Err(e) => drop_msg(dropped, "border strip", format!("from {from}: {e}")),
+                            },
+                            Ok(Stamped { body: b, .. }) => {
+                                drop_msg(dropped, "border", format!("from {} for step {} (at step {step})", b.from, b.step))
                             }
-                            Ok(Stamped { body: b, .. }) if b.from == *from && b.step >= self.step => {
-                                self.nb_borders.insert((b.step, *from), b);
-                            }
-                            Ok(Stamped { body: b, .. }) => drop_msg(
-                                &mut self.dropped,
-                                "border",
-                                format!("from {} for step {} (at step {})", b.from, b.step, self.step),
-                            ),
-                            Err(e) => drop_msg(&mut self.dropped, "border", e),
+                            Err(e) => drop_msg(dropped, "border", e),
                         }
-                    }
+                    })?;
                 }
                 Ok(())
             }
@@ -344,7 +346,9 @@ impl Agent {
 
     fn publish_border(&mut self, p: &mut Ports, t: u32) -> Result<()> {
         let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
-        ipc::publish(&p.border_pub, self.run, &Stamped { epoch: self.epoch, body: border }, "border")?;
+        let enc = border.encode_strips();
+        let wire = BorderWire { step: border.step, from: border.from, strips: enc.iter().map(|(to, b)| (*to, b.as_slice())).collect() };
+        ipc::publish(&p.border_pub, self.run, &Stamped { epoch: self.epoch, body: wire }, "border")?;
         self.messages += 1;
         self.announce(p, progress(self.epoch, t, Exchange::Border))?;
         Ok(())
@@ -569,10 +573,8 @@ impl Agent {
                         return Ok(());
                     }
                     for n in self.neighbours.clone() {
-                        let b = self.nb_borders.remove(&(t, n)).expect("checked");
-                        let me = self.id;
-                        for s in b.strips.iter().filter(|s| s.to == me) {
-                            if !self.model.apply_strip(s) {
+                        for s in self.nb_borders.remove(&(t, n)).expect("checked") {
+                            if !self.model.apply_strip(&s) {
                                 self.drop_msg("border strip", format!("from {n} does not fit the halo"));
                             }
                         }
