@@ -559,6 +559,16 @@ pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(
     Ok(())
 }
 
+/// What every process of a run does first: [`ignore_stray_signals`], then tracing to
+/// stderr filtered by `RUST_LOG` (default: warnings, and iceoryx2's own log only for errors).
+pub fn process_setup() {
+    ignore_stray_signals();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
+        .with_writer(std::io::stderr)
+        .init();
+}
+
 /// Only SIGINT and SIGTERM end a run: ignore the signals whose default action would
 /// terminate a process but that nobody means as "stop the run" (SIGUSR1, SIGUSR2). Stop and
 /// continue (Ctrl-Z, `fg`) and SIGURG keep their defaults, which pause or do nothing. Call it

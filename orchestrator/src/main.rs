@@ -230,11 +230,7 @@ struct RunArgs {
 }
 
 fn main() -> ExitCode {
-    msgs::ipc::ignore_stray_signals();
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
-        .with_writer(std::io::stderr)
-        .init();
+    msgs::ipc::process_setup();
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Scenario { name } => match msgs::Scenario::load(&name) {

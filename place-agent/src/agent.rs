@@ -274,6 +274,10 @@ impl Agent {
     }
 
     fn receive(&mut self, p: &mut Ports) -> Result<()> {
+        // A report published before this point is seen by an orchestrator that publishes the
+        // clock and then looks at the reports, or this read sees its clock (see the
+        // supervisor's `advance_clock`).
+        std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
         ipc::drain(&p.control, self.run, &mut ctl)?;
         for c in ctl {
@@ -485,108 +489,127 @@ impl Agent {
         }
     }
 
+    /// Move through the phases as far as what has arrived allows:
+    ///
+    /// ```text
+    /// Serve(t) --clock allows t, every expected UAV reported--> publish Moves(t)  --> Moves
+    /// Moves    --every neighbour's Moves(t)--> step the model, publish Border(t),
+    ///                                          StepReport(t)                      --> Borders
+    /// Borders  --every neighbour's Border(t)--> S(t) complete                     --> Serve(t+1) | Done
+    /// ```
+    /// (`rollback` puts any phase back to `Borders` of the roll-back step.)
     fn advance(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
         loop {
-            match self.phase {
-                Phase::Done => return Ok(()),
-                Phase::Serve => {
-                    if self.step > self.run_until {
-                        return Ok(());
-                    }
-                    self.serve_queries(bus, p)?;
-                    if self.reports.len() < self.expected.len() {
-                        return Ok(());
-                    }
-                    let moves: Vec<Move> = self.reports.values().copied().collect();
-                    ipc::publish(
-                        &p.moves_pub,
-                        self.run,
-                        &Stamped { epoch: self.epoch, body: Moves { step: self.step, from: self.id, moves } },
-                        "moves",
-                    )?;
-                    self.messages += 1;
-                    self.announce(p, progress(self.epoch, self.step, Exchange::Moves))?;
-                    self.phase = Phase::Moves;
-                }
-                Phase::Moves => {
-                    let t = self.step;
-                    if !self.neighbours.iter().all(|n| self.nb_moves.contains_key(&(t, *n))) {
-                        return Ok(());
-                    }
-                    let mut all: Vec<Move> = self.reports.values().copied().collect();
-                    for n in &self.neighbours {
-                        all.extend(self.nb_moves.remove(&(t, *n)).expect("checked"));
-                    }
-                    all.sort_by_key(|m| m.uav);
-                    all.dedup_by_key(|m| m.uav);
-                    let own = self.model.own();
-                    self.expected = all
-                        .iter()
-                        .filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav))
-                        .map(|m| (m.uav, m.state_after()))
-                        .collect();
-                    self.expected_step = t + 1;
-                    let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
-                    let out = self.model.step(t, &wanted);
-                    self.publish_border(p, t)?;
-                    // Roll-backs (and so snapshots) exist only when the run keeps copies.
-                    if self.cfg.checkpoints {
-                        let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
-                        self.snapshots.push_back(Snapshot { step: t, cp });
-                        while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
-                            self.snapshots.pop_front();
-                        }
-                    }
-                    let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
-                    let report = StepReport {
-                        step: t,
-                        tile: self.id,
-                        moves: self.reports.values().copied().collect(),
-                        events: out.events,
-                        covered_free: out.covered_free,
-                        found: out.found,
-                        fields: dump.then(|| self.model.fields()),
-                        dropped: self.dropped,
-                        messages: self.messages + 1,
-                        wakeups: self.wait_stats.wakeups,
-                        healed: self.wait_stats.healed as u32,
-                        checkpoint: if self.cfg.checkpoints { self.snapshots.back().map(|s| s.cp.clone()) } else { None },
-                    };
-                    ipc::publish(
-                        &p.report_pub,
-                        self.run,
-                        &ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) },
-                        "reports",
-                    )?;
-                    self.messages += 1;
-                    // The orchestrator needs waking only every half lookahead, and when this
-                    // tile is about to wait for the clock.
-                    let half = (self.cfg.lookahead / 2).max(1);
-                    if t.is_multiple_of(half) || t >= self.run_until || t == self.cfg.steps {
-                        ipc::notify(&p.orchestrator_event);
-                    }
-                    self.phase = Phase::Borders;
-                }
-                Phase::Borders => {
-                    let t = self.step;
-                    if !self.neighbours.iter().all(|n| self.nb_borders.contains_key(&(t, *n))) {
-                        return Ok(());
-                    }
-                    for n in self.neighbours.clone() {
-                        for s in self.nb_borders.remove(&(t, n)).expect("checked") {
-                            if !self.model.apply_strip(&s) {
-                                self.drop_msg("border strip", format!("from {n} does not fit the halo"));
-                            }
-                        }
-                    }
-                    self.served.clear();
-                    self.reports.clear();
-                    self.step += 1;
-                    self.phase = if self.step > self.cfg.steps { Phase::Done } else { Phase::Serve };
-                    debug!(step = self.step, "step complete");
+            let moved_on = match self.phase {
+                Phase::Done => false,
+                Phase::Serve => self.serve(bus, p)?,
+                Phase::Moves => self.update(p)?,
+                Phase::Borders => self.take_borders(),
+            };
+            if !moved_on {
+                return Ok(());
+            }
+        }
+    }
+
+    /// `Serve`: answer the queries of step `t`; once every expected UAV has reported, pass
+    /// the moves on to the neighbours.
+    fn serve(&mut self, bus: &Bus, p: &mut Ports) -> Result<bool> {
+        if self.step > self.run_until {
+            return Ok(false);
+        }
+        self.serve_queries(bus, p)?;
+        if self.reports.len() < self.expected.len() {
+            return Ok(false);
+        }
+        let moves: Vec<Move> = self.reports.values().copied().collect();
+        let body = Stamped { epoch: self.epoch, body: Moves { step: self.step, from: self.id, moves } };
+        ipc::publish(&p.moves_pub, self.run, &body, "moves")?;
+        self.messages += 1;
+        self.announce(p, progress(self.epoch, self.step, Exchange::Moves))?;
+        self.phase = Phase::Moves;
+        Ok(true)
+    }
+
+    /// `Moves`: with every neighbour's moves, step the model and publish the border and the
+    /// step report.
+    fn update(&mut self, p: &mut Ports) -> Result<bool> {
+        let t = self.step;
+        if !self.neighbours.iter().all(|n| self.nb_moves.contains_key(&(t, *n))) {
+            return Ok(false);
+        }
+        let mut all: Vec<Move> = self.reports.values().copied().collect();
+        for n in &self.neighbours {
+            all.extend(self.nb_moves.remove(&(t, *n)).expect("checked"));
+        }
+        all.sort_by_key(|m| m.uav);
+        all.dedup_by_key(|m| m.uav);
+        let own = self.model.own();
+        self.expected =
+            all.iter().filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav)).map(|m| (m.uav, m.state_after())).collect();
+        self.expected_step = t + 1;
+        let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
+        let out = self.model.step(t, &wanted);
+        self.publish_border(p, t)?;
+        // Roll-backs (and so snapshots) exist only when the run keeps copies.
+        if self.cfg.checkpoints {
+            let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
+            self.snapshots.push_back(Snapshot { step: t, cp });
+            while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
+                self.snapshots.pop_front();
+            }
+        }
+        self.publish_report(p, t, out)?;
+        self.phase = Phase::Borders;
+        Ok(true)
+    }
+
+    fn publish_report(&mut self, p: &mut Ports, t: u32, out: crate::tile::StepOutcome) -> Result<()> {
+        let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
+        let report = StepReport {
+            step: t,
+            tile: self.id,
+            moves: self.reports.values().copied().collect(),
+            events: out.events,
+            covered_free: out.covered_free,
+            found: out.found,
+            fields: dump.then(|| self.model.fields()),
+            dropped: self.dropped,
+            messages: self.messages + 1,
+            wakeups: self.wait_stats.wakeups,
+            healed: self.wait_stats.healed as u32,
+            checkpoint: if self.cfg.checkpoints { self.snapshots.back().map(|s| s.cp.clone()) } else { None },
+        };
+        ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) }, "reports")?;
+        self.messages += 1;
+        // The orchestrator needs waking only every half lookahead, and when this tile is
+        // about to wait for the clock.
+        let half = (self.cfg.lookahead / 2).max(1);
+        if t.is_multiple_of(half) || t >= self.run_until || t == self.cfg.steps {
+            ipc::notify(&p.orchestrator_event);
+        }
+        Ok(())
+    }
+
+    /// `Borders`: with every neighbour's strips in the halo, `S(t)` is complete.
+    fn take_borders(&mut self) -> bool {
+        let t = self.step;
+        if !self.neighbours.iter().all(|n| self.nb_borders.contains_key(&(t, *n))) {
+            return false;
+        }
+        for n in self.neighbours.clone() {
+            for s in self.nb_borders.remove(&(t, n)).expect("checked") {
+                if !self.model.apply_strip(&s) {
+                    self.drop_msg("border strip", format!("from {n} does not fit the halo"));
                 }
             }
         }
+        self.served.clear();
+        self.reports.clear();
+        self.step += 1;
+        self.phase = if self.step > self.cfg.steps { Phase::Done } else { Phase::Serve };
+        debug!(step = self.step, "step complete");
+        true
     }
 
     /// Answer the queries for the current step; keep those for later steps.

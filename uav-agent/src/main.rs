@@ -22,11 +22,7 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    msgs::ipc::ignore_stray_signals();
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
-        .with_writer(std::io::stderr)
-        .init();
+    msgs::ipc::process_setup();
     let cli = Cli::parse();
     let args = uav_agent::agent::AgentArgs {
         run: cli.run,

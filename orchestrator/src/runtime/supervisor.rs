@@ -117,6 +117,8 @@ pub struct Supervisor<'a> {
     pending: BTreeMap<u32, Vec<StepReport>>,
     /// The last `RunUntil` published.
     published: u32,
+    /// The last step each tile has reported (this epoch).
+    reached: HashMap<TileId, u32>,
     begin: Instant,
     started: Option<Instant>,
     last_progress: Instant,
@@ -205,6 +207,7 @@ impl<'a> Supervisor<'a> {
             next: 1,
             pending: BTreeMap::new(),
             published: 0,
+            reached: HashMap::new(),
             begin: Instant::now(),
             started: None,
             last_progress: Instant::now(),
@@ -392,6 +395,8 @@ impl<'a> Supervisor<'a> {
                 Ok(ToOrchestrator::Step { report: r, .. })
                     if r.step >= self.next && r.step <= self.o.steps && self.by_tile.contains_key(&r.tile) =>
                 {
+                    let reached = self.reached.entry(r.tile).or_default();
+                    *reached = (*reached).max(r.step);
                     let v = self.pending.entry(r.step).or_default();
                     if v.iter().any(|x| x.tile == r.tile) {
                         self.tally.dropped += 1;
@@ -545,8 +550,19 @@ impl<'a> Supervisor<'a> {
         }
         let want = self.o.steps.min(self.next - 1 + self.o.lookahead);
         if want > self.published && (want - self.published >= (self.o.lookahead / 2).max(1) || want == self.o.steps) {
-            self.published = want;
-            self.broadcast(Control::RunUntil(want), Audience::Tiles)?;
+            let old = std::mem::replace(&mut self.published, want);
+            ipc::publish(&self.ports.control, self.bus.run, &Control::RunUntil(want), "control")?;
+            // Wake only the tiles that have reached the old limit: a tile reads the clock
+            // after it publishes its report (with a fence between), and we read the reports
+            // after publishing the clock, so a tile we do not see at the limit sees the new
+            // one itself when it gets there.
+            std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
+            self.on_reports()?;
+            for (i, t) in self.tiles.iter().enumerate() {
+                if self.reached.get(t).is_some_and(|&r| r >= old) {
+                    ipc::notify(&self.ports.tile_events[i]);
+                }
+            }
         }
         Ok(())
     }
@@ -623,6 +639,7 @@ impl<'a> Supervisor<'a> {
                     // roll back to the last recorded step; what came after is redone
                     self.phase = Phase::Recovering { frozen: next - 1, replacing: BTreeMap::new() };
                     self.pending.clear();
+                    self.reached.clear();
                 }
                 self.epoch += 1;
                 let cleaned = self.bus.cleanup_dead();
