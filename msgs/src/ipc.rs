@@ -161,14 +161,15 @@ impl Bus {
 
     /// A publisher whose messages encode to at most `max_len` bytes (see [`crate::bounds`]).
     pub fn publisher(&self, name: &str, kind: Kind, max_len: usize) -> Result<Pub, IpcError> {
-        // The orchestrator must never block on an agent that stopped reading (a stopped or
-        // dying process): control messages to a full buffer are dropped for that agent only.
-        // Every other stream is lossless and bounded by the protocol (see ARCHITECTURE.md).
-        let backpressure = if matches!(kind, Kind::Control | Kind::Beacon | Kind::Progress) {
-            BackpressureStrategy::DiscardData
-        } else {
-            BackpressureStrategy::RetryUntilDelivered
-        };
+        // Nobody may block on a process that stopped reading: a dead one whose ports were not
+        // cleaned up yet (a zombie nobody reaped keeps its node alive to iceoryx2), or a
+        // stopped one. A full buffer drops the sample for that receiver only. For control,
+        // beacons and progress that is by design; neighbour exchanges are bounded by the
+        // protocol (a live neighbour is at most one exchange ahead, far below the buffer), so
+        // only a dead receiver ever loses one. Reports go to the one orchestrator, which the
+        // clock keeps within the buffer: lossless.
+        let backpressure =
+            if kind != Kind::Reports { BackpressureStrategy::DiscardData } else { BackpressureStrategy::RetryUntilDelivered };
         self.pubsub(name, kind)?
             .publisher_builder()
             .backpressure_strategy(backpressure)
@@ -219,6 +220,8 @@ impl Bus {
     pub fn server(&self, name: &str, max_len: usize) -> Result<Server, IpcError> {
         self.reqres(name, true)?
             .server_builder()
+            // a window for a UAV that died is dropped, never waited for
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
             .initial_max_slice_len(max_len)
             .allocation_strategy(AllocationStrategy::Static)
             .create()
@@ -229,6 +232,9 @@ impl Bus {
     pub fn client(&self, name: &str, max_len: usize) -> Result<Client, IpcError> {
         self.reqres(name, true)?
             .client_builder()
+            // a request to a server that died (its replacement also gets it) is dropped,
+            // never waited for: a UAV must not hang on a dead place agent
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
             .initial_max_slice_len(max_len)
             .allocation_strategy(AllocationStrategy::Static)
             .create()
