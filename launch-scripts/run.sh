@@ -114,8 +114,8 @@ trap 'echo "${0##*/}: terminated; stopping run $run_name" >&2; exit 143' TERM
 # process started by hand with this --run is ignored.
 SWARM_RUN_TOKEN="$(od -An -N8 -tu8 /dev/urandom | tr -d ' ')"
 export SWARM_RUN_TOKEN
-# The orchestrator takes the run name's lock first and removes what a dead run of that name
-# left; a name in use by a live run is refused (status 2) before anything is touched.
+# The orchestrator takes the run name's lock first; a name in use by a live run is refused
+# (status 2) before anything is touched.
 oargs=(run --external-agents --run-name "$run_name" --scenario "$scenario" --seed "$seed" --tiles "$tiles" --out "$out")
 [[ -n "$steps" ]] && oargs+=(--steps "$steps")
 [[ -n "$dump" ]] && oargs+=(--dump-fields "$dump")

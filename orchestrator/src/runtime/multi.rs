@@ -54,8 +54,9 @@ impl Default for MultiOptions {
 pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<serde_json::Value> {
     // First of all, before any file is touched: no other live run may have this name.
     let _lock = ipc::RunLock::acquire(&o.run_name)?;
-    // Files a dead run of this name left behind (nobody alive uses them: we hold the name).
-    ipc::remove_run_files(&o.run_name);
+    // What a dead run of this name left behind is removed by iceoryx2's own dead-node
+    // cleanup when our node is created; files are never deleted here, since a watcher of
+    // this name may already be waiting on them.
     prepare_dir(&o.out, o.force)?;
     let mut children = Children::default();
     let result = Supervisor::start(o, m, &mut children).and_then(|(s, waiter)| s.run(waiter));
