@@ -15,11 +15,16 @@
 //! * [`watch`]: `orchestrator watch`, the live view of a running run: the runtime's view
 //!   frames (over iceoryx2) served as the analysis's page.
 //!
+//! * [`schema`] (the run folder's JSON files as types) and [`stats`] (the median): used by
+//!   both trees.
+//!
 //! `tests/layout.rs` checks that `runtime` and `analysis` never import each other.
 
 pub mod analysis;
 pub mod experiments;
 pub mod runtime;
+pub mod schema;
+pub mod stats;
 pub mod watch;
 
 pub use runtime::config::{RunOptions, UsageError};
@@ -27,12 +32,12 @@ pub use runtime::config::{RunOptions, UsageError};
 use anyhow::{Context, Result};
 
 /// `orchestrator run`: a run (in-process or multi-process) and then its `plots/` and
-/// `view.html`, drawn from the finished folder's files.
-pub fn run(o: &RunOptions) -> Result<serde_json::Value> {
-    let summary = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::run::run_multi_process(o)? };
-    analysis::run_plots::write_run_plots(&o.out)
-        .with_context(|| format!("the run folder {} is complete, but drawing its plots failed", o.out.display()))?;
-    analysis::view::write_view(&o.out)
-        .with_context(|| format!("the run folder {} is complete, but writing its view.html failed", o.out.display()))?;
-    Ok(summary)
+/// `view.html`, drawn from the finished folder's files; `complete.json` last.
+pub fn run(o: &RunOptions) -> Result<schema::Summary> {
+    let done = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::run::run_multi_process(o)? };
+    let incomplete = || format!("the run folder {} is recorded, but", o.out.display());
+    analysis::run_plots::write_run_plots(&o.out).with_context(|| format!("{} drawing its plots failed", incomplete()))?;
+    analysis::view::write_view(&o.out).with_context(|| format!("{} writing its view.html failed", incomplete()))?;
+    done.claim.complete().with_context(|| format!("{} marking it complete failed", incomplete()))?;
+    Ok(done.summary)
 }

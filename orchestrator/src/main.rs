@@ -353,10 +353,12 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("error: {e:#}");
-                    // a run name in use is bad input: nothing was touched
-                    let in_use =
-                        e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::RunInUse { .. })));
-                    ExitCode::from(if in_use { 2 } else { 1 })
+                    // a run name or folder in use, or a folder it may not write: bad input
+                    let refused = e.chain().any(|c| {
+                        matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::RunInUse { .. }))
+                            || c.downcast_ref::<orchestrator::runtime::record::FolderRefused>().is_some()
+                    });
+                    ExitCode::from(if refused { 2 } else { 1 })
                 }
             }
         }
@@ -433,49 +435,67 @@ fn report_result(r: Result<String, orchestrator::analysis::report::ReportError>)
     }
 }
 
-/// `orchestrator plot RUN_DIR`: exit 2 for a missing or malformed run folder, 1 if the
-/// pictures cannot be written.
+/// `orchestrator plot RUN_DIR`: exit 2 for a missing, incomplete or malformed run folder, 1
+/// if the pictures cannot be written.
 fn plot(dir: &std::path::Path) -> ExitCode {
-    if !dir.is_dir() {
-        eprintln!("error: {} is not a folder", dir.display());
-        return ExitCode::from(2);
-    }
-    match orchestrator::analysis::run_plots::write_run_plots(dir) {
-        Ok(files) => {
-            println!("{} plots in {}", files.len(), dir.join("plots").display());
-            view(dir)
-        }
-        Err(e @ orchestrator::analysis::run_plots::PlotError::Folder(_)) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
-    }
+    redraw(dir, true)
 }
 
-/// `orchestrator view RUN_DIR` (and the end of `plot`): exit 2 for a missing or malformed run
-/// folder, 1 if the page cannot be written.
+/// `orchestrator view RUN_DIR`: as `plot`, for `view.html` alone.
 fn view(dir: &std::path::Path) -> ExitCode {
-    use orchestrator::analysis::view;
+    redraw(dir, false)
+}
+
+/// Rewrite a complete run folder's pictures: `complete.json` is removed first and written
+/// again last, so a redraw that fails while writing leaves the folder marked incomplete. A
+/// bad input file is found before anything is written: the folder stays as it was.
+fn redraw(dir: &std::path::Path, plots: bool) -> ExitCode {
+    use orchestrator::analysis::{folder, run_plots, view};
+    use orchestrator::schema::mark_complete;
     if !dir.is_dir() {
         eprintln!("error: {} is not a folder", dir.display());
         return ExitCode::from(2);
     }
-    match view::write_view(dir) {
-        Ok(p) => {
-            println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0));
-            ExitCode::SUCCESS
+    if let Err(e) = folder::check_complete(dir) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let marker = dir.join(orchestrator::schema::COMPLETE);
+    if let Err(e) = std::fs::remove_file(&marker) {
+        eprintln!("error: removing {}: {e}", marker.display());
+        return ExitCode::from(1);
+    }
+    // bad input: nothing was written, so the folder is as complete as it was
+    let input_error = |e: &dyn std::fmt::Display| {
+        eprintln!("error: {e}");
+        if let Err(e) = mark_complete(dir) {
+            eprintln!("error: {e}");
         }
+        ExitCode::from(2)
+    };
+    if plots {
+        match run_plots::write_run_plots(dir) {
+            Ok(files) => println!("{} plots in {}", files.len(), dir.join("plots").display()),
+            Err(e @ run_plots::PlotError::Folder(_)) => return input_error(&e),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
+    match view::write_view(dir) {
+        Ok(p) => println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0)),
         Err(e @ view::ViewError::Write { .. }) => {
             eprintln!("error: {e}");
-            ExitCode::from(1)
+            return ExitCode::from(1);
         }
+        Err(e) => return input_error(&e),
+    }
+    match mark_complete(dir) {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(1)
         }
     }
 }

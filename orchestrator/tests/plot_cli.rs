@@ -110,3 +110,40 @@ fn plot_names_the_missing_or_malformed_file_and_exits_2() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.csv"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Issue 11, item 9: `plot`, `view` and `report` take a folder without `complete.json` (a
+/// run interrupted or still going) for incomplete, say so and exit 2.
+#[test]
+fn readers_refuse_an_incomplete_folder() {
+    let d = tmp("incomplete");
+    run_small(&d);
+    assert!(d.join("complete.json").exists());
+    std::fs::remove_file(d.join("complete.json")).unwrap();
+    for cmd in ["plot", "view", "fig7-steps"] {
+        let o = orchestrator().arg(cmd).arg(&d).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(err.contains("incomplete run folder") && err.contains("complete.json"), "{cmd}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 11, item 9: values no run writes are rejected with the file and the line.
+#[test]
+fn plot_rejects_impossible_values() {
+    let d = tmp("impossible");
+    run_small(&d);
+    let t = d.join("trajectories.csv");
+    let good = std::fs::read_to_string(&t).unwrap();
+    for (row, want) in [("1,99,1,1,N,info", "uav 99"), ("1,3,100000,-7,N,info", "(100000, -7)"), ("1,3,1,1,ZZ,info", "`ZZ`")] {
+        let mut lines: Vec<String> = good.lines().map(str::to_string).collect();
+        lines[4] = row.into();
+        std::fs::write(&t, lines.join("\n") + "\n").unwrap();
+        let o = orchestrator().arg("plot").arg(&d).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{row}: {err}");
+        assert!(err.contains("trajectories.csv:5") && err.contains(want), "{row}: {err}");
+        assert!(d.join("complete.json").exists(), "a rejected plot leaves the folder as it was");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -150,7 +150,7 @@ fn the_report_shows_the_numbers_of_the_runs() {
     // a run in the wrong folder is bad input: exit 2, naming it
     let wrong = root.join("paper-50/pheromone/seed-9");
     std::fs::create_dir_all(&wrong).unwrap();
-    for f in ["summary.json", "metrics.csv", "scenario.toml"] {
+    for f in ["summary.json", "metrics.csv", "scenario.toml", "complete.json"] {
         std::fs::copy(exh.join(f), wrong.join(f)).unwrap();
     }
     let o = orchestrator().arg("report").arg(&root).output().unwrap();

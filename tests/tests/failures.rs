@@ -56,14 +56,65 @@ fn bad_scenarios_exit_2_naming_key_and_value_and_write_nothing() {
 #[test]
 fn refuses_to_overwrite_a_non_empty_folder() {
     let d = tmp_dir("overwrite");
-    std::fs::write(d.join("keep.txt"), "precious").unwrap();
-    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--out", d.to_str().unwrap()]), Duration::from_secs(30));
-    assert_ne!(o.status.code(), Some(0));
-    assert!(stderr_of(&o).contains("--force"), "{}", stderr_of(&o));
-    assert_eq!(std::fs::read_to_string(d.join("keep.txt")).unwrap(), "precious");
-    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--force", "--out", d.to_str().unwrap()]), Duration::from_secs(30));
+    let run = d.join("run");
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--out", run.to_str().unwrap()]), Duration::from_secs(30));
     assert!(o.status.success(), "{}", stderr_of(&o));
-    assert!(d.join("summary.json").exists());
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--out", run.to_str().unwrap()]), Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr_of(&o));
+    assert!(stderr_of(&o).contains("--force"), "{}", stderr_of(&o));
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--force", "--out", run.to_str().unwrap()]), Duration::from_secs(30));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert!(run.join("summary.json").exists() && run.join("complete.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 11, item 9: `--force` deletes only in a run folder (one with `world.json`).
+#[test]
+fn force_refuses_a_folder_that_is_not_a_run_folder() {
+    let d = tmp_dir("force-other");
+    std::fs::write(d.join("keep.txt"), "precious").unwrap();
+    for sub in ["plots", "fields"] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+        std::fs::write(d.join(sub).join("mine.txt"), "mine").unwrap();
+    }
+    let o = run_to_end(orchestrator(&["--in-process", "--steps", "5", "--force", "--out", d.to_str().unwrap()]), Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr_of(&o));
+    assert!(stderr_of(&o).contains("not a run folder"), "{}", stderr_of(&o));
+    assert_eq!(std::fs::read_to_string(d.join("keep.txt")).unwrap(), "precious");
+    assert_eq!(std::fs::read_to_string(d.join("plots/mine.txt")).unwrap(), "mine");
+    assert_eq!(std::fs::read_to_string(d.join("fields/mine.txt")).unwrap(), "mine");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 11, item 7: two runs started together into one new folder never mix: one writes
+/// it (the very folder of a run alone), the other is refused with exit 2.
+#[test]
+fn two_runs_into_one_folder_never_mix() {
+    let d = tmp_dir("same-out");
+    let (out, reference) = (d.join("out"), d.join("reference"));
+    let o = run_to_end(orchestrator(&["--in-process", "--seed", "1", "--out", reference.to_str().unwrap()]), Duration::from_secs(60));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let mut g = Guard::default();
+    for seed in ["1", "2"] {
+        let mut c = orchestrator(&["--in-process", "--seed", seed, "--out", out.to_str().unwrap()]);
+        c.stdout(Stdio::null()).stderr(Stdio::piped());
+        g.spawn(c);
+    }
+    let codes: Vec<Option<i32>> = (0..2).map(|i| g.wait(i, Duration::from_secs(60)).expect("finished").code()).collect();
+    assert!(codes.contains(&Some(0)) && codes.contains(&Some(2)), "exit codes {codes:?}");
+    let loser = codes.iter().position(|c| *c == Some(2)).unwrap();
+    let mut err = String::new();
+    use std::io::Read;
+    g.children[loser].stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(err.contains("in use by another run") || err.contains("not empty"), "{err}");
+    if codes[0] == Some(0) {
+        assert_same_run(&reference, &out);
+    } else {
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["seed"], 2);
+    }
+    assert!(out.join("complete.json").exists() && !out.join(".swarm-lock").exists());
+    drop(g);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -2,7 +2,8 @@
 //! `agents.json` (pids), the `"runtime"` object of `summary.json` (wall-clock and process
 //! figures) and the fault events of `events.jsonl` (`agent_died`, `agent_restarted`,
 //! `agent_lost`, also on their one line of `view.html`): the equivalence rule of
-//! ARCHITECTURE.md.
+//! ARCHITECTURE.md. The completion marker `complete.json` is compared like any file: it holds
+//! no time or pid.
 
 use std::path::{Path, PathBuf};
 
@@ -92,6 +93,11 @@ mod tests {
         std::fs::write(a.join("events.jsonl"), "{\"event\":\"target_found\"}\n").unwrap();
         std::fs::write(b.join("events.jsonl"), "{\"event\":\"agent_died\"}\n{\"event\":\"target_found\"}\n").unwrap();
         std::fs::write(a.join("agents.json"), "1").unwrap();
+        assert_eq!(differences(&a, &b).unwrap(), Vec::<String>::new());
+        // the completion marker is a file like any other
+        crate::schema::mark_complete(&a).unwrap();
+        assert_eq!(differences(&a, &b).unwrap(), vec!["complete.json"]);
+        crate::schema::mark_complete(&b).unwrap();
         assert_eq!(differences(&a, &b).unwrap(), Vec::<String>::new());
         std::fs::write(b.join("summary.json"), r#"{"steps":4,"runtime":{}}"#).unwrap();
         std::fs::write(b.join("fields/step_000001.csv"), "x,y\n1,2\n").unwrap();

@@ -18,6 +18,28 @@ pub enum FolderError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{}:{line}: {reason}", path.display())]
     Malformed { path: PathBuf, line: usize, reason: String },
+    #[error("{}: an incomplete run folder (no {}: the run was interrupted, failed, or is still being written)", dir.display(), schema::COMPLETE)]
+    Incomplete { dir: PathBuf },
+}
+
+/// Whether `dir` is a complete run folder: it has `complete.json`, written last.
+pub fn is_complete(dir: &Path) -> bool {
+    check_complete(dir).is_ok()
+}
+
+/// `Ok` for a complete run folder; [`FolderError::Incomplete`] without `complete.json`.
+pub fn check_complete(dir: &Path) -> Result<(), FolderError> {
+    let path = dir.join(schema::COMPLETE);
+    let text = match read(&path) {
+        Ok(t) => t,
+        Err(FolderError::Missing { .. }) => return Err(FolderError::Incomplete { dir: dir.to_path_buf() }),
+        Err(e) => return Err(e),
+    };
+    let c: schema::Complete = serde_json::from_str(&text).map_err(|e| json_error(&path, e))?;
+    if !c.complete {
+        return Err(FolderError::Incomplete { dir: dir.to_path_buf() });
+    }
+    Ok(())
 }
 
 fn read(path: &Path) -> Result<String, FolderError> {
@@ -35,52 +57,8 @@ fn json_error(path: &Path, e: serde_json::Error) -> FolderError {
     malformed(path, e.line(), e.to_string())
 }
 
-/// A target of `world.json`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-pub struct Target {
-    pub id: u32,
-    pub x: i32,
-    pub y: i32,
-}
-
-/// A navigation run's target region (cells `[x, x+w) x [y, y+h)`) and its centre.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-pub struct Region {
-    pub x: f64,
-    pub y: f64,
-    pub w: f64,
-    pub h: f64,
-    pub centre: [f64; 2],
-}
-
-/// `world.json`: the map of the run.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct World {
-    pub width: i32,
-    pub height: i32,
-    pub obstacles: Vec<[i32; 2]>,
-    pub targets: Vec<Target>,
-    #[serde(default)]
-    pub target_region: Option<Region>,
-    #[serde(default)]
-    pub scenario: Option<String>,
-    #[serde(default)]
-    pub seed: Option<u64>,
-    /// Start cells of the UAVs.
-    #[serde(default)]
-    pub uavs: Vec<Start>,
-    /// Navigation runs: the leader's id.
-    #[serde(default)]
-    pub leader: Option<u32>,
-}
-
-/// A UAV's start in `world.json`.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-pub struct Start {
-    pub id: u32,
-    pub x: f64,
-    pub y: f64,
-}
+use crate::schema::{self, EventLine, FaultLine, ModelEvent};
+pub use crate::schema::{Lost, Region, Responses, Start, Summary, Target, World};
 
 impl World {
     /// Row-major (`y` outer) obstacle flags.
@@ -102,11 +80,11 @@ impl World {
             obstacles: self.obstacle_mask(),
             targets: self.targets.iter().map(|t| (t.id, t.x, t.y)).collect(),
             region: self.target_region.map(|r| crate::analysis::plot::map::Region {
-                x: r.x,
-                y: r.y,
-                w: r.w,
-                h: r.h,
-                centre: (r.centre[0], r.centre[1]),
+                x: r.x.into(),
+                y: r.y.into(),
+                w: r.w.into(),
+                h: r.h.into(),
+                centre: (r.centre[0].into(), r.centre[1].into()),
             }),
         }
     }
@@ -207,15 +185,31 @@ impl Trajectories {
     }
 }
 
-pub fn read_trajectories(dir: &Path) -> Result<Trajectories, FolderError> {
+/// `trajectories.csv` of a run on `world`: every UAV one of the world's (when it lists them),
+/// every position on its map, every heading a compass name; else an error naming the line.
+pub fn read_trajectories(dir: &Path, world: &World) -> Result<Trajectories, FolderError> {
     let path = dir.join("trajectories.csv");
-    let csv = Csv::open(&path, &["step", "uav", "x", "y", "mode"])?;
+    let csv = Csv::open(&path, &["step", "uav", "x", "y", "mode", "heading"])?;
     let mut t = Trajectories::default();
+    let (w, h) = (f64::from(world.width), f64::from(world.height));
     for row in csv.rows() {
         let (line, f) = row?;
         let step: u32 = csv.parse(line, "step", f[0])?;
         let uav: u16 = csv.parse(line, "uav", f[1])?;
         let (x, y) = (csv.float(line, "x", f[2])?, csv.float(line, "y", f[3])?);
+        if !world.uavs.is_empty() && uav as usize >= world.uavs.len() {
+            return Err(malformed(
+                &path,
+                line,
+                format!("uav {uav}: world.json has {} UAVs (ids 0..{})", world.uavs.len(), world.uavs.len() - 1),
+            ));
+        }
+        if !(0.0..w).contains(&x) || !(0.0..h).contains(&y) {
+            return Err(malformed(&path, line, format!("position ({x}, {y}) is outside the {}x{} map", world.width, world.height)));
+        }
+        if msgs::Heading::parse(f[5]).is_none() {
+            return Err(malformed(&path, line, format!("heading `{}` is not one of E NE N NW W SW S SE", f[5])));
+        }
         let mode = match t.modes.iter().position(|m| m == f[4]) {
             Some(i) => i as u16,
             None => {
@@ -275,24 +269,45 @@ pub struct Events {
     pub leader_arrived: Option<(u32, u32)>,
 }
 
-pub fn read_events(dir: &Path) -> Result<Events, FolderError> {
+/// One typed line of `events.jsonl`.
+enum Line {
+    Model(EventLine),
+    Fault(FaultLine),
+}
+
+/// Every line of `events.jsonl`, typed: an `agent_*` name is a fault event, any other a model
+/// event; an unknown name or a missing or mistyped field is an error naming the line.
+fn event_lines(dir: &Path) -> Result<Vec<Line>, FolderError> {
+    #[derive(Deserialize)]
+    struct Name {
+        event: Option<String>,
+    }
     let path = dir.join("events.jsonl");
     let text = read(&path)?;
-    let mut ev = Events::default();
+    let mut v = Vec::new();
     for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let line = i + 1;
-        let v: serde_json::Value = serde_json::from_str(l).map_err(|e| malformed(&path, line, e.to_string()))?;
-        let kind = v["event"].as_str().ok_or_else(|| malformed(&path, line, "no \"event\" name"))?;
-        let num = |k: &str| -> Result<u32, FolderError> {
-            v[k].as_u64()
-                .and_then(|n| u32::try_from(n).ok())
-                .ok_or_else(|| malformed(&path, line, format!("{kind}: \"{k}\" is missing or not a whole number")))
-        };
-        match kind {
-            "target_found" => ev.found.push((num("step")?, num("target")?)),
-            "target_revisited" => ev.revisits.push((num("step")?, num("target")?, num("response")?)),
-            "revisit_signal" => ev.signals.push((num("step")?, num("target")?)),
-            "leader_arrived" if ev.leader_arrived.is_none() => ev.leader_arrived = Some((num("step")?, num("uav")?)),
+        let name: Name = serde_json::from_str(l).map_err(|e| malformed(&path, line, e.to_string()))?;
+        let kind = name.event.ok_or_else(|| malformed(&path, line, "no \"event\" name"))?;
+        let bad = |e: serde_json::Error| malformed(&path, line, format!("{kind}: {e}"));
+        v.push(if kind.starts_with("agent_") {
+            Line::Fault(serde_json::from_str(l).map_err(bad)?)
+        } else {
+            Line::Model(serde_json::from_str(l).map_err(bad)?)
+        });
+    }
+    Ok(v)
+}
+
+pub fn read_events(dir: &Path) -> Result<Events, FolderError> {
+    let mut ev = Events::default();
+    for l in event_lines(dir)? {
+        let Line::Model(EventLine { step, event }) = l else { continue };
+        match event {
+            ModelEvent::TargetFound { target, .. } => ev.found.push((step, target)),
+            ModelEvent::TargetRevisited { target, response, .. } => ev.revisits.push((step, target, response)),
+            ModelEvent::RevisitSignal { target } => ev.signals.push((step, target)),
+            ModelEvent::LeaderArrived { uav } if ev.leader_arrived.is_none() => ev.leader_arrived = Some((step, uav)),
             _ => {}
         }
     }
@@ -329,38 +344,18 @@ pub struct FaultEvent {
 }
 
 pub fn read_event_log(dir: &Path) -> Result<EventLog, FolderError> {
-    let path = dir.join("events.jsonl");
-    let text = read(&path)?;
     let mut log = EventLog::default();
-    for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let line = i + 1;
-        let v: serde_json::Value = serde_json::from_str(l).map_err(|e| malformed(&path, line, e.to_string()))?;
-        let kind = v["event"].as_str().ok_or_else(|| malformed(&path, line, "no \"event\" name"))?;
-        let num = |k: &str| -> Result<u32, FolderError> {
-            v[k].as_u64()
-                .and_then(|n| u32::try_from(n).ok())
-                .ok_or_else(|| malformed(&path, line, format!("{kind}: \"{k}\" is missing or not a whole number")))
-        };
-        let int = |k: &str| -> Result<i32, FolderError> {
-            v[k].as_i64()
-                .and_then(|n| i32::try_from(n).ok())
-                .ok_or_else(|| malformed(&path, line, format!("{kind}: \"{k}\" is missing or not an integer")))
-        };
-        let step = num("step")?;
-        let e = match kind {
-            "target_found" => LoggedEvent::Found { step, target: num("target")?, uav: num("uav")? },
-            "target_revisited" => LoggedEvent::Revisited { step, target: num("target")?, uav: num("uav")?, response: num("response")? },
-            "revisit_signal" => LoggedEvent::Signal { step, target: num("target")? },
-            "obstacle_marked" => LoggedEvent::ObstacleMarked { step, x: int("x")?, y: int("y")?, uav: num("uav")? },
-            "leader_arrived" => LoggedEvent::LeaderArrived { step, uav: num("uav")? },
-            k if k.starts_with("agent_") => {
-                let agent = v["agent"].as_str().unwrap_or("?").to_string();
-                log.faults.push(FaultEvent { step, event: k.to_string(), agent });
-                continue;
-            }
-            _ => continue,
-        };
-        log.model.push(e);
+    for l in event_lines(dir)? {
+        match l {
+            Line::Model(EventLine { step, event }) => log.model.push(match event {
+                ModelEvent::TargetFound { target, uav } => LoggedEvent::Found { step, target, uav },
+                ModelEvent::TargetRevisited { target, uav, response } => LoggedEvent::Revisited { step, target, uav, response },
+                ModelEvent::RevisitSignal { target } => LoggedEvent::Signal { step, target },
+                ModelEvent::ObstacleMarked { x, y, uav } => LoggedEvent::ObstacleMarked { step, x, y, uav },
+                ModelEvent::LeaderArrived { uav } => LoggedEvent::LeaderArrived { step, uav },
+            }),
+            Line::Fault(f) => log.faults.push(FaultEvent { step: f.step(), event: f.name().to_string(), agent: f.agent }),
+        }
     }
     Ok(log)
 }
@@ -510,47 +505,6 @@ pub fn read_lambdas(dir: &Path) -> Result<Lambdas, FolderError> {
     })
 }
 
-/// The headline figures of `summary.json` (the `"runtime"` object is not read).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct Summary {
-    pub scenario: String,
-    pub seed: u64,
-    pub strategy: String,
-    pub steps: u32,
-    pub uavs: u32,
-    pub targets: u32,
-    pub targets_found: u32,
-    /// The step each target was first found, by target id.
-    #[serde(default)]
-    pub first_found_step: Vec<Option<u32>>,
-    pub first_all_found_step: Option<u32>,
-    pub coverage: f64,
-    pub revisits: u32,
-    pub revisit_response: Responses,
-    /// Navigation runs: `vector` or `scalar`.
-    #[serde(default)]
-    pub leader: Option<String>,
-    #[serde(default)]
-    pub leader_arrival_step: Option<u32>,
-    /// A planned failure (`--lose-uavs K --lose-at S`): which UAVs were lost after which step.
-    #[serde(default)]
-    pub lost: Option<Lost>,
-}
-
-/// `summary.json`'s `"lost"`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct Lost {
-    pub after_step: u32,
-    pub uavs: Vec<u32>,
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct Responses {
-    pub mean: Option<f64>,
-    pub median: Option<f64>,
-    pub all: Vec<u32>,
-}
-
 pub fn read_summary(dir: &Path) -> Result<Summary, FolderError> {
     let path = dir.join("summary.json");
     serde_json::from_str(&read(&path)?).map_err(|e| json_error(&path, e))
@@ -575,13 +529,19 @@ mod tests {
         d
     }
 
+    fn world(width: i32, height: i32, uavs: u32) -> World {
+        let uavs: Vec<Start> = (0..uavs).map(|id| Start { heading: "N".into(), id, x: 0, y: 0 }).collect();
+        let text = serde_json::json!({"width": width, "height": height, "obstacles": [], "targets": [], "uavs": uavs});
+        serde_json::from_value(text).unwrap()
+    }
+
     #[test]
     fn trajectories_parse_cells_and_continuous_positions() {
         let d = dir_with(&[(
             "trajectories.csv",
             "step,uav,x,y,heading,mode\n0,0,1,1,N,start\n0,1,3,1,N,start\n1,0,1,2,N,info\n1,1,12.5,0.25,E,leader\n",
         )]);
-        let t = read_trajectories(&d).unwrap();
+        let t = read_trajectories(&d, &world(20, 20, 2)).unwrap();
         assert_eq!(t.paths.len(), 2);
         assert_eq!(t.upto(0, 5), vec![(1.0, 1.0), (1.0, 2.0)]);
         assert_eq!(t.upto(1, 0), vec![(3.0, 1.0)]);
@@ -593,17 +553,40 @@ mod tests {
     #[test]
     fn a_bad_line_is_named() {
         let d = dir_with(&[("trajectories.csv", "step,uav,x,y,heading,mode\n0,0,1,1,N,start\n1,0,abc,2,N,info\n")]);
-        let e = read_trajectories(&d).unwrap_err().to_string();
+        let e = read_trajectories(&d, &world(20, 20, 1)).unwrap_err().to_string();
         assert!(e.contains("trajectories.csv:3") && e.contains("abc"), "{e}");
         let d = dir_with(&[("metrics.csv", "step,coverage\n1,0.5\n")]);
         let e = read_metrics(&d).unwrap_err().to_string();
         assert!(e.contains("metrics.csv:1") && e.contains("targets_found"), "{e}");
         let d = dir_with(&[("metrics.csv", "step,targets_found,coverage\n1,0,0.5\n1,0,0.6\n")]);
         assert!(read_metrics(&d).unwrap_err().to_string().contains("metrics.csv:3"));
-        let d = dir_with(&[("events.jsonl", "{\"step\":1,\"event\":\"target_found\",\"target\":0}\n{oops\n")]);
+        let d = dir_with(&[("events.jsonl", "{\"step\":1,\"event\":\"target_found\",\"target\":0,\"uav\":1}\n{oops\n")]);
         assert!(read_events(&d).unwrap_err().to_string().contains("events.jsonl:2"));
         let d = dir_with(&[("world.json", "{\n\"width\": 5,\n\"height\": \"x\"}")]);
         assert!(read_world(&d).unwrap_err().to_string().contains("world.json:3"));
+    }
+
+    /// Values no run can write (issue 11, item 9): named with the file and the line.
+    #[test]
+    fn impossible_trajectories_are_rejected() {
+        let head = "step,uav,x,y,heading,mode\n0,0,1,1,N,start\n";
+        for (row, want) in [("1,99,1,1,N,info", "uav 99"), ("1,0,100000,-7,N,info", "(100000, -7)"), ("1,0,1,2,ZZ,info", "`ZZ`")] {
+            let text = format!("{head}{row}\n");
+            let d = dir_with(&[("trajectories.csv", text.as_str())]);
+            let e = read_trajectories(&d, &world(50, 50, 8)).unwrap_err().to_string();
+            assert!(e.contains("trajectories.csv:3") && e.contains(want), "{row}: {e}");
+        }
+    }
+
+    #[test]
+    fn completeness_is_the_marker() {
+        let d = dir_with(&[("summary.json", "{}")]);
+        let e = check_complete(&d).unwrap_err();
+        assert!(matches!(e, FolderError::Incomplete { .. }) && e.to_string().contains("incomplete"), "{e}");
+        crate::schema::mark_complete(&d).unwrap();
+        assert!(is_complete(&d));
+        std::fs::write(d.join(schema::COMPLETE), "{\"complete\": false, \"format\": 1}").unwrap();
+        assert!(!is_complete(&d));
     }
 
     #[test]
@@ -619,7 +602,7 @@ mod tests {
         let d = dir_with(&[(
             "events.jsonl",
             "{\"step\":3,\"event\":\"target_found\",\"target\":1,\"uav\":0}\n\
-             {\"step\":4,\"event\":\"agent_died\",\"agent\":\"uav 2\",\"pid\":7}\n\
+             {\"agent\":\"uav 2\",\"event\":\"agent_died\",\"pid\":7,\"status\":\"gone\",\"step\":4}\n\
              {\"step\":9,\"event\":\"revisit_signal\",\"target\":1}\n\
              {\"step\":12,\"event\":\"target_revisited\",\"target\":1,\"uav\":3,\"response\":3}\n\
              {\"step\":20,\"event\":\"leader_arrived\",\"uav\":0}\n",
@@ -637,7 +620,7 @@ mod tests {
             "events.jsonl",
             "{\"step\":1,\"event\":\"obstacle_marked\",\"x\":4,\"y\":0,\"uav\":2}\n\
              {\"step\":3,\"event\":\"target_found\",\"target\":1,\"uav\":0}\n\
-             {\"step\":4,\"event\":\"agent_died\",\"agent\":\"uav 2\",\"pid\":7}\n\
+             {\"agent\":\"uav 2\",\"event\":\"agent_died\",\"pid\":7,\"status\":\"gone\",\"step\":4}\n\
              {\"step\":12,\"event\":\"target_revisited\",\"target\":1,\"uav\":3,\"response\":3}\n",
         )]);
         let e = read_event_log(&d).unwrap();
@@ -652,7 +635,7 @@ mod tests {
         assert_eq!(e.faults, vec![FaultEvent { step: 4, event: "agent_died".into(), agent: "uav 2".into() }]);
         let d = dir_with(&[("events.jsonl", "{\"step\":1,\"event\":\"obstacle_marked\",\"x\":4}\n")]);
         let err = read_event_log(&d).unwrap_err().to_string();
-        assert!(err.contains("events.jsonl:1") && err.contains("\"y\""), "{err}");
+        assert!(err.contains("events.jsonl:1") && err.contains("`y`"), "{err}");
         let d = dir_with(&[("trajectories.csv", "step,uav,x,y,heading,mode\n0,0,1,1,N,start\n0,1,1,1,SE,start\n1,0,1,1,Q,info\n")]);
         let err = read_headings(&d).unwrap_err().to_string();
         assert!(err.contains("trajectories.csv:4") && err.contains("`Q`"), "{err}");

@@ -103,13 +103,8 @@ pub struct KindSummary {
     pub scalar_first: usize,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 })
+fn median(v: Vec<f64>) -> Option<f64> {
+    crate::stats::median(&v)
 }
 
 /// Per map kind, in the order the kinds first appear.

@@ -50,7 +50,7 @@ fn title(world: &World, what: &str) -> String {
 pub fn write_run_plots(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let world = folder::read_world(dir)?;
     let metrics = folder::read_metrics(dir)?;
-    let traj = folder::read_trajectories(dir)?;
+    let traj = folder::read_trajectories(dir, &world)?;
     let events = folder::read_events(dir)?;
     let dumps = folder::field_steps(dir)?;
     let lambdas = if dumps.is_empty() { None } else { Some(folder::read_lambdas(dir)?) };
@@ -225,7 +225,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         let world = r#"{"width": 40, "height": 30, "obstacles": [[10, 10], [11, 10]], "targets": [{"id": 0, "x": 30, "y": 20}],
-            "target_region": {"x": 25, "y": 15, "w": 10, "h": 10, "centre": [30.0, 20.0]}, "scenario": "nav-test", "seed": 3}"#;
+            "target_region": {"x": 25, "y": 15, "w": 10, "h": 10, "centre": [30, 20]}, "scenario": "nav-test", "seed": 3}"#;
         std::fs::write(d.join("world.json"), world).unwrap();
         let mut traj = String::from("step,uav,x,y,heading,mode\n0,0,2,2,N,start\n0,1,3,1,N,start\n");
         for t in 1..=20 {
@@ -262,7 +262,7 @@ mod tests {
         );
         // redraw the map and look at the region's outline and the leader's path
         let world = folder::read_world(&d).unwrap();
-        let traj = folder::read_trajectories(&d).unwrap();
+        let traj = folder::read_trajectories(&d, &world).unwrap();
         assert!(traj.ever(0, "leader"));
         let (c, f) = paths_canvas(&world.layer(), &traj, 20, "t");
         let c = c.raster().unwrap();

@@ -69,10 +69,14 @@ pub fn world_data(dir: &Path) -> Result<Value, ViewError> {
         "height": w.height,
         "obstacles": obstacles,
         "targets": w.targets.iter().map(|t| [t.id as i64, t.x as i64, t.y as i64]).collect::<Vec<_>>(),
-        "region": w.target_region.map(|r| json!({"x": r.x, "y": r.y, "w": r.w, "h": r.h, "cx": r.centre[0], "cy": r.centre[1]})),
+        // as floats, as the page has always had them
+        "region": w.target_region.map(|r| {
+            let f = f64::from;
+            json!({"x": f(r.x), "y": f(r.y), "w": f(r.w), "h": f(r.h), "cx": f(r.centre[0]), "cy": f(r.centre[1])})
+        }),
         "leader": w.leader,
         "uavs": w.uavs.len(),
-        "starts": w.uavs.iter().map(|u| [u.x, u.y]).collect::<Vec<_>>(),
+        "starts": w.uavs.iter().map(|u| [f64::from(u.x), f64::from(u.y)]).collect::<Vec<_>>(),
         "lambdas": [lambdas.ta, lambdas.th, lambdas.tr],
         "planned_steps": steps,
         "period": period,
@@ -114,7 +118,7 @@ pub fn field_layers(step: u32, f: &folder::Fields, l: folder::Lambdas, nav: Opti
 pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     let mut d = world_data(dir)?;
     let w = folder::read_world(dir)?;
-    let traj = folder::read_trajectories(dir)?;
+    let traj = folder::read_trajectories(dir, &w)?;
     let heads = folder::read_headings(dir)?;
     let metrics = folder::read_metrics(dir)?;
     let log = folder::read_event_log(dir)?;

@@ -58,6 +58,7 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
 pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
     let ref_dir = dir.join("in-process");
     let inproc = crate::runtime::run::run_in_process(&options(c, &ref_dir, true, None)?).context("the in-process run")?;
+    let inproc = serde_json::to_value(&inproc.summary)?;
     let mut multi = Vec::new();
     let mut diffs = Vec::new();
     for i in 0..runs {
@@ -65,14 +66,16 @@ pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
         let name = format!("bench{}_{}_{i}", std::process::id(), c.scenario.replace(|ch: char| !ch.is_ascii_alphanumeric(), ""));
         let s = crate::runtime::run::run_multi_process(&options(c, &out, false, Some(name))?)
             .with_context(|| format!("multi-process run {} of {} {}", i + 1, c.scenario, c.tiles))?;
+        let s = serde_json::to_value(&s.summary)?;
         diffs.push(differences(&ref_dir, &out)?);
         multi.push(s);
     }
     Ok(Measured { case: c.clone(), inproc, multi, diffs })
 }
 
+/// The median of the finite values (NaN: a figure a run did not have).
 fn median(v: Vec<f64>) -> f64 {
-    crate::analysis::report::stats::spread(&v).map_or(f64::NAN, |s| s.median)
+    crate::stats::median(&v.into_iter().filter(|x| x.is_finite()).collect::<Vec<_>>()).unwrap_or(f64::NAN)
 }
 
 /// The table of one case.

@@ -73,15 +73,6 @@ pub fn compare(base: &Scenario, first: u64, n: u64, jobs: usize) -> Vec<Row> {
     })
 }
 
-fn median(v: &mut [u32]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_unstable();
-    let n = v.len();
-    Some(if n % 2 == 1 { v[n / 2] as f64 } else { (v[n / 2 - 1] + v[n / 2]) as f64 / 2.0 })
-}
-
 /// The comparison as a table, with the parameters that matter and a verdict.
 pub fn render(base: &Scenario, rows: &[Row]) -> String {
     use std::fmt::Write;
@@ -117,7 +108,7 @@ pub fn render(base: &Scenario, rows: &[Row]) -> String {
         ss.extend(s);
         let _ = writeln!(out, "{seed:>6} {:>8} {:>8}  {first}", show(v), show(s));
     }
-    let med = |v: &mut Vec<u32>| median(v).map_or("-".to_string(), |m| format!("{m}"));
+    let med = |v: &mut Vec<u32>| crate::stats::median_u32(v).map_or("-".to_string(), |m| format!("{m}"));
     let range = |v: &[u32]| match (v.iter().min(), v.iter().max()) {
         (Some(a), Some(b)) => format!("{a}-{b}"),
         _ => "-".into(),
@@ -162,7 +153,7 @@ mod tests {
         .check()
         .unwrap();
         let summary = crate::run(&opts).unwrap();
-        assert_eq!(summary["leader_arrival_step"].as_u64(), Some(a as u64));
+        assert_eq!(summary.leader_arrival(), Some(a));
         let _ = std::fs::remove_dir_all(&dir);
         let rows = vec![(1, Some(a), Some(a + 5)), (2, None, Some(9))];
         let text = render(&s, &rows);

@@ -9,7 +9,8 @@
 
 use crate::runtime::children::Children;
 use crate::runtime::config::RunOptions;
-use crate::runtime::record::prepare_dir;
+use crate::runtime::record::claim_dir;
+use crate::runtime::run::Finished;
 use crate::runtime::supervisor::Supervisor;
 use anyhow::Result;
 use msgs::ipc;
@@ -51,12 +52,12 @@ impl Default for MultiOptions {
     }
 }
 
-pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<serde_json::Value> {
+pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<Finished> {
     // First of all, before any file is touched: no other live run may have this name.
     let _lock = ipc::RunLock::acquire(&o.run_name)?;
     // Files a dead run of this name left behind (nobody alive uses them: we hold the name).
     ipc::remove_run_files(&o.run_name);
-    prepare_dir(&o.out, o.force)?;
+    let claim = claim_dir(&o.out, o.force)?;
     let mut children = Children::default();
     let result = Supervisor::start(o, m, &mut children).and_then(|(s, waiter)| s.run(waiter));
     // Whatever happened: end every agent, then remove the run's shared-memory files.
@@ -64,5 +65,5 @@ pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<serde_json:
     drop(children);
     let removed = ipc::remove_run_files(&o.run_name);
     info!(removed, run = %o.run_name, "removed the run's iceoryx2 files");
-    result
+    Ok(Finished { summary: result?, claim })
 }

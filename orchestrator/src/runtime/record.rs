@@ -5,9 +5,9 @@
 //! wall-clock and execution details go only under `"runtime"` in `summary.json` and in
 //! `agents.json`, so in-process and multi-process runs give identical files.
 
-use anyhow::{bail, Context, Result};
+use crate::schema;
+use anyhow::{Context, Result};
 use msgs::{CellFields, Event, Move, Scenario, StepReport, Tiling, UavState};
-use serde_json::json;
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -79,32 +79,97 @@ pub struct Recorder {
     tally: Tally,
 }
 
-/// Make `dir` ready for a run: create it, or refuse a non-empty one unless `force`.
-pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
-    if dir.exists() {
-        if !dir.is_dir() {
-            bail!("output {} exists and is not a folder", dir.display());
+/// Why a run may not write into its `--out` folder: bad input, exit 2, nothing touched.
+#[derive(Debug, thiserror::Error)]
+pub enum FolderRefused {
+    #[error("output {0} exists and is not a folder")]
+    NotAFolder(PathBuf),
+    #[error("output folder {0} is in use by another run (it holds the lock {1})")]
+    InUse(PathBuf, String),
+    #[error("output folder {0} is not empty; pass --force to overwrite it")]
+    NotEmpty(PathBuf),
+    #[error("--force: {0} is not a run folder (no world.json); refusing to delete anything in it")]
+    NotARunFolder(PathBuf),
+}
+
+/// The files and folders a run writes, which `--force` removes.
+const RUN_FILES: [&str; 8] =
+    ["world.json", "trajectories.csv", "events.jsonl", "metrics.csv", "summary.json", "agents.json", "scenario.toml", "view.html"];
+const RUN_DIRS: [&str; 3] = ["fields", "fields-nav", "plots"];
+
+/// A run's hold on its `--out` folder, from before the folder is checked until its last file
+/// ([`Claim::complete`]): an exclusive `flock` on `DIR/.swarm-lock` (the kernel releases it if
+/// the run dies), so two runs started together into one folder never mix; the second is
+/// refused. Dropping it removes the lock file.
+#[derive(Debug)]
+pub struct Claim {
+    dir: PathBuf,
+    _lock: File,
+}
+
+/// Claim `dir` for a run: create it, or refuse a non-empty one unless `force`, and with
+/// `force` refuse one that is not a run folder (no `world.json`) rather than delete in it.
+pub fn claim_dir(dir: &Path, force: bool) -> Result<Claim> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(FolderRefused::NotAFolder(dir.to_path_buf()).into());
+    }
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let lock_path = dir.join(schema::LOCK);
+    let lock = File::options()
+        .create(true)
+        .write(true)
+        .truncate(false)
+        .open(&lock_path)
+        .with_context(|| format!("creating {}", lock_path.display()))?;
+    match lock.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => return Err(FolderRefused::InUse(dir.to_path_buf(), schema::LOCK.into()).into()),
+        Err(std::fs::TryLockError::Error(e)) => return Err(e).with_context(|| format!("locking {}", lock_path.display())),
+    }
+    let claim = Claim { dir: dir.to_path_buf(), _lock: lock };
+    let mut others = fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+    let non_empty = others.any(|e| e.map(|e| e.file_name() != schema::LOCK).unwrap_or(true));
+    if non_empty {
+        if !force {
+            return Err(FolderRefused::NotEmpty(dir.to_path_buf()).into());
         }
-        let non_empty = fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?.next().is_some();
-        if non_empty {
-            if !force {
-                bail!("output folder {} is not empty; pass --force to overwrite it", dir.display());
+        if !dir.join("world.json").is_file() {
+            return Err(FolderRefused::NotARunFolder(dir.to_path_buf()).into());
+        }
+        // the marker first: from here on the folder is incomplete
+        for name in std::iter::once(schema::COMPLETE).chain(RUN_FILES) {
+            let p = dir.join(name);
+            if p.exists() {
+                fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
             }
-            for name in ["world.json", "trajectories.csv", "events.jsonl", "metrics.csv", "summary.json", "agents.json", "scenario.toml"] {
-                let p = dir.join(name);
-                if p.exists() {
-                    fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
-                }
-            }
-            for sub in ["fields", "fields-nav", "plots"] {
-                let f = dir.join(sub);
-                if f.exists() {
-                    fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
-                }
+        }
+        for sub in RUN_DIRS {
+            let f = dir.join(sub);
+            if f.exists() {
+                fs::remove_dir_all(&f).with_context(|| format!("removing {}", f.display()))?;
             }
         }
     }
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+    Ok(claim)
+}
+
+impl Claim {
+    /// The folder is complete: write `complete.json` (aside, then renamed: never half a file)
+    /// and release the folder. Call it after the folder's last file.
+    pub fn complete(self) -> Result<()> {
+        Ok(schema::mark_complete(&self.dir)?)
+    }
+}
+
+impl Drop for Claim {
+    fn drop(&mut self) {
+        let _ = fs::remove_file(self.dir.join(schema::LOCK));
+    }
+}
+
+/// [`schema::write_atomically`].
+pub fn write_atomically(p: &Path, s: &str) -> Result<()> {
+    Ok(schema::write_atomically(p, s)?)
 }
 
 fn create(dir: &Path, name: &str) -> Result<BufWriter<File>> {
@@ -120,28 +185,30 @@ impl Recorder {
         let map = scenario.bounds();
         let free_total = mask.iter().filter(|o| !**o).count() as u32;
         let obstacles: Vec<[i32; 2]> = map.cells().filter(|&c| mask[map.index(c)]).map(|c| [c.x, c.y]).collect();
-        let world = json!({
-            "width": scenario.width,
-            "height": scenario.height,
-            "obstacles": obstacles,
-            "obstacle_areas": scenario.obstacle_areas().iter().map(|o| json!({"x": o.x, "y": o.y, "w": o.w, "h": o.h})).collect::<Vec<_>>(),
-            "targets": scenario.targets.iter().enumerate().map(|(i, t)| json!({"id": i, "x": t[0], "y": t[1]})).collect::<Vec<_>>(),
-            "uavs": starts.iter().map(|u| json!({"id": u.uav, "x": u.cell.x, "y": u.cell.y, "heading": u.heading.name()})).collect::<Vec<_>>(),
-            "free_cells": free_total,
-            "scenario": scenario.name,
-            "seed": scenario.seed,
-            "sd": scenario.sd,
-            "period": scenario.period,
-        });
-        let mut world = world;
-        if scenario.navigates() {
-            let r = scenario.region();
-            let c = scenario.region_centre();
-            world["target_region"] = json!({"x": r.x0, "y": r.y0, "w": r.w, "h": r.h, "centre": [c.x, c.y]});
-            world["leader"] = json!(0);
-            world["leader_mode"] = json!(scenario.leader.name());
-        }
-        write_file(&dir.join("world.json"), &(serde_json::to_string_pretty(&world)? + "\n"))?;
+        let navigates = scenario.navigates();
+        let world = schema::World {
+            free_cells: Some(free_total),
+            height: scenario.height,
+            leader: navigates.then_some(0),
+            leader_mode: navigates.then(|| scenario.leader.name().to_string()),
+            obstacle_areas: scenario.obstacle_areas().iter().map(|o| schema::Area { h: o.h, w: o.w, x: o.x, y: o.y }).collect(),
+            obstacles,
+            period: Some(scenario.period),
+            scenario: Some(scenario.name.clone()),
+            sd: Some(scenario.sd),
+            seed: Some(scenario.seed),
+            target_region: navigates.then(|| {
+                let (r, c) = (scenario.region(), scenario.region_centre());
+                schema::Region { centre: [c.x, c.y], h: r.h, w: r.w, x: r.x0, y: r.y0 }
+            }),
+            targets: scenario.targets.iter().enumerate().map(|(i, t)| schema::Target { id: i as u32, x: t[0], y: t[1] }).collect(),
+            uavs: starts
+                .iter()
+                .map(|u| schema::Start { heading: u.heading.name().to_string(), id: u.uav.into(), x: u.cell.x, y: u.cell.y })
+                .collect(),
+            width: scenario.width,
+        };
+        write_file(&dir.join("world.json"), &schema::pretty(&world))?;
         write_file(&dir.join("scenario.toml"), &scenario.to_toml())?;
         fs::create_dir_all(dir.join("fields")).with_context(|| format!("creating {}/fields", dir.display()))?;
         if scenario.navigates() {
@@ -166,43 +233,32 @@ impl Recorder {
         })
     }
 
-    /// Append one merged step.
+    /// Append one merged step. A failed write (a full disk) names the file.
     pub fn step(&mut self, r: &StepRecord) -> Result<()> {
         let t = r.step;
-        for m in &r.moves {
-            match m.nav {
-                // navigating: the continuous position (it lies in cell `to`)
-                Some(n) => writeln!(self.traj, "{t},{},{},{},{},{}", m.uav, n.pos.x, n.pos.y, m.heading.name(), m.mode.name())?,
-                None => writeln!(self.traj, "{t},{},{},{},{},{}", m.uav, m.to.x, m.to.y, m.heading.name(), m.mode.name())?,
-            }
-        }
+        let traj = &mut self.traj;
+        let lines = r.moves.iter().try_for_each(|m| match m.nav {
+            // navigating: the continuous position (it lies in cell `to`)
+            Some(n) => writeln!(traj, "{t},{},{},{},{},{}", m.uav, n.pos.x, n.pos.y, m.heading.name(), m.mode.name()),
+            None => writeln!(traj, "{t},{},{},{},{},{}", m.uav, m.to.x, m.to.y, m.heading.name(), m.mode.name()),
+        });
+        lines.with_context(|| self.writing("trajectories.csv"))?;
         for e in &r.events {
-            let line = match *e {
-                Event::ObstacleMarked { uav, cell } => {
-                    self.tally.obstacles_marked += 1;
-                    format!("{{\"step\":{t},\"event\":\"obstacle_marked\",\"x\":{},\"y\":{},\"uav\":{uav}}}", cell.x, cell.y)
-                }
-                Event::TargetFound { target, uav } => {
-                    self.tally.found_at[target as usize] = Some(t);
-                    format!("{{\"step\":{t},\"event\":\"target_found\",\"target\":{target},\"uav\":{uav}}}")
-                }
-                Event::TargetRevisited { target, uav, response } => {
-                    self.tally.responses.push(response);
-                    format!("{{\"step\":{t},\"event\":\"target_revisited\",\"target\":{target},\"uav\":{uav},\"response\":{response}}}")
-                }
-                Event::RevisitSignal { target } => {
-                    self.tally.signals += 1;
-                    format!("{{\"step\":{t},\"event\":\"revisit_signal\",\"target\":{target}}}")
-                }
-                Event::LeaderArrived { uav } => {
+            match *e {
+                Event::ObstacleMarked { .. } => self.tally.obstacles_marked += 1,
+                Event::TargetFound { target, .. } => self.tally.found_at[target as usize] = Some(t),
+                Event::TargetRevisited { response, .. } => self.tally.responses.push(response),
+                Event::RevisitSignal { .. } => self.tally.signals += 1,
+                Event::LeaderArrived { .. } => {
                     self.tally.leader_arrival.get_or_insert(t);
-                    format!("{{\"step\":{t},\"event\":\"leader_arrived\",\"uav\":{uav}}}")
                 }
-            };
-            writeln!(self.events, "{line}")?;
+            }
+            let line = schema::line(&schema::EventLine { step: t, event: e.into() });
+            writeln!(self.events, "{line}").with_context(|| self.writing("events.jsonl"))?;
         }
         let coverage = r.covered_free as f64 / self.free_total.max(1) as f64;
-        writeln!(self.metrics, "{t},{},{coverage},{},{}", r.found, r.covered_free, self.tally.responses.len())?;
+        writeln!(self.metrics, "{t},{},{coverage},{},{}", r.found, r.covered_free, self.tally.responses.len())
+            .with_context(|| self.writing("metrics.csv"))?;
         if r.found as usize == self.scenario.targets.len() && self.tally.first_all_found.is_none() {
             self.tally.first_all_found = Some(t);
         }
@@ -216,6 +272,11 @@ impl Recorder {
         Ok(())
     }
 
+    /// "writing DIR/NAME", for an error.
+    fn writing(&self, name: &str) -> String {
+        format!("writing {}", self.dir.join(name).display())
+    }
+
     /// A planned failure: `uavs` are lost after step `step` (recorded in `summary.json`).
     pub fn plan_loss(&mut self, step: u32, uavs: &[u16]) {
         if !uavs.is_empty() {
@@ -224,9 +285,8 @@ impl Recorder {
     }
 
     /// Append a line to `events.jsonl` that is not a model event (fault events).
-    pub fn note_event(&mut self, line: &serde_json::Value) -> Result<()> {
-        writeln!(self.events, "{line}")?;
-        Ok(())
+    pub fn note_event(&mut self, fault: &schema::FaultLine) -> Result<()> {
+        writeln!(self.events, "{}", schema::line(fault)).with_context(|| self.writing("events.jsonl"))
     }
 
     fn write_fields(&self, t: u32, f: &[CellFields]) -> Result<()> {
@@ -251,59 +311,133 @@ impl Recorder {
 
     /// Flush everything and write `summary.json`. `runtime` holds the wall-clock and
     /// execution details (the only part that may differ between equivalent runs).
-    pub fn finish(mut self, runtime: serde_json::Value) -> Result<serde_json::Value> {
-        self.traj.flush()?;
-        self.events.flush()?;
-        self.metrics.flush()?;
+    pub fn finish(mut self, runtime: schema::Runtime) -> Result<schema::Summary> {
+        for (w, name) in [(&mut self.traj, "trajectories.csv"), (&mut self.events, "events.jsonl"), (&mut self.metrics, "metrics.csv")] {
+            w.flush().with_context(|| format!("writing {}", self.dir.join(name).display()))?;
+        }
         let tl = &self.tally;
-        let mut sorted = tl.responses.clone();
+        let (sorted, n) = (&mut tl.responses.clone(), tl.responses.len());
         sorted.sort_unstable();
-        let mean = if sorted.is_empty() { None } else { Some(sorted.iter().map(|&v| v as f64).sum::<f64>() / sorted.len() as f64) };
-        let median = if sorted.is_empty() {
-            None
-        } else if sorted.len() % 2 == 1 {
-            Some(sorted[sorted.len() / 2] as f64)
-        } else {
-            Some((sorted[sorted.len() / 2 - 1] as f64 + sorted[sorted.len() / 2] as f64) / 2.0)
-        };
-        let summary = json!({
-            "scenario": self.scenario.name,
-            "seed": self.scenario.seed,
-            "strategy": match self.scenario.strategy { msgs::Strategy::Pheromone => "pheromone", msgs::Strategy::Exhaustive => "exhaustive" },
-            "steps": tl.steps_done,
-            "uavs": self.scenario.n_uavs(),
-            "targets": self.scenario.targets.len(),
-            "targets_found": tl.last_found,
-            "first_found_step": tl.found_at,
-            "first_all_found_step": tl.first_all_found,
-            "coverage": tl.last_coverage,
-            "free_cells": self.free_total,
-            "obstacles_marked": tl.obstacles_marked,
-            "revisit_signals": tl.signals,
-            "revisits": tl.responses.len(),
-            "revisit_response": {
-                "mean": mean,
-                "median": median,
-                "min": sorted.first(),
-                "max": sorted.last(),
-                "all": tl.responses,
+        let navigates = self.scenario.navigates();
+        let summary = schema::Summary {
+            coverage: tl.last_coverage,
+            first_all_found_step: tl.first_all_found,
+            first_found_step: tl.found_at.clone(),
+            free_cells: self.free_total,
+            leader: navigates.then(|| self.scenario.leader.name().to_string()),
+            leader_arrival_step: navigates.then_some(tl.leader_arrival),
+            lost: tl
+                .planned_loss
+                .as_ref()
+                .map(|(step, uavs)| schema::Lost { after_step: *step, uavs: uavs.iter().map(|&k| k.into()).collect() }),
+            mission: navigates.then(|| "navigate".to_string()),
+            obstacles_marked: tl.obstacles_marked,
+            revisit_response: schema::Responses {
+                all: tl.responses.clone(),
+                max: sorted.last().copied(),
+                mean: (n > 0).then(|| sorted.iter().map(|&v| v as f64).sum::<f64>() / n as f64),
+                median: crate::stats::median_u32(sorted),
+                min: sorted.first().copied(),
             },
-            "runtime": runtime,
-        });
-        let mut summary = summary;
-        if let Some((step, uavs)) = &tl.planned_loss {
-            summary["lost"] = json!({"after_step": step, "uavs": uavs});
-        }
-        if self.scenario.navigates() {
-            summary["mission"] = json!("navigate");
-            summary["leader"] = json!(self.scenario.leader.name());
-            summary["leader_arrival_step"] = json!(tl.leader_arrival);
-        }
-        write_file(&self.dir.join("summary.json"), &(serde_json::to_string_pretty(&summary)? + "\n"))?;
+            revisit_signals: tl.signals,
+            revisits: n as u32,
+            runtime: Some(runtime),
+            scenario: self.scenario.name.clone(),
+            seed: self.scenario.seed,
+            steps: tl.steps_done,
+            strategy: match self.scenario.strategy {
+                msgs::Strategy::Pheromone => "pheromone",
+                msgs::Strategy::Exhaustive => "exhaustive",
+            }
+            .to_string(),
+            targets: self.scenario.targets.len() as u32,
+            targets_found: tl.last_found,
+            uavs: self.scenario.n_uavs() as u32,
+        };
+        write_file(&self.dir.join("summary.json"), &schema::pretty(&summary))?;
         Ok(summary)
     }
 }
 
 fn write_file(p: &Path, s: &str) -> Result<()> {
     fs::write(p, s).with_context(|| format!("writing {}", p.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swarm-record-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        d
+    }
+
+    fn refused(e: &anyhow::Error) -> Option<&FolderRefused> {
+        e.downcast_ref::<FolderRefused>()
+    }
+
+    /// Issue 11, item 7: the folder is claimed before it is checked; a second claim while the
+    /// first holds it is refused, and the claim ends with the marker and no lock file.
+    #[test]
+    fn a_claimed_folder_is_refused_to_a_second_run() {
+        let d = tmp("claim");
+        let first = claim_dir(&d, false).unwrap();
+        let e = claim_dir(&d, false).unwrap_err();
+        assert!(matches!(refused(&e), Some(FolderRefused::InUse(..))), "{e}");
+        let e = claim_dir(&d, true).unwrap_err();
+        assert!(matches!(refused(&e), Some(FolderRefused::InUse(..))), "{e}");
+        first.complete().unwrap();
+        assert!(d.join(schema::COMPLETE).exists() && !d.join(schema::LOCK).exists());
+        let e = claim_dir(&d, false).unwrap_err();
+        assert!(matches!(refused(&e), Some(FolderRefused::NotEmpty(_))), "{e}");
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    /// Issue 11, item 9: `--force` deletes nothing in a folder that is not a run folder.
+    #[test]
+    fn force_keeps_a_folder_that_is_not_a_run_folder() {
+        let d = tmp("force");
+        fs::create_dir_all(d.join("plots")).unwrap();
+        fs::write(d.join("plots/mine.png"), "x").unwrap();
+        let e = claim_dir(&d, true).unwrap_err();
+        assert!(matches!(refused(&e), Some(FolderRefused::NotARunFolder(_))), "{e}");
+        assert!(d.join("plots/mine.png").exists());
+        fs::write(d.join("world.json"), "{}").unwrap();
+        fs::write(d.join(schema::COMPLETE), "{}").unwrap();
+        drop(claim_dir(&d, true).unwrap());
+        assert!(!d.join("plots").exists() && !d.join("world.json").exists() && !d.join(schema::COMPLETE).exists());
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    /// Issue 11, item 9: a full disk names the file that could not be written.
+    #[test]
+    fn a_full_disk_names_the_file() {
+        let d = tmp("full");
+        let claim = claim_dir(&d, false).unwrap();
+        std::os::unix::fs::symlink("/dev/full", d.join("events.jsonl")).unwrap();
+        let s = Scenario::load("paper-50").unwrap();
+        let mut rec = Recorder::create(&d, &s, &crate::runtime::world::start_states(&s)).unwrap();
+        let r = StepRecord {
+            step: 1,
+            moves: vec![],
+            events: vec![Event::RevisitSignal { target: 0 }],
+            covered_free: 0,
+            found: 0,
+            fields: None,
+            dropped: 0,
+        };
+        rec.step(&r).unwrap();
+        let rt = schema::InProcessRuntime {
+            dropped_messages: 0,
+            mode: "in-process".into(),
+            steps_per_s: 1.0,
+            tiles: "1x1".into(),
+            wall_clock_s: 1.0,
+        };
+        let e = format!("{:#}", rec.finish(schema::Runtime::InProcess(rt)).unwrap_err());
+        assert!(e.contains("events.jsonl") && e.contains("No space left"), "{e}");
+        drop(claim);
+        let _ = fs::remove_dir_all(&d);
+    }
 }

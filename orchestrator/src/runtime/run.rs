@@ -3,11 +3,19 @@
 //! [`crate::analysis`]'s, and [`crate::run`] composes the two.
 
 use crate::runtime::config::RunOptions;
-use crate::runtime::record::{merge, prepare_dir, Recorder};
+use crate::runtime::record::{claim_dir, merge, Claim, Recorder};
 use crate::runtime::world::{start_states, World};
+use crate::schema;
 use anyhow::Result;
-use serde_json::json;
 use std::time::Instant;
+
+/// A recorded run: its summary, and its hold on the run folder, to be completed
+/// ([`Claim::complete`]) once the last file (plots, `view.html`) is written.
+#[derive(Debug)]
+pub struct Finished {
+    pub summary: schema::Summary,
+    pub claim: Claim,
+}
 
 /// A progress bar on a terminal, nothing otherwise.
 pub fn progress_bar(enabled: bool, steps: u32) -> indicatif::ProgressBar {
@@ -26,8 +34,8 @@ pub fn progress_bar(enabled: bool, steps: u32) -> indicatif::ProgressBar {
 }
 
 /// Run every step in this process and write the run folder.
-pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
-    prepare_dir(&o.out, o.force)?;
+pub fn run_in_process(o: &RunOptions) -> Result<Finished> {
+    let claim = claim_dir(&o.out, o.force)?;
     let mut world = World::new(&o.scenario, &o.tiling);
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
     rec.plan_loss(o.lose_at, &o.lose_uavs);
@@ -49,46 +57,42 @@ pub fn run_in_process(o: &RunOptions) -> Result<serde_json::Value> {
     }
     pb.finish_and_clear();
     let secs = started.elapsed().as_secs_f64();
-    let summary = rec.finish(json!({
-        "mode": "in-process",
-        "tiles": format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
-        "wall_clock_s": secs,
-        "steps_per_s": o.steps as f64 / secs.max(1e-9),
-        "dropped_messages": 0,
+    let summary = rec.finish(schema::Runtime::InProcess(schema::InProcessRuntime {
+        dropped_messages: 0,
+        mode: "in-process".into(),
+        steps_per_s: o.steps as f64 / secs.max(1e-9),
+        tiles: format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
+        wall_clock_s: secs,
     }))?;
-    Ok(summary)
+    Ok(Finished { summary, claim })
 }
 
 /// A few lines for the terminal after a run.
-pub fn short_summary(s: &serde_json::Value, out: &std::path::Path) -> String {
-    let rt = &s["runtime"];
-    let nav = match s.get("leader") {
-        Some(l) => format!(
-            "; {} leader arrived at step {}",
-            l.as_str().unwrap_or("?"),
-            s["leader_arrival_step"].as_u64().map_or("never".to_string(), |t| t.to_string())
-        ),
+pub fn short_summary(s: &schema::Summary, out: &std::path::Path) -> String {
+    let nav = match &s.leader {
+        Some(l) => format!("; {l} leader arrived at step {}", s.leader_arrival().map_or("never".to_string(), |t| t.to_string())),
         None => String::new(),
     };
+    let opt = |v: Option<u32>| v.map_or("null".to_string(), |v| v.to_string());
+    let median = s.revisit_response.median.map_or("null".to_string(), |m| serde_json::Value::from(m).to_string());
     format!(
-        "{} seed {}: {} steps{nav}, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {}); {} at {:.0} steps/s -> {}",
-        s["scenario"].as_str().unwrap_or("?"),
-        s["seed"],
-        s["steps"],
-        s["targets_found"],
-        s["targets"],
-        s["first_all_found_step"],
-        s["coverage"].as_f64().unwrap_or(0.0),
-        s["revisits"],
-        s["revisit_response"]["median"],
-        rt["mode"].as_str().unwrap_or("?"),
-        rt["steps_per_s"].as_f64().unwrap_or(0.0),
+        "{} seed {}: {} steps{nav}, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {median}); {} at {:.0} steps/s -> {}",
+        s.scenario,
+        s.seed,
+        s.steps,
+        s.targets_found,
+        s.targets,
+        opt(s.first_all_found_step),
+        s.coverage,
+        s.revisits,
+        s.runtime.as_ref().map_or("?", |r| r.mode()),
+        s.runtime.as_ref().map_or(0.0, |r| r.steps_per_s()),
         out.display()
     )
 }
 
 /// The multi-process run: every place agent and UAV its own process.
-pub fn run_multi_process(o: &RunOptions) -> Result<serde_json::Value> {
+pub fn run_multi_process(o: &RunOptions) -> Result<Finished> {
     let m = crate::runtime::multi::MultiOptions {
         spawn: !o.external_agents,
         respawn_uavs: !o.no_respawn,

@@ -22,10 +22,10 @@ use crate::runtime::run::progress_bar;
 use crate::runtime::view::ViewPublisher;
 use crate::runtime::world::start_states;
 use crate::runtime::RunOptions;
+use crate::schema::{self, Fault, FaultLine};
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
 use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileCheckpoint, TileId, ToOrchestrator, UavState};
-use serde_json::json;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -212,7 +212,7 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Run to the end: the finished run's summary, or an error naming what went wrong.
-    pub fn run(mut self, mut waiter: Waiter) -> Result<serde_json::Value> {
+    pub fn run(mut self, mut waiter: Waiter) -> Result<schema::Summary> {
         let end = waiter.run(|wake, stats| {
             self.stats = *stats;
             self.on_wake(wake)
@@ -464,7 +464,8 @@ impl<'a> Supervisor<'a> {
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             self.tally.recoveries.push(ms);
             let pid = self.hello.get(&Role::Uav(k));
-            self.rec.note_event(&json!({"step": self.next, "event": "agent_restarted", "agent": format!("uav {k}"), "pid": pid, "resume_step": resume.0, "recovery_ms": ms}))?;
+            let event = Fault::AgentRestarted { pid: pid.copied(), recovery_ms: ms, resume_step: resume.0, step: self.next };
+            self.rec.note_event(&FaultLine { agent: format!("uav {k}"), epoch: None, event })?;
             info!(uav = k, resume_step = resume.0, ms, "uav restarted");
         }
         Ok(())
@@ -493,7 +494,8 @@ impl<'a> Supervisor<'a> {
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             self.tally.recoveries.push(ms);
             let pid = self.hello.get(&Role::Place(t));
-            self.rec.note_event(&json!({"step": self.next, "event": "agent_restarted", "agent": format!("place {t}"), "pid": pid, "resume_step": frozen + 1, "epoch": self.epoch, "recovery_ms": ms}))?;
+            let event = Fault::AgentRestarted { pid: pid.copied(), recovery_ms: ms, resume_step: frozen + 1, step: self.next };
+            self.rec.note_event(&FaultLine { agent: format!("place {t}"), epoch: Some(self.epoch), event })?;
             info!(tile = %t, epoch = self.epoch, step = frozen, ms, "place agent replaced; rolled back");
         }
         self.last_progress = Instant::now();
@@ -573,24 +575,32 @@ impl<'a> Supervisor<'a> {
             // A planned loss (--lose-uavs) is never replaced.
             Role::Uav(k) if self.m.respawn_uavs && !self.o.lose_uavs.contains(&k) => {
                 warn!(uav = k, pid, %status, "uav died; restarting it");
-                self.rec
-                    .note_event(&json!({"step": next, "event": "agent_died", "agent": format!("uav {k}"), "pid": pid, "status": status}))?;
+                self.rec.note_event(&FaultLine {
+                    agent: format!("uav {k}"),
+                    epoch: None,
+                    event: Fault::AgentDied { pid, status, step: next },
+                })?;
                 self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
                 self.restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
                 self.broadcast(Control::Locate(k), Audience::Tiles)
             }
             Role::Uav(k) => {
                 warn!(uav = k, pid, %status, "uav died; the swarm carries on without it");
-                self.rec
-                    .note_event(&json!({"step": next, "event": "agent_lost", "agent": format!("uav {k}"), "pid": pid, "status": status}))?;
+                self.rec.note_event(&FaultLine {
+                    agent: format!("uav {k}"),
+                    epoch: None,
+                    event: Fault::AgentLost { pid, status, step: next },
+                })?;
                 self.tally.lost.insert(k);
                 self.broadcast(Control::Lost(k), Audience::Tiles)
             }
             Role::Place(t) if self.m.restart_places => {
                 warn!(tile = %t, pid, %status, "place agent died; replacing it");
-                self.rec.note_event(
-                    &json!({"step": next, "event": "agent_died", "agent": format!("place {t}"), "pid": pid, "status": status}),
-                )?;
+                self.rec.note_event(&FaultLine {
+                    agent: format!("place {t}"),
+                    epoch: None,
+                    event: Fault::AgentDied { pid, status, step: next },
+                })?;
                 if !matches!(self.phase, Phase::Recovering { .. }) {
                     // roll back to the last recorded step; what came after is redone
                     self.phase = Phase::Recovering { frozen: next - 1, replacing: BTreeMap::new() };
@@ -626,55 +636,55 @@ impl<'a> Supervisor<'a> {
             bail!("{} (pid {pid}) exited with {status} before the run started", role_name(role));
         }
         warn!(agent = %role_name(role), pid, %status, "agent died before the run started; starting it again");
-        self.rec.note_event(&json!({"step": 0, "event": "agent_died", "agent": role_label(role), "pid": pid, "status": status}))?;
+        self.rec.note_event(&FaultLine { agent: role_label(role), epoch: None, event: Fault::AgentDied { pid, status, step: 0 } })?;
         self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role)?)?;
         Ok(())
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write
     /// `summary.json`.
-    fn finish(self) -> Result<serde_json::Value> {
+    fn finish(self) -> Result<schema::Summary> {
         let shm = ipc::shm_usage(&self.o.run_name);
         let stats: HashMap<Role, (u64, u64)> = self.hello.iter().filter_map(|(role, pid)| Some((*role, proc_stats(*pid)?))).collect();
         self.broadcast(Control::Shutdown, Audience::All)?;
         self.pb.finish_and_clear();
         let o = self.o;
         let secs = self.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0);
-        let agents: Vec<serde_json::Value> = self
+        let agents: Vec<schema::AgentStats> = self
             .hello
             .iter()
             .map(|(role, pid)| {
                 let s = stats.get(role);
-                json!({"role": role_name(*role), "pid": pid, "peak_rss_kib": s.map(|s| s.0), "context_switches": s.map(|s| s.1)})
+                schema::AgentStats { context_switches: s.map(|s| s.1), peak_rss_kib: s.map(|s| s.0), pid: *pid, role: role_name(*role) }
             })
             .collect();
         let switches: u64 = stats.values().map(|s| s.1).sum();
         let t = &self.tally;
         let per_step = |x: f64| x / o.steps.max(1) as f64;
-        self.rec.finish(json!({
-            "mode": "multi-process",
-            "tiles": format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
-            "processes": self.roles.len() + 1,
-            "wall_clock_s": secs,
-            "steps_per_s": o.steps as f64 / secs.max(1e-9),
-            "setup_s": self.started.map(|s| (s - self.begin).as_secs_f64()),
-            "dropped_messages": t.dropped + t.agent_dropped,
-            "restarts": t.recoveries.len(),
-            "stale_reports": t.stale,
-            "chaos_kills": t.chaos_kills,
-            "lost_uavs": t.lost,
-            "detection_ms": t.detections,
-            "checkpoints": self.m.restart_places,
-            "recovery_ms": t.recoveries,
-            "messages_per_step": per_step(t.messages as f64),
-            "agent_context_switches_per_step": per_step(switches as f64),
-            "place_wakeups_per_step": per_step(t.place_wakeups as f64) / self.tiles.len() as f64,
-            "orchestrator_wakeups_per_step": per_step(self.stats.wakeups as f64),
-            "healed_wakeups": t.healed + self.stats.healed,
-            "shm_files": shm.0,
-            "shm_bytes": shm.1,
-            "shm_mapped_bytes": shm.2,
-            "agents": agents,
+        self.rec.finish(schema::Runtime::MultiProcess(schema::MultiRuntime {
+            agent_context_switches_per_step: per_step(switches as f64),
+            agents,
+            chaos_kills: t.chaos_kills,
+            checkpoints: self.m.restart_places,
+            detection_ms: t.detections.clone(),
+            dropped_messages: t.dropped + t.agent_dropped,
+            healed_wakeups: t.healed + self.stats.healed,
+            lost_uavs: t.lost.iter().copied().collect(),
+            messages_per_step: per_step(t.messages as f64),
+            mode: "multi-process".into(),
+            orchestrator_wakeups_per_step: per_step(self.stats.wakeups as f64),
+            place_wakeups_per_step: per_step(t.place_wakeups as f64) / self.tiles.len() as f64,
+            processes: (self.roles.len() + 1) as u32,
+            recovery_ms: t.recoveries.clone(),
+            restarts: t.recoveries.len() as u32,
+            setup_s: self.started.map(|s| (s - self.begin).as_secs_f64()),
+            shm_bytes: shm.1,
+            shm_files: shm.0 as u64,
+            shm_mapped_bytes: shm.2,
+            stale_reports: t.stale,
+            steps_per_s: o.steps as f64 / secs.max(1e-9),
+            tiles: format!("{}x{}", o.tiles_spec.0, o.tiles_spec.1),
+            wall_clock_s: secs,
         }))
     }
 }
@@ -688,17 +698,16 @@ fn role_label(role: Role) -> String {
 }
 
 fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
-    let v: Vec<serde_json::Value> = hello
+    let agents = hello
         .iter()
-        .map(|(role, pid)| match role {
-            Role::Place(t) => json!({"kind": "place", "tile": format!("{},{}", t.tx, t.ty), "pid": pid}),
-            Role::Uav(k) => json!({"kind": "uav", "id": k, "pid": pid}),
+        .map(|(role, &pid)| match role {
+            Role::Place(t) => {
+                schema::AgentEntry { id: None, kind: schema::AgentKind::Place, pid, tile: Some(format!("{},{}", t.tx, t.ty)) }
+            }
+            Role::Uav(k) => schema::AgentEntry { id: Some(*k), kind: schema::AgentKind::Uav, pid, tile: None },
         })
         .collect();
-    let all = json!({"orchestrator": std::process::id(), "agents": v});
+    let all = schema::Agents { agents, orchestrator: std::process::id() };
     // Written aside and renamed, so that a reader (kill-agent.sh, a test) never sees half a file.
-    let p = dir.join("agents.json");
-    let tmp = dir.join(".agents.json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&all)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &p).with_context(|| format!("renaming {} to {}", tmp.display(), p.display()))
+    crate::runtime::record::write_atomically(&dir.join("agents.json"), &schema::pretty(&all))
 }

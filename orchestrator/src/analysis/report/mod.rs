@@ -86,6 +86,7 @@ impl Run {
 }
 
 pub fn load_run(dir: &Path) -> Result<Run, ReportError> {
+    folder::check_complete(dir)?;
     let summary = folder::read_summary(dir)?;
     let metrics = folder::read_metrics(dir)?;
     if metrics.len() != summary.steps as usize || metrics.iter().enumerate().any(|(i, m)| m.step != i as u32 + 1) {
@@ -94,12 +95,7 @@ pub fn load_run(dir: &Path) -> Result<Run, ReportError> {
             reason: format!("metrics.csv has {} rows, not one for each of the {} steps of summary.json", metrics.len(), summary.steps),
         });
     }
-    let raw: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("summary.json")).map_err(|e| FolderError::Io { path: dir.join("summary.json"), source: e })?,
-    )
-    .map_err(|e| FolderError::Malformed { path: dir.join("summary.json"), line: e.line(), reason: e.to_string() })?;
-    let rt = &raw["runtime"];
-    let how = format!("{} {}", rt["mode"].as_str().unwrap_or("?"), rt["tiles"].as_str().unwrap_or("?"));
+    let how = summary.runtime.as_ref().map_or("? ?".to_string(), |rt| format!("{} {}", rt.mode(), rt.tiles()));
     let scenario = folder::read_scenario_table(dir)?;
     Ok(Run { dir: dir.to_path_buf(), summary, metrics, how, scenario })
 }
@@ -110,7 +106,7 @@ pub struct Group {
     /// The folder, relative to the report's folder (e.g. `paper-50/pheromone`).
     pub rel: String,
     pub runs: Vec<Run>,
-    /// Sub-folders without a `summary.json` (runs that did not finish).
+    /// Sub-folders without a `complete.json` (runs that did not finish).
     pub unfinished: Vec<String>,
 }
 
@@ -172,7 +168,7 @@ fn load_group(root: &Path, rel: &str, expect: Expect) -> Result<Option<Group>, R
     let mut runs = Vec::new();
     let mut unfinished = Vec::new();
     for s in subs {
-        if !s.join("summary.json").exists() {
+        if !folder::is_complete(&s) {
             unfinished.push(s.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
             continue;
         }
@@ -348,9 +344,9 @@ fn nav_pictures(nav: &[Option<Group>; 2]) -> Result<Vec<NavPicture>, ReportError
         v.push(NavPicture {
             leader: l.to_string(),
             seed: run.summary.seed,
+            traj: folder::read_trajectories(&run.dir, &folder::read_world(&run.dir)?)?,
             world: folder::read_world(&run.dir)?,
-            traj: folder::read_trajectories(&run.dir)?,
-            arrival: run.summary.leader_arrival_step,
+            arrival: run.summary.leader_arrival(),
             steps: run.summary.steps,
         });
     }
@@ -363,7 +359,7 @@ fn load_fig7(dir: &Path) -> Result<Option<Fig7>, ReportError> {
     }
     let run = load_run(dir)?;
     let world = folder::read_world(dir)?;
-    let traj = folder::read_trajectories(dir)?;
+    let traj = folder::read_trajectories(dir, &world)?;
     let events = folder::read_events(dir)?;
     let lambdas = folder::read_lambdas(dir)?;
     let dumps = folder::field_steps(dir)?;
@@ -420,6 +416,7 @@ pub fn fig7_steps_of(s: &Summary, events: &folder::Events) -> (Option<u32>, Opti
 
 /// `orchestrator fig7-steps RUN_DIR`: the `--dump-fields` of the Fig. 7 run, `A,B` (or `A`).
 pub fn fig7_steps(dir: &Path) -> Result<String, ReportError> {
+    folder::check_complete(dir)?;
     let s = folder::read_summary(dir)?;
     let ev = folder::read_events(dir)?;
     match fig7_steps_of(&s, &ev) {

@@ -686,7 +686,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
             rows.push(vec![l.to_string(), "not run".into(), String::new(), String::new(), String::new(), paper.to_string()]);
             continue;
         };
-        let vals = g.values(|s| s.leader_arrival_step.map(f64::from));
+        let vals = g.values(|s| s.leader_arrival().map(f64::from));
         let sp = spread(&vals);
         meds[i] = sp;
         let (med, range) = median_range(sp, stats::steps);
@@ -735,7 +735,7 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
         let (mut first_v, mut first_s, mut ties) = (0, 0, 0);
         for ra in &a.runs {
             if let Some(rb) = b.runs.iter().find(|r| r.summary.seed == ra.summary.seed) {
-                match (ra.summary.leader_arrival_step, rb.summary.leader_arrival_step) {
+                match (ra.summary.leader_arrival(), rb.summary.leader_arrival()) {
                     (Some(x), Some(y)) if x < y => first_v += 1,
                     (Some(x), Some(y)) if x > y => first_s += 1,
                     (Some(_), None) => first_v += 1,
@@ -748,7 +748,8 @@ fn nav(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>) -> St
             let leader = w.leader.unwrap_or(0);
             let st = w.uavs.iter().find(|u| u.id == leader)?;
             let c = w.target_region?.centre;
-            Some(((c[0] - st.x).powi(2) + (c[1] - st.y).powi(2)).sqrt())
+            let (dx, dy) = (f64::from(c[0] - st.x), f64::from(c[1] - st.y));
+            Some((dx.powi(2) + dy.powi(2)).sqrt())
         });
         let _ = writeln!(
             s,

@@ -18,7 +18,7 @@ pub fn spread(v: &[f64]) -> Option<Spread> {
     }
     s.sort_by(f64::total_cmp);
     let n = s.len();
-    let median = if n % 2 == 1 { s[n / 2] } else { (s[n / 2 - 1] + s[n / 2]) / 2.0 };
+    let median = crate::stats::median(&s)?;
     Some(Spread { n, median, min: s[0], max: s[n - 1], mean: s.iter().sum::<f64>() / n as f64 })
 }
 
