@@ -1,4 +1,4 @@
-# Shared helpers of run.sh and bench.sh. Source it, do not run it.
+# Shared helpers of the launch scripts. Source it, do not run it.
 # Sets ROOT (the repository root) and BIN (target/release) and cds to ROOT.
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -86,18 +86,14 @@ count_run_files() {
     echo "$n"
 }
 
-# Number of UAVs of scenario $1 (a preset name or a TOML file).
-count_uavs() {
-    local toml
-    toml="$("$BIN/orchestrator" scenario "$1")" || return 2
-    python3 - "$toml" <<'EOF'
-import sys
-try:
-    import tomllib
-    print(len(tomllib.loads(sys.argv[1]).get("uavs", [])))
-except ModuleNotFoundError:
-    print(sum(1 for l in sys.argv[1].splitlines() if l.strip() == "[[uavs]]"))
-EOF
+# Whether option $1 (e.g. --run-name) is among the other arguments, as `--opt` or `--opt=V`.
+has_opt() {
+    local o="$1" a
+    shift
+    for a in "$@"; do
+        [[ "$a" == "$o" || "$a" == "$o="* ]] && return 0
+    done
+    return 1
 }
 
 now_ns() { date +%s%N; }

@@ -111,7 +111,11 @@ trap cleanup EXIT
 trap 'echo "${0##*/}: interrupted" >&2; exit 130' INT
 trap 'echo "${0##*/}: terminated" >&2; exit 143' TERM
 
-total=$((7 * seeds + 6))
+# The plan is the orchestrator's (orchestrator/src/paper.rs), the one 'orchestrator report'
+# reads back: LABEL<TAB>FOLDER<TAB>ARGS, one run a line.
+plan="$("$BIN/orchestrator" paper-plan --seeds "$seeds" --steps-100 "$steps100" --lose-at "$lose_at")" ||
+    die "orchestrator paper-plan failed"
+total="$(wc -l <<<"$plan")"
 done_runs=0
 started_all="$(now_ns)"
 
@@ -148,33 +152,16 @@ mode="multi-process, tiles $tiles"
 ((in_process)) && mode="in-process"
 echo "${0##*/}: $total runs ($mode), $seeds seeds -> $out" >&2
 
-for ((s = 1; s <= seeds; s++)); do
-    run_one "paper-50 pheromone seed $s" "paper-50/pheromone/seed-$s" --scenario paper-50 --seed "$s"
-done
-run_one "paper-50 exhaustive" "paper-50/exhaustive/seed-1" --scenario paper-50 --seed 1 --strategy exhaustive
-
-dumps="$("$BIN/orchestrator" fig7-steps "$out/paper-50/pheromone/seed-1")" || die "cannot pick the steps of Fig. 7"
-run_one "Fig. 7: paper-50 seed 1, fields at $dumps" fig7 --scenario paper-50 --seed 1 --dump-fields "$dumps"
-
-for ((s = 1; s <= seeds; s++)); do
-    run_one "paper-100 pheromone seed $s" "paper-100/pheromone/seed-$s" --scenario paper-100 --seed "$s" --steps "$steps100"
-done
-run_one "paper-100 exhaustive" "paper-100/exhaustive/seed-1" --scenario paper-100 --seed 1 --steps "$steps100" --strategy exhaustive
-
-for k in 1 2 3; do
-    for ((s = 1; s <= seeds; s++)); do
-        run_one "paper-50, $k lost after step $lose_at, seed $s" "robustness/pheromone-lose-$k/seed-$s" \
-            --scenario paper-50 --seed "$s" --lose-uavs "$k" --lose-at "$lose_at"
+while IFS=$'\t' read -r label folder argline; do
+    read -r -a a <<<"$argline"
+    for i in "${!a[@]}"; do
+        if [[ "${a[$i]}" == @fig7-steps:* ]]; then # the steps of Fig. 7, from a run before
+            a[i]="$("$BIN/orchestrator" fig7-steps "$out/${a[$i]#@fig7-steps:}")" || die "cannot pick the steps of Fig. 7"
+            label="$label at ${a[$i]}"
+        fi
     done
-    run_one "paper-50 exhaustive, $k lost after step $lose_at" "robustness/exhaustive-lose-$k/seed-1" \
-        --scenario paper-50 --seed 1 --strategy exhaustive --lose-uavs "$k" --lose-at "$lose_at"
-done
-
-for ((s = 1; s <= seeds; s++)); do
-    for leader in vector scalar; do
-        run_one "nav-100 $leader leader seed $s" "nav-100/$leader/seed-$s" --scenario nav-100 --seed "$s" --leader "$leader"
-    done
-done
+    run_one "$label" "$folder" "${a[@]}"
+done <<<"$plan"
 
 echo "nav-study: 8 map kinds x $((2 * seeds)) seeds, both leaders, in-process" >&2
 "$BIN/orchestrator" nav-study --seeds "$((2 * seeds))" --out "$out/nav-study" >"$out/logs/nav-study.log" 2>&1 ||

@@ -12,9 +12,10 @@ Start 'orchestrator run --external-agents' and every place agent and UAV as its 
 process, wait for the run, clean up its processes and iceoryx2 files, print a summary.
 Exits with the orchestrator's status (0 ok, 1 run error, 2 bad input).
 
-Options (as for 'orchestrator run'):
-  --scenario S       preset (paper-50, paper-100) or TOML file   [paper-50]
-  --seed N           seed                                         [1]
+Every option of 'orchestrator run' is passed on as it is ('orchestrator run --help'
+lists them all); the usual ones:
+  --scenario S       preset (paper-50, paper-100, nav-100) or TOML file   [paper-50]
+  --seed N           seed                                         [the scenario's]
   --steps N          number of steps                              [the scenario's]
   --tiles AxB        tiling: A*B place agents                     [2x2]
   --out DIR          run folder                     [runs/<scenario>-seed<seed>]
@@ -24,8 +25,9 @@ Options (as for 'orchestrator run'):
   --param k=v        override a scalar scenario key (repeatable)
   --lookahead N      steps place agents may run ahead of the recorder
   --force            overwrite a non-empty run folder
-  --run-name NAME    iceoryx2 namespace of the run                [sh<pid>_<seed>]
+  --run-name NAME    iceoryx2 namespace of the run                [sh<pid>]
   --quiet            no progress bar
+Options of this script:
   --watch PORT       also serve the live view on http://127.0.0.1:PORT/
                      ('orchestrator watch'; PORT 0 picks a free port)
   -h, --help         this text
@@ -35,60 +37,37 @@ default run folder is under the repository root ($ROOT).
 EOF
 }
 
-scenario=paper-50 seed=1 tiles=2x2 out="" steps="" dump="" strategy="" leader="" lookahead="" run_name=""
-force=0 quiet=0 watch=""
-params=()
-
+# The script's own options (--watch, --help); everything else goes to the orchestrator as
+# it is, which checks it ('orchestrator plan-agents' below) exactly as 'orchestrator run'.
+watch="" args=()
 while (($#)); do
-    opt="$1" val="" has_eq=0
-    if [[ "$opt" == --*=* ]]; then
-        val="${opt#*=}" opt="${opt%%=*}" has_eq=1
-    fi
-    case "$opt" in
+    case "$1" in
         -h | --help) usage; exit 0 ;;
-        --force | --quiet)
-            ((has_eq)) && usage_error "option $opt takes no value"
-            [[ "$opt" == --force ]] && force=1 || quiet=1
-            shift; continue ;;
-        --scenario | --seed | --steps | --tiles | --out | --dump-fields | --strategy | --leader | --param | --lookahead | --run-name | --watch)
-            if ((!has_eq)); then
-                (($# >= 2)) || usage_error "option $opt needs a value"
-                val="$2"; shift
-            fi
-            shift ;;
-        *) usage_error "unknown option '$1'" ;;
-    esac
-    case "$opt" in
-        --scenario) scenario="$val" ;;
-        --seed) seed="$val" ;;
-        --steps) steps="$val" ;;
-        --tiles) tiles="$val" ;;
-        --out) out="$(abs_path "$val")" ;;
-        --dump-fields) dump="$val" ;;
-        --strategy) strategy="$val" ;;
-        --leader) leader="$val" ;;
-        --param) params+=("$val") ;;
-        --lookahead) lookahead="$val" ;;
-        --run-name) run_name="$val" ;;
-        --watch) watch="$val" ;;
+        --watch) (($# >= 2)) || usage_error "option --watch needs a value"; watch="$2"; shift 2 ;;
+        --watch=*) watch="${1#*=}"; shift ;;
+        *) args+=("$1"); shift ;;
     esac
 done
-
-# A scenario file given relative to the caller's directory.
-if [[ "$scenario" != /* && -f "$ORIG_PWD/$scenario" ]]; then
-    scenario="$ORIG_PWD/$scenario"
-fi
-if [[ -z "$out" ]]; then
-    base="${scenario##*/}"
-    out="$ROOT/runs/${base%.toml}-seed${seed}"
-fi
-if [[ -z "$run_name" ]]; then
-    run_name="sh$$_${seed//[^A-Za-z0-9]/_}"
-fi
-[[ "$run_name" =~ ^[A-Za-z0-9_-]+$ ]] || usage_error "--run-name may only hold letters, digits, '_' and '-'"
 [[ -z "$watch" || "$watch" =~ ^[0-9]+$ && "$watch" -le 65535 ]] || usage_error "--watch '$watch': expected a port number (0-65535)"
+# Defaults of this script: the run folder under the repository root, a run name of its own.
+has_opt --runs-dir "${args[@]+"${args[@]}"}" || args=(--runs-dir "$ROOT/runs" "${args[@]+"${args[@]}"}")
+has_opt --run-name "${args[@]}" || args=(--run-name "sh$$" "${args[@]}")
 
 ensure_built
+cd "$ORIG_PWD" # relative --out and --scenario paths are the caller's
+
+# What to start: the run name, the folder, every tile and UAV (bad input: exit 2 here).
+plan="$("$BIN/orchestrator" plan-agents "${args[@]}")" || exit $?
+run_name="" out="" tiles=() uavs=()
+while read -r key val; do
+    case "$key" in
+        run_name) run_name="$val" ;;
+        out) out="$val" ;;
+        place) tiles+=("$val") ;;
+        uav) uavs+=("$val") ;;
+    esac
+done <<<"$plan"
+[[ -n "$run_name" && -n "$out" ]] || die "orchestrator plan-agents printed no run name or folder"
 
 PIDS=()     # every process this script started
 ORCH_PID=""
@@ -109,18 +88,9 @@ trap cleanup EXIT
 trap 'echo "${0##*/}: interrupted; stopping run $run_name" >&2; exit 130' INT
 trap 'echo "${0##*/}: terminated; stopping run $run_name" >&2; exit 143' TERM
 
-# Files of an earlier, dead holder of this name (our pid is in it, so nobody alive uses it).
 # The orchestrator takes the run name's lock first and removes what a dead run of that name
 # left; a name in use by a live run is refused (status 2) before anything is touched.
-oargs=(run --external-agents --run-name "$run_name" --scenario "$scenario" --seed "$seed" --tiles "$tiles" --out "$out")
-[[ -n "$steps" ]] && oargs+=(--steps "$steps")
-[[ -n "$dump" ]] && oargs+=(--dump-fields "$dump")
-[[ -n "$strategy" ]] && oargs+=(--strategy "$strategy")
-[[ -n "$leader" ]] && oargs+=(--leader "$leader")
-[[ -n "$lookahead" ]] && oargs+=(--lookahead "$lookahead")
-for p in "${params[@]+"${params[@]}"}"; do oargs+=(--param "$p"); done
-((force)) && oargs+=(--force)
-((quiet)) && oargs+=(--quiet)
+oargs=(run --external-agents "${args[@]}")
 
 # The live view first, so that it sees the run from its first step; it exits with the run.
 WATCH_PID=""
@@ -151,28 +121,15 @@ if ! alive_child "$ORCH_PID"; then
     exit "$rc"
 fi
 
-fail_early() { # the orchestrator lives but we cannot start the agents
-    echo "${0##*/}: $*" >&2
-    exit 2
-}
-t="${tiles//[[:space:]]/}"
-t="${t/X/x}"
-[[ "$t" =~ ^([0-9]+)x([0-9]+)$ ]] || fail_early "bad --tiles '$tiles' (want AxB)"
-ta=$((10#${BASH_REMATCH[1]})) tb=$((10#${BASH_REMATCH[2]}))
-n_uavs="$(count_uavs "$scenario")" || fail_early "cannot read scenario '$scenario'"
-((n_uavs >= 1)) || fail_early "scenario '$scenario' has no UAVs"
-
-for ((ty = 0; ty < tb; ty++)); do
-    for ((tx = 0; tx < ta; tx++)); do
-        "$BIN/place-agent" --run "$run_name" --tile "$tx,$ty" </dev/null &
-        PIDS+=("$!")
-    done
+for t in "${tiles[@]}"; do
+    "$BIN/place-agent" --run "$run_name" --tile "$t" </dev/null &
+    PIDS+=("$!")
 done
-for ((k = 0; k < n_uavs; k++)); do
+for k in "${uavs[@]}"; do
     "$BIN/uav-agent" --run "$run_name" --id "$k" </dev/null &
     PIDS+=("$!")
 done
-echo "${0##*/}: run $run_name: orchestrator pid $ORCH_PID, $((ta * tb)) place agents, $n_uavs UAVs -> $out" >&2
+echo "${0##*/}: run $run_name: orchestrator pid $ORCH_PID, ${#tiles[@]} place agents, ${#uavs[@]} UAVs -> $out" >&2
 
 rc=0
 wait "$ORCH_PID" || rc=$?
@@ -216,23 +173,6 @@ left="$(count_run_files "$run_name")"
 
 cat "$TMP/orchestrator.out"
 if [[ -f "$out/summary.json" ]]; then
-    python3 - "$out" "${agents[@]}" <<'EOF'
-import json, sys, os
-out = sys.argv[1]
-ours = {int(p) for p in sys.argv[2:]}
-s = json.load(open(os.path.join(out, "summary.json")))
-rt = s.get("runtime", {})
-print(f"  {rt.get('steps_per_s', 0):.1f} steps/s ({rt.get('mode', '?')}, tiles {rt.get('tiles', '?')}, "
-      f"{rt.get('processes', '?')} processes), targets found {s.get('targets_found')}/{s.get('targets')}, "
-      f"coverage {s.get('coverage', 0):.3f}")
-try:
-    a = json.load(open(os.path.join(out, "agents.json")))
-    theirs = {x["pid"] for x in a["agents"]}
-    if theirs != ours:
-        print(f"  warning: agents.json pids differ from the ones started here "
-              f"({len(theirs - ours)} foreign, {len(ours - theirs)} missing)", file=sys.stderr)
-except (OSError, KeyError, ValueError):
-    pass
-EOF
+    "$BIN/orchestrator" summary "$out" --pids "$(IFS=,; echo "${agents[*]}")" || true
 fi
 exit "$rc"

@@ -16,7 +16,33 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a scenario and write its run folder.
-    Run(Box<RunArgs>),
+    Run(Box<RawRunOptions>),
+    /// The runs of launch-scripts/reproduce-paper.sh, one a line: LABEL<TAB>FOLDER<TAB>ARGS
+    /// (orchestrator/src/paper.rs; `orchestrator report` reads the folders it names).
+    PaperPlan {
+        /// Seeds 1..=N of every experiment.
+        #[arg(long, default_value_t = 10)]
+        seeds: u32,
+        /// Steps of the paper-100 runs.
+        #[arg(long, default_value_t = 10000)]
+        steps_100: u32,
+        /// Robustness: the step after which UAVs are lost.
+        #[arg(long, default_value_t = 50)]
+        lose_at: u32,
+    },
+    /// What a launch script needs to start a run's agents itself (launch-scripts/run.sh): the
+    /// options are checked as `run` checks them (exit 2 for bad input); prints one a line
+    /// `run_name NAME`, `out DIR`, `place TX,TY` for every tile and `uav K` for every UAV.
+    PlanAgents(Box<RawRunOptions>),
+    /// A line on a run folder: steps/s, targets found, coverage; with --pids, a warning if its
+    /// agents.json names other agents than those.
+    Summary {
+        /// The run folder.
+        run_dir: PathBuf,
+        /// The pids of the agents a launch script started, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        pids: Vec<u32>,
+    },
     /// The leader's arrival step with vector and with scalar pheromones over many seeds
     /// (obstacle layouts drawn from each seed), beside the paper's 67 and 102 (Fig. 10).
     NavCompare {
@@ -156,79 +182,6 @@ struct SweepArgs {
     quiet: bool,
 }
 
-#[derive(clap::Args)]
-struct RunArgs {
-    /// Preset name (paper-50, paper-100, nav-100) or a TOML scenario file.
-    #[arg(long, default_value = "paper-50")]
-    scenario: String,
-    /// Override the scenario's seed.
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Override the number of steps (Nc).
-    #[arg(long)]
-    steps: Option<u32>,
-    /// The run folder to write.
-    #[arg(long)]
-    out: PathBuf,
-    /// Steps whose fields to dump, e.g. 1,50,185.
-    #[arg(long)]
-    dump_fields: Option<String>,
-    /// Run every agent in this process (the reference run).
-    #[arg(long)]
-    in_process: bool,
-    /// Tiling AxB (default 2x2 multi-process, 1x1 in-process).
-    #[arg(long)]
-    tiles: Option<String>,
-    /// pheromone (the paper) or exhaustive (the boustrophedon baseline).
-    #[arg(long)]
-    strategy: Option<String>,
-    /// Override any scalar scenario key: --param p_random=0.1 (repeatable).
-    #[arg(long = "param")]
-    params: Vec<String>,
-    /// Overwrite a non-empty run folder.
-    #[arg(long)]
-    force: bool,
-    /// Steps the place agents may run ahead of the recorder (multi-process).
-    #[arg(long, default_value_t = 8)]
-    lookahead: u32,
-    /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
-    #[arg(long)]
-    run_name: Option<String>,
-    /// Folder of the place-agent and uav-agent binaries (default: beside this one).
-    #[arg(long)]
-    bin_dir: Option<PathBuf>,
-    /// Do not start the agents: a launch script starts them (see launch-scripts/run.sh).
-    #[arg(long)]
-    external_agents: bool,
-    /// Do not restart a UAV that dies: the swarm carries on without it (event agent_lost).
-    #[arg(long)]
-    no_respawn: bool,
-    /// Keep no copies of the place agents' state (faster; a dying place agent ends the run).
-    #[arg(long)]
-    no_checkpoints: bool,
-    /// Fault injection: SIGKILL a random place agent or UAV every N recorded steps.
-    #[arg(long, default_value_t = 0)]
-    chaos_every: u32,
-    /// Seed of the victim choice of --chaos-every.
-    #[arg(long, default_value_t = 1)]
-    chaos_seed: u64,
-    /// Seconds without a recorded step before a multi-process run is aborted.
-    #[arg(long, default_value_t = 30)]
-    stall_timeout_s: u32,
-    /// Navigation: how the leader reads the pheromones, vector (Eqs. 12-15) or scalar.
-    #[arg(long)]
-    leader: Option<String>,
-    /// A planned failure: lose the last K UAVs (no respawn) after step --lose-at.
-    #[arg(long, default_value_t = 0)]
-    lose_uavs: u32,
-    /// The step after which --lose-uavs takes effect.
-    #[arg(long, default_value_t = 0)]
-    lose_at: u32,
-    /// No progress bar even on a terminal.
-    #[arg(long)]
-    quiet: bool,
-}
-
 fn main() -> ExitCode {
     msgs::ipc::ignore_stray_signals();
     tracing_subscriber::fmt()
@@ -316,33 +269,27 @@ fn main() -> ExitCode {
             print!("{}", orchestrator::experiments::compare::render(&s, &rows));
             ExitCode::SUCCESS
         }
-        Cmd::Run(a) => {
-            let raw = RawRunOptions {
-                scenario: a.scenario,
-                seed: a.seed,
-                steps: a.steps,
-                out: a.out,
-                dump_fields: a.dump_fields,
-                tiles: a.tiles,
-                strategy: a.strategy,
-                params: a.params,
-                in_process: a.in_process,
-                force: a.force,
-                lookahead: a.lookahead,
-                run_name: a.run_name,
-                bin_dir: a.bin_dir,
-                progress: !a.quiet,
-                external_agents: a.external_agents,
-                no_respawn: a.no_respawn,
-                no_checkpoints: a.no_checkpoints,
-                chaos_every: a.chaos_every,
-                chaos_seed: a.chaos_seed,
-                stall_timeout_s: a.stall_timeout_s,
-                leader: a.leader,
-                lose_uavs: a.lose_uavs,
-                lose_at: a.lose_at,
-            };
-            let opts = match raw.check() {
+        Cmd::PlanAgents(raw) => match (*raw).check() {
+            Ok(o) => {
+                print!("{}", orchestrator::runtime::run::agent_plan(&o));
+                ExitCode::SUCCESS
+            }
+            Err(e) => usage(e),
+        },
+        Cmd::Summary { run_dir, pids } => summary(&run_dir, &pids),
+        Cmd::PaperPlan { seeds, steps_100, lose_at } => {
+            if let Some((flag, v)) =
+                [("--seeds", seeds), ("--steps-100", steps_100), ("--lose-at", lose_at)].into_iter().find(|(_, v)| *v == 0)
+            {
+                eprintln!("error: {flag} {v}: must be at least 1");
+                return ExitCode::from(2);
+            }
+            let o = orchestrator::paper::PlanOptions { seeds, steps_100, lose_at };
+            print!("{}", orchestrator::paper::render(&orchestrator::paper::plan(o)));
+            ExitCode::SUCCESS
+        }
+        Cmd::Run(raw) => {
+            let opts = match (*raw).check() {
                 Ok(o) => o,
                 Err(e) => return usage(e),
             };
@@ -498,6 +445,36 @@ fn redraw(dir: &std::path::Path, plots: bool) -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// `orchestrator summary RUN_DIR [--pids P,...]` (the end of run.sh).
+fn summary(dir: &std::path::Path, pids: &[u32]) -> ExitCode {
+    use orchestrator::analysis::folder;
+    let s = match folder::read_summary(dir) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    println!("{}", s.one_line());
+    if !folder::is_complete(dir) {
+        eprintln!("warning: {} is an incomplete run folder (no complete.json)", dir.display());
+    }
+    if !pids.is_empty() {
+        if let Ok(a) = folder::read_agents(dir) {
+            let theirs: std::collections::BTreeSet<u32> = a.agents.iter().map(|x| x.pid).collect();
+            let ours: std::collections::BTreeSet<u32> = pids.iter().copied().collect();
+            if theirs != ours {
+                eprintln!(
+                    "  warning: agents.json pids differ from the ones started here ({} foreign, {} missing)",
+                    theirs.difference(&ours).count(),
+                    ours.difference(&theirs).count()
+                );
+            }
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn usage(e: UsageError) -> ExitCode {

@@ -171,6 +171,19 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// One line for a terminal (`orchestrator summary`, the end of `run.sh`).
+    pub fn one_line(&self) -> String {
+        let (sps, mode, tiles) = self.runtime.as_ref().map_or((0.0, "?", "?"), |r| (r.steps_per_s(), r.mode(), r.tiles()));
+        let processes = match &self.runtime {
+            Some(Runtime::MultiProcess(m)) => m.processes.to_string(),
+            _ => "?".into(),
+        };
+        format!(
+            "  {sps:.1} steps/s ({mode}, tiles {tiles}, {processes} processes), targets found {}/{}, coverage {:.3}",
+            self.targets_found, self.targets, self.coverage
+        )
+    }
+
     /// Navigation runs: the step the leader arrived, if it did.
     pub fn leader_arrival(&self) -> Option<u32> {
         self.leader_arrival_step.flatten()

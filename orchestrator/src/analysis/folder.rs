@@ -505,6 +505,12 @@ pub fn read_lambdas(dir: &Path) -> Result<Lambdas, FolderError> {
     })
 }
 
+/// `agents.json` of a multi-process run.
+pub fn read_agents(dir: &Path) -> Result<schema::Agents, FolderError> {
+    let path = dir.join("agents.json");
+    serde_json::from_str(&read(&path)?).map_err(|e| json_error(&path, e))
+}
+
 pub fn read_summary(dir: &Path) -> Result<Summary, FolderError> {
     let path = dir.join("summary.json");
     serde_json::from_str(&read(&path)?).map_err(|e| json_error(&path, e))

@@ -41,13 +41,13 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
         scenario: c.scenario.clone(),
         seed: c.seed,
         steps: Some(c.steps),
-        out: out.to_path_buf(),
+        out: Some(out.to_path_buf()),
         tiles: Some(c.tiles.clone()),
         in_process,
         force: true,
         lookahead: 8,
         run_name,
-        stall_timeout_s: 30,
+        quiet: true,
         ..Default::default()
     }
     .check()

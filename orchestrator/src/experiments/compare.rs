@@ -144,10 +144,9 @@ mod tests {
         let opts = crate::runtime::config::RawRunOptions {
             scenario: "nav-100".into(),
             steps: Some(150),
-            out: dir.clone(),
+            out: Some(dir.clone()),
             in_process: true,
-            lookahead: 8,
-            stall_timeout_s: 30,
+            quiet: true,
             ..Default::default()
         }
         .check()

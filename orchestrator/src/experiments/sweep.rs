@@ -13,7 +13,7 @@
 
 use crate::analysis::folder::{self, Summary};
 use crate::analysis::plot::{colour, size, Align, Axis, Canvas, Chart, Legend, Rect, Series};
-use crate::runtime::config::{RawRunOptions, RunOptions};
+use crate::runtime::config::{RawRunOptions, RunOptions, StrategyArg};
 use crate::UsageError;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -151,6 +151,12 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
     for p in &params {
         combos = combos.into_iter().flat_map(|c| p.values.iter().map(move |v| [c.clone(), vec![v.clone()]].concat())).collect();
     }
+    let strategy = req
+        .strategy
+        .as_deref()
+        .map(StrategyArg::parse)
+        .transpose()
+        .map_err(|e| SweepError::Run { point: "--strategy".into(), source: e })?;
     let mut points = Vec::new();
     for values in combos {
         let name: Vec<String> = params.iter().zip(&values).map(|(p, v)| format!("{}={}", p.key, path_safe(v))).collect();
@@ -160,14 +166,14 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
                 scenario: req.scenario.clone(),
                 seed: Some(seed),
                 steps: req.steps,
-                out: req.out.join(&folder),
-                strategy: req.strategy.clone(),
+                out: Some(req.out.join(&folder)),
+                strategy,
                 params: params.iter().zip(&values).map(|(p, v)| format!("{}={v}", p.key)).collect(),
                 in_process: true,
                 force: req.force,
                 lookahead: 8,
                 stall_timeout_s: 30,
-                chaos_seed: 1,
+                quiet: true,
                 ..Default::default()
             };
             let point = format!("{} seed {seed}", name.join(" "));

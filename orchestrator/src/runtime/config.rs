@@ -1,5 +1,7 @@
 //! What a run is asked to do, checked before anything is written.
 
+use crate::runtime::multi::MultiOptions;
+use msgs::scenario::LeaderMode;
 use msgs::{Scenario, Strategy, Tiling};
 use std::path::PathBuf;
 
@@ -22,14 +24,55 @@ pub enum UsageError {
     Lookahead(u32),
     #[error("--stall-timeout-s {0}: must be at least 1")]
     StallTimeout(u32),
-    #[error("--leader `{0}`: expected vector or scalar")]
-    Leader(String),
     #[error("--leader {0}: scenario `{1}` does not navigate (its mission is detect)")]
     LeaderWithoutNavigation(String, String),
     #[error("--lose-uavs {k}: must lie in 1..{n} (the scenario has {n} UAVs and one must remain)")]
     LoseUavs { k: u32, n: usize },
     #[error("--lose-at {at}: must lie in 1..={steps} (and --lose-uavs must be given)")]
     LoseAt { at: u32, steps: u32 },
+}
+
+/// `--strategy`: how the UAVs search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// The paper's digital pheromones.
+    Pheromone,
+    /// The boustrophedon baseline.
+    Exhaustive,
+}
+
+impl StrategyArg {
+    /// Parse a name (`pheromone`, `exhaustive`), e.g. of `orchestrator sweep --strategy`.
+    pub fn parse(s: &str) -> Result<StrategyArg, UsageError> {
+        <StrategyArg as clap::ValueEnum>::from_str(s, false).map_err(|_| UsageError::Strategy(s.to_string()))
+    }
+}
+
+impl From<StrategyArg> for Strategy {
+    fn from(s: StrategyArg) -> Strategy {
+        match s {
+            StrategyArg::Pheromone => Strategy::Pheromone,
+            StrategyArg::Exhaustive => Strategy::Exhaustive,
+        }
+    }
+}
+
+/// `--leader`: how a navigation leader reads the pheromones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LeaderArg {
+    /// As vectors (Eqs. 12-15).
+    Vector,
+    /// As scalars (the paper's comparison).
+    Scalar,
+}
+
+impl From<LeaderArg> for LeaderMode {
+    fn from(l: LeaderArg) -> LeaderMode {
+        match l {
+            LeaderArg::Vector => LeaderMode::Vector,
+            LeaderArg::Scalar => LeaderMode::Scalar,
+        }
+    }
 }
 
 /// A checked run request.
@@ -49,49 +92,121 @@ pub struct RunOptions {
     /// Where the agent binaries are (multi-process).
     pub bin_dir: Option<PathBuf>,
     pub progress: bool,
-    /// A launch script starts the agents; the orchestrator only waits for their hello.
-    pub external_agents: bool,
-    /// A UAV that dies is not restarted: the swarm carries on without it.
-    pub no_respawn: bool,
-    /// Keep no copies of the place agents' state: a place agent that dies ends the run.
-    pub no_checkpoints: bool,
-    /// Kill a random agent every this many recorded steps (0: never).
-    pub chaos_every: u32,
-    pub chaos_seed: u64,
-    /// Seconds without a recorded step before the run is aborted.
-    pub stall_timeout_s: u32,
+    /// What only the multi-process run uses (supervision, restarts, fault injection).
+    pub multi: MultiOptions,
     /// A planned failure: the UAVs `lose_uavs` are lost after step `lose_at` (0: none).
     pub lose_at: u32,
     pub lose_uavs: Vec<u16>,
 }
 
-/// The raw options of `orchestrator run`, as parsed from the command line.
-#[derive(Debug, Clone, Default)]
+/// The options of `orchestrator run` (and `orchestrator plan-agents`), as parsed from the
+/// command line: the one definition of every run option, its flag, default and help.
+#[derive(Debug, Clone, clap::Args)]
 pub struct RawRunOptions {
+    /// Preset name (paper-50, paper-100, nav-100) or a TOML scenario file.
+    #[arg(long, default_value = "paper-50")]
     pub scenario: String,
+    /// Override the scenario's seed.
+    #[arg(long)]
     pub seed: Option<u64>,
+    /// Override the number of steps (Nc).
+    #[arg(long)]
     pub steps: Option<u32>,
-    pub out: PathBuf,
+    /// The run folder to write [default: RUNS_DIR/<scenario>-seed<seed>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Where the run folder goes when --out is not given.
+    #[arg(long, default_value = "runs")]
+    pub runs_dir: PathBuf,
+    /// Steps whose fields to dump, e.g. 1,50,185.
+    #[arg(long)]
     pub dump_fields: Option<String>,
-    pub tiles: Option<String>,
-    pub strategy: Option<String>,
-    pub params: Vec<String>,
+    /// Run every agent in this process (the reference run).
+    #[arg(long)]
     pub in_process: bool,
+    /// Tiling AxB (default 2x2 multi-process, 1x1 in-process).
+    #[arg(long)]
+    pub tiles: Option<String>,
+    /// pheromone (the paper) or exhaustive (the boustrophedon baseline).
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyArg>,
+    /// Override any scalar scenario key: --param p_random=0.1 (repeatable).
+    #[arg(long = "param")]
+    pub params: Vec<String>,
+    /// Overwrite a non-empty run folder (only a run folder: one with world.json).
+    #[arg(long)]
     pub force: bool,
+    /// Steps the place agents may run ahead of the recorder (multi-process).
+    #[arg(long, default_value_t = 8)]
     pub lookahead: u32,
+    /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
+    #[arg(long)]
     pub run_name: Option<String>,
+    /// Folder of the place-agent and uav-agent binaries (default: beside this one).
+    #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    pub progress: bool,
+    /// Do not start the agents: a launch script starts them (see launch-scripts/run.sh).
+    #[arg(long)]
     pub external_agents: bool,
+    /// Do not restart a UAV that dies: the swarm carries on without it (event agent_lost).
+    #[arg(long)]
     pub no_respawn: bool,
+    /// Keep no copies of the place agents' state (faster; a dying place agent ends the run).
+    #[arg(long)]
     pub no_checkpoints: bool,
+    /// Fault injection: SIGKILL a random place agent or UAV every N recorded steps.
+    #[arg(long, default_value_t = 0)]
     pub chaos_every: u32,
+    /// Seed of the victim choice of --chaos-every.
+    #[arg(long, default_value_t = 1)]
     pub chaos_seed: u64,
+    /// Seconds without a recorded step before a multi-process run is aborted.
+    #[arg(long, default_value_t = 30)]
     pub stall_timeout_s: u32,
-    /// `vector` or `scalar` (navigation).
-    pub leader: Option<String>,
+    /// Navigation: how the leader reads the pheromones, vector (Eqs. 12-15) or scalar.
+    #[arg(long, value_enum)]
+    pub leader: Option<LeaderArg>,
+    /// A planned failure: lose the last K UAVs (no respawn) after step --lose-at.
+    #[arg(long, default_value_t = 0)]
     pub lose_uavs: u32,
+    /// The step after which --lose-uavs takes effect.
+    #[arg(long, default_value_t = 0)]
     pub lose_at: u32,
+    /// No progress bar even on a terminal.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl Default for RawRunOptions {
+    /// What an empty command line gives (`tests::the_default_is_an_empty_command_line`).
+    fn default() -> Self {
+        RawRunOptions {
+            scenario: "paper-50".into(),
+            seed: None,
+            steps: None,
+            out: None,
+            runs_dir: "runs".into(),
+            dump_fields: None,
+            in_process: false,
+            tiles: None,
+            strategy: None,
+            params: Vec::new(),
+            force: false,
+            lookahead: 8,
+            run_name: None,
+            bin_dir: None,
+            external_agents: false,
+            no_respawn: false,
+            no_checkpoints: false,
+            chaos_every: 0,
+            chaos_seed: 1,
+            stall_timeout_s: 30,
+            leader: None,
+            lose_uavs: 0,
+            lose_at: 0,
+            quiet: false,
+        }
+    }
 }
 
 /// Apply `--param key=value` overrides, in order; each is checked by [`Scenario::with_param`].
@@ -128,14 +243,14 @@ impl RawRunOptions {
         if let Some(seed) = self.seed {
             scenario.seed = seed;
         }
-        if let Some(st) = &self.strategy {
-            scenario.strategy = Strategy::parse(st).ok_or_else(|| UsageError::Strategy(st.clone()))?;
+        if let Some(st) = self.strategy {
+            scenario.strategy = st.into();
         }
         scenario = apply_params(scenario, &self.params)?;
-        if let Some(l) = &self.leader {
-            scenario.leader = msgs::scenario::LeaderMode::parse(l).ok_or_else(|| UsageError::Leader(l.clone()))?;
+        if let Some(l) = self.leader {
+            scenario.leader = l.into();
             if !scenario.navigates() {
-                return Err(UsageError::LeaderWithoutNavigation(l.clone(), scenario.name.clone()));
+                return Err(UsageError::LeaderWithoutNavigation(scenario.leader.name().to_string(), scenario.name.clone()));
             }
         }
         if let Some(steps) = self.steps {
@@ -179,10 +294,23 @@ impl RawRunOptions {
             return Err(UsageError::Lookahead(self.lookahead));
         }
         let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
+        let out = self.out.unwrap_or_else(|| {
+            let stem = std::path::Path::new(&self.scenario).file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
+            self.runs_dir.join(format!("{stem}-seed{}", scenario.seed))
+        });
+        let multi = MultiOptions {
+            spawn: !self.external_agents,
+            respawn_uavs: !self.no_respawn,
+            restart_places: !self.no_checkpoints,
+            chaos_every: self.chaos_every,
+            stall_timeout: std::time::Duration::from_secs(self.stall_timeout_s.into()),
+            chaos_seed: self.chaos_seed,
+            ..Default::default()
+        };
         Ok(RunOptions {
             scenario,
             steps,
-            out: self.out,
+            out,
             dump_steps,
             tiling,
             tiles_spec,
@@ -191,15 +319,51 @@ impl RawRunOptions {
             lookahead: self.lookahead,
             run_name,
             bin_dir: self.bin_dir,
-            progress: self.progress,
-            external_agents: self.external_agents,
-            no_respawn: self.no_respawn,
-            no_checkpoints: self.no_checkpoints,
-            chaos_every: self.chaos_every,
-            chaos_seed: self.chaos_seed,
-            stall_timeout_s: self.stall_timeout_s,
+            progress: !self.quiet,
+            multi,
             lose_at: if lose_uavs.is_empty() { 0 } else { self.lose_at },
             lose_uavs,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        raw: RawRunOptions,
+    }
+
+    #[test]
+    fn the_default_is_an_empty_command_line() {
+        let parsed = Cli::parse_from(["run"]).raw;
+        assert_eq!(format!("{parsed:?}"), format!("{:?}", RawRunOptions::default()));
+    }
+
+    #[test]
+    fn the_multi_process_options_are_built_in_check() {
+        let raw = Cli::parse_from([
+            "run",
+            "--external-agents",
+            "--no-respawn",
+            "--chaos-every",
+            "7",
+            "--stall-timeout-s",
+            "3",
+            "--strategy",
+            "exhaustive",
+        ])
+        .raw;
+        let o = raw.check().unwrap();
+        assert!(!o.multi.spawn && !o.multi.respawn_uavs && o.multi.restart_places);
+        assert_eq!((o.multi.chaos_every, o.multi.stall_timeout), (7, std::time::Duration::from_secs(3)));
+        assert_eq!(o.scenario.strategy, Strategy::Exhaustive);
+        assert_eq!(o.out, PathBuf::from("runs/paper-50-seed1"));
+        assert!(Cli::try_parse_from(["run", "--strategy", "greedy"]).unwrap_err().to_string().contains("greedy"));
+        assert!(Cli::try_parse_from(["run", "--leader", "sideways"]).unwrap_err().to_string().contains("sideways"));
     }
 }

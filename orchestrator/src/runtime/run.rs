@@ -91,16 +91,22 @@ pub fn short_summary(s: &schema::Summary, out: &std::path::Path) -> String {
     )
 }
 
+/// What `orchestrator plan-agents` prints for a launch script: `run_name NAME`, `out DIR`
+/// (absolute), then `place TX,TY` for every tile and `uav K` for every UAV, one a line.
+pub fn agent_plan(o: &RunOptions) -> String {
+    use std::fmt::Write;
+    let out = std::path::absolute(&o.out).unwrap_or_else(|_| o.out.clone());
+    let mut s = format!("run_name {}\nout {}\n", o.run_name, out.display());
+    for t in o.tiling.tiles() {
+        let _ = writeln!(s, "place {},{}", t.tx, t.ty);
+    }
+    for k in 0..o.scenario.n_uavs() {
+        let _ = writeln!(s, "uav {k}");
+    }
+    s
+}
+
 /// The multi-process run: every place agent and UAV its own process.
 pub fn run_multi_process(o: &RunOptions) -> Result<Finished> {
-    let m = crate::runtime::multi::MultiOptions {
-        spawn: !o.external_agents,
-        respawn_uavs: !o.no_respawn,
-        restart_places: !o.no_checkpoints,
-        chaos_every: o.chaos_every,
-        stall_timeout: std::time::Duration::from_secs(o.stall_timeout_s.into()),
-        chaos_seed: o.chaos_seed,
-        ..Default::default()
-    };
-    crate::runtime::multi::run_multi_process(o, &m)
+    crate::runtime::multi::run_multi_process(o, &o.multi)
 }

@@ -32,13 +32,9 @@ pub const PAPER_FIG7C: (u32, u32) = (670, 3);
 /// The paper's leader arrival steps (Fig. 10): vector, scalar.
 pub const PAPER_ARRIVAL: (u32, u32) = (67, 102);
 
-/// The maps of Figs. 4-6.
-pub const MAPS: [&str; 2] = ["paper-50", "paper-100"];
-pub const STRATEGIES: [&str; 2] = ["pheromone", "exhaustive"];
-pub const LEADERS: [&str; 2] = ["vector", "scalar"];
-pub const NAV: &str = "nav-100";
-pub const FIG7: &str = "fig7";
-pub const ROBUSTNESS: &str = "robustness";
+use crate::paper::{map_folder, nav_folder};
+/// The folders of the experiments: the plan `reproduce-paper.sh` runs (`orchestrator paper-plan`).
+pub use crate::paper::{FIG7, LEADERS, MAPS, NAV, NAV_STUDY, ROBUSTNESS, STRATEGIES};
 
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -274,9 +270,6 @@ pub struct Experiments {
     pub nav_study: Option<Vec<crate::analysis::nav_study::StudyRow>>,
 }
 
-/// The folder of the navigation study under the report's folder.
-pub const NAV_STUDY: &str = "nav-study";
-
 /// Read every experiment under `root`.
 pub fn load(root: &Path) -> Result<Experiments, ReportError> {
     if !root.is_dir() {
@@ -284,8 +277,8 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
     }
     let mut maps = Vec::new();
     for m in MAPS {
-        let p = load_group(root, &format!("{m}/pheromone"), Expect::Strategy("pheromone"))?;
-        let e = load_group(root, &format!("{m}/exhaustive"), Expect::Strategy("exhaustive"))?;
+        let p = load_group(root, &map_folder(m, "pheromone"), Expect::Strategy("pheromone"))?;
+        let e = load_group(root, &map_folder(m, "exhaustive"), Expect::Strategy("exhaustive"))?;
         maps.push([p, e]);
     }
     let fig7 = load_fig7(&root.join(FIG7))?;
@@ -314,8 +307,8 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
         losses.sort_by_key(|l| (STRATEGIES.iter().position(|s| *s == l.strategy), l.k));
     }
     let nav = [
-        load_group(root, &format!("{NAV}/vector"), Expect::Leader("vector"))?,
-        load_group(root, &format!("{NAV}/scalar"), Expect::Leader("scalar"))?,
+        load_group(root, &nav_folder(LEADERS[0]), Expect::Leader(LEADERS[0]))?,
+        load_group(root, &nav_folder(LEADERS[1]), Expect::Leader(LEADERS[1]))?,
     ];
     let nav_pictures = nav_pictures(&nav)?;
     let study = root.join(NAV_STUDY).join("study.csv");
