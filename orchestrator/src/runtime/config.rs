@@ -366,4 +366,14 @@ mod tests {
         assert!(Cli::try_parse_from(["run", "--strategy", "greedy"]).unwrap_err().to_string().contains("greedy"));
         assert!(Cli::try_parse_from(["run", "--leader", "sideways"]).unwrap_err().to_string().contains("sideways"));
     }
+
+    /// What run.sh reads to start the agents itself.
+    #[test]
+    fn the_agent_plan_names_every_tile_and_uav() {
+        let raw = Cli::parse_from(["run", "--tiles", "2x1", "--run-name", "p1", "--out", "/tmp/x"]).raw;
+        let plan = crate::runtime::run::agent_plan(&raw.check().unwrap());
+        let want =
+            "run_name p1\nout /tmp/x\nplace 0,0\nplace 1,0\n".to_string() + &(0..8).map(|k| format!("uav {k}\n")).collect::<String>();
+        assert_eq!(plan, want);
+    }
 }
