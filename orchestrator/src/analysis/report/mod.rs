@@ -32,13 +32,9 @@ pub const PAPER_FIG7C: (u32, u32) = (670, 3);
 /// The paper's leader arrival steps (Fig. 10): vector, scalar.
 pub const PAPER_ARRIVAL: (u32, u32) = (67, 102);
 
-/// The maps of Figs. 4-6.
-pub const MAPS: [&str; 2] = ["paper-50", "paper-100"];
-pub const STRATEGIES: [&str; 2] = ["pheromone", "exhaustive"];
-pub const LEADERS: [&str; 2] = ["vector", "scalar"];
-pub const NAV: &str = "nav-100";
-pub const FIG7: &str = "fig7";
-pub const ROBUSTNESS: &str = "robustness";
+use crate::paper::{map_folder, nav_folder};
+/// The folders of the experiments: the plan `reproduce-paper.sh` runs (`orchestrator paper-plan`).
+pub use crate::paper::{FIG7, LEADERS, MAPS, NAV, NAV_STUDY, ROBUSTNESS, STRATEGIES};
 
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -86,6 +82,7 @@ impl Run {
 }
 
 pub fn load_run(dir: &Path) -> Result<Run, ReportError> {
+    folder::check_complete(dir)?;
     let summary = folder::read_summary(dir)?;
     let metrics = folder::read_metrics(dir)?;
     if metrics.len() != summary.steps as usize || metrics.iter().enumerate().any(|(i, m)| m.step != i as u32 + 1) {
@@ -94,12 +91,7 @@ pub fn load_run(dir: &Path) -> Result<Run, ReportError> {
             reason: format!("metrics.csv has {} rows, not one for each of the {} steps of summary.json", metrics.len(), summary.steps),
         });
     }
-    let raw: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("summary.json")).map_err(|e| FolderError::Io { path: dir.join("summary.json"), source: e })?,
-    )
-    .map_err(|e| FolderError::Malformed { path: dir.join("summary.json"), line: e.line(), reason: e.to_string() })?;
-    let rt = &raw["runtime"];
-    let how = format!("{} {}", rt["mode"].as_str().unwrap_or("?"), rt["tiles"].as_str().unwrap_or("?"));
+    let how = summary.runtime.as_ref().map_or("? ?".to_string(), |rt| format!("{} {}", rt.mode(), rt.tiles()));
     let scenario = folder::read_scenario_table(dir)?;
     Ok(Run { dir: dir.to_path_buf(), summary, metrics, how, scenario })
 }
@@ -110,7 +102,7 @@ pub struct Group {
     /// The folder, relative to the report's folder (e.g. `paper-50/pheromone`).
     pub rel: String,
     pub runs: Vec<Run>,
-    /// Sub-folders without a `summary.json` (runs that did not finish).
+    /// Sub-folders without a `complete.json` (runs that did not finish).
     pub unfinished: Vec<String>,
 }
 
@@ -172,7 +164,7 @@ fn load_group(root: &Path, rel: &str, expect: Expect) -> Result<Option<Group>, R
     let mut runs = Vec::new();
     let mut unfinished = Vec::new();
     for s in subs {
-        if !s.join("summary.json").exists() {
+        if !folder::is_complete(&s) {
             unfinished.push(s.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
             continue;
         }
@@ -278,9 +270,6 @@ pub struct Experiments {
     pub nav_study: Option<Vec<crate::analysis::nav_study::StudyRow>>,
 }
 
-/// The folder of the navigation study under the report's folder.
-pub const NAV_STUDY: &str = "nav-study";
-
 /// Read every experiment under `root`.
 pub fn load(root: &Path) -> Result<Experiments, ReportError> {
     if !root.is_dir() {
@@ -288,8 +277,8 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
     }
     let mut maps = Vec::new();
     for m in MAPS {
-        let p = load_group(root, &format!("{m}/pheromone"), Expect::Strategy("pheromone"))?;
-        let e = load_group(root, &format!("{m}/exhaustive"), Expect::Strategy("exhaustive"))?;
+        let p = load_group(root, &map_folder(m, "pheromone"), Expect::Strategy("pheromone"))?;
+        let e = load_group(root, &map_folder(m, "exhaustive"), Expect::Strategy("exhaustive"))?;
         maps.push([p, e]);
     }
     let fig7 = load_fig7(&root.join(FIG7))?;
@@ -318,8 +307,8 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
         losses.sort_by_key(|l| (STRATEGIES.iter().position(|s| *s == l.strategy), l.k));
     }
     let nav = [
-        load_group(root, &format!("{NAV}/vector"), Expect::Leader("vector"))?,
-        load_group(root, &format!("{NAV}/scalar"), Expect::Leader("scalar"))?,
+        load_group(root, &nav_folder(LEADERS[0]), Expect::Leader(LEADERS[0]))?,
+        load_group(root, &nav_folder(LEADERS[1]), Expect::Leader(LEADERS[1]))?,
     ];
     let nav_pictures = nav_pictures(&nav)?;
     let study = root.join(NAV_STUDY).join("study.csv");
@@ -348,9 +337,9 @@ fn nav_pictures(nav: &[Option<Group>; 2]) -> Result<Vec<NavPicture>, ReportError
         v.push(NavPicture {
             leader: l.to_string(),
             seed: run.summary.seed,
+            traj: folder::read_trajectories(&run.dir, &folder::read_world(&run.dir)?)?,
             world: folder::read_world(&run.dir)?,
-            traj: folder::read_trajectories(&run.dir)?,
-            arrival: run.summary.leader_arrival_step,
+            arrival: run.summary.leader_arrival(),
             steps: run.summary.steps,
         });
     }
@@ -363,7 +352,7 @@ fn load_fig7(dir: &Path) -> Result<Option<Fig7>, ReportError> {
     }
     let run = load_run(dir)?;
     let world = folder::read_world(dir)?;
-    let traj = folder::read_trajectories(dir)?;
+    let traj = folder::read_trajectories(dir, &world)?;
     let events = folder::read_events(dir)?;
     let lambdas = folder::read_lambdas(dir)?;
     let dumps = folder::field_steps(dir)?;
@@ -420,6 +409,7 @@ pub fn fig7_steps_of(s: &Summary, events: &folder::Events) -> (Option<u32>, Opti
 
 /// `orchestrator fig7-steps RUN_DIR`: the `--dump-fields` of the Fig. 7 run, `A,B` (or `A`).
 pub fn fig7_steps(dir: &Path) -> Result<String, ReportError> {
+    folder::check_complete(dir)?;
     let s = folder::read_summary(dir)?;
     let ev = folder::read_events(dir)?;
     match fig7_steps_of(&s, &ev) {
