@@ -130,7 +130,9 @@ impl Rect {
     }
 
     pub fn contains(&self, c: Cell) -> bool {
-        c.x >= self.x0 && c.x < self.x0 + self.w && c.y >= self.y0 && c.y < self.y0 + self.h
+        // in 64 bits: `x0 + w` of any two `i32`s does not overflow
+        let (x, y, x0, y0) = (i64::from(c.x), i64::from(c.y), i64::from(self.x0), i64::from(self.y0));
+        x >= x0 && x < x0 + i64::from(self.w) && y >= y0 && y < y0 + i64::from(self.h)
     }
 
     pub fn area(&self) -> usize {

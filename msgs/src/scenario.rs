@@ -293,11 +293,6 @@ fn closed_open(key: &str, v: f64, lo: f64, hi: f64, reason: &str) -> Result<(), 
     }
 }
 
-/// `v` finite and `>= 0`.
-fn nonneg(key: &str, v: f64) -> Result<(), ScenarioError> {
-    closed_open(key, v, 0.0, f64::INFINITY, "must be a finite number >= 0")
-}
-
 /// `v` finite and `> 0`.
 fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v > 0.0 {
@@ -315,6 +310,34 @@ fn closed(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
         Err(invalid(key, v, format!("must lie in [{lo}, {hi}]")))
     }
 }
+
+/// `[x, x+w) x [y, y+h)` is non-empty and inside a `width x height` map (in 64 bits: any
+/// `i32`s are fine).
+fn inside(x: i32, y: i32, w: i32, h: i32, width: i32, height: i32) -> bool {
+    let (x, y, w, h) = (i64::from(x), i64::from(y), i64::from(w), i64::from(h));
+    w >= 1 && h >= 1 && x >= 0 && y >= 0 && x + w <= i64::from(width) && y + h <= i64::from(height)
+}
+
+/// The largest map side (cells): a map of at most 10^8 cells, whose indices fit `i32`.
+pub const MAX_SIDE: i32 = 10_000;
+/// The largest sensor radius `sd`: a window of about 31,000 cells.
+pub const MAX_SD: i32 = 100;
+/// The largest number of steps `Nc`.
+pub const MAX_STEPS: u32 = 10_000_000;
+/// The largest seed: TOML integers are `i64`, so a seed above `i64::MAX` could not be
+/// written to `scenario.toml` and read back. Such seeds are refused, never wrapped.
+pub const MAX_SEED: u64 = i64::MAX as u64;
+/// Target ids and UAV ids are `u16` on the wire.
+pub const MAX_TARGETS: usize = u16::MAX as usize;
+pub const MAX_UAVS: usize = u16::MAX as usize;
+pub const MAX_OBSTACLES: usize = 10_000;
+pub const MAX_RANDOM_OBSTACLES: usize = 1_000;
+/// `d0` beyond the diagonal of the largest map changes nothing.
+pub const MAX_D0: f64 = 20_000.0;
+/// The largest deposit, `sigma0`, `q`, `c1`, `c2`: fields stay finite over `MAX_STEPS` steps.
+pub const MAX_AMOUNT: f64 = 1e6;
+/// The largest `alpha`, `beta` of Eq. 9.
+pub const MAX_EXPONENT: f64 = 10.0;
 
 /// The names of the built-in presets.
 pub const PRESETS: [&str; 3] = ["paper-50", "paper-100", "nav-100"];
@@ -381,6 +404,9 @@ impl Scenario {
 
     /// Set one scalar key from its text form (`--param p_random=0.1`), then re-validate.
     pub fn with_param(&self, key: &str, value: &str) -> Result<Scenario, ScenarioError> {
+        if self.seed > MAX_SEED {
+            return Err(invalid("seed", self.seed, format!("must lie in 0..={MAX_SEED} (TOML integers are signed 64-bit)")));
+        }
         let mut t = self.to_table();
         let old = t.get(key).ok_or_else(|| invalid(key, value, "no such scenario key"))?;
         let new = match old {
@@ -395,17 +421,33 @@ impl Scenario {
         Scenario::from_table(t, "parameter override")
     }
 
-    /// Check every range; the error names the first bad key and its value.
+    /// Check every range; the error names the first bad key and its value. The ranges are
+    /// listed in docs/MODEL.md ("Validation ranges"); sizes and counts are checked before
+    /// anything proportional to them is computed, in 64-bit arithmetic, so no input overflows.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.validate_sizes()?;
+        self.validate_rates()?;
+        if self.navigates() {
+            // before the obstacle mask: the seeded areas keep clear of the region by sensor_ld
+            self.validate_navigation_params()?;
+        }
+        self.validate_cells()?;
+        if self.navigates() {
+            self.validate_region()?;
+        }
+        Ok(())
+    }
+
+    /// The map, the sensor, the clock, the seed and the counts.
+    fn validate_sizes(&self) -> Result<(), ScenarioError> {
         let s = self;
-        if s.width < 1 {
-            return Err(invalid("width", s.width, "must be at least 1"));
+        for (key, v) in [("width", s.width), ("height", s.height)] {
+            if !(1..=MAX_SIDE).contains(&v) {
+                return Err(invalid(key, v, format!("must lie in 1..={MAX_SIDE} cells")));
+            }
         }
-        if s.height < 1 {
-            return Err(invalid("height", s.height, "must be at least 1"));
-        }
-        if s.sd < 1 {
-            return Err(invalid("sd", s.sd, "the sensor radius must be at least 1"));
+        if !(1..=MAX_SD).contains(&s.sd) {
+            return Err(invalid("sd", s.sd, format!("the sensor radius must lie in 1..={MAX_SD}")));
         }
         let diameter = 2 * s.sd + 1;
         if s.width < diameter {
@@ -414,47 +456,81 @@ impl Scenario {
         if s.height < diameter {
             return Err(invalid("height", s.height, format!("the map is smaller than the sensor (2*sd+1 = {diameter})")));
         }
-        if s.steps < 1 {
-            return Err(invalid("steps", s.steps, "must be at least 1"));
+        if !(1..=MAX_STEPS).contains(&s.steps) {
+            return Err(invalid("steps", s.steps, format!("must lie in 1..={MAX_STEPS}")));
         }
         if s.period < 1 {
             return Err(invalid("period", s.period, "the revisit period T must be at least 1"));
         }
+        if s.seed > MAX_SEED {
+            return Err(invalid(
+                "seed",
+                s.seed,
+                format!("must lie in 0..={MAX_SEED}: TOML integers are signed 64-bit, and a larger seed could not be written to scenario.toml and read back"),
+            ));
+        }
+        let counts = [
+            ("targets", s.targets.len(), MAX_TARGETS),
+            ("uavs", s.uavs.len(), MAX_UAVS),
+            ("obstacles", s.obstacles.len(), MAX_OBSTACLES),
+            ("random_obstacles", s.random_obstacles as usize, MAX_RANDOM_OBSTACLES),
+        ];
+        for (key, n, max) in counts {
+            if n > max {
+                let value = if key == "random_obstacles" { n.to_string() } else { format!("{n} entries") };
+                return Err(invalid(key, value, format!("at most {max}")));
+            }
+        }
+        if s.targets.is_empty() {
+            return Err(invalid("targets", "[]", "at least one target is needed"));
+        }
+        if s.uavs.is_empty() {
+            return Err(invalid("uavs", "[]", "at least one UAV is needed"));
+        }
+        Ok(())
+    }
+
+    /// The pheromone and decision parameters (Eqs. 1-9).
+    fn validate_rates(&self) -> Result<(), ScenarioError> {
+        let s = self;
         unit("e_tau", s.e_tau)?;
         unit("g_tau", s.g_tau)?;
         unit("e_eps", s.e_eps)?;
         unit("g_eps", s.g_eps)?;
         unit("path_recovery", s.path_recovery)?;
-        nonneg("d_tau", s.d_tau)?;
-        nonneg("d_eps", s.d_eps)?;
-        nonneg("d0", s.d0)?;
-        nonneg("alpha", s.alpha)?;
-        nonneg("beta", s.beta)?;
+        closed("d_tau", s.d_tau, 0.0, MAX_AMOUNT)?;
+        closed("d_eps", s.d_eps, 0.0, MAX_AMOUNT)?;
+        closed("d0", s.d0, 0.0, MAX_D0)?;
+        closed("alpha", s.alpha, 0.0, MAX_EXPONENT)?;
+        closed("beta", s.beta, 0.0, MAX_EXPONENT)?;
         positive("sigma0", s.sigma0)?;
+        closed("sigma0", s.sigma0, 0.0, MAX_AMOUNT)?;
         if !(s.sigma_min.is_finite() && s.sigma_min >= 0.0 && s.sigma_min <= s.sigma0) {
             return Err(invalid("sigma_min", s.sigma_min, format!("must lie in [0, sigma0 = {}]", s.sigma0)));
         }
         positive("q", s.q)?;
+        closed("q", s.q, 0.0, MAX_AMOUNT)?;
         closed("lambda_ta", s.lambda_ta, 0.0, 1.0)?;
         closed("lambda_th", s.lambda_th, -1.0, 0.0)?;
         closed("lambda_tr", s.lambda_tr, 0.0, 1.0)?;
-        closed("p_random", s.p_random, 0.0, 1.0)?;
+        closed("p_random", s.p_random, 0.0, 1.0)
+    }
 
+    /// Obstacle areas, targets and UAV starts: inside the map, not on obstacles.
+    fn validate_cells(&self) -> Result<(), ScenarioError> {
+        let s = self;
         let map = self.bounds();
         for (i, o) in s.obstacles.iter().enumerate() {
-            let r = Rect::new(o.x, o.y, o.w, o.h);
-            if o.w < 1 || o.h < 1 || !map.contains(Cell::new(o.x, o.y)) || !map.contains(Cell::new(o.x + o.w - 1, o.y + o.h - 1)) {
+            if !inside(o.x, o.y, o.w, o.h, s.width, s.height) {
                 return Err(invalid(
                     format!("obstacles[{i}]"),
-                    format!("{{x = {}, y = {}, w = {}, h = {}}}", r.x0, r.y0, r.w, r.h),
+                    format!("{{x = {}, y = {}, w = {}, h = {}}}", o.x, o.y, o.w, o.h),
                     "must be a non-empty rectangle inside the map",
                 ));
             }
         }
         let obstacle = self.obstacle_mask();
-        if s.targets.is_empty() {
-            return Err(invalid("targets", "[]", "at least one target is needed"));
-        }
+        let mut seen = std::collections::HashSet::with_capacity(s.targets.len());
         for (i, t) in s.targets.iter().enumerate() {
             let c = Cell::new(t[0], t[1]);
             if !map.contains(c) {
@@ -463,12 +539,9 @@ impl Scenario {
             if obstacle[map.index(c)] {
                 return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "lies on an obstacle"));
             }
-            if s.targets[..i].contains(t) {
+            if !seen.insert(c) {
                 return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "a second target on the same cell"));
             }
-        }
-        if s.uavs.is_empty() {
-            return Err(invalid("uavs", "[]", "at least one UAV is needed"));
         }
         for (i, u) in s.uavs.iter().enumerate() {
             let c = Cell::new(u.x, u.y);
@@ -479,32 +552,29 @@ impl Scenario {
                 return Err(invalid(format!("uavs[{i}]"), format!("{{x = {}, y = {}}}", u.x, u.y), "starts on an obstacle"));
             }
         }
-        if s.uavs.len() > u16::MAX as usize {
-            return Err(invalid("uavs", s.uavs.len(), "too many UAVs"));
-        }
-        if s.random_obstacles > 1000 {
-            return Err(invalid("random_obstacles", s.random_obstacles, "at most 1000"));
-        }
-        if s.mission == Mission::Navigate {
-            s.validate_navigation()?;
+        Ok(())
+    }
+
+    fn validate_region(&self) -> Result<(), ScenarioError> {
+        let s = self;
+        let map = s.bounds();
+        let c = s.region_centre();
+        if s.obstacle_mask()[map.index(c)] {
+            return Err(invalid("region_x/region_y/region_w/region_h", format!("centre {c}"), "the region's centre lies on an obstacle"));
         }
         Ok(())
     }
 
-    fn validate_navigation(&self) -> Result<(), ScenarioError> {
+    /// The scalar keys of Section 5 (Table 2).
+    fn validate_navigation_params(&self) -> Result<(), ScenarioError> {
         let s = self;
-        let map = s.bounds();
         let r = s.region();
-        if r.w < 1 || r.h < 1 || !map.contains(Cell::new(r.x0, r.y0)) || !map.contains(Cell::new(r.x0 + r.w - 1, r.y0 + r.h - 1)) {
+        if !inside(r.x0, r.y0, r.w, r.h, s.width, s.height) {
             return Err(invalid(
                 "region_x/region_y/region_w/region_h",
                 format!("{}/{}/{}/{}", r.x0, r.y0, r.w, r.h),
                 "the target region must be a non-empty rectangle inside the map",
             ));
-        }
-        let c = s.region_centre();
-        if s.obstacle_mask()[map.index(c)] {
-            return Err(invalid("region_x/region_y/region_w/region_h", format!("centre {c}"), "the region's centre lies on an obstacle"));
         }
         positive("sensor_ld", s.sensor_ld)?;
         positive("rho", s.rho)?;
@@ -525,9 +595,9 @@ impl Scenario {
         }
         open("flock_h", s.flock_h)?;
         open("flock_eps", s.flock_eps)?;
-        nonneg("c1", s.c1)?;
-        nonneg("c2", s.c2)?;
-        nonneg("nav_d", s.nav_d)?;
+        closed("c1", s.c1, 0.0, MAX_AMOUNT)?;
+        closed("c2", s.c2, 0.0, MAX_AMOUNT)?;
+        closed("nav_d", s.nav_d, 0.0, MAX_AMOUNT)?;
         for (key, v) in [("nav_e", s.nav_e), ("nav_g", s.nav_g)] {
             unit(key, v)?;
         }
@@ -596,7 +666,7 @@ impl Scenario {
         };
         let keep: Vec<Cell> = self.uavs.iter().map(|u| Cell::new(u.x, u.y)).chain(self.target_cells()).collect();
         let region = self.region();
-        let clear = (self.sensor_ld.ceil() as i32) + 2;
+        let clear = (self.sensor_ld.ceil() as i32).saturating_add(2);
         for _ in 0..self.random_obstacles {
             for _ in 0..200 {
                 let w = 3 + next(6);
@@ -903,5 +973,67 @@ mod tests {
         assert_eq!(s.with_param("sd", "3").unwrap().sd, 3);
         assert!(s.with_param("p_random", "2").unwrap_err().to_string().contains("p_random"));
         assert!(s.with_param("nope", "2").is_err());
+    }
+
+    #[test]
+    fn huge_values_are_refused_naming_key_and_value() {
+        // issue 11: each of these hung, ate memory or panicked
+        for (line, key, value) in [
+            ("sd = 2147483647", "sd", "2147483647"),
+            ("d0 = 1000000000.0", "d0", "1000000000"),
+            ("width = 100000\nheight = 100000", "width", "100000"),
+            ("steps = 4294967295", "steps", "4294967295"),
+            ("obstacles = [{ x = 1, y = 1, w = 2147483647, h = 1 }]", "obstacles[0]", "2147483647"),
+            ("obstacles = [{ x = 2147483647, y = 1, w = 2147483647, h = 1 }]", "obstacles[0]", "2147483647"),
+            ("d_tau = 1e300", "d_tau", "1"),
+            ("alpha = 1e9", "alpha", "1000000000"),
+            ("targets = [[1, 1], [1, 1]]", "targets[1]", "[1, 1]"),
+        ] {
+            let e = err(&format!("base = \"paper-50\"\n{line}\n"));
+            assert!(e.contains(key) && e.contains(value), "{line}: {e}");
+        }
+        let e = err("base = \"nav-100\"\nregion_w = 2147483647\n");
+        assert!(e.contains("region") && e.contains("2147483647"), "{e}");
+        let e = err("base = \"nav-100\"\nsensor_ld = 1e300\n");
+        assert!(e.contains("sensor_ld"), "{e}");
+        let many: Vec<String> = (0..=MAX_TARGETS).map(|i| format!("[{}, {}]", i % 50, i / 50)).collect();
+        let e = err(&format!("base = \"paper-50\"\ntargets = [{}]\n", many.join(", ")));
+        assert!(e.contains("targets") && e.contains("65536"), "{e}");
+    }
+
+    #[test]
+    fn seeds_round_trip_up_to_i64_max_and_larger_ones_are_refused() {
+        let mut s = paper_50();
+        s.seed = MAX_SEED;
+        s.validate().unwrap();
+        assert_eq!(Scenario::from_toml(&s.to_toml(), "t").unwrap().seed, MAX_SEED);
+        s.seed = u64::MAX;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("seed") && e.contains("18446744073709551615"), "{e}");
+        // issue 11: an override after --seed serialised the scenario and panicked
+        let e = s.with_param("p_random", "0.1").unwrap_err().to_string();
+        assert!(e.contains("seed") && e.contains("18446744073709551615"), "{e}");
+        assert!(paper_50().with_param("seed", "18446744073709551615").is_err());
+        assert!(paper_50().with_param("seed", "-1").is_err());
+    }
+
+    proptest::proptest! {
+        /// Any edit of a preset's TOML parses to a valid scenario that reads back equal, or
+        /// is an error; never a panic. (The long run: launch-scripts/fuzz.sh scenario.)
+        #[test]
+        fn edited_presets_never_panic(line in 0usize..80, cut in 0usize..40, junk in "[ -~]{0,12}") {
+            let text = paper_50().to_toml();
+            let lines: Vec<&str> = text.lines().collect();
+            let i = line % lines.len();
+            let l = lines[i];
+            let at = l.char_indices().map(|(k, _)| k).nth(cut).unwrap_or(l.len());
+            let edited: String = lines.iter().enumerate()
+                .map(|(k, x)| if k == i { format!("{}{junk}\n", &l[..at]) } else { format!("{x}\n") })
+                .collect();
+            if let Ok(s) = Scenario::from_toml(&edited, "t") {
+                s.validate().unwrap();
+                proptest::prop_assert_eq!(Scenario::from_toml(&s.to_toml(), "t").unwrap(), s);
+            }
+        }
     }
 }

@@ -227,6 +227,9 @@ struct RunArgs {
     /// No progress bar even on a terminal.
     #[arg(long)]
     quiet: bool,
+    /// Refuse a run estimated to need more memory than this (MiB; default half of the machine's).
+    #[arg(long)]
+    max_memory_mib: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -307,8 +310,11 @@ fn main() -> ExitCode {
                 eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
                 return ExitCode::from(2);
             }
-            if seeds < 1 {
-                eprintln!("error: --seeds {seeds}: must be at least 1");
+            if seeds < 1 || first_seed.checked_add(seeds - 1).is_none_or(|last| last > msgs::scenario::MAX_SEED) {
+                eprintln!(
+                    "error: --seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {}",
+                    msgs::scenario::MAX_SEED
+                );
                 return ExitCode::from(2);
             }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -341,6 +347,7 @@ fn main() -> ExitCode {
                 leader: a.leader,
                 lose_uavs: a.lose_uavs,
                 lose_at: a.lose_at,
+                max_memory_mib: a.max_memory_mib,
             };
             let opts = match raw.check() {
                 Ok(o) => o,

@@ -152,6 +152,16 @@ pub fn path_delta(dist: f64, p: &PathParams) -> f64 {
     }
 }
 
+/// The offsets `(dy, dx)` within `reach` of `u` (both in `-reach..=reach`) that land in
+/// `clip`: the same cells, in the same order, as the whole square filtered by
+/// `clip.contains`, so that a large D0 costs no more than the clip (issue 11: `d0 = 1e4`
+/// took 11.5 s for 3 steps of paper-50).
+pub fn offsets_within(clip: &Rect, u: Cell, reach: i32) -> (std::ops::RangeInclusive<i32>, std::ops::RangeInclusive<i32>) {
+    let dys = (clip.y0 - u.y).max(-reach)..=(clip.y0 + clip.h - 1 - u.y).min(reach);
+    let dxs = (clip.x0 - u.x).max(-reach)..=(clip.x0 + clip.w - 1 - u.x).min(reach);
+    (dys, dxs)
+}
+
 /// Eqs. (5), (6), (8) for the cells of `clip`: `sigma_i = clamp(sigma_i - Delta_i, sigma_min,
 /// sigma0)`, `Delta_i` the sum of Eq. (7) over the UAV cells `uavs`, which must be given in
 /// UAV id order (the summation order). `sigma` is laid out over `layout` (which holds `clip`)
@@ -164,12 +174,11 @@ pub fn path_update(layout: &Rect, clip: &Rect, sigma: &mut [f64], uavs: &[Cell],
     // Each UAV adds to the cells within D0 of it; visiting UAVs in id order makes every
     // cell's sum run in id order, exactly as `sum over k` does.
     for &u in uavs {
-        for dy in -reach..=reach {
-            for dx in -reach..=reach {
+        let (dys, dxs) = offsets_within(clip, u, reach);
+        for dy in dys {
+            for dx in dxs.clone() {
                 let c = u.offset(dx, dy);
-                if !clip.contains(c) {
-                    continue;
-                }
+                debug_assert!(clip.contains(c));
                 let dist = ((dx * dx + dy * dy) as f64).sqrt();
                 let d = path_delta(dist, p);
                 if d != 0.0 {
@@ -298,6 +307,18 @@ mod tests {
     }
 
     #[test]
+    fn a_path_range_beyond_the_map_visits_the_clip_only() {
+        // issue 11: d0 = 1e4 made every UAV visit (2*10^4+1)^2 offsets a step
+        let clip = Rect::new(0, 0, 50, 50);
+        let (dys, dxs) = offsets_within(&clip, Cell::new(25, 1), 10_000);
+        assert_eq!((dys, dxs), (-1..=48, -25..=24));
+        let (dys, dxs) = offsets_within(&clip, Cell::new(25, 1), 2);
+        assert_eq!((dys, dxs), (-1..=2, -2..=2));
+        let (dys, _) = offsets_within(&Rect::new(100, 100, 5, 5), Cell::new(0, 0), 4);
+        assert!(dys.is_empty(), "a clip out of reach visits nothing");
+    }
+
+    #[test]
     fn path_clamps_at_sigma_min() {
         let p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0: 4.0, q: 1.0, recovery: 0.0 };
         let rect = Rect::new(0, 0, 9, 9);
@@ -355,6 +376,40 @@ mod tests {
             let mut s = vec![2.0; n];
             path_update(&map, &map, &mut s, &[Cell::new(0, 0), Cell::new(1, 1), Cell::new(1, 1)], &pp);
             prop_assert!(s.iter().all(|v| *v >= 0.1 && *v <= 2.0));
+        }
+
+        /// The clipped loop of `path_update` gives the bits of the whole-square loop, for
+        /// any D0, clip and UAVs (in or out of the clip).
+        #[test]
+        fn clipped_path_update_equals_the_whole_square(x0 in 0i32..6, y0 in 0i32..6, w in 1i32..8, h in 1i32..8, d0 in 0.0f64..12.0, recovery in prop_oneof![Just(0.0), 0.0f64..0.5], uavs in proptest::collection::vec((-4i32..18, -4i32..18), 0..5)) {
+            let layout = Rect::new(0, 0, 16, 16);
+            let clip = Rect::new(x0, y0, w, h);
+            let p = PathParams { sigma0: 2.0, sigma_min: 0.1, d0, q: 1.0, recovery };
+            let cells: Vec<Cell> = uavs.iter().map(|&(x, y)| Cell::new(x, y)).collect();
+            let mut got = vec![1.5; layout.area()];
+            path_update(&layout, &clip, &mut got, &cells, &p);
+            // the reference: every offset of the square, in order, filtered by the clip
+            let reach = d0.floor() as i32;
+            let mut delta = vec![0.0f64; clip.area()];
+            for &u in &cells {
+                for dy in -reach..=reach {
+                    for dx in -reach..=reach {
+                        let c = u.offset(dx, dy);
+                        if clip.contains(c) {
+                            delta[clip.index(c)] += path_delta(((dx * dx + dy * dy) as f64).sqrt(), &p);
+                        }
+                    }
+                }
+            }
+            let mut want = vec![1.5; layout.area()];
+            for (k, c) in clip.cells().enumerate() {
+                let mut v = want[layout.index(c)];
+                if recovery > 0.0 {
+                    v += recovery * (p.sigma0 - v);
+                }
+                want[layout.index(c)] = if recovery > 0.0 || delta[k] != 0.0 { (v - delta[k]).clamp(p.sigma_min, p.sigma0) } else { v };
+            }
+            prop_assert_eq!(got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
         }
     }
 }

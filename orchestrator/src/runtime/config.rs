@@ -30,6 +30,8 @@ pub enum UsageError {
     LoseUavs { k: u32, n: usize },
     #[error("--lose-at {at}: must lie in 1..={steps} (and --lose-uavs must be given)")]
     LoseAt { at: u32, steps: u32 },
+    #[error(transparent)]
+    Memory(#[from] crate::runtime::budget::MemoryError),
 }
 
 /// A checked run request.
@@ -92,6 +94,8 @@ pub struct RawRunOptions {
     pub leader: Option<String>,
     pub lose_uavs: u32,
     pub lose_at: u32,
+    /// Refuse a run estimated to need more (MiB); default half of the machine's memory.
+    pub max_memory_mib: Option<u64>,
 }
 
 /// Apply `--param key=value` overrides, in order; each is checked by [`Scenario::with_param`].
@@ -127,6 +131,7 @@ impl RawRunOptions {
         let mut scenario = Scenario::load(&self.scenario)?;
         if let Some(seed) = self.seed {
             scenario.seed = seed;
+            scenario.validate()?; // a seed TOML cannot hold, before any key is re-read
         }
         if let Some(st) = &self.strategy {
             scenario.strategy = Strategy::parse(st).ok_or_else(|| UsageError::Strategy(st.clone()))?;
@@ -144,6 +149,7 @@ impl RawRunOptions {
             }
             scenario.steps = steps;
         }
+        scenario.validate()?; // the overrides above are checked as the scenario's keys
         let steps = scenario.steps;
         let n = scenario.n_uavs();
         let lose_uavs: Vec<u16> = if self.lose_uavs == 0 && self.lose_at == 0 {
@@ -178,6 +184,15 @@ impl RawRunOptions {
         if !(1..=64).contains(&self.lookahead) {
             return Err(UsageError::Lookahead(self.lookahead));
         }
+        let shape = crate::runtime::budget::Shape {
+            scenario: &scenario,
+            tiling: &tiling,
+            steps,
+            dump_steps: dump_steps.len(),
+            in_process: self.in_process,
+            lookahead: self.lookahead,
+        };
+        crate::runtime::budget::check(&shape, self.max_memory_mib)?;
         let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
         Ok(RunOptions {
             scenario,

@@ -1,6 +1,7 @@
 //! Running a scenario: options, the in-process reference, the multi-process supervisor and
 //! the recorder. Nothing here draws or reads a run folder back (see [`crate::analysis`]).
 
+pub mod budget;
 pub mod children;
 pub mod config;
 pub mod multi;
