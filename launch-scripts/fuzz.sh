@@ -44,7 +44,9 @@ for t in "${TARGETS[@]}"; do
     log="$(mktemp)"
     # -runs=0 means "until stopped" for this script (libFuzzer's -runs=-1)
     n=$RUNS; [ "$n" -eq 0 ] && n=-1
-    if ! cargo fuzz run "${FLAGS[@]}" "$t" "corpus/$t" -- -runs="$n" -max_len=4096 -timeout=10 -rss_limit_mb=4096 \
+    # new inputs go to corpus/ (not committed); seeds/ holds a few valid files to start from
+    seeds=(); [ -d "seeds/$t" ] && seeds=("seeds/$t")
+    if ! cargo fuzz run "${FLAGS[@]}" "$t" "corpus/$t" "${seeds[@]}" -- -runs="$n" -max_len=4096 -timeout=10 -rss_limit_mb=4096 \
         -artifact_prefix="artifacts/$t/" -print_final_stats=1 >"$log" 2>&1; then
         tail -n 40 "$log" >&2
         echo "fuzz $t: FAILED (input saved under fuzz/artifacts/$t/)" >&2

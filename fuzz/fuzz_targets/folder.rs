@@ -1,0 +1,5 @@
+#![no_main]
+//! libFuzzer target: see `swarm_fuzz::folder` (fuzz/src/lib.rs).
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| swarm_fuzz::folder(data));
