@@ -339,6 +339,9 @@ pub const MAX_AMOUNT: f64 = 1e6;
 /// The largest `alpha`, `beta` of Eq. 9.
 pub const MAX_EXPONENT: f64 = 10.0;
 
+/// The largest scenario file read (bytes).
+pub const MAX_FILE: u64 = 16 << 20;
+
 /// The names of the built-in presets.
 pub const PRESETS: [&str; 3] = ["paper-50", "paper-100", "nav-100"];
 
@@ -358,8 +361,17 @@ impl Scenario {
         if let Some(s) = Scenario::preset(name_or_path) {
             return Ok(s);
         }
+        use std::io::Read;
         let path = Path::new(name_or_path);
-        let text = std::fs::read_to_string(path).map_err(|_| ScenarioError::Unknown(name_or_path.to_string()))?;
+        let file = std::fs::File::open(path).map_err(|_| ScenarioError::Unknown(name_or_path.to_string()))?;
+        // at most MAX_FILE bytes are read: `--scenario /dev/zero` must not eat the memory
+        let mut bytes = Vec::new();
+        file.take(MAX_FILE + 1).read_to_end(&mut bytes).map_err(|_| ScenarioError::Unknown(name_or_path.to_string()))?;
+        if bytes.len() as u64 > MAX_FILE {
+            return Err(ScenarioError::Parse { source_name: name_or_path.to_string(), message: format!("larger than {MAX_FILE} bytes") });
+        }
+        let text = String::from_utf8(bytes)
+            .map_err(|e| ScenarioError::Parse { source_name: name_or_path.to_string(), message: format!("not UTF-8 text: {e}") })?;
         Scenario::from_toml(&text, name_or_path)
     }
 
@@ -999,6 +1011,12 @@ mod tests {
         let many: Vec<String> = (0..=MAX_TARGETS).map(|i| format!("[{}, {}]", i % 50, i / 50)).collect();
         let e = err(&format!("base = \"paper-50\"\ntargets = [{}]\n", many.join(", ")));
         assert!(e.contains("targets") && e.contains("65536"), "{e}");
+    }
+
+    #[test]
+    fn an_endless_scenario_file_is_refused_after_max_file_bytes() {
+        let e = Scenario::load("/dev/zero").unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("larger than"), "{e}");
     }
 
     #[test]
