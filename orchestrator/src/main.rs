@@ -256,8 +256,11 @@ fn main() -> ExitCode {
                 eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
                 return ExitCode::from(2);
             }
-            if seeds < 1 {
-                eprintln!("error: --seeds {seeds}: must be at least 1");
+            if seeds < 1 || first_seed.checked_add(seeds - 1).is_none_or(|last| last > msgs::scenario::MAX_SEED) {
+                eprintln!(
+                    "error: --seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {}",
+                    msgs::scenario::MAX_SEED
+                );
                 return ExitCode::from(2);
             }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

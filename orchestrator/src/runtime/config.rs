@@ -30,6 +30,8 @@ pub enum UsageError {
     LoseUavs { k: u32, n: usize },
     #[error("--lose-at {at}: must lie in 1..={steps} (and --lose-uavs must be given)")]
     LoseAt { at: u32, steps: u32 },
+    #[error(transparent)]
+    Memory(#[from] crate::runtime::budget::MemoryError),
 }
 
 /// `--strategy`: how the UAVs search.
@@ -172,6 +174,10 @@ pub struct RawRunOptions {
     /// The step after which --lose-uavs takes effect.
     #[arg(long, default_value_t = 0)]
     pub lose_at: u32,
+    /// Refuse a run estimated to need more memory than this (MiB); default: half of the
+    /// machine's memory.
+    #[arg(long)]
+    pub max_memory_mib: Option<u64>,
     /// No progress bar even on a terminal.
     #[arg(long)]
     pub quiet: bool,
@@ -204,6 +210,7 @@ impl Default for RawRunOptions {
             leader: None,
             lose_uavs: 0,
             lose_at: 0,
+            max_memory_mib: None,
             quiet: false,
         }
     }
@@ -242,6 +249,7 @@ impl RawRunOptions {
         let mut scenario = Scenario::load(&self.scenario)?;
         if let Some(seed) = self.seed {
             scenario.seed = seed;
+            scenario.validate()?; // a seed TOML cannot hold, before any key is re-read
         }
         if let Some(st) = self.strategy {
             scenario.strategy = st.into();
@@ -259,6 +267,7 @@ impl RawRunOptions {
             }
             scenario.steps = steps;
         }
+        scenario.validate()?; // the overrides above are checked as the scenario's keys
         let steps = scenario.steps;
         let n = scenario.n_uavs();
         let lose_uavs: Vec<u16> = if self.lose_uavs == 0 && self.lose_at == 0 {
@@ -293,6 +302,15 @@ impl RawRunOptions {
         if !(1..=64).contains(&self.lookahead) {
             return Err(UsageError::Lookahead(self.lookahead));
         }
+        let shape = crate::runtime::budget::Shape {
+            scenario: &scenario,
+            tiling: &tiling,
+            steps,
+            dump_steps: dump_steps.len(),
+            in_process: self.in_process,
+            lookahead: self.lookahead,
+        };
+        crate::runtime::budget::check(&shape, self.max_memory_mib)?;
         let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
         let out = self.out.unwrap_or_else(|| {
             let stem = std::path::Path::new(&self.scenario).file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
