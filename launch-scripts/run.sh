@@ -75,7 +75,17 @@ TMP="$(mktemp -d "${TMPDIR:-/tmp}/swarm-run.XXXXXX")"
 CLEANED=0
 
 # Kill (SIGKILL) every process of ours still alive, reap them, then remove the run's files.
+# The orchestrator is first asked to stop (SIGTERM) and given a few seconds: it ends its run
+# cleanly, with whole lines in every file, and says where it stopped.
 cleanup() {
+    if [[ -n "$ORCH_PID" ]] && alive_child "$ORCH_PID"; then
+        kill -TERM "$ORCH_PID" 2>/dev/null || true
+        for _ in $(seq 100); do
+            alive_child "$ORCH_PID" || break
+            sleep 0.05
+        done
+        [[ -f "$TMP/orchestrator.out" ]] && cat "$TMP/orchestrator.out" >&2
+    fi
     kill_reap "${PIDS[@]}" 2>/dev/null
     PIDS=()
     if ((!CLEANED)); then
