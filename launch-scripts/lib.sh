@@ -2,7 +2,8 @@
 # Sets ROOT (the repository root) and BIN (target/release) and cds to ROOT.
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-BIN="$ROOT/target/release"
+# SWARM_BIN: use the binaries in that folder as they are (tests point it at their own build).
+BIN="${SWARM_BIN:-$ROOT/target/release}"
 ORIG_PWD="$PWD"
 cd "$ROOT"
 
@@ -28,6 +29,7 @@ abs_path() {
 # Build the release binaries if one is missing or older than any source or manifest.
 ensure_built() {
     local b stale=0
+    [[ -n "${SWARM_BIN:-}" ]] && return 0
     for b in orchestrator place-agent uav-agent; do
         if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find ./*/src Cargo.toml Cargo.lock ./*/Cargo.toml -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
             stale=1

@@ -178,6 +178,64 @@ fn impostors_without_the_run_token_are_ignored() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// SIGTERM to `launch-scripts/run.sh` alone: the script passes it on, the orchestrator stops
+/// cleanly (whole lines in every file, no completion marker, a message that says where it
+/// stopped), and nothing is left behind.
+#[test]
+fn sigterm_to_run_sh_stops_the_run_cleanly() {
+    /// The script, asked to stop (SIGTERM, which it passes on) when the test ends, however.
+    struct Script(std::process::Child);
+    impl Drop for Script {
+        fn drop(&mut self) {
+            // SAFETY: our own child.
+            unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+            for _ in 0..200 {
+                if let Ok(Some(_)) = self.0.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let run = run_name("runsh");
+    let d = tmp_dir("runsh");
+    let out = d.join("out");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch-scripts/run.sh");
+    let mut c = std::process::Command::new(script);
+    c.env("SWARM_BIN", bin_dir()).args(["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--lookahead", "1"]);
+    c.args(["--quiet", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+    let mut s = Script(c.spawn().expect("run.sh starts"));
+    wait_for_start(&out);
+    let rows = || std::fs::read_to_string(out.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0);
+    while rows() < 10 {
+        assert!(s.0.try_wait().unwrap().is_none(), "run.sh ended before it could be signalled");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill(s.0.id() as i32, libc::SIGTERM);
+    let st = s.0.wait().unwrap();
+    let mut err = String::new();
+    if let Some(mut e) = s.0.stderr.take() {
+        use std::io::Read;
+        let _ = e.read_to_string(&mut err);
+    }
+    assert_eq!(st.code(), Some(143), "{err}");
+    assert!(err.contains("interrupted at step"), "the orchestrator did not say where it stopped: {err}");
+    let traj = std::fs::read(out.join("trajectories.csv")).unwrap();
+    assert!(traj.ends_with(b"\n"), "trajectories.csv ends mid-line");
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert!(metrics.ends_with('\n'), "metrics.csv ends mid-line");
+    for (i, r) in metrics.lines().skip(1).enumerate() {
+        assert!(r.starts_with(&format!("{},", i + 1)) && r.split(',').count() == 5, "metrics row {i}: {r}");
+    }
+    assert!(rows() < 3000, "the run finished before the signal");
+    assert!(!out.join("complete.json").exists(), "an interrupted folder looks complete");
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 fn children_of(pid: u32) -> Vec<i32> {
     std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children"))
         .unwrap_or_default()
