@@ -38,6 +38,8 @@ fi
 # -s none: sanitizers need nightly, and safe Rust needs none to find panics; -a: debug
 # assertions and overflow checks on, so an overflow is a finding, not a wrap.
 FLAGS=(-s none -a)
+# the folder target's scratch folders (fuzz/src/lib.rs `scratch`) go when the script ends
+trap 'rm -rf /dev/shm/swarm-fuzz-* "${TMPDIR:-/tmp}"/swarm-fuzz-*' EXIT
 cargo fuzz build "${FLAGS[@]}"
 for t in "${TARGETS[@]}"; do
     mkdir -p "corpus/$t" "artifacts/$t"

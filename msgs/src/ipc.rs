@@ -466,6 +466,15 @@ impl RunLock {
     }
 }
 
+/// An agent that found no orchestrator for `run_name` leaves nothing behind: if no live run
+/// holds the name (its [`RunLock`] can be taken), the files its own node made are removed.
+/// Call after the agent's [`Bus`] is dropped.
+pub fn tidy_after_no_orchestrator(run_name: &str) {
+    if let Ok(_lock) = RunLock::acquire(run_name) {
+        remove_run_files(run_name);
+    }
+}
+
 /// Remove every file of run `run_name` from `/dev/shm` and the iceoryx2 root ([`ROOT_PATH`]). Call only when no
 /// process of the run is alive. Returns the number of files removed.
 pub fn remove_run_files(run_name: &str) -> usize {

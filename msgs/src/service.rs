@@ -9,6 +9,17 @@ pub fn iox_prefix(run: &str) -> String {
     format!("iox2_{clean}_")
 }
 
+/// Check a run name (the iceoryx2 namespace): 1 to 64 of `[A-Za-z0-9_-]`, so that it is a
+/// valid file-name prefix as it stands and two names never map to one prefix.
+pub fn check_run_name(name: &str) -> Result<String, String> {
+    let ok = !name.is_empty() && name.len() <= 64 && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if ok {
+        Ok(name.to_string())
+    } else {
+        Err(format!("`{name}`: a run name is 1 to 64 letters, digits, '_' or '-'"))
+    }
+}
+
 /// Request-response: agents ask the orchestrator for the run configuration.
 pub fn config() -> String {
     "swarm/config".into()

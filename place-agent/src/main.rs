@@ -8,7 +8,7 @@ use std::time::Duration;
 #[command(name = "place-agent", version, about = "A place agent: the pheromone memory of one tile of the map")]
 struct Cli {
     /// The run to join (its iceoryx2 namespace).
-    #[arg(long)]
+    #[arg(long, value_parser = msgs::service::check_run_name)]
     run: String,
     /// The tile to own, as TX,TY.
     #[arg(long, value_parser = parse_tile)]
@@ -28,12 +28,19 @@ fn parse_tile(s: &str) -> Result<msgs::TileId, String> {
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();
-    let args =
-        place_agent::agent::AgentArgs { run: cli.run, tile: cli.tile, connect_timeout: Duration::from_millis(cli.connect_timeout_ms) };
+    let run = cli.run.clone();
+    let args = place_agent::agent::AgentArgs {
+        run: cli.run.clone(),
+        tile: cli.tile,
+        connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
+    };
     match place_agent::agent::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("place-agent: error: {e:#}");
+            if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
+                msgs::ipc::tidy_after_no_orchestrator(&run);
+            }
             if e.chain().any(|c| c.downcast_ref::<msgs::grid::TilingError>().is_some()) {
                 ExitCode::from(2)
             } else {

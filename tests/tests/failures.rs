@@ -128,6 +128,16 @@ fn agents_without_an_orchestrator_exit_within_seconds() {
         assert!(!o.status.success(), "{bin} succeeded without an orchestrator");
         let e = stderr_of(&o);
         assert!(e.contains("orchestrator") && e.contains(&run), "{bin}: {e}");
+        // an agent of a run nobody serves leaves no iceoryx2 file behind
+        assert!(leftover_shm(&run).is_empty(), "{bin} left {:?}", leftover_shm(&run));
+        // and an empty or unusable run name is refused at once
+        for bad in ["", "a/b", "x y"] {
+            let mut c = Command::new(exe(bin));
+            c.args(["--run", bad]).args(&extra).stdout(Stdio::null()).stderr(Stdio::piped());
+            let o = run_to_end(c, Duration::from_secs(20));
+            assert_eq!(o.status.code(), Some(2), "{bin} --run {bad:?}: {}", stderr_of(&o));
+            assert!(stderr_of(&o).contains("run name"), "{}", stderr_of(&o));
+        }
     }
     msgs::ipc::remove_run_files(&run);
     assert!(leftover_shm(&run).is_empty());

@@ -8,7 +8,7 @@ use std::time::Duration;
 #[command(name = "uav-agent", version, about = "A UAV: senses, decides and moves, talking only to its place agent")]
 struct Cli {
     /// The run to join (its iceoryx2 namespace).
-    #[arg(long)]
+    #[arg(long, value_parser = msgs::service::check_run_name)]
     run: String,
     /// The UAV's id (its index in the scenario).
     #[arg(long)]
@@ -24,8 +24,9 @@ struct Cli {
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();
+    let run = cli.run.clone();
     let args = uav_agent::agent::AgentArgs {
-        run: cli.run,
+        run: cli.run.clone(),
         id: cli.id,
         connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
         request_timeout: Duration::from_millis(cli.request_timeout_ms),
@@ -34,6 +35,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("uav-agent: error: {e:#}");
+            if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
+                msgs::ipc::tidy_after_no_orchestrator(&run);
+            }
             ExitCode::from(1)
         }
     }

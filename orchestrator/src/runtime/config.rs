@@ -142,7 +142,7 @@ pub struct RawRunOptions {
     #[arg(long, default_value_t = 8)]
     pub lookahead: u32,
     /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
-    #[arg(long)]
+    #[arg(long, value_parser = msgs::service::check_run_name)]
     pub run_name: Option<String>,
     /// Folder of the place-agent and uav-agent binaries (default: beside this one).
     #[arg(long)]
