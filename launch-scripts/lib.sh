@@ -31,7 +31,7 @@ ensure_built() {
     local b stale=0
     [[ -n "${SWARM_BIN:-}" ]] && return 0
     for b in orchestrator place-agent uav-agent; do
-        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find ./*/src Cargo.toml Cargo.lock ./*/Cargo.toml -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
+        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find msgs place-agent uav-agent orchestrator vendor Cargo.toml Cargo.lock -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.html' -o -name '*.js' -o -name '*.ttf' -o -name Cargo.lock \) -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
             stale=1
             break
         fi
@@ -39,6 +39,8 @@ ensure_built() {
     if ((stale)); then
         echo "${0##*/}: sources newer than the binaries: cargo build --release -q" >&2
         cargo build --release -q || die "cargo build --release failed"
+        # cargo relinks only what changed (a test file changes no binary): mark them current
+        touch "$BIN/orchestrator" "$BIN/place-agent" "$BIN/uav-agent"
     fi
 }
 
