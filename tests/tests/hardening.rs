@@ -257,3 +257,31 @@ fn stderr(g: &mut Guard) -> String {
     }
     err
 }
+
+/// Navigation: the leader and a follower SIGKILLed together are both restarted, the
+/// followers get the leader's beacons again, and the folder is the in-process one.
+#[test]
+fn the_leader_and_a_follower_dying_together_recover_to_the_same_bits() {
+    let run = run_name("navpair");
+    let d = tmp_dir("navpair");
+    let out = d.join("multi");
+    let args = ["--scenario", "nav-100", "--seed", "2", "--steps", "300", "--tiles", "2x2", "--lookahead", "2"];
+    let mut g = start_run(&run, &args, &out);
+    let rows = || std::fs::read_to_string(out.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0);
+    while rows() < 20 {
+        assert!(g.children[0].try_wait().unwrap().is_none(), "the run ended before the kill");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let leader = agent_pid(&out, "id", 0.into()).expect("uav 0");
+    let follower = agent_pid(&out, "id", 3.into()).expect("uav 3");
+    kill(leader, libc::SIGKILL);
+    kill(follower, libc::SIGKILL);
+    let st = wait_run(&mut g, &out, Duration::from_secs(120), "a run whose leader and a follower died together");
+    assert!(st.success(), "the run failed: {}", stderr(&mut g));
+    let restarted = fault_events(&out).iter().filter(|e| e["event"] == "agent_restarted").count();
+    assert!(restarted >= 2, "{:?}", fault_events(&out));
+    in_process(&args, &d.join("ref"));
+    assert_same_run(&d.join("ref"), &out);
+    drop(g);
+    let _ = std::fs::remove_dir_all(&d);
+}
