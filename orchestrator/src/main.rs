@@ -216,58 +216,8 @@ fn main() -> ExitCode {
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
-        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => {
-            use orchestrator::experiments::nav_study;
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let req = nav_study::StudyRequest { kinds, seeds, steps, jobs };
-            let kinds = match req.check() {
-                Ok(k) => k,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let rows = match nav_study::study(&kinds, seeds, steps, jobs) {
-                Ok(r) => r,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(1);
-                }
-            };
-            print!("{}", nav_study::render(&rows));
-            let title = format!("Navigation study: {} map kinds x {seeds} seeds, step limit {steps}", kinds.len());
-            match nav_study::write(&out, &rows, &title) {
-                Ok(p) => {
-                    println!("-> {}", p.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e:#}");
-                    ExitCode::from(1)
-                }
-            }
-        }
-        Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => {
-            let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params)) {
-                Ok(s) => s,
-                Err(e) => return usage(e.into()),
-            };
-            if !s.navigates() {
-                eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
-                return ExitCode::from(2);
-            }
-            if seeds < 1 || first_seed.checked_add(seeds - 1).is_none_or(|last| last > msgs::scenario::MAX_SEED) {
-                eprintln!(
-                    "error: --seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {}",
-                    msgs::scenario::MAX_SEED
-                );
-                return ExitCode::from(2);
-            }
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let rows = orchestrator::experiments::compare::compare(&s, first_seed, seeds, jobs);
-            print!("{}", orchestrator::experiments::compare::render(&s, &rows));
-            ExitCode::SUCCESS
-        }
+        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => nav_study(kinds, seeds, steps, out, jobs),
+        Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => nav_compare(scenario, seeds, first_seed, params, jobs),
         Cmd::PlanAgents(raw) => match (*raw).check() {
             Ok(o) => {
                 print!("{}", orchestrator::runtime::run::agent_plan(&o));
@@ -527,4 +477,57 @@ fn bench(scenario: String, tiles: String, steps: u32, seed: Option<u64>, runs: u
     } else {
         ExitCode::from(1)
     }
+}
+
+/// `orchestrator nav-study`: exit 2 for bad input, 1 if a run or a file fails.
+fn nav_study(kinds: Option<String>, seeds: u64, steps: u32, out: PathBuf, jobs: Option<usize>) -> ExitCode {
+    use orchestrator::experiments::nav_study;
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let req = nav_study::StudyRequest { kinds, seeds, steps, jobs };
+    let kinds = match req.check() {
+        Ok(k) => k,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let rows = match nav_study::study(&kinds, seeds, steps, jobs) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    print!("{}", nav_study::render(&rows));
+    let title = format!("Navigation study: {} map kinds x {seeds} seeds, step limit {steps}", kinds.len());
+    match nav_study::write(&out, &rows, &title) {
+        Ok(p) => {
+            println!("-> {}", p.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// `orchestrator nav-compare`: exit 2 for bad input.
+fn nav_compare(scenario: String, seeds: u64, first_seed: u64, params: Vec<String>, jobs: Option<usize>) -> ExitCode {
+    let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params)) {
+        Ok(s) => s,
+        Err(e) => return usage(e.into()),
+    };
+    if !s.navigates() {
+        eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
+        return ExitCode::from(2);
+    }
+    if seeds < 1 || first_seed.checked_add(seeds - 1).is_none_or(|last| last > msgs::scenario::MAX_SEED) {
+        eprintln!("error: --seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {}", msgs::scenario::MAX_SEED);
+        return ExitCode::from(2);
+    }
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let rows = orchestrator::experiments::compare::compare(&s, first_seed, seeds, jobs);
+    print!("{}", orchestrator::experiments::compare::render(&s, &rows));
+    ExitCode::SUCCESS
 }
