@@ -8,7 +8,7 @@
 //!   `orchestrator/src/analysis/folder.rs`.
 
 use msgs::view::{ViewFields, ViewFrame};
-use msgs::{Beacon, Border, Control, Hello, Moves, RunConfig, Scenario, Stamped, ToOrchestrator, UavRequest, Window};
+use msgs::{Beacon, Control, Hello, RunConfig, Scenario, Stamped, TileId, ToNeighbours, ToOrchestrator, UavRequest, Window};
 use orchestrator::analysis::folder;
 use std::path::PathBuf;
 
@@ -28,8 +28,15 @@ fn every_type(bytes: &[u8]) {
     one::<ToOrchestrator>(bytes);
     one::<Stamped<UavRequest>>(bytes);
     one::<Stamped<Window>>(bytes);
-    one::<Stamped<Moves>>(bytes);
-    one::<Stamped<Border>>(bytes);
+    // a neighbour message borrows its strips; each strip decodes on its own
+    if let Ok(m) = msgs::decode::<Stamped<ToNeighbours>>(RUN, bytes) {
+        let again = msgs::encode(RUN, &m);
+        assert!(msgs::decode::<Stamped<ToNeighbours>>(RUN, &again).is_ok(), "a decoded message re-encodes to bytes that do not decode");
+        for (to, _) in &m.body.strips {
+            let _ = m.body.strips_for(*to);
+        }
+        let _ = m.body.strips_for(TileId::new(0, 0));
+    }
     one::<Stamped<Beacon>>(bytes);
     one::<ViewFrame>(bytes);
     one::<ViewFields>(bytes);

@@ -70,14 +70,6 @@ pub fn uav_request() -> usize {
     len(&Stamped { epoch: u32::MAX, body: UavRequest::Report(worst_move()) }).max(len(&Stamped { epoch: u32::MAX, body: q }))
 }
 
-/// A [`Moves`] message of a run with `uavs` UAVs.
-pub fn moves(uavs: usize) -> usize {
-    len(&Stamped {
-        epoch: u32::MAX,
-        body: Moves { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), moves: vec![worst_move(); uavs] },
-    })
-}
-
 /// Any [`Beacon`].
 pub fn beacon() -> usize {
     len(&Stamped { epoch: u32::MAX, body: Beacon { step: u32::MAX, nav: Some(NAV) } })
@@ -161,15 +153,16 @@ pub fn progress() -> usize {
     len(&u64::MAX)
 }
 
-/// The [`Border`] message tile `t` sends its neighbours (as a [`crate::BorderWire`]).
-pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
+/// The [`ToNeighbours`] message tile `t` sends its neighbours: every UAV's move (a
+/// [`Exchange::Step`] is the larger kind) and the strips within `R + 1` of each neighbour.
+pub fn neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let own = tiling.rect(t);
     let map = s.bounds();
     let strips = tiling
         .neighbours(t)
         .into_iter()
         .map(|n| {
-            let rect = strip_rect(&own, &tiling.rect(n), s.halo(), &map);
+            let rect = strip_rect(&own, &tiling.rect(n), s.halo() + 1, &map);
             let k = rect.area();
             Strip {
                 to: TileId::new(u16::MAX, u16::MAX),
@@ -185,7 +178,13 @@ pub fn border(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
         .collect();
     let border = Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips };
     let enc = border.encode_strips();
-    let wire = crate::BorderWire { step: border.step, from: border.from, strips: enc.iter().map(|(t, b)| (*t, b.as_slice())).collect() };
+    let wire = ToNeighbours {
+        exchange: Exchange::Step,
+        step: border.step,
+        from: border.from,
+        moves: vec![worst_move(); s.n_uavs()],
+        strips: enc.iter().map(|(t, b)| (*t, b.as_slice())).collect(),
+    };
     len(&Stamped { epoch: u32::MAX, body: wire })
 }
 

@@ -6,7 +6,7 @@
 //! the [`crate::RunConfig`] before it opens any service but `config`; so every process asks
 //! for the same limits and no opener is refused.
 
-use crate::{decode, encode, service, WireError};
+use crate::{decode, service, WireError};
 use iceoryx2::prelude::*;
 use serde::{de::DeserializeOwned, Serialize};
 use std::path::Path;
@@ -71,7 +71,7 @@ pub enum Kind {
     Control,
     /// Place agents -> orchestrator.
     Reports,
-    /// Place agent -> its neighbours (moves and border strips).
+    /// Place agent -> its neighbours ([`crate::ToNeighbours`]: moves and strips).
     Neighbours,
     /// UAVs -> a place agent.
     Requests,
@@ -388,25 +388,42 @@ fn retry<T, E: std::fmt::Debug>(mut f: impl FnMut() -> Result<T, E>) -> Result<T
     Err(last.expect("at least one attempt"))
 }
 
+thread_local! {
+    /// The encoding buffer of this thread's senders (see [`crate::encode_into`]).
+    static ENCODED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Call `f` with `body` encoded for run `run`, in this thread's reused buffer.
+fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R) -> R {
+    ENCODED.with(|b| {
+        let mut b = b.borrow_mut();
+        crate::encode_into(run, body, &mut b);
+        f(&b)
+    })
+}
+
 /// Publish `body` on `p` (one copy into shared memory). Returns the number of receivers.
 pub fn publish<T: Serialize>(p: &Pub, run: u64, body: &T, name: &str) -> Result<usize, IpcError> {
-    let bytes = encode(run, body);
-    let s = p.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-    s.write_from_slice(&bytes).send().map_err(|e| port_err("send", name, e))
+    with_encoded(run, body, |bytes| {
+        let s = p.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+        s.write_from_slice(bytes).send().map_err(|e| port_err("send", name, e))
+    })
 }
 
 /// Send a request; the pending response is returned (drop it for fire-and-forget).
 pub fn request<T: Serialize>(c: &Client, run: u64, body: &T, name: &str) -> Result<Pending, IpcError> {
-    let bytes = encode(run, body);
-    let r = c.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-    r.write_from_slice(&bytes).send().map_err(|e| port_err("request", name, e))
+    with_encoded(run, body, |bytes| {
+        let r = c.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+        r.write_from_slice(bytes).send().map_err(|e| port_err("request", name, e))
+    })
 }
 
 /// Answer an active request.
 pub fn respond<T: Serialize>(a: &Active, run: u64, body: &T, name: &str) -> Result<(), IpcError> {
-    let bytes = encode(run, body);
-    let r = a.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-    r.write_from_slice(&bytes).send().map_err(|e| port_err("respond", name, e))
+    with_encoded(run, body, |bytes| {
+        let r = a.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
+        r.write_from_slice(bytes).send().map_err(|e| port_err("respond", name, e))
+    })
 }
 
 /// Drain every sample of `s`, decoded; failures are returned for counting, never applied.

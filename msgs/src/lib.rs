@@ -22,7 +22,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 5;
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -42,8 +42,16 @@ pub fn encode<T: Serialize>(run: u64, body: &T) -> Vec<u8> {
     postcard::to_stdvec(&(PROTOCOL_VERSION, run, body)).expect("postcard encoding to a Vec cannot fail")
 }
 
+/// [`encode`] into `buf`, replacing what it held but keeping its allocation (senders reuse
+/// one buffer, so that a step's messages allocate nothing).
+pub fn encode_into<T: Serialize>(run: u64, body: &T, buf: &mut Vec<u8>) {
+    buf.clear();
+    let v = std::mem::take(buf);
+    *buf = postcard::to_extend(&(PROTOCOL_VERSION, run, body), v).expect("postcard encoding to a Vec cannot fail");
+}
+
 /// Decode a message of run `run`: version, run and length are all checked. `T` may borrow
-/// from `bytes` (as [`BorderWire`] does).
+/// from `bytes` (as [`ToNeighbours`] does).
 pub fn decode<'a, T: serde::Deserialize<'a>>(run: u64, bytes: &'a [u8]) -> Result<T, WireError> {
     let ((version, got_run), rest): ((u16, u64), &[u8]) =
         postcard::take_from_bytes(bytes).map_err(|e| WireError::Malformed(e.to_string()))?;
@@ -95,23 +103,33 @@ mod tests {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 5, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 6, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x05, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x06, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x05, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x06, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x05, 0x07, 0x09, 0x01];
+        let mut want = vec![0x06, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }
         want.push(0x01);
         assert_eq!(encode(7, &b), want);
+    }
+
+    #[test]
+    fn encode_into_writes_what_encode_returns() {
+        let mut buf = vec![0xaa; 100];
+        let m = Control::Rollback { epoch: 3, step: 400 };
+        encode_into(9, &m, &mut buf);
+        assert_eq!(buf, encode(9, &m));
+        encode_into(9, &Control::Shutdown, &mut buf);
+        assert_eq!(decode::<Control>(9, &buf), Ok(Control::Shutdown));
     }
 
     #[test]
@@ -163,9 +181,10 @@ mod tests {
     proptest! {
         #[test]
         fn moves_round_trip(step in any::<u32>(), moves in proptest::collection::vec(arb_move(), 0..20), run in any::<u64>()) {
-            let m = Moves { step, from: TileId::new(1, 2), moves };
+            let strip = postcard::to_stdvec(&step).unwrap();
+            let m = ToNeighbours { exchange: Exchange::Step, step, from: TileId::new(1, 2), moves, strips: vec![(TileId::new(0, 2), &strip)] };
             let bytes = encode(run, &m);
-            prop_assert_eq!(decode::<Moves>(run, &bytes).unwrap(), m);
+            prop_assert_eq!(decode::<ToNeighbours>(run, &bytes).unwrap(), m);
         }
 
         #[test]
@@ -190,6 +209,7 @@ mod tests {
             let _ = decode::<StepReport>(7, &bytes);
             let _ = decode::<UavRequest>(7, &bytes);
             let _ = decode::<Border>(7, &bytes);
+            let _ = decode::<Stamped<ToNeighbours>>(7, &bytes);
             let _ = decode::<Stamped<Beacon>>(7, &bytes);
         }
     }

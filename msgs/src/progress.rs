@@ -1,9 +1,9 @@
 //! How far a place agent has published, as one ordered number, and the rule that decides
 //! whether a notification would find a neighbour's input complete.
 //!
-//! A tile waits, twice a step, for every neighbour's exchange (`Moves(t)`, then
-//! `Border(t)`). If each neighbour woke it as it published, the tile would wake up to eight
-//! times for one exchange, seven of them for nothing. Instead every place agent writes its
+//! A tile waits, once a step, for every neighbour's exchange (`Step(t)`; after a roll-back
+//! also `Halo(s)`). If each neighbour woke it as it published, the tile would wake up to
+//! eight times for one exchange, seven of them for nothing. Instead every place agent writes its
 //! progress to its board after publishing, then (after a full fence) reads the boards
 //! around it, and wakes neighbour `n` only if `n` and all of `n`'s other neighbours have
 //! published the exchange too ([`completes`]).
@@ -16,17 +16,16 @@
 //! that fence at nearly the same moment may both notify (a spare wake-up, never a missed
 //! one). The interval tick of every agent remains the safety net.
 
-/// The two exchanges of a step, in order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Exchange {
-    Moves,
-    Border,
-}
+pub use crate::wire::Exchange;
 
 /// `(epoch, step, exchange)` as one number that grows with each: a tile of a later epoch
-/// is ahead of every tile of an earlier one.
+/// is ahead of every tile of an earlier one, and within an epoch `Halo(s)` (its first
+/// exchange after a roll-back to `s`) comes before `Step(s + 1)`.
 pub fn progress(epoch: u32, step: u32, ex: Exchange) -> u64 {
-    let within = (step as u64) * 2 + (ex == Exchange::Border) as u64;
+    let within = match ex {
+        Exchange::Halo => (step as u64) * 2,
+        Exchange::Step => (step as u64 * 2).saturating_sub(1),
+    };
     ((epoch as u64) << 32) | within.min(u32::MAX as u64)
 }
 
@@ -44,24 +43,26 @@ mod tests {
     #[test]
     fn progress_orders_epoch_then_step_then_exchange() {
         let p = |e, t, x| progress(e, t, x);
-        assert!(p(0, 1, Exchange::Moves) < p(0, 1, Exchange::Border));
-        assert!(p(0, 1, Exchange::Border) < p(0, 2, Exchange::Moves));
-        assert!(p(0, 9_999, Exchange::Border) < p(1, 0, Exchange::Moves));
-        assert_eq!(p(0, 0, Exchange::Moves), 0);
+        assert!(p(0, 1, Exchange::Step) < p(0, 2, Exchange::Step));
+        assert!(p(0, 4, Exchange::Halo) < p(0, 5, Exchange::Step));
+        assert!(p(0, 4, Exchange::Step) < p(0, 4, Exchange::Halo));
+        assert!(p(0, 9_999, Exchange::Step) < p(1, 0, Exchange::Halo));
+        assert_eq!(p(0, 0, Exchange::Halo), 0);
+        assert_eq!(p(0, 1, Exchange::Step), 1);
     }
 
     #[test]
     fn only_the_last_publisher_wakes() {
-        let me = progress(0, 5, Exchange::Moves);
-        let behind = progress(0, 4, Exchange::Border);
+        let me = progress(0, 5, Exchange::Step);
+        let behind = progress(0, 4, Exchange::Step);
         // the neighbour has not published this exchange: it is not waiting for it yet
         assert!(!completes(me, behind, [me, me]));
         // one of its other neighbours has not published: that one will wake it
         assert!(!completes(me, me, [me, behind]));
         // everyone has: wake it
-        assert!(completes(me, me, [me, progress(0, 5, Exchange::Border)]));
+        assert!(completes(me, me, [me, progress(0, 6, Exchange::Step)]));
         // a neighbour still in an older epoch is behind, whatever its step
-        assert!(!completes(progress(1, 2, Exchange::Border), progress(0, 9, Exchange::Border), []));
+        assert!(!completes(progress(1, 2, Exchange::Halo), progress(0, 9, Exchange::Step), []));
     }
 
     /// Every interleaving of two neighbours publishing to a third, each doing "write own

@@ -40,13 +40,9 @@ pub fn orchestrator_event() -> String {
 pub fn tile_requests(t: TileId) -> String {
     format!("swarm/tile/{t}/requests")
 }
-/// Publish-subscribe: tile `t`'s [`crate::Moves`] to its neighbours.
-pub fn tile_moves(t: TileId) -> String {
-    format!("swarm/tile/{t}/moves")
-}
-/// Publish-subscribe: tile `t`'s [`crate::Border`] strips to its neighbours.
-pub fn tile_border(t: TileId) -> String {
-    format!("swarm/tile/{t}/border")
+/// Publish-subscribe: tile `t`'s [`crate::ToNeighbours`] (moves and strips) to its neighbours.
+pub fn tile_neighbours(t: TileId) -> String {
+    format!("swarm/tile/{t}/neighbours")
 }
 /// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
 pub fn tile_progress(t: TileId) -> String {

@@ -270,7 +270,7 @@ pub struct Strip {
     pub nav: Vec<f64>,
 }
 
-/// Border exchange after the field update of `step`.
+/// A tile's strips of `S(step)` for all its neighbours (sent as [`ToNeighbours`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Border {
     pub step: u32,
@@ -278,26 +278,42 @@ pub struct Border {
     pub strips: Vec<Strip>,
 }
 
-/// [`Border`] on the wire: every strip encoded on its own, so that each neighbour decodes
-/// only the strips addressed to it (a tile's border message holds the strips of all its
-/// neighbours; decoding all of them cost each receiver eight times the work).
+/// The exchange a place agent takes part in, as its neighbours wait for it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Exchange {
+    /// After a roll-back to `step`: the strips of `S(step)`, which refill the halos (a
+    /// tile's snapshot holds its own cells only).
+    Halo,
+    /// Step `step`: the moves reported to the sender at that step, with its strips of
+    /// `S(step - 1)`. One per tile and step.
+    Step,
+}
+
+/// What a place agent sends its neighbours, on its one neighbour service. The strips are
+/// encoded one by one, so that each neighbour decodes only those addressed to it (a tile's
+/// message holds the strips of all its neighbours; decoding all of them cost each receiver
+/// eight times the work).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BorderWire<'a> {
+pub struct ToNeighbours<'a> {
+    pub exchange: Exchange,
     pub step: u32,
     pub from: TileId,
+    /// The moves reported to the sender at `step` (by the owner of `from`), for sensing,
+    /// visits and Eq. 7 across the border; empty for [`Exchange::Halo`].
+    pub moves: Vec<Move>,
     /// `(to, postcard bytes of one Strip)`.
     #[serde(borrow)]
     pub strips: Vec<(TileId, &'a [u8])>,
 }
 
 impl Border {
-    /// Each strip's bytes, for [`BorderWire`].
+    /// Each strip's bytes, for [`ToNeighbours`].
     pub fn encode_strips(&self) -> Vec<(TileId, Vec<u8>)> {
         self.strips.iter().map(|s| (s.to, postcard::to_stdvec(s).expect("postcard encoding to a Vec cannot fail"))).collect()
     }
 }
 
-impl BorderWire<'_> {
+impl ToNeighbours<'_> {
     /// The strips addressed to `me`, decoded (each must be exactly one strip: trailing bytes
     /// or garbage are an error).
     pub fn strips_for(&self, me: TileId) -> Result<Vec<Strip>, crate::WireError> {
@@ -313,15 +329,6 @@ impl BorderWire<'_> {
             })
             .collect()
     }
-}
-
-/// The moves a tile received at `step`, passed on to its neighbours (for sensing, visits
-/// and Eq. 7 across the border).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Moves {
-    pub step: u32,
-    pub from: TileId,
-    pub moves: Vec<Move>,
 }
 
 /// What a UAV sends to a place agent.

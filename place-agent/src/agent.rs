@@ -3,11 +3,14 @@
 //! Step `t` of one tile (see ARCHITECTURE.md, "The life of a step"):
 //! 1. **Serve** (once the orchestrator's clock allows `t`): answer the window query of every
 //!    UAV whose cell `p(t-1)` is in the tile, then collect each one's report of its move.
-//! 2. **Moves**: publish the moves to the neighbours; wait for theirs.
-//! 3. **Update**: [`TileModel::step`] with every move that matters; publish the border
-//!    strips and the [`StepReport`].
-//! 4. **Borders**: wait for every neighbour's strips, take them into the halo: `S(t)` is
-//!    complete and step `t+1` can be served.
+//! 2. **Exchange**: publish the moves with the strips of `S(t-1)` to the neighbours
+//!    ([`ToNeighbours`], one message a step); wait for theirs.
+//! 3. **Update**: take the strips into the halo, then [`TileModel::step`] with every move
+//!    that matters advances the tile and its halo band to `S(t)`; publish the
+//!    [`StepReport`]. Step `t+1` is served in the same wake-up.
+//!
+//! After a roll-back to step `s` a tile has its own cells of `S(s)` only: it sends its
+//! strips of `S(s)` (**Halo**) and waits for its neighbours' before it serves `s+1`.
 //!
 //! Everything received is decoded and checked (version, run, step, sender); what fails is
 //! counted and dropped. The process sleeps on one iceoryx2 listener between messages.
@@ -17,7 +20,7 @@ use anyhow::{bail, Context, Result};
 use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Listener, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
 use msgs::progress::{completes, progress, Exchange};
 use msgs::{
-    service, BorderWire, Control, Move, Moves, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToOrchestrator, UavRequest, UavState,
+    service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator, UavRequest, UavState,
 };
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -36,19 +39,26 @@ pub struct AgentArgs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
     Serve,
-    Moves,
-    Borders,
+    Exchange,
+    Halo,
     Done,
 }
 
+/// What a neighbour sent for one exchange: its moves and the strips for this tile.
+struct Received {
+    moves: Vec<Move>,
+    strips: Vec<Strip>,
+}
+
+/// Where a neighbour's message belongs: `(epoch, exchange, step, from)`.
+type InboxKey = (u32, Exchange, u32, TileId);
+
 struct Ports {
     server: Server,
-    moves_pub: Pub,
-    border_pub: Pub,
+    neighbours_pub: Pub,
     report_pub: Pub,
     control: Sub,
-    moves_subs: Vec<(TileId, Sub)>,
-    border_subs: Vec<(TileId, Sub)>,
+    neighbour_subs: Vec<(TileId, Sub)>,
     neighbour_events: Vec<Notifier>,
     /// This tile's progress, and that of the tiles within two of it (the newest value
     /// read so far of each).
@@ -79,9 +89,9 @@ struct Agent {
     reports: BTreeMap<u16, Move>,
     /// Queries for a later step, kept until that step is served.
     early: Vec<(u32, UavState, Active)>,
-    nb_moves: BTreeMap<(u32, TileId), Vec<Move>>,
-    /// The strips each neighbour sent this tile, by step.
-    nb_borders: BTreeMap<(u32, TileId), Vec<Strip>>,
+    /// The neighbours' messages of this exchange and later ones (a neighbour is at most one
+    /// exchange ahead; a roll-back's `Halo` may come before this tile has rolled back).
+    inbox: BTreeMap<InboxKey, Received>,
     dropped: u32,
     messages: u64,
     /// See [`msgs::Stamped`]: messages of another epoch are dropped.
@@ -150,8 +160,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         served: BTreeMap::new(),
         reports: BTreeMap::new(),
         early: Vec::new(),
-        nb_moves: BTreeMap::new(),
-        nb_borders: BTreeMap::new(),
+        inbox: BTreeMap::new(),
         dropped: 0,
         messages: 0,
         epoch,
@@ -175,26 +184,18 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
         neighbours.iter().map(|&n| cfg.tiling.neighbours(n).into_iter().filter(|&m| m != id).collect()).collect();
     Ok(Ports {
         server: bus.server(&service::tile_requests(id), bounds::window_for(s)).with_context(|| c("request server"))?,
-        moves_pub: bus
-            .publisher(&service::tile_moves(id), Kind::Neighbours, bounds::moves(s.n_uavs()))
-            .with_context(|| c("moves publisher"))?,
-        border_pub: bus
-            .publisher(&service::tile_border(id), Kind::Neighbours, bounds::border(s, &cfg.tiling, id))
-            .with_context(|| c("border publisher"))?,
+        neighbours_pub: bus
+            .publisher(&service::tile_neighbours(id), Kind::Neighbours, bounds::neighbours(s, &cfg.tiling, id))
+            .with_context(|| c("neighbours publisher"))?,
         report_pub: bus
             .publisher(&service::reports(), Kind::Reports, bounds::step_report(s, &cfg.tiling, id))
             .with_context(|| c("report publisher"))?,
         control: bus.subscriber(&service::control(), Kind::Control).with_context(|| c("control subscriber"))?,
-        moves_subs: neighbours
+        neighbour_subs: neighbours
             .iter()
-            .map(|&n| Ok((n, bus.subscriber(&service::tile_moves(n), Kind::Neighbours)?)))
+            .map(|&n| Ok((n, bus.subscriber(&service::tile_neighbours(n), Kind::Neighbours)?)))
             .collect::<Result<_, ipc::IpcError>>()
-            .with_context(|| c("neighbour moves"))?,
-        border_subs: neighbours
-            .iter()
-            .map(|&n| Ok((n, bus.subscriber(&service::tile_border(n), Kind::Neighbours)?)))
-            .collect::<Result<_, ipc::IpcError>>()
-            .with_context(|| c("neighbour borders"))?,
+            .with_context(|| c("neighbour subscribers"))?,
         neighbour_events: neighbours
             .iter()
             .map(|&n| bus.notifier(&service::tile_event(n)))
@@ -293,69 +294,66 @@ impl Agent {
         }
         match self.phase {
             Phase::Serve => self.receive_requests(p),
-            Phase::Moves => {
-                for (from, sub) in &p.moves_subs {
-                    if self.nb_moves.contains_key(&(self.step, *from)) {
-                        continue;
-                    }
-                    let mut v: Vec<Result<Stamped<Moves>, _>> = Vec::new();
-                    ipc::drain(sub, self.run, &mut v)?;
-                    for m in v {
-                        self.messages += 1;
-                        match m {
-                            Ok(s) if s.epoch != self.epoch => {
-                                drop_msg(&mut self.dropped, "moves", format!("of epoch {} (now {})", s.epoch, self.epoch))
-                            }
-                            Ok(Stamped { body: m, .. }) if m.from == *from && m.step >= self.step => {
-                                self.nb_moves.insert((m.step, *from), m.moves);
-                            }
-                            Ok(Stamped { body: m, .. }) => {
-                                drop_msg(&mut self.dropped, "moves", format!("from {} for step {} (at step {})", m.from, m.step, self.step))
-                            }
-                            Err(e) => drop_msg(&mut self.dropped, "moves", e),
-                        }
-                    }
-                }
-                Ok(())
-            }
-            Phase::Borders => {
-                let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
-                for (from, sub) in &p.border_subs {
-                    if self.nb_borders.contains_key(&(step, *from)) {
-                        continue;
-                    }
-                    let (dropped, messages, got) = (&mut self.dropped, &mut self.messages, &mut self.nb_borders);
-                    ipc::for_each_sample(sub, |bytes| {
-                        *messages += 1;
-                        match msgs::decode::<Stamped<BorderWire>>(run, bytes) {
-                            Ok(s) if s.epoch != epoch => drop_msg(dropped, "border", format!("of epoch {} (now {epoch})", s.epoch)),
-                            Ok(Stamped { body: b, .. }) if b.from == *from && b.step >= step => match b.strips_for(me) {
-                                Ok(strips) => {
-                                    got.insert((b.step, *from), strips);
-                                }
-                                Err(e) => drop_msg(dropped, "border strip", format!("from {from}: {e}")),
-                            },
-                            Ok(Stamped { body: b, .. }) => {
-                                drop_msg(dropped, "border", format!("from {} for step {} (at step {step})", b.from, b.step))
-                            }
-                            Err(e) => drop_msg(dropped, "border", e),
-                        }
-                    })?;
-                }
-                Ok(())
-            }
+            Phase::Exchange | Phase::Halo => self.receive_neighbours(p),
             Phase::Done => Ok(()),
         }
     }
 
-    fn publish_border(&mut self, p: &mut Ports, t: u32) -> Result<()> {
-        let border = self.model.border(t, &self.cfg.tiling, &self.neighbours);
-        let enc = border.encode_strips();
-        let wire = BorderWire { step: border.step, from: border.from, strips: enc.iter().map(|(to, b)| (*to, b.as_slice())).collect() };
-        ipc::publish(&p.border_pub, self.run, &Stamped { epoch: self.epoch, body: wire }, "border")?;
-        self.messages += 1;
-        self.announce(p, progress(self.epoch, t, Exchange::Border))?;
+    /// Read every neighbour's port into the inbox. A message of an earlier epoch, or of an
+    /// exchange this tile is past, is dropped; one of a later epoch is kept (its sender rolled
+    /// back first).
+    fn receive_neighbours(&mut self, p: &mut Ports) -> Result<()> {
+        let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
+        let (dropped, messages, inbox) = (&mut self.dropped, &mut self.messages, &mut self.inbox);
+        for (from, sub) in &p.neighbour_subs {
+            ipc::for_each_sample(sub, |bytes| {
+                *messages += 1;
+                match msgs::decode::<Stamped<ToNeighbours>>(run, bytes) {
+                    Ok(s) if s.epoch < epoch => drop_msg(dropped, "exchange", format!("of epoch {} (now {epoch})", s.epoch)),
+                    Ok(Stamped { epoch: e, body: m }) if m.from == *from && (e > epoch || m.step >= step) => match m.strips_for(me) {
+                        Ok(strips) => {
+                            inbox.insert((e, m.exchange, m.step, *from), Received { moves: m.moves, strips });
+                        }
+                        Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                    },
+                    Ok(Stamped { body: m, .. }) => drop_msg(
+                        dropped,
+                        "exchange",
+                        format!("{:?} from {} for step {} on the port of {from} (at step {step})", m.exchange, m.from, m.step),
+                    ),
+                    Err(e) => drop_msg(dropped, "exchange", e),
+                }
+            })?;
+        }
         Ok(())
+    }
+
+    /// Publish this tile's message of `exchange` at `step`, with its strips of `S(of)`.
+    fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, moves: Vec<Move>) -> Result<()> {
+        let of = if exchange == Exchange::Step { step - 1 } else { step };
+        let enc = self.model.border(of, &self.cfg.tiling, &self.neighbours).encode_strips();
+        let body = ToNeighbours { exchange, step, from: self.id, moves, strips: enc.iter().map(|(to, b)| (*to, b.as_slice())).collect() };
+        ipc::publish(&p.neighbours_pub, self.run, &Stamped { epoch: self.epoch, body }, "neighbours")?;
+        self.messages += 1;
+        self.announce(p, progress(self.epoch, step, exchange))
+    }
+
+    /// Every neighbour's message of `exchange` at the current step, if all have arrived.
+    fn take_inbox(&mut self, exchange: Exchange) -> Option<Vec<(TileId, Received)>> {
+        let key = |n: TileId| (self.epoch, exchange, self.step, n);
+        if !self.neighbours.iter().all(|&n| self.inbox.contains_key(&key(n))) {
+            return None;
+        }
+        Some(self.neighbours.iter().map(|&n| (n, self.inbox.remove(&key(n)).expect("checked"))).collect())
+    }
+
+    /// Take neighbour strips into the halo (one that does not fit is counted and dropped).
+    fn apply_strips(&mut self, from: TileId, strips: &[Strip]) {
+        for s in strips {
+            if !self.model.apply_strip(s) {
+                self.drop_msg("strip", format!("from {from} does not fit the halo"));
+            }
+        }
     }
 
     /// After publishing an exchange: write this tile's progress, then wake each neighbour
@@ -398,7 +396,7 @@ impl Agent {
     }
 
     /// Return to the end of step `step` in epoch `epoch`: the snapshot of that step, then the
-    /// border exchange of that step again (the halo comes back from the neighbours).
+    /// `Halo` exchange (the halo comes back from the neighbours).
     fn rollback(&mut self, p: &mut Ports, epoch: u32, step: u32) -> Result<()> {
         if epoch <= self.epoch {
             return Ok(());
@@ -418,16 +416,10 @@ impl Agent {
         self.early.clear();
         self.served.clear();
         self.reports.clear();
-        self.nb_moves.clear();
-        self.nb_borders.clear();
-        if step == 0 {
-            // nothing was exchanged before step 1
-            self.step = 1;
-            self.phase = Phase::Serve;
-        } else {
-            self.publish_border(p, step)?;
-            self.phase = Phase::Borders;
-        }
+        // what a neighbour that rolled back first has sent already stays
+        self.inbox.retain(|k, _| k.0 >= epoch);
+        self.publish_exchange(p, Exchange::Halo, step, Vec::new())?;
+        self.phase = Phase::Halo;
         info!(epoch, step, "rolled back");
         Ok(())
     }
@@ -492,19 +484,19 @@ impl Agent {
     /// Move through the phases as far as what has arrived allows:
     ///
     /// ```text
-    /// Serve(t) --clock allows t, every expected UAV reported--> publish Moves(t)  --> Moves
-    /// Moves    --every neighbour's Moves(t)--> step the model, publish Border(t),
-    ///                                          StepReport(t)                      --> Borders
-    /// Borders  --every neighbour's Border(t)--> S(t) complete                     --> Serve(t+1) | Done
+    /// Serve(t)    --clock allows t, every expected UAV reported--> publish Step(t)     --> Exchange(t)
+    /// Exchange(t) --every neighbour's Step(t)--> strips into the halo, step the model,
+    ///                                             publish StepReport(t)                --> Serve(t+1) | Done
+    /// Halo(s)     --every neighbour's Halo(s)--> strips into the halo                  --> Serve(s+1) | Done
     /// ```
-    /// (`rollback` puts any phase back to `Borders` of the roll-back step.)
+    /// (`rollback` to `s` puts any phase to `Halo(s)`, after publishing its own.)
     fn advance(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
         loop {
             let moved_on = match self.phase {
                 Phase::Done => false,
                 Phase::Serve => self.serve(bus, p)?,
-                Phase::Moves => self.update(p)?,
-                Phase::Borders => self.take_borders(),
+                Phase::Exchange => self.update(p)?,
+                Phase::Halo => self.take_halo(),
             };
             if !moved_on {
                 return Ok(());
@@ -513,7 +505,7 @@ impl Agent {
     }
 
     /// `Serve`: answer the queries of step `t`; once every expected UAV has reported, pass
-    /// the moves on to the neighbours.
+    /// the moves on to the neighbours, with the strips of `S(t-1)`.
     fn serve(&mut self, bus: &Bus, p: &mut Ports) -> Result<bool> {
         if self.step > self.run_until {
             return Ok(false);
@@ -523,24 +515,20 @@ impl Agent {
             return Ok(false);
         }
         let moves: Vec<Move> = self.reports.values().copied().collect();
-        let body = Stamped { epoch: self.epoch, body: Moves { step: self.step, from: self.id, moves } };
-        ipc::publish(&p.moves_pub, self.run, &body, "moves")?;
-        self.messages += 1;
-        self.announce(p, progress(self.epoch, self.step, Exchange::Moves))?;
-        self.phase = Phase::Moves;
+        self.publish_exchange(p, Exchange::Step, self.step, moves)?;
+        self.phase = Phase::Exchange;
         Ok(true)
     }
 
-    /// `Moves`: with every neighbour's moves, step the model and publish the border and the
-    /// step report.
+    /// `Exchange`: with every neighbour's message, take their strips of `S(t-1)` into the
+    /// halo, step the model and publish the step report.
     fn update(&mut self, p: &mut Ports) -> Result<bool> {
         let t = self.step;
-        if !self.neighbours.iter().all(|n| self.nb_moves.contains_key(&(t, *n))) {
-            return Ok(false);
-        }
+        let Some(got) = self.take_inbox(Exchange::Step) else { return Ok(false) };
         let mut all: Vec<Move> = self.reports.values().copied().collect();
-        for n in &self.neighbours {
-            all.extend(self.nb_moves.remove(&(t, *n)).expect("checked"));
+        for (n, r) in got {
+            self.apply_strips(n, &r.strips);
+            all.extend(r.moves);
         }
         all.sort_by_key(|m| m.uav);
         all.dedup_by_key(|m| m.uav);
@@ -550,7 +538,6 @@ impl Agent {
         self.expected_step = t + 1;
         let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
         let out = self.model.step(t, &wanted);
-        self.publish_border(p, t)?;
         // Roll-backs (and so snapshots) exist only when the run keeps copies.
         if self.cfg.checkpoints {
             let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
@@ -560,8 +547,16 @@ impl Agent {
             }
         }
         self.publish_report(p, t, out)?;
-        self.phase = Phase::Borders;
+        self.next_step();
         Ok(true)
+    }
+
+    fn next_step(&mut self) {
+        self.served.clear();
+        self.reports.clear();
+        self.step += 1;
+        self.phase = if self.step > self.cfg.steps { Phase::Done } else { Phase::Serve };
+        debug!(step = self.step, "step complete");
     }
 
     fn publish_report(&mut self, p: &mut Ports, t: u32, out: crate::tile::StepOutcome) -> Result<()> {
@@ -591,24 +586,13 @@ impl Agent {
         Ok(())
     }
 
-    /// `Borders`: with every neighbour's strips in the halo, `S(t)` is complete.
-    fn take_borders(&mut self) -> bool {
-        let t = self.step;
-        if !self.neighbours.iter().all(|n| self.nb_borders.contains_key(&(t, *n))) {
-            return false;
+    /// `Halo`: with every neighbour's strips of `S(s)` in the halo, step `s+1` can be served.
+    fn take_halo(&mut self) -> bool {
+        let Some(got) = self.take_inbox(Exchange::Halo) else { return false };
+        for (n, r) in got {
+            self.apply_strips(n, &r.strips);
         }
-        for n in self.neighbours.clone() {
-            for s in self.nb_borders.remove(&(t, n)).expect("checked") {
-                if !self.model.apply_strip(&s) {
-                    self.drop_msg("border strip", format!("from {n} does not fit the halo"));
-                }
-            }
-        }
-        self.served.clear();
-        self.reports.clear();
-        self.step += 1;
-        self.phase = if self.step > self.cfg.steps { Phase::Done } else { Phase::Serve };
-        debug!(step = self.step, "step complete");
+        self.next_step();
         true
     }
 

@@ -1,18 +1,26 @@
 //! The state of one place agent: a tile of the map plus a halo, and the step of
 //! MODEL-NOTES applied to it (marks, Eqs. 1-8, coverage). Pure: no IPC, no clock.
 //!
-//! Layout. `own` is the tile's rectangle; `ext` is `own` grown by the halo radius `R = SD`
-//! (clipped to the map), over which the fields, the known-obstacle flags and the target
-//! records are held. `own` cells are authoritative; halo cells are copies of `S(t-1)` that
-//! the neighbours send in [`Border`] strips, needed to serve sensor windows that cross the
-//! border. The ring of width 1 around `own` is also *advanced* locally at each step (known
-//! obstacles and target signals, never events), because the diffusion of Eqs. (2), (4)
-//! needs `k(j, t)` of those cells; that shadow copy is overwritten by the neighbour's
-//! authoritative strip right after, and the two are equal by construction.
+//! Layout. `own` is the tile's rectangle; `band` is `own` grown by the halo radius
+//! `R` (the largest window served: `SD`, or the leader's), and `ext` is `band` grown by one
+//! more (all clipped to the map). The fields, the known-obstacle flags and the target records
+//! are held over `ext`. `own` cells are authoritative. The rest of `ext` holds copies that the
+//! neighbours send in [`Strip`]s: of `S(t-1)` before step `t`, with their moves of step `t`
+//! (one exchange per step).
 //!
-//! Invariant: given every move that [`TileModel::wants`] (its `from` within SD of the ring,
-//! or its `to` on the ring or within D0 of `own`), [`TileModel::step`] produces the same bits for `own` as the whole map in
-//! one tile does.
+//! [`TileModel::step`] advances all of `band`, not only `own`, because step `t+1`'s windows
+//! read `S(t)` up to `R` beyond `own`. That needs `S(t-1)` one ring further out, over `ext`,
+//! which is why the strips reach `R + 1` into the neighbour.
+//! The band's copy of `S(t)` is the neighbours' own `S(t)` bit for bit, by construction:
+//! - the same per-cell functions run over the same inputs;
+//! - the marks, deposits and visits come from the same moves;
+//! - the next exchange overwrites it with the authoritative values anyway.
+//! Events, coverage and found targets count own cells only.
+//!
+//! Invariant: given every move that [`TileModel::wants`] (its `from` within SD of `ext`,
+//! its `to` in `ext`, or its `to` within D0 of `band`), and the neighbours' strips of
+//! `S(t-1)` over `ext`, [`TileModel::step`] produces the same bits over `band` as the whole
+//! map in one tile does.
 
 use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
@@ -86,11 +94,16 @@ impl TileParams {
         }
     }
 
-    /// How far outside a tile a move's `from` may lie and still matter to it. Tiles must
-    /// be at least this wide, so that every such move is reported to the tile itself or
-    /// to one of its 8 neighbours.
+    /// How far (Chebyshev) outside a tile a move's `from` may lie and still matter to it
+    /// ([`TileModel::wants`]): within SD of `ext` (`R + 1` out), or one move from `ext`, or
+    /// one move from D0 of `band` (`R` out); a navigating follower also within reach of its
+    /// peers. Tiles must be at least this wide, so that every such move is reported to the
+    /// tile itself or to one of its 8 neighbours.
     pub fn move_margin(&self) -> i32 {
-        let detect = (self.sd + 1).max(self.path.d0.floor() as i32 + 1);
+        let r = self.halo;
+        // the most cells (Chebyshev) one move covers
+        let hop = self.nav.as_ref().map_or(1, |n| n.max_speed.ceil() as i32);
+        let detect = (r + 1 + self.sd).max(r + 1 + hop).max(r + self.path.d0.floor() as i32 + hop);
         match &self.nav {
             Some(n) => detect.max(n.reach() + n.max_speed.ceil() as i32 + 1),
             None => detect,
@@ -104,9 +117,10 @@ pub struct TileModel {
     pub id: TileId,
     p: TileParams,
     own: Rect,
+    /// `own` grown by the halo radius: the cells a step advances (see the module docs).
+    band: Rect,
+    /// `band` grown by one: every cell held; the diffusion into `band` reads all of them.
     ext: Rect,
-    /// `own` grown by one: the cells whose `k(j, t)` the diffusion reads.
-    ring: Rect,
     tau: Vec<f64>,
     eps: Vec<f64>,
     sigma: Vec<f64>,
@@ -151,8 +165,8 @@ impl TileModel {
         let p = TileParams::from_scenario(s);
         let map = p.map;
         let own = tiling.rect(id);
-        let ext = own.grow_clipped(p.halo, &map);
-        let ring = own.grow_clipped(1, &map);
+        let band = own.grow_clipped(p.halo, &map);
+        let ext = own.grow_clipped(p.halo + 1, &map);
         let mask = s.obstacle_mask();
         let obstacle: Vec<bool> = ext.cells().map(|c| mask[map.index(c)]).collect();
         let mut target_at = vec![None; ext.area()];
@@ -168,7 +182,7 @@ impl TileModel {
                 assert_eq!(warm.len(), map.area(), "the warm-up covers the whole map");
                 let field: Vec<f64> = ext.cells().map(|c| warm[map.index(c)]).collect();
                 let src: Vec<bool> = ext.cells().map(|c| n.region.contains(c) && !mask[map.index(c)]).collect();
-                (field, src, Some(Diffuser::new(&map, &ring, &own, n.field)))
+                (field, src, Some(Diffuser::new(&map, &ext, &band, n.field)))
             }
             (Some(_), None) => panic!("a navigating tile needs the warm-up of the guiding field"),
             _ => (Vec::new(), Vec::new(), None),
@@ -177,8 +191,8 @@ impl TileModel {
         let mut tile = TileModel {
             id,
             own,
+            band,
             ext,
-            ring,
             tau: vec![0.0; ext.area()],
             eps: vec![0.0; ext.area()],
             sigma: vec![p.path.sigma0; ext.area()],
@@ -189,14 +203,14 @@ impl TileModel {
             covered: vec![false; own.area()],
             covered_free: 0,
             offsets: window_offsets(p.sd),
-            pre_tau: vec![0.0; ring.area()],
-            pre_eps: vec![0.0; ring.area()],
-            new_tau: vec![0.0; own.area()],
-            new_eps: vec![0.0; own.area()],
-            diffuse_tau: Diffuser::new(&map, &ring, &own, p.tau),
-            diffuse_eps: Diffuser::new(&map, &ring, &own, p.eps),
-            pre_nav: vec![0.0; nav_len(ring.area())],
-            new_nav: vec![0.0; nav_len(own.area())],
+            pre_tau: vec![0.0; ext.area()],
+            pre_eps: vec![0.0; ext.area()],
+            new_tau: vec![0.0; band.area()],
+            new_eps: vec![0.0; band.area()],
+            diffuse_tau: Diffuser::new(&map, &ext, &band, p.tau),
+            diffuse_eps: Diffuser::new(&map, &ext, &band, p.eps),
+            pre_nav: vec![0.0; nav_len(ext.area())],
+            new_nav: vec![0.0; nav_len(band.area())],
             nav,
             nav_source,
             diffuse_nav,
@@ -235,15 +249,15 @@ impl TileModel {
         }
     }
 
-    /// Whether a move matters to this tile: it senses a cell of the ring (own cells and the
-    /// ring whose `k(j, t)` the diffusion reads), visits a ring cell, or lowers the path
-    /// pheromone of an own cell (Eq. 7).
+    /// Whether a move matters to this tile: it senses a cell of `ext` (whose `k(j, t)` the
+    /// diffusion into `band` reads), visits a cell of `ext`, or lowers the path pheromone of
+    /// a cell of `band` (Eq. 7).
     pub fn wants(&self, m: &Move) -> bool {
         let sd = self.p.sd as i64;
         let d0 = self.p.path.d0;
-        self.ring.dist2_to(m.from) <= sd * sd
-            || self.ring.contains(m.to)
-            || (self.own.dist2_to(m.to) as f64) <= d0 * d0
+        self.ext.dist2_to(m.from) <= sd * sd
+            || self.ext.contains(m.to)
+            || (self.band.dist2_to(m.to) as f64) <= d0 * d0
             || self.peer_of(m.uav, m.to, m.nav.as_ref()).is_some()
     }
 
@@ -313,7 +327,7 @@ impl TileModel {
         for m in moves {
             for &(dx, dy) in &self.offsets {
                 let c = m.from.offset(dx, dy);
-                if !self.ring.contains(c) {
+                if !self.ext.contains(c) {
                     continue;
                 }
                 debug_assert!((dx * dx + dy * dy) as i64 <= sd2);
@@ -333,7 +347,7 @@ impl TileModel {
                     }
                 }
             }
-            if self.ring.contains(m.to) {
+            if self.ext.contains(m.to) {
                 if let Some(ti) = self.target_on(m.to) {
                     let mine = self.own.contains(m.to);
                     let rec = &mut self.targets[ti];
@@ -356,7 +370,7 @@ impl TileModel {
             }
         }
         for rec in &mut self.targets {
-            if self.ring.contains(rec.cell) && rec.found.is_some() && rec.signal.is_none() && t - rec.last_visit >= self.p.period {
+            if self.ext.contains(rec.cell) && rec.found.is_some() && rec.signal.is_none() && t - rec.last_visit >= self.p.period {
                 rec.signal = Some(t);
                 if self.own.contains(rec.cell) {
                     events.push(Event::RevisitSignal { target: rec.id });
@@ -364,53 +378,45 @@ impl TileModel {
             }
         }
 
-        // 4. Fields from S(t-1): deposit over the ring, then diffuse into own cells.
-        let (ring, ext, own) = (self.ring, self.ext, self.own);
-        let mut k = 0;
-        for y in ring.y0..ring.y0 + ring.h {
-            let row = ext.index(Cell::new(ring.x0, y));
-            for i in row..row + ring.w as usize {
-                let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
-                self.pre_tau[k] = deposit(self.tau[i], signal, self.p.tau.d);
-                self.pre_eps[k] = deposit(self.eps[i], self.known[i], self.p.eps.d);
-                k += 1;
-            }
+        // 4. Fields from S(t-1): deposit over `ext`, then diffuse into `band`.
+        let (ext, band) = (self.ext, self.band);
+        for i in 0..ext.area() {
+            let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
+            self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
+            self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
         }
         self.diffuse_tau.apply(&self.pre_tau, &mut self.new_tau);
         self.diffuse_eps.apply(&self.pre_eps, &mut self.new_eps);
-        let w = own.w as usize;
-        for (r, y) in (own.y0..own.y0 + own.h).enumerate() {
-            let i = ext.index(Cell::new(own.x0, y));
+        let w = band.w as usize;
+        for (r, y) in (band.y0..band.y0 + band.h).enumerate() {
+            let i = ext.index(Cell::new(band.x0, y));
             self.tau[i..i + w].copy_from_slice(&self.new_tau[r * w..(r + 1) * w]);
             self.eps[i..i + w].copy_from_slice(&self.new_eps[r * w..(r + 1) * w]);
         }
         if let (Some(np), Some(diffuse)) = (&self.p.nav, &self.diffuse_nav) {
-            let mut k = 0;
-            for y in ring.y0..ring.y0 + ring.h {
-                let row = ext.index(Cell::new(ring.x0, y));
-                for i in row..row + ring.w as usize {
-                    self.pre_nav[k] = deposit(self.nav[i], self.nav_source[i], np.field.d);
-                    k += 1;
-                }
+            for i in 0..ext.area() {
+                self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
             }
             diffuse.apply(&self.pre_nav, &mut self.new_nav);
-            for (r, y) in (own.y0..own.y0 + own.h).enumerate() {
-                let i = ext.index(Cell::new(own.x0, y));
+            for (r, y) in (band.y0..band.y0 + band.h).enumerate() {
+                let i = ext.index(Cell::new(band.x0, y));
                 self.nav[i..i + w].copy_from_slice(&self.new_nav[r * w..(r + 1) * w]);
             }
             self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
         }
         let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
-        path_update(&ext, &own, &mut self.sigma, &uav_cells, &self.p.path);
+        path_update(&ext, &band, &mut self.sigma, &uav_cells, &self.p.path);
 
         // 5. Coverage (kept incrementally above) and targets found.
+        let own = self.own;
         let found = self.targets.iter().filter(|r| own.contains(r.cell) && r.found.is_some()).count() as u32;
         StepOutcome { events, covered_free: self.covered_free, found }
     }
 
-    /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) needs.
+    /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) holds: those
+    /// within `R + 1` of it.
     pub fn strip_for(&self, to: TileId, to_rect: &Rect) -> Strip {
-        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo, &self.p.map);
+        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
         let idx: Vec<usize> = rect.cells().map(|c| self.ext.index(c)).collect();
         Strip {
             to,
@@ -424,7 +430,7 @@ impl TileModel {
         }
     }
 
-    /// The border message for all `neighbours` after step `step`.
+    /// The strips of `S(step)` for all `neighbours`.
     pub fn border(&self, step: u32, tiling: &Tiling, neighbours: &[TileId]) -> Border {
         Border { step, from: self.id, strips: neighbours.iter().map(|&n| self.strip_for(n, &tiling.rect(n))).collect() }
     }

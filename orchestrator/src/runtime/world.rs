@@ -76,6 +76,26 @@ impl World {
             moves.push(m);
             served_by.push(ti);
         }
+        // The exchange, as between place agents: every tile gets its peers' strips of S(t-1)
+        // (its band already holds them, computed; the outer ring is new), then advances its
+        // band itself, so that the windows of step t+1 come from its own computation.
+        if self.tiles.len() > 1 {
+            let strips: Vec<Vec<msgs::Strip>> = self
+                .peers
+                .iter()
+                .enumerate()
+                .map(|(ti, ps)| {
+                    let rect = self.tiling.rect(self.tiles[ti].id);
+                    ps.iter().map(|&p| self.tiles[p].strip_for(self.tiles[ti].id, &rect)).collect()
+                })
+                .collect();
+            for (ti, ss) in strips.iter().enumerate() {
+                for s in ss {
+                    let ok = self.tiles[ti].apply_strip(s);
+                    debug_assert!(ok, "in-process strips always fit");
+                }
+            }
+        }
         // 3-5. Each tile takes the moves it needs.
         let mut reports = Vec::with_capacity(self.tiles.len());
         for (ti, tile) in self.tiles.iter_mut().enumerate() {
@@ -95,24 +115,6 @@ impl World {
                 healed: 0,
                 checkpoint: None,
             });
-        }
-        // Border exchange: every halo gets S(t) of its peers.
-        if self.tiles.len() > 1 {
-            let strips: Vec<Vec<msgs::Strip>> = self
-                .peers
-                .iter()
-                .enumerate()
-                .map(|(ti, ps)| {
-                    let rect = self.tiling.rect(self.tiles[ti].id);
-                    ps.iter().map(|&p| self.tiles[p].strip_for(self.tiles[ti].id, &rect)).collect()
-                })
-                .collect();
-            for (ti, ss) in strips.iter().enumerate() {
-                for s in ss {
-                    let ok = self.tiles[ti].apply_strip(s);
-                    debug_assert!(ok, "in-process strips always fit");
-                }
-            }
         }
         for m in &moves {
             self.uavs[m.uav as usize] = m.state_after();
