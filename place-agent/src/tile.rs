@@ -15,6 +15,7 @@
 //! - the same per-cell functions run over the same inputs;
 //! - the marks, deposits and visits come from the same moves;
 //! - the next exchange overwrites it with the authoritative values anyway.
+//!
 //! Events, coverage and found targets count own cells only.
 //!
 //! Invariant: given every move that [`TileModel::wants`] (its `from` within SD of `ext`,
