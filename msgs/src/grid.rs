@@ -180,7 +180,7 @@ impl Rect {
 }
 
 /// Tile coordinates `(tx, ty)` in a tiling.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct TileId {
     pub tx: u16,
     pub ty: u16,

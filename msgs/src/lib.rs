@@ -50,6 +50,13 @@ pub fn encode_into<T: Serialize>(run: u64, body: &T, buf: &mut Vec<u8>) {
     *buf = postcard::to_extend(&(PROTOCOL_VERSION, run, body), v).expect("postcard encoding to a Vec cannot fail");
 }
 
+/// Append the bare postcard bytes of `part` to `buf`: no header, because it is a part of a
+/// message (a strip inside [`ToNeighbours`], decoded by [`ToNeighbours::strips_for`]).
+pub fn append_part<T: Serialize>(part: &T, buf: &mut Vec<u8>) {
+    let v = std::mem::take(buf);
+    *buf = postcard::to_extend(part, v).expect("postcard encoding to a Vec cannot fail");
+}
+
 /// Decode a message of run `run`: version, run and length are all checked. `T` may borrow
 /// from `bytes` (as [`ToNeighbours`] does).
 pub fn decode<'a, T: serde::Deserialize<'a>>(run: u64, bytes: &'a [u8]) -> Result<T, WireError> {

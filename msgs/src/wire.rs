@@ -351,7 +351,7 @@ pub struct Stamped<T> {
 
 /// A place agent's state as of the end of step `step` (its own cells only; the halo comes
 /// back from the neighbours): the copy the orchestrator keeps to restart it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TileCheckpoint {
     pub step: u32,
     pub tile: TileId,

@@ -105,6 +105,9 @@ struct Agent {
     wait_stats: WaitStats,
     /// Reused for reading progress values.
     board_buf: Vec<Result<u64, msgs::WireError>>,
+    /// Reused for encoding strips.
+    strip_scratch: Strip,
+    strip_bytes: Vec<u8>,
 }
 
 /// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
@@ -168,6 +171,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
         lost: Default::default(),
         wait_stats: WaitStats::default(),
         board_buf: Vec::new(),
+        strip_scratch: crate::tile::empty_strip(),
+        strip_bytes: Vec::new(),
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -328,11 +333,12 @@ impl Agent {
         Ok(())
     }
 
-    /// Publish this tile's message of `exchange` at `step`, with its strips of `S(of)`.
+    /// Publish this tile's message of `exchange` at `step`, with its strips.
     fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, moves: Vec<Move>) -> Result<()> {
-        let of = if exchange == Exchange::Step { step - 1 } else { step };
-        let enc = self.model.border(of, &self.cfg.tiling, &self.neighbours).encode_strips();
-        let body = ToNeighbours { exchange, step, from: self.id, moves, strips: enc.iter().map(|(to, b)| (*to, b.as_slice())).collect() };
+        // the strips of the tile as it is: S(step - 1) before a step, S(step) after a roll-back
+        let ranges = self.model.encode_strips(&self.cfg.tiling, &self.neighbours, &mut self.strip_scratch, &mut self.strip_bytes);
+        let strips = self.neighbours.iter().zip(ranges).map(|(&to, r)| (to, &self.strip_bytes[r])).collect();
+        let body = ToNeighbours { exchange, step, from: self.id, moves, strips };
         ipc::publish(&p.neighbours_pub, self.run, &Stamped { epoch: self.epoch, body }, "neighbours")?;
         self.messages += 1;
         self.announce(p, progress(self.epoch, step, exchange))
@@ -540,11 +546,14 @@ impl Agent {
         let out = self.model.step(t, &wanted);
         // Roll-backs (and so snapshots) exist only when the run keeps copies.
         if self.cfg.checkpoints {
-            let cp = self.model.checkpoint(t, self.expected.values().copied().collect());
-            self.snapshots.push_back(Snapshot { step: t, cp });
-            while self.snapshots.len() > self.cfg.lookahead as usize + 3 {
-                self.snapshots.pop_front();
-            }
+            // the oldest snapshot's vectors are reused once the window is full
+            let mut snap = match self.snapshots.len() > self.cfg.lookahead as usize + 2 {
+                true => self.snapshots.pop_front().expect("non-empty"),
+                false => Snapshot { step: t, cp: msgs::TileCheckpoint::default() },
+            };
+            snap.step = t;
+            self.model.checkpoint_into(t, self.expected.values().copied(), &mut snap.cp);
+            self.snapshots.push_back(snap);
         }
         self.publish_report(p, t, out)?;
         self.next_step();
@@ -573,9 +582,20 @@ impl Agent {
             messages: self.messages + 1,
             wakeups: self.wait_stats.wakeups,
             healed: self.wait_stats.healed as u32,
-            checkpoint: if self.cfg.checkpoints { self.snapshots.back().map(|s| s.cp.clone()) } else { None },
+            // lent for the encoding, given back below
+            checkpoint: match (self.cfg.checkpoints, self.snapshots.back_mut()) {
+                (true, Some(s)) => Some(std::mem::take(&mut s.cp)),
+                _ => None,
+            },
         };
-        ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) }, "reports")?;
+        let mut msg = ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) };
+        let sent = ipc::publish(&p.report_pub, self.run, &msg, "reports");
+        if let (ToOrchestrator::Step { report, .. }, Some(s)) = (&mut msg, self.snapshots.back_mut()) {
+            if let Some(cp) = report.checkpoint.take() {
+                s.cp = cp;
+            }
+        }
+        sent?;
         self.messages += 1;
         // The orchestrator needs waking only every half lookahead, and when this tile is
         // about to wait for the clock.

@@ -417,23 +417,65 @@ impl TileModel {
     /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) holds: those
     /// within `R + 1` of it.
     pub fn strip_for(&self, to: TileId, to_rect: &Rect) -> Strip {
+        let mut s = empty_strip();
+        self.strip_into(to, to_rect, &mut s);
+        s
+    }
+
+    /// [`TileModel::strip_for`] into `s`, reusing its vectors.
+    pub fn strip_into(&self, to: TileId, to_rect: &Rect, s: &mut Strip) {
         let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
-        let idx: Vec<usize> = rect.cells().map(|c| self.ext.index(c)).collect();
-        Strip {
-            to,
-            rect,
-            tau: idx.iter().map(|&i| self.tau[i]).collect(),
-            eps: idx.iter().map(|&i| self.eps[i]).collect(),
-            sigma: idx.iter().map(|&i| self.sigma[i]).collect(),
-            known: idx.iter().map(|&i| self.known[i]).collect(),
-            targets: self.targets.iter().filter(|r| rect.contains(r.cell)).copied().collect(),
-            nav: if self.p.nav.is_some() { idx.iter().map(|&i| self.nav[i]).collect() } else { Vec::new() },
+        let ext = self.ext;
+        let rows = || {
+            (rect.y0..rect.y0 + rect.h).map(move |y| ext.index(Cell::new(rect.x0, y))..ext.index(Cell::new(rect.x0, y)) + rect.w as usize)
+        };
+        let copy = |dst: &mut Vec<f64>, src: &[f64]| {
+            dst.clear();
+            for r in rows() {
+                dst.extend_from_slice(&src[r]);
+            }
+        };
+        s.to = to;
+        s.rect = rect;
+        copy(&mut s.tau, &self.tau);
+        copy(&mut s.eps, &self.eps);
+        copy(&mut s.sigma, &self.sigma);
+        s.known.clear();
+        for r in rows() {
+            s.known.extend_from_slice(&self.known[r]);
         }
+        s.nav.clear();
+        if self.p.nav.is_some() {
+            copy(&mut s.nav, &self.nav);
+        }
+        s.targets.clear();
+        s.targets.extend(self.targets.iter().filter(|r| rect.contains(r.cell)).copied());
     }
 
     /// The strips of `S(step)` for all `neighbours`.
     pub fn border(&self, step: u32, tiling: &Tiling, neighbours: &[TileId]) -> Border {
         Border { step, from: self.id, strips: neighbours.iter().map(|&n| self.strip_for(n, &tiling.rect(n))).collect() }
+    }
+
+    /// Every neighbour's strip of the current state, encoded one after the other into `buf`
+    /// (cleared first): the byte range of each, in `neighbours` order. `scratch` is reused.
+    pub fn encode_strips(
+        &self,
+        tiling: &Tiling,
+        neighbours: &[TileId],
+        scratch: &mut Strip,
+        buf: &mut Vec<u8>,
+    ) -> Vec<std::ops::Range<usize>> {
+        buf.clear();
+        neighbours
+            .iter()
+            .map(|&n| {
+                self.strip_into(n, &tiling.rect(n), scratch);
+                let start = buf.len();
+                msgs::append_part(&*scratch, buf);
+                start..buf.len()
+            })
+            .collect()
     }
 
     /// Take a neighbour's strip into the halo. Returns false (and changes nothing) if the
@@ -485,20 +527,41 @@ impl TileModel {
     /// The own cells' state after step `step` (everything a replacement needs besides the
     /// halo, which the neighbours send again).
     pub fn checkpoint(&self, step: u32, expected: Vec<msgs::UavState>) -> TileCheckpoint {
-        let idx: Vec<usize> = self.own.cells().map(|c| self.ext.index(c)).collect();
-        TileCheckpoint {
-            step,
-            tile: self.id,
-            tau: idx.iter().map(|&i| self.tau[i]).collect(),
-            eps: idx.iter().map(|&i| self.eps[i]).collect(),
-            sigma: idx.iter().map(|&i| self.sigma[i]).collect(),
-            known: idx.iter().map(|&i| self.known[i]).collect(),
-            covered: self.covered.clone(),
-            targets: self.own_targets().copied().collect(),
-            nav: if self.p.nav.is_some() { idx.iter().map(|&i| self.nav[i]).collect() } else { Vec::new() },
-            peers: self.peers.clone(),
-            expected,
+        let mut cp = TileCheckpoint::default();
+        self.checkpoint_into(step, expected, &mut cp);
+        cp
+    }
+
+    /// [`TileModel::checkpoint`] into `cp`, reusing its vectors.
+    pub fn checkpoint_into(&self, step: u32, expected: impl IntoIterator<Item = msgs::UavState>, cp: &mut TileCheckpoint) {
+        let (own, ext) = (self.own, self.ext);
+        cp.step = step;
+        cp.tile = self.id;
+        let rows =
+            || (own.y0..own.y0 + own.h).map(move |y| ext.index(Cell::new(own.x0, y))..ext.index(Cell::new(own.x0, y)) + own.w as usize);
+        let copy = |dst: &mut Vec<f64>, src: &[f64]| {
+            dst.clear();
+            for r in rows() {
+                dst.extend_from_slice(&src[r]);
+            }
+        };
+        copy(&mut cp.tau, &self.tau);
+        copy(&mut cp.eps, &self.eps);
+        copy(&mut cp.sigma, &self.sigma);
+        cp.known.clear();
+        for r in rows() {
+            cp.known.extend_from_slice(&self.known[r]);
         }
+        cp.nav.clear();
+        if self.p.nav.is_some() {
+            copy(&mut cp.nav, &self.nav);
+        }
+        cp.covered.clone_from(&self.covered);
+        cp.targets.clear();
+        cp.targets.extend(self.own_targets().copied());
+        cp.peers.clone_from(&self.peers);
+        cp.expected.clear();
+        cp.expected.extend(expected);
     }
 
     /// Take a checkpoint of this tile back. Returns false (and changes nothing) if it does
@@ -540,6 +603,20 @@ impl TileModel {
 }
 
 pub use msgs::start_states_of as start_states;
+
+/// A strip with nothing in it, to be filled by [`TileModel::strip_into`].
+pub fn empty_strip() -> Strip {
+    Strip {
+        to: TileId::new(0, 0),
+        rect: Rect::new(0, 0, 0, 0),
+        tau: vec![],
+        eps: vec![],
+        sigma: vec![],
+        known: vec![],
+        targets: vec![],
+        nav: vec![],
+    }
+}
 
 /// The whole map's guiding field after the scenario's warm-up (see [`nav_warmup`]).
 pub fn warmup(s: &Scenario) -> Vec<f64> {
@@ -589,6 +666,67 @@ mod tests {
         let mut arrived = leader;
         arrived.nav.as_mut().unwrap().arrived = true;
         assert_eq!(tile.window(1, &arrived).tau.len(), window_offsets(s.sd).len());
+    }
+
+    /// A tile some steps into a run, with fields, known obstacles and targets in its strips.
+    fn busy_tile() -> (Scenario, Tiling, TileModel) {
+        let s = msgs::scenario::paper_50();
+        let tiling = Tiling::even(50, 50, 2, 2, 1).unwrap();
+        let id = TileId::new(0, 0);
+        let mut tile = TileModel::new(&s, &tiling, id);
+        for t in 1..=6 {
+            // a UAV by the obstacle area on the tile's east edge ([21, 26) x [12, 21)) senses it
+            let from = Cell::new(19 + t as i32 % 4, 13 + t as i32);
+            let m = Move {
+                step: t,
+                uav: 1,
+                from,
+                to: from.offset(1, 0),
+                heading: msgs::Heading::E,
+                mode: msgs::Mode::Info,
+                route: 0,
+                nav: None,
+            };
+            tile.step(t, &[m]);
+        }
+        (s, tiling, tile)
+    }
+
+    #[test]
+    fn encoded_strips_decode_to_the_strips() {
+        let (_, tiling, tile) = busy_tile();
+        let neighbours = tiling.neighbours(tile.id);
+        let mut scratch = empty_strip();
+        let mut buf = vec![7; 3];
+        let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
+        assert_eq!(ranges.len(), neighbours.len());
+        let wire = msgs::ToNeighbours {
+            exchange: msgs::Exchange::Step,
+            step: 7,
+            from: tile.id,
+            moves: vec![],
+            strips: neighbours.iter().zip(&ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
+        };
+        for &n in &neighbours {
+            let want = tile.strip_for(n, &tiling.rect(n));
+            assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
+            assert_eq!(wire.strips_for(n).unwrap(), vec![want]);
+        }
+    }
+
+    #[test]
+    fn a_reused_checkpoint_equals_a_fresh_one() {
+        let (s, tiling, tile) = busy_tile();
+        let expected = start_states(&s)[..2].to_vec();
+        let fresh = tile.checkpoint(6, expected.clone());
+        // a checkpoint of another tile and step, with longer vectors, reused
+        let other = TileModel::new(&msgs::scenario::paper_100(), &Tiling::single(100, 100), TileId::new(0, 0));
+        let mut reused = other.checkpoint(99, start_states(&msgs::scenario::paper_100()));
+        tile.checkpoint_into(6, expected, &mut reused);
+        assert_eq!(reused, fresh);
+        let mut back = TileModel::new(&s, &tiling, tile.id);
+        assert!(back.restore(&reused));
+        assert_eq!(back.fields(), tile.fields());
     }
 
     #[test]
