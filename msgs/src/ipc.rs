@@ -57,12 +57,17 @@ impl Limits {
     pub fn for_run(tiles: usize, uavs: usize, lookahead: u32) -> Limits {
         Limits { tiles, uavs, lookahead: lookahead as usize }
     }
-    /// Room for one replacement of every process being open at the same time as the
-    /// process it replaces.
+    /// Every process of the run, and room for a few replacements that open their ports
+    /// while a dead process's are not yet removed (the orchestrator removes them before it
+    /// starts a replacement, [`Bus::cleanup_dead`]). Shared memory grows with these limits
+    /// (a sender's segment is sized for every receiver it could have), so they are tight.
     fn agents(&self) -> usize {
-        2 * (self.tiles + self.uavs) + 4
+        self.tiles + self.uavs + SPARE
     }
 }
+
+/// Ports beyond one per process that a service allows (see `Limits::agents`).
+const SPARE: usize = 8;
 
 /// What a service is for; fixes its pattern and limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,6 +113,14 @@ pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| port_err("prefix", &prefix, e))?;
     let root = iceoryx2::prelude::Path::new(ROOT_PATH.as_bytes()).map_err(|e| port_err("root path", ROOT_PATH, e))?;
     cfg.global.set_root_path(&root);
+    // No scan for dead nodes when a node is created or dropped or a service is opened: each
+    // scan reads the details file of every node of the service (or of the run), so with 165
+    // processes start-up went quadratic and a UAV entering a tile for the first time spent
+    // milliseconds opening its ports. The orchestrator removes what a dead agent left
+    // ([`Bus::cleanup_dead`]) before it starts the replacement, and the run's files after it.
+    cfg.global.node.cleanup_dead_nodes_on_creation = false;
+    cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+    cfg.global.service.cleanup_dead_nodes_on_open = false;
     Ok(cfg)
 }
 
@@ -199,7 +212,10 @@ impl Bus {
         let l = self.limits();
         // The config service (its creator is the orchestrator) serves every agent; a tile's
         // service serves the UAVs.
-        let (clients, active) = if name == service::config() { (l.agents(), 2) } else { (l.uavs * 2 + 2, 4) };
+        // A tile's server: a UAV has at most a report and a query outstanding, and keeps
+        // clients to a few tiles only (uav-agent `Links`); the server's response segment
+        // (and every connection of it) is sized for clients x active requests.
+        let (clients, active) = if name == service::config() { (l.agents(), 2) } else { (l.uavs + SPARE, 2) };
         retry(|| {
             self.node
                 .service_builder(&sname)

@@ -343,7 +343,7 @@ pub const MAX_EXPONENT: f64 = 10.0;
 pub const MAX_FILE: u64 = 16 << 20;
 
 /// The names of the built-in presets.
-pub const PRESETS: [&str; 3] = ["paper-50", "paper-100", "nav-100"];
+pub const PRESETS: [&str; 4] = ["paper-50", "paper-100", "nav-100", "swarm-200"];
 
 impl Scenario {
     /// A preset by name.
@@ -352,6 +352,7 @@ impl Scenario {
             "paper-50" => Some(paper_50()),
             "paper-100" => Some(paper_100()),
             "nav-100" => Some(nav_100()),
+            "swarm-200" => Some(swarm_200()),
             _ => None,
         }
     }
@@ -894,6 +895,55 @@ pub fn nav_100() -> Scenario {
     s.region_y = 45;
     s.region_w = 20;
     s.region_h = 20;
+    s
+}
+
+/// `swarm-200`: the scale case. 200x200, 100 UAVs on a 10x10 grid of launch points (one
+/// every 20 cells, so that every 25-cell tile of an 8x8 cut starts with one to four), 60 targets
+/// and 12 obstacle areas, T = 800, Nc = 2000; every other value as Table 1. The targets are
+/// spread by a fixed rule (a low-discrepancy sequence, off obstacles and launch points), not
+/// drawn from the seed, so that every seed searches the same map.
+pub fn swarm_200() -> Scenario {
+    // each area's x or y range lies between two launch rows or columns
+    let obstacles = vec![
+        area(20, 42, 24, 6),
+        area(72, 12, 6, 36),
+        area(120, 32, 30, 6),
+        area(162, 60, 6, 36),
+        area(32, 112, 6, 28),
+        area(80, 92, 36, 6),
+        area(132, 122, 16, 16),
+        area(60, 152, 30, 6),
+        area(152, 165, 6, 25),
+        area(100, 172, 8, 16),
+        area(5, 172, 25, 6),
+        area(172, 2, 12, 6),
+    ];
+    let blocked = |x: i32, y: i32| obstacles.iter().any(|a| x >= a.x && x < a.x + a.w && y >= a.y && y < a.y + a.h);
+    let uavs: Vec<UavStart> =
+        (0..10).flat_map(|j| (0..10).map(move |i| UavStart { x: 10 + 20 * i, y: 10 + 20 * j, heading: Heading::N })).collect();
+    let launch = |x: i32, y: i32| uavs.iter().any(|u| u.x == x && u.y == y);
+    // the 2-D Halton sequence (bases 2 and 3), skipping cells that are blocked or taken
+    let halton = |mut i: u32, b: u32| {
+        let (mut f, mut r) = (1.0f64, 0.0f64);
+        while i > 0 {
+            f /= b as f64;
+            r += f * (i % b) as f64;
+            i /= b;
+        }
+        r
+    };
+    let mut targets: Vec<[i32; 2]> = Vec::new();
+    let mut i = 1;
+    while targets.len() < 60 {
+        let (x, y) = ((halton(i, 2) * 196.0) as i32 + 2, (halton(i, 3) * 196.0) as i32 + 2);
+        if !blocked(x, y) && !launch(x, y) && !targets.contains(&[x, y]) {
+            targets.push([x, y]);
+        }
+        i += 1;
+    }
+    let mut s = table1("swarm-200", 200, 2000, 800, targets, obstacles, Vec::new());
+    s.uavs = uavs;
     s
 }
 

@@ -25,7 +25,7 @@ use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Client, Flow, Kind, Limits, Notifier, Pending, Pub, Sub, WaitStats, Waiter, Wake};
 use msgs::{service, Beacon, Control, Nav, Role, RunConfig, Stamped, Strategy, TileId, UavRequest, UavState, Window};
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
@@ -86,7 +86,7 @@ struct Uav {
     /// The leader's state after each step, as broadcast; after step 0 everyone knows it.
     beacons: BTreeMap<u32, Option<Nav>>,
     leader_lost: bool,
-    links: HashMap<TileId, Link>,
+    links: Links,
     radio: Radio,
     control: Sub,
     dropped: u32,
@@ -154,7 +154,7 @@ impl Uav {
             history: VecDeque::from([(step - 1, state)]),
             beacons: BTreeMap::from([(0, starts[0].nav)]),
             leader_lost: false,
-            links: HashMap::new(),
+            links: Links::default(),
             radio,
             control,
             dropped: 0,
@@ -280,7 +280,7 @@ impl Uav {
     /// Ask the owner of the UAV's cell for the window of `step`.
     fn query(&mut self, bus: &Bus) -> Result<(Phase, bool)> {
         let tile = self.cfg.tiling.owner(self.state.cell);
-        let l = link(bus, &mut self.links, tile)?;
+        let l = self.links.get(bus, tile)?;
         let body = Stamped { epoch: self.epoch, body: UavRequest::Query { step: self.step, state: self.state } };
         let pending = ipc::request(&l.client, self.run, &body, "query")?;
         ipc::notify(&l.event);
@@ -334,7 +334,7 @@ impl Uav {
         };
         let m = act(&self.brain, self.route.as_ref(), &window, self.state, step, leader.as_ref())
             .with_context(|| format!("uav {} step {step}", self.id))?;
-        let l = link(bus, &mut self.links, tile)?;
+        let l = self.links.get(bus, tile)?;
         drop(ipc::request(&l.client, self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) }, "report")?);
         debug!(step, to = %m.to, mode = m.mode.name(), "moved");
         self.state = m.state_after();
@@ -371,15 +371,32 @@ impl Uav {
     }
 }
 
-fn link<'a>(bus: &Bus, links: &'a mut HashMap<TileId, Link>, tile: TileId) -> Result<&'a Link> {
-    use std::collections::hash_map::Entry;
-    Ok(match links.entry(tile) {
-        Entry::Occupied(e) => e.into_mut(),
-        Entry::Vacant(e) => {
-            let client =
-                bus.client(&service::tile_requests(tile), msgs::bounds::uav_request()).with_context(|| format!("client of tile {tile}"))?;
-            let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
-            e.insert(Link { client, event })
+/// The ports to the tiles this UAV used last, newest first. A UAV needs two at a time
+/// (the tile that served its window and the owner of its new cell); a few more save
+/// reopening them when it crosses a border back and forth. Older ones are closed, so that a
+/// tile's server only ever has the nearby UAVs as clients and shared memory stays bounded
+/// however long the run.
+#[derive(Default)]
+struct Links(Vec<(TileId, Link)>);
+
+impl Links {
+    const KEEP: usize = 4;
+
+    fn get(&mut self, bus: &Bus, tile: TileId) -> Result<&Link> {
+        match self.0.iter().position(|(t, _)| *t == tile) {
+            Some(i) => {
+                let l = self.0.remove(i);
+                self.0.insert(0, l);
+            }
+            None => {
+                let client = bus
+                    .client(&service::tile_requests(tile), msgs::bounds::uav_request())
+                    .with_context(|| format!("client of tile {tile}"))?;
+                let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
+                self.0.insert(0, (tile, Link { client, event }));
+                self.0.truncate(Self::KEEP);
+            }
         }
-    })
+        Ok(&self.0[0].1)
+    }
 }

@@ -612,6 +612,10 @@ impl<'a> Supervisor<'a> {
             self.tally.detections.push(k.elapsed().as_secs_f64() * 1e3);
         }
         let next = self.next;
+        // what the dead node left (ports in every service it used) goes before a
+        // replacement opens the same services (no process scans for dead nodes itself)
+        let cleaned = self.bus.cleanup_dead();
+        info!(cleaned, "removed what dead nodes left");
         if matches!(self.phase, Phase::Handshake) {
             return self.restart_during_handshake(role, pid, status);
         }
@@ -652,8 +656,6 @@ impl<'a> Supervisor<'a> {
                     self.reached.clear();
                 }
                 self.epoch += 1;
-                let cleaned = self.bus.cleanup_dead();
-                info!(cleaned, "removed what dead nodes left");
                 self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
                 if let Phase::Recovering { replacing, .. } = &mut self.phase {
                     replacing.insert(t, PlaceRestart { died: Instant::now(), ready: false });
