@@ -259,12 +259,31 @@ impl Chart {
         ((pixels - 80) / per).max(2) as usize
     }
 
-    /// Draw with plotters into `area` (`s` device pixels per logical pixel).
+    /// Draw with plotters into `area` (`s` device pixels per logical pixel): the frame, the
+    /// fixed tick labels, the series, the guides and note, the legend.
     pub fn render<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, s: f64) -> Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         let (w, h) = area.dim_in_pixel();
         let logical = Rect::new(0, 0, (w as f64 / s) as i32, (h as f64 / s) as i32);
         let (xr, yr) = self.ranges(logical);
+        let mut ch = self.frame(area, s, logical, xr, yr)?;
+        self.fixed_ticks(area, &ch, s, xr, yr)?;
+        for series in &self.series {
+            draw_series(&mut ch, series, s)?;
+        }
+        self.guides_and_note(&mut ch, s, xr, yr)?;
+        self.legend(&mut ch, s)
+    }
+
+    /// The chart's frame: caption, label areas sized for the tick labels, the mesh.
+    fn frame<'a, DB: DrawingBackend>(
+        &self,
+        area: &'a DrawingArea<DB, Shift>,
+        s: f64,
+        logical: Rect,
+        xr: (f64, f64),
+        yr: (f64, f64),
+    ) -> Result<Chart2d<'a, DB>, String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         let px = |v: f64| (v * s).round() as i32;
         let tick_font = (font::FAMILY, size::TICK * s).into_font().color(&RGBColor(colour::TEXT[0], colour::TEXT[1], colour::TEXT[2]));
         // room for the y tick labels: the widest label plotters may print, at most 8 characters
@@ -286,29 +305,41 @@ impl Chart {
         let mut ch = b.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(e)?;
         let grid = RGBColor(colour::GRID[0], colour::GRID[1], colour::GRID[2]);
         let axis = RGBColor(colour::AXIS[0], colour::AXIS[1], colour::AXIS[2]);
-        {
-            let mut mesh = ch.configure_mesh();
-            mesh.label_style(tick_font.clone())
-                .axis_desc_style((font::FAMILY, size::LABEL * s).into_font())
-                .bold_line_style(grid.stroke_width(1))
-                .light_line_style(TRANSPARENT)
-                .axis_style(axis.stroke_width(px(1.0).max(1) as u32))
-                .set_all_tick_mark_size(px(4.0))
-                .x_desc(self.x.label.as_str())
-                .y_desc(self.y.label.as_str())
-                .x_labels(if self.x.ticks.is_some() { 0 } else { Self::max_ticks(logical.w, 80) })
-                .y_labels(if self.y.ticks.is_some() { 0 } else { Self::max_ticks(logical.h, 45) })
-                .x_label_formatter(&|v| short_number(*v))
-                .y_label_formatter(&|v| short_number(*v));
-            if self.x.ticks.is_some() {
-                mesh.disable_x_mesh();
-            }
-            if self.y.ticks.is_some() {
-                mesh.disable_y_mesh();
-            }
-            mesh.draw().map_err(e)?;
+        let mut mesh = ch.configure_mesh();
+        mesh.label_style(tick_font.clone())
+            .axis_desc_style((font::FAMILY, size::LABEL * s).into_font())
+            .bold_line_style(grid.stroke_width(1))
+            .light_line_style(TRANSPARENT)
+            .axis_style(axis.stroke_width(px(1.0).max(1) as u32))
+            .set_all_tick_mark_size(px(4.0))
+            .x_desc(self.x.label.as_str())
+            .y_desc(self.y.label.as_str())
+            .x_labels(if self.x.ticks.is_some() { 0 } else { Self::max_ticks(logical.w, 80) })
+            .y_labels(if self.y.ticks.is_some() { 0 } else { Self::max_ticks(logical.h, 45) })
+            .x_label_formatter(&|v| short_number(*v))
+            .y_label_formatter(&|v| short_number(*v));
+        if self.x.ticks.is_some() {
+            mesh.disable_x_mesh();
         }
-        // fixed tick labels (categorical axes), drawn where the chart maps them
+        if self.y.ticks.is_some() {
+            mesh.disable_y_mesh();
+        }
+        mesh.draw().map_err(e)?;
+        Ok(ch)
+    }
+
+    /// Fixed tick labels (categorical axes), drawn where the chart maps them.
+    fn fixed_ticks<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        ch: &Chart2d<'_, DB>,
+        s: f64,
+        xr: (f64, f64),
+        yr: (f64, f64),
+    ) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let px = |v: f64| (v * s).round() as i32;
+        let axis = RGBColor(colour::AXIS[0], colour::AXIS[1], colour::AXIS[2]);
         let base = area.get_base_pixel();
         let to_area = |p: (i32, i32)| (p.0 - base.0, p.1 - base.1);
         for (v, l) in self.x.ticks.iter().flatten().filter(|(v, _)| *v >= xr.0 && *v <= xr.1) {
@@ -323,57 +354,13 @@ impl Chart {
             let st = canvas::text_style(size::TICK, colour::TEXT, Align::Right, true, false, s);
             area.draw(&Text::new(l.clone(), (x - px(6.0), y), st)).map_err(e)?;
         }
-        for series in &self.series {
-            let st = match series.style {
-                Style::Line { width } | Style::Steps { width } => style(series.colour, series.alpha, width, s),
-                _ => style(series.colour, series.alpha, 1.0, s),
-            };
-            let finite: Vec<(f64, f64)> = series.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
-            let anno = match &series.style {
-                Style::Line { .. } => ch.draw_series(LineSeries::new(finite, st)).map_err(e)?,
-                Style::Steps { .. } => {
-                    let mut pts = Vec::with_capacity(finite.len() * 2);
-                    for (i, &p) in finite.iter().enumerate() {
-                        if i > 0 {
-                            pts.push((p.0, finite[i - 1].1));
-                        }
-                        pts.push(p);
-                    }
-                    ch.draw_series(LineSeries::new(pts, st)).map_err(e)?
-                }
-                Style::Points { radius } => {
-                    let r = ((radius * s).round() as i32).max(1);
-                    let fill = canvas::colour(series.colour, series.alpha).filled();
-                    ch.draw_series(finite.iter().map(|&p| Circle::new(p, r, fill))).map_err(e)?
-                }
-                Style::Band { upper } => {
-                    let mut poly: Vec<(f64, f64)> = Vec::new();
-                    let mut back: Vec<(f64, f64)> = Vec::new();
-                    for (p, u) in series.points.iter().zip(upper) {
-                        if p.0.is_finite() && p.1.is_finite() && u.is_finite() {
-                            poly.push((p.0, *u));
-                            back.push(*p);
-                        }
-                    }
-                    poly.extend(back.into_iter().rev());
-                    let fill = canvas::colour(series.colour, series.alpha).filled();
-                    ch.draw_series(std::iter::once(Polygon::new(poly, fill))).map_err(e)?
-                }
-            };
-            if !series.name.is_empty() {
-                let (c, a, kind) = (series.colour, series.alpha, series.style.clone());
-                anno.label(series.name.as_str()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
-                    match kind {
-                        Style::Points { .. } => Circle::new((x + px(9.0), y), px(3.5), canvas::colour(c, 1.0).filled()).into_dyn(),
-                        Style::Band { .. } => {
-                            Rectangle::new([(x, y - px(5.0)), (x + px(18.0), y + px(5.0))], canvas::colour(c, a.max(0.3)).filled())
-                                .into_dyn()
-                        }
-                        _ => PathElement::new(vec![(x, y), (x + px(18.0), y)], style(c, 1.0, 2.0, s)).into_dyn(),
-                    }
-                });
-            }
-        }
+        Ok(())
+    }
+
+    /// The dashed guides with their labels, and the note in the middle.
+    fn guides_and_note<DB: DrawingBackend>(&self, ch: &mut Chart2d<'_, DB>, s: f64, xr: (f64, f64), yr: (f64, f64)) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let px = |v: f64| (v * s).round() as i32;
         for g in self.guides.iter().filter(|g| if g.vertical { g.at >= xr.0 && g.at <= xr.1 } else { g.at >= yr.0 && g.at <= yr.1 }) {
             let (a, b) = if g.vertical { ((g.at, yr.1), (g.at, yr.0)) } else { ((xr.0, g.at), (xr.1, g.at)) };
             ch.draw_series(DashedLineSeries::new(vec![a, b], px(6.0), px(4.0), style(g.colour, 1.0, 1.2, s))).map_err(e)?;
@@ -387,25 +374,90 @@ impl Chart {
             let mid = ((xr.0 + xr.1) / 2.0, (yr.0 + yr.1) / 2.0);
             ch.plotting_area().draw(&Text::new(n.clone(), mid, st)).map_err(e)?;
         }
-        if self.legend != Legend::Hidden && self.series.iter().any(|s| !s.name.is_empty()) {
-            let pos = match self.legend {
-                Legend::TopLeft => SeriesLabelPosition::UpperLeft,
-                Legend::TopRight => SeriesLabelPosition::UpperRight,
-                Legend::BottomLeft => SeriesLabelPosition::LowerLeft,
-                Legend::BottomRight | Legend::Hidden => SeriesLabelPosition::LowerRight,
-            };
-            ch.configure_series_labels()
-                .position(pos)
-                .margin(px(8.0))
-                .legend_area_size(px(24.0))
-                .background_style(WHITE.mix(0.88))
-                .border_style(grid)
-                .label_font((font::FAMILY, size::LABEL * s).into_font())
-                .draw()
-                .map_err(e)?;
-        }
         Ok(())
     }
+
+    /// The legend box, if any series has a name.
+    fn legend<'a, DB: DrawingBackend + 'a>(&self, ch: &mut Chart2d<'a, DB>, s: f64) -> Result<(), String> {
+        if self.legend == Legend::Hidden || self.series.iter().all(|s| s.name.is_empty()) {
+            return Ok(());
+        }
+        let px = |v: f64| (v * s).round() as i32;
+        let pos = match self.legend {
+            Legend::TopLeft => SeriesLabelPosition::UpperLeft,
+            Legend::TopRight => SeriesLabelPosition::UpperRight,
+            Legend::BottomLeft => SeriesLabelPosition::LowerLeft,
+            Legend::BottomRight | Legend::Hidden => SeriesLabelPosition::LowerRight,
+        };
+        let grid = RGBColor(colour::GRID[0], colour::GRID[1], colour::GRID[2]);
+        ch.configure_series_labels()
+            .position(pos)
+            .margin(px(8.0))
+            .legend_area_size(px(24.0))
+            .background_style(WHITE.mix(0.88))
+            .border_style(grid)
+            .label_font((font::FAMILY, size::LABEL * s).into_font())
+            .draw()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// A chart's plotting context over `f64` axes.
+type Chart2d<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// One series in its style, with its legend entry if it has a name.
+fn draw_series<'a, DB: DrawingBackend + 'a>(ch: &mut Chart2d<'a, DB>, series: &Series, s: f64) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let px = move |v: f64| (v * s).round() as i32;
+    let st = match series.style {
+        Style::Line { width } | Style::Steps { width } => style(series.colour, series.alpha, width, s),
+        _ => style(series.colour, series.alpha, 1.0, s),
+    };
+    let finite: Vec<(f64, f64)> = series.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+    let anno = match &series.style {
+        Style::Line { .. } => ch.draw_series(LineSeries::new(finite, st)).map_err(e)?,
+        Style::Steps { .. } => {
+            let mut pts = Vec::with_capacity(finite.len() * 2);
+            for (i, &p) in finite.iter().enumerate() {
+                if i > 0 {
+                    pts.push((p.0, finite[i - 1].1));
+                }
+                pts.push(p);
+            }
+            ch.draw_series(LineSeries::new(pts, st)).map_err(e)?
+        }
+        Style::Points { radius } => {
+            let r = ((radius * s).round() as i32).max(1);
+            let fill = canvas::colour(series.colour, series.alpha).filled();
+            ch.draw_series(finite.iter().map(|&p| Circle::new(p, r, fill))).map_err(e)?
+        }
+        Style::Band { upper } => {
+            let mut poly: Vec<(f64, f64)> = Vec::new();
+            let mut back: Vec<(f64, f64)> = Vec::new();
+            for (p, u) in series.points.iter().zip(upper) {
+                if p.0.is_finite() && p.1.is_finite() && u.is_finite() {
+                    poly.push((p.0, *u));
+                    back.push(*p);
+                }
+            }
+            poly.extend(back.into_iter().rev());
+            let fill = canvas::colour(series.colour, series.alpha).filled();
+            ch.draw_series(std::iter::once(Polygon::new(poly, fill))).map_err(e)?
+        }
+    };
+    if !series.name.is_empty() {
+        let (c, a, kind) = (series.colour, series.alpha, series.style.clone());
+        anno.label(series.name.as_str()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+            match kind {
+                Style::Points { .. } => Circle::new((x + px(9.0), y), px(3.5), canvas::colour(c, 1.0).filled()).into_dyn(),
+                Style::Band { .. } => {
+                    Rectangle::new([(x, y - px(5.0)), (x + px(18.0), y + px(5.0))], canvas::colour(c, a.max(0.3)).filled()).into_dyn()
+                }
+                _ => PathElement::new(vec![(x, y), (x + px(18.0), y)], style(c, 1.0, 2.0, s)).into_dyn(),
+            }
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
