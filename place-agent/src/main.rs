@@ -13,8 +13,9 @@ struct Cli {
     /// The tile to own, as TX,TY.
     #[arg(long, value_parser = parse_tile)]
     tile: msgs::TileId,
-    /// How long to look for the run's orchestrator, in milliseconds.
-    #[arg(long, default_value_t = 3000)]
+    /// How long to look for the run's orchestrator, in milliseconds (a loaded machine
+    /// starting 165 processes can take seconds to get to it).
+    #[arg(long, default_value_t = 10_000)]
     connect_timeout_ms: u64,
 }
 

@@ -140,7 +140,8 @@ fn agents_without_an_orchestrator_exit_within_seconds() {
         }
     }
     msgs::ipc::remove_run_files(&run);
-    assert!(leftover_shm(&run).is_empty());
+    let left = leftover_shm(&run);
+    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 #[test]
@@ -217,30 +218,36 @@ fn malformed_messages_are_counted_and_dropped() {
     let mut bus = msgs::ipc::Bus::new(&run, "intruder").unwrap();
     bus.limits = Some(msgs::ipc::Limits::for_run(4, s.n_uavs(), 1));
     let tile = msgs::TileId::new(0, 0);
-    let client = bus.client(&msgs::service::tile_requests(tile), 64).unwrap();
     let note = bus.notifier(&msgs::service::tile_event(tile)).unwrap();
     let mut sent = 0;
+    // one client per message: a client may have only as many requests outstanding as a UAV
+    // needs (a report and a query), and a burst beyond that is discarded before the server
+    // sees it
+    let mut clients = Vec::new();
     for bytes in [vec![0xffu8; 7], vec![9, 1, 2, 3], msgs::encode(bus.run ^ 1, &msgs::Control::Shutdown), {
         let mut v = msgs::encode(bus.run, &msgs::Control::Shutdown);
         v.push(0);
         v
     }] {
+        let client = bus.client(&msgs::service::tile_requests(tile), 64).unwrap();
         if let Ok(r) = client.loan_slice_uninit(bytes.len()) {
             if r.write_from_slice(&bytes).send().is_ok() {
                 sent += 1;
             }
         }
         msgs::ipc::notify(&note);
+        clients.push(client);
     }
     assert_eq!(sent, 4);
     let st = g.wait(0, Duration::from_secs(60)).expect("run did not finish");
-    drop((client, note, bus));
+    drop((clients, note, bus));
     assert!(st.success());
     assert_same_run(&a, &b);
     let dropped = summary(&b)["runtime"]["dropped_messages"].as_u64().unwrap();
     assert!(dropped >= 4, "dropped {dropped}");
     drop(g);
-    assert!(leftover_shm(&run).is_empty());
+    let left = leftover_shm(&run);
+    assert!(left.is_empty(), "left behind: {left:?}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -114,7 +114,8 @@ fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     assert_eq!(last("5"), 1500);
     assert_eq!(summary(&out)["runtime"]["lost_uavs"], serde_json::json!([2]));
     drop(g);
-    assert!(leftover_shm(&run).is_empty());
+    let left = leftover_shm(&run);
+    assert!(left.is_empty(), "left behind: {left:?}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

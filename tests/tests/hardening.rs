@@ -162,7 +162,7 @@ fn impostors_without_the_run_token_are_ignored() {
     let mut g = start_run(&run, &args, &out);
     for (bin, extra) in [("place-agent", ["--tile", "0,0"]), ("uav-agent", ["--id", "3"])] {
         let mut c = std::process::Command::new(exe(bin));
-        c.env_remove("SWARM_RUN_TOKEN").args(["--run", &run]).args(extra);
+        c.env_remove("SWARM_RUN_TOKEN").args(["--run", &run, "--connect-timeout-ms", "3000"]).args(extra);
         c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
         let o = run_to_end(c, Duration::from_secs(30));
         assert!(!o.status.success(), "{bin} impostor was adopted: {}", String::from_utf8_lossy(&o.stderr));

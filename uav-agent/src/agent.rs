@@ -372,15 +372,16 @@ impl Uav {
 }
 
 /// The ports to the tiles this UAV used last, newest first. A UAV needs two at a time
-/// (the tile that served its window and the owner of its new cell); a few more save
-/// reopening them when it crosses a border back and forth. Older ones are closed, so that a
-/// tile's server only ever has the nearby UAVs as clients and shared memory stays bounded
-/// however long the run.
+/// (the tile that served its window and the owner of its new cell). Opening them costs
+/// about a millisecond (files, mappings), so the last nine are kept: a 3x3 block of tiles,
+/// within which a UAV crosses borders back and forth without opening anything. Older ones
+/// are closed, so that a tile's server only ever has the nearby UAVs as clients and shared
+/// memory stays bounded however long the run.
 #[derive(Default)]
 struct Links(Vec<(TileId, Link)>);
 
 impl Links {
-    const KEEP: usize = 4;
+    const KEEP: usize = 9;
 
     fn get(&mut self, bus: &Bus, tile: TileId) -> Result<&Link> {
         match self.0.iter().position(|(t, _)| *t == tile) {

@@ -22,7 +22,8 @@ use tracing::info;
 pub struct MultiOptions {
     /// Start the agents here (false: a launch script starts them).
     pub spawn: bool,
-    /// How long the agents may take to say hello.
+    /// How long the start-up may go without any agent saying hello or ready (a live agent
+    /// that is merely slow keeps it going; a dead one is noticed by its pid).
     pub handshake_timeout: Duration,
     /// How long a step may make no progress before the run is aborted.
     pub stall_timeout: Duration,

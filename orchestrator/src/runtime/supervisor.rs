@@ -68,6 +68,9 @@ enum Audience {
 
 /// The orchestrator's ports.
 struct Ports {
+    /// Every tile's progress board, kept for the run (see `msgs::progress`); made before the
+    /// config service, so that an agent that has the configuration finds them all.
+    _boards: Vec<ipc::Board>,
     config: Server,
     control: Pub,
     reports: Sub,
@@ -138,6 +141,7 @@ impl<'a> Supervisor<'a> {
     pub fn start(o: &'a RunOptions, m: &'a MultiOptions, children: &'a mut Children) -> Result<(Supervisor<'a>, Waiter)> {
         let tiles: Vec<TileId> = o.tiling.tiles().collect();
         let n_uavs = o.scenario.n_uavs();
+        let begin = Instant::now();
         let mut bus = Bus::new(&o.run_name, "orchestrator").with_context(|| format!("creating the node of run {}", o.run_name))?;
         bus.limits = Some(Limits::for_run(tiles.len(), n_uavs, o.lookahead));
         let run_cfg = RunConfig {
@@ -156,6 +160,11 @@ impl<'a> Supervisor<'a> {
         };
         let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
         let ports = Ports {
+            _boards: tiles
+                .iter()
+                .map(|&t| bus.create_board(&service::tile_progress(t)))
+                .collect::<Result<_, _>>()
+                .context("creating the progress boards")?,
             config: bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?,
             control: bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?,
             reports: bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?,
@@ -170,6 +179,7 @@ impl<'a> Supervisor<'a> {
                 .context("uav notifiers")?,
         };
         let waiter = Waiter::new(vec![bus.listener(&service::orchestrator_event()).context("orchestrator listener")?], ipc::AGENT_TICK)?;
+        info!(ms = begin.elapsed().as_millis() as u64, "start-up: the orchestrator's services are up");
         let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
         roles.extend((0..n_uavs as u16).map(Role::Uav));
         // Replacements are started from here even when a launch script started the originals.
@@ -183,6 +193,7 @@ impl<'a> Supervisor<'a> {
             for &role in &roles {
                 children.spawn(role, role_cmd(&bin, &o.run_name, role, token)?)?;
             }
+            info!(agents = roles.len(), ms = begin.elapsed().as_millis() as u64, "start-up: agents spawned");
         }
         let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
         rec.plan_loss(o.lose_at, &o.lose_uavs);
@@ -208,7 +219,7 @@ impl<'a> Supervisor<'a> {
             pending: BTreeMap::new(),
             published: 0,
             reached: HashMap::new(),
-            begin: Instant::now(),
+            begin,
             started: None,
             last_progress: Instant::now(),
             chaos_state: m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15,
@@ -237,7 +248,15 @@ impl<'a> Supervisor<'a> {
 
     /// Everything one wake-up can move on, in order.
     fn on_wake(&mut self, wake: Wake) -> Result<Flow> {
+        let before = (self.hello.len(), self.ready.len());
         self.on_hellos()?;
+        if matches!(self.phase, Phase::Handshake) && (self.hello.len(), self.ready.len()) != before {
+            // the handshake's deadline counts from the last agent that moved it on
+            self.last_progress = Instant::now();
+            if self.hello.len() == self.roles.len() && before.0 < self.roles.len() {
+                info!(agents = self.roles.len(), ms = self.begin.elapsed().as_millis() as u64, "start-up: every agent said hello");
+            }
+        }
         if matches!(self.phase, Phase::Handshake) && self.ready.len() == self.roles.len() {
             self.start_clock()?;
         }
@@ -372,7 +391,7 @@ impl<'a> Supervisor<'a> {
         self.phase = Phase::Running;
         self.started = Some(Instant::now());
         self.last_progress = Instant::now();
-        info!(agents = self.roles.len(), setup_ms = self.begin.elapsed().as_millis() as u64, "all agents ready; clock started");
+        info!(agents = self.roles.len(), ms = self.begin.elapsed().as_millis() as u64, "start-up: every agent ready; clock started");
         Ok(())
     }
 
@@ -574,9 +593,18 @@ impl<'a> Supervisor<'a> {
         while let Some((role, pid, status)) = self.next_death() {
             self.on_death(role, pid, status)?;
         }
-        if matches!(self.phase, Phase::Handshake) && self.begin.elapsed() > self.m.handshake_timeout {
+        // A slow start is not a failure: dead agents are noticed by their pids above, so the
+        // handshake fails only when no agent has moved it on for the whole timeout.
+        if matches!(self.phase, Phase::Handshake) && self.last_progress.elapsed() > self.m.handshake_timeout {
             let missing: Vec<String> = self.roles.iter().filter(|r| !self.ready.contains(r)).map(|r| role_name(*r)).collect();
-            bail!("agents did not say hello within {:?}: {}", self.m.handshake_timeout, missing.join(", "));
+            let _ = self.broadcast(Control::Shutdown, Audience::All);
+            bail!(
+                "the start-up made no progress for {:?} ({} of {} agents ready); not ready: {}",
+                self.m.handshake_timeout,
+                self.ready.len(),
+                self.roles.len(),
+                missing.join(", ")
+            );
         }
         if self.started.is_some() && self.last_progress.elapsed() > self.m.stall_timeout {
             let have: Vec<TileId> = self.pending.get(&self.next).map(|v| v.iter().map(|r| r.tile).collect()).unwrap_or_default();
