@@ -56,40 +56,4 @@ if ((st != 0)); then
 fi
 "$BIN/orchestrator" run "${args[@]}" --in-process --out "$TMP/reference" >/dev/null
 
-python3 - "$TMP/chaos" "$TMP/reference" <<'PY'
-import json, os, statistics, sys
-a, b = sys.argv[1], sys.argv[2]
-def files(d):
-    out = []
-    for root, _, fs in os.walk(d):
-        for f in fs:
-            out.append(os.path.relpath(os.path.join(root, f), d))
-    return sorted(f for f in out if f != "agents.json")
-fa, fb = files(a), files(b)
-diff = sorted(set(fa) ^ set(fb))
-for f in sorted(set(fa) & set(fb)):
-    x, y = open(os.path.join(a, f), "rb").read(), open(os.path.join(b, f), "rb").read()
-    if f == "summary.json":
-        jx, jy = json.loads(x), json.loads(y)
-        jx.pop("runtime"); jy.pop("runtime")
-        same = jx == jy
-    elif f == "events.jsonl":
-        model = lambda v: [l for l in v.decode().splitlines() if '"event":"agent_' not in l]
-        same = model(x) == model(y)
-    else:
-        same = x == y
-    if not same:
-        diff.append(f)
-rt = json.load(open(os.path.join(a, "summary.json")))["runtime"]
-faults = [json.loads(l) for l in open(os.path.join(a, "events.jsonl")) if '"event":"agent_' in l]
-rec = rt.get("recovery_ms", [])
-print(f"kills                 {rt.get('chaos_kills', 0)} (deaths seen {sum(1 for e in faults if e['event'] == 'agent_died')}, restarts {rt.get('restarts', 0)})")
-det = rt.get("detection_ms", [])
-if det:
-    print(f"kill -> detection (ms) median {statistics.median(det):.0f}, worst {max(det):.0f}")
-if rec:
-    print(f"detection -> resumed  median {statistics.median(rec):.0f} ms, worst {max(rec):.0f} ms, all {[round(r) for r in rec]}")
-print(f"multi-process steps/s {rt['steps_per_s']:.0f} with the kills")
-print(f"run folders identical {'yes' if not diff else 'NO: ' + ', '.join(diff)} ({len(fb)} files compared)")
-sys.exit(1 if diff else 0)
-PY
+"$BIN/orchestrator" chaos-report "$TMP/chaos" "$TMP/reference"

@@ -148,6 +148,11 @@ pub fn step_report(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     })
 }
 
+/// A tile's progress ([`crate::progress`]).
+pub fn progress() -> usize {
+    len(&u64::MAX)
+}
+
 /// The [`ToNeighbours`] message tile `t` sends its neighbours: every UAV's move (a
 /// [`Exchange::Step`] is the larger kind) and the strips within `R + 1` of each neighbour.
 pub fn neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {

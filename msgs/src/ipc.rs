@@ -25,12 +25,6 @@ pub type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
 pub type Listener = iceoryx2::port::listener::Listener<Svc>;
 type ReqResFactory = iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>;
 type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
-/// A tile's progress board (blackboard pattern, one `u64` under key 0), as its creator keeps it.
-pub type Board = iceoryx2::service::port_factory::blackboard::PortFactory<Svc, u32>;
-/// The one writer of a tile's progress.
-pub type ProgressWriter = iceoryx2::port::writer::EntryHandleMut<Svc, u32, u64>;
-/// A reader of a tile's progress: a load from shared memory, no message.
-pub type ProgressReader = iceoryx2::port::reader::EntryHandle<Svc, u32, u64>;
 
 /// An iceoryx2 failure, naming the service or resource.
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +83,12 @@ pub enum Kind {
     /// The leader -> every follower: the newest samples win, and late joiners get the
     /// recent history.
     Beacon,
+    /// A place agent -> the tiles within two of it: how far it has published
+    /// ([`crate::progress`]). Only the newest value matters: safe overflow, history 1, and
+    /// a reader that stops reading never blocks the writer. (An iceoryx2 blackboard would
+    /// be a cheaper read, but 0.10 does not remove a dead process's writer, and a blackboard
+    /// has one writer: the replacement of a killed place agent could not write.)
+    Progress,
 }
 
 /// One process's view of a run's shared memory.
@@ -153,6 +153,8 @@ impl Bus {
             Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
             Kind::Neighbours => (2, 18, 4, 0),
             Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
+            // the 24 tiles within two, and a few replacements
+            Kind::Progress => (2, 24 + SPARE, 2, 1),
             Kind::Requests => unreachable!("requests are request-response"),
         };
         let sname = Self::name(name)?;
@@ -166,7 +168,7 @@ impl Bus {
                 .subscriber_max_buffer_size(buffer)
                 .subscriber_max_borrowed_samples(1)
                 .history_size(history)
-                .enable_safe_overflow(kind == Kind::Beacon)
+                .enable_safe_overflow(matches!(kind, Kind::Beacon | Kind::Progress))
                 .open_or_create()
         })
         .map_err(|e| port_err("publish-subscribe service", name, e))
@@ -300,43 +302,6 @@ impl Bus {
 
     pub fn listener(&self, name: &str) -> Result<Listener, IpcError> {
         self.event(name)?.listener_builder().create().map_err(|e| port_err("listener", name, e))
-    }
-
-    /// Create tile progress board `name` (the orchestrator, for every tile, before any agent
-    /// can know the run): one `u64`, 0 until the tile writes. A board is a blackboard, not a
-    /// message stream: a reader reads the newest value with one load, however often it was
-    /// written, and a writer never waits for anyone.
-    pub fn create_board(&self, name: &str) -> Result<Board, IpcError> {
-        let l = self.limits();
-        let sname = Self::name(name)?;
-        self.node
-            .service_builder(&sname)
-            .blackboard_creator::<u32>()
-            // the 24 tiles within two of it, and a few replacements
-            .max_readers(24 + SPARE)
-            .max_nodes(l.agents() + 2)
-            .add::<u64>(0, 0)
-            .create()
-            .map_err(|e| port_err("blackboard", name, e))
-    }
-
-    fn open_board(&self, name: &str) -> Result<Board, IpcError> {
-        let l = self.limits();
-        let sname = Self::name(name)?;
-        retry(|| self.node.service_builder(&sname).blackboard_opener::<u32>().max_readers(24 + SPARE).max_nodes(l.agents() + 2).open())
-            .map_err(|e| port_err("blackboard", name, e))
-    }
-
-    /// The writer of progress board `name` (its tile; one at a time).
-    pub fn progress_writer(&self, name: &str) -> Result<ProgressWriter, IpcError> {
-        let w = self.open_board(name)?.writer_builder().create().map_err(|e| port_err("writer", name, e))?;
-        w.entry::<u64>(&0).map_err(|e| port_err("writer entry", name, e))
-    }
-
-    /// A reader of progress board `name`.
-    pub fn progress_reader(&self, name: &str) -> Result<ProgressReader, IpcError> {
-        let r = self.open_board(name)?.reader_builder().create().map_err(|e| port_err("reader", name, e))?;
-        r.entry::<u64>(&0).map_err(|e| port_err("reader entry", name, e))
     }
 
     /// Remove what dead processes of this run left behind (cheap when there are none).
@@ -594,6 +559,41 @@ pub fn shm_usage(run_name: &str) -> (usize, u64, u64) {
         }
     }
     (files, used, mapped)
+}
+
+/// How many iceoryx2 services, ports and connections run `run_name` has now, counted from
+/// the files iceoryx2 keeps for them: a `.service` file per service and a `.port_tag` per
+/// port under [`ROOT_PATH`], a `.connection` segment per sender-receiver pair of ports in
+/// `/dev/shm`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Census {
+    pub services: u64,
+    pub ports: u64,
+    pub connections: u64,
+}
+
+pub fn census(run_name: &str) -> Census {
+    let prefix = service::iox_prefix(run_name);
+    let mut c = Census::default();
+    let mut dirs = vec![std::path::PathBuf::from(ROOT_PATH), std::path::PathBuf::from("/dev/shm")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().starts_with(ROOT_PATH) && e.file_type().is_ok_and(|t| t.is_dir()) {
+                dirs.push(e.path());
+            }
+            if !name.starts_with(&prefix) {
+                continue;
+            }
+            match name.rsplit('.').next() {
+                Some("service") => c.services += 1,
+                Some("port_tag") => c.ports += 1,
+                Some("connection") => c.connections += 1,
+                _ => {}
+            }
+        }
+    }
+    c
 }
 
 /// The environment variable that carries a run's secret from its launcher to its agents.

@@ -44,9 +44,7 @@ pub fn tile_requests(t: TileId) -> String {
 pub fn tile_neighbours(t: TileId) -> String {
     format!("swarm/tile/{t}/neighbours")
 }
-/// Blackboard (key 0, a `u64`): how far the place agent of tile `t` has published
-/// ([`crate::progress`]); created by the orchestrator, written by the tile, read by the tiles
-/// within two of it.
+/// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
 pub fn tile_progress(t: TileId) -> String {
     format!("swarm/tile/{t}/progress")
 }

@@ -43,6 +43,15 @@ enum Cmd {
         #[arg(long, value_delimiter = ',')]
         pids: Vec<u32>,
     },
+    /// What a run with agents killed did (kills, detection and recovery times, steps/s) and
+    /// whether its folder is the reference's by the equivalence rule (launch-scripts/chaos.sh);
+    /// exit 1 if not.
+    ChaosReport {
+        /// The folder of the run with kills.
+        chaos: PathBuf,
+        /// The folder of the same scenario without kills (in-process).
+        reference: PathBuf,
+    },
     /// The leader's arrival step with vector and with scalar pheromones over many seeds
     /// (obstacle layouts drawn from each seed), beside the paper's 67 and 102 (Fig. 10).
     NavCompare {
@@ -127,6 +136,10 @@ enum Cmd {
         /// The three cases with targets: paper-100 4x4, paper-50 2x2, nav-100 4x4.
         #[arg(long)]
         suite: bool,
+        /// The scale case, swarm-200 over 1000 steps on 2x2, 4x4 and 8x8 tiles (target: 200
+        /// steps/s on 8x8), with a table of how the run grows.
+        #[arg(long, conflicts_with = "suite")]
+        scale: bool,
         /// Keep the run folders here (otherwise a temporary folder, removed).
         #[arg(long)]
         keep: Option<PathBuf>,
@@ -197,7 +210,16 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
-        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, keep } => bench(scenario, tiles, steps, seed, runs, suite, keep),
+        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, keep } => {
+            let cases = if suite {
+                orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
+            } else if scale {
+                orchestrator::experiments::bench::scale()
+            } else {
+                vec![(orchestrator::experiments::bench::Case { scenario, tiles, steps, seed }, None)]
+            };
+            bench(cases, runs, scale, keep)
+        }
         Cmd::View { run_dir } => view(&run_dir),
         Cmd::Watch { run_name, port, wait_s } => {
             let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
@@ -226,6 +248,7 @@ fn main() -> ExitCode {
             Err(e) => usage(e),
         },
         Cmd::Summary { run_dir, pids } => summary(&run_dir, &pids),
+        Cmd::ChaosReport { chaos, reference } => chaos_report(&chaos, &reference),
         Cmd::PaperPlan { seeds, steps_100, lose_at } => {
             if let Some((flag, v)) =
                 [("--seeds", seeds), ("--steps-100", steps_100), ("--lose-at", lose_at)].into_iter().find(|(_, v)| *v == 0)
@@ -426,23 +449,58 @@ fn summary(dir: &std::path::Path, pids: &[u32]) -> ExitCode {
     ExitCode::SUCCESS
 }
 
+fn chaos_report(chaos: &std::path::Path, reference: &std::path::Path) -> ExitCode {
+    use orchestrator::analysis::{equal, folder};
+    let s = match folder::read_summary(chaos) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let Some(orchestrator::schema::Runtime::MultiProcess(rt)) = s.runtime else {
+        eprintln!("error: {}: no multi-process runtime figures in summary.json", chaos.display());
+        return ExitCode::from(2);
+    };
+    let med = |v: &[f64]| orchestrator::stats::median(v).unwrap_or(f64::NAN);
+    let worst = |v: &[f64]| v.iter().cloned().fold(f64::NAN, f64::max);
+    println!("kills                  {} (restarts {})", rt.chaos_kills, rt.restarts);
+    if !rt.detection_ms.is_empty() {
+        println!("kill -> detection      median {:.0} ms, worst {:.0} ms", med(&rt.detection_ms), worst(&rt.detection_ms));
+    }
+    if !rt.recovery_ms.is_empty() {
+        let all: Vec<i64> = rt.recovery_ms.iter().map(|r| r.round() as i64).collect();
+        println!("detection -> resumed   median {:.0} ms, worst {:.0} ms, all {all:?}", med(&rt.recovery_ms), worst(&rt.recovery_ms));
+    }
+    println!("multi-process steps/s  {:.0} with the kills", rt.steps_per_s);
+    match (equal::differences(reference, chaos), equal::compared(reference)) {
+        (Ok(d), Ok(n)) if d.is_empty() => {
+            println!("run folders identical  yes ({n} files compared)");
+            ExitCode::SUCCESS
+        }
+        (Ok(d), Ok(n)) => {
+            println!("run folders identical  NO: {} ({n} files compared)", d.join(", "));
+            ExitCode::from(1)
+        }
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 fn usage(e: UsageError) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
 }
 
 /// `orchestrator bench`: exit 2 for bad input, 1 if a run fails or a folder differs.
-fn bench(scenario: String, tiles: String, steps: u32, seed: Option<u64>, runs: usize, suite: bool, keep: Option<PathBuf>) -> ExitCode {
+fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, growth: bool, keep: Option<PathBuf>) -> ExitCode {
     use orchestrator::experiments::bench;
     if runs == 0 {
         eprintln!("error: --runs must be at least 1, not 0");
         return ExitCode::from(2);
     }
-    let cases = if suite {
-        bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
-    } else {
-        vec![(bench::Case { scenario, tiles, steps, seed }, None)]
-    };
     let (dir, remove) = match bench::work_dir(keep.as_deref()) {
         Ok(d) => d,
         Err(e) => {
@@ -451,11 +509,13 @@ fn bench(scenario: String, tiles: String, steps: u32, seed: Option<u64>, runs: u
         }
     };
     let mut ok = true;
+    let mut measured = Vec::new();
     for (i, (case, target)) in cases.iter().enumerate() {
         match bench::measure(case, runs, &dir.join(format!("case-{i}"))) {
             Ok(m) => {
                 ok &= m.diffs.iter().all(|d| d.is_empty());
                 println!("{}", bench::render(&m, *target));
+                measured.push(m);
             }
             Err(e) => {
                 eprintln!("error: {e:#}");
@@ -466,6 +526,9 @@ fn bench(scenario: String, tiles: String, steps: u32, seed: Option<u64>, runs: u
                 return ExitCode::from(if bad_input { 2 } else { 1 });
             }
         }
+    }
+    if growth {
+        println!("{}", bench::growth(&measured));
     }
     if remove {
         let _ = std::fs::remove_dir_all(&dir);

@@ -60,9 +60,10 @@ struct Ports {
     control: Sub,
     neighbour_subs: Vec<(TileId, Sub)>,
     neighbour_events: Vec<Notifier>,
-    /// This tile's progress, and that of the tiles within two of it.
-    progress: ipc::ProgressWriter,
-    boards: Vec<(TileId, ipc::ProgressReader)>,
+    /// This tile's progress, and that of the tiles within two of it (the newest value
+    /// read so far of each).
+    progress: Pub,
+    boards: Vec<(TileId, Sub, std::cell::Cell<u64>)>,
     /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
     second: Vec<Vec<TileId>>,
     orchestrator_event: Notifier,
@@ -102,6 +103,8 @@ struct Agent {
     lost: std::collections::BTreeSet<u16>,
     /// The waiter's counters, as of the last wake.
     wait_stats: WaitStats,
+    /// Reused for reading progress values.
+    board_buf: Vec<Result<u64, msgs::WireError>>,
     /// Reused for encoding strips.
     strip_scratch: Strip,
     strip_bytes: Vec<u8>,
@@ -167,6 +170,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         snapshots,
         lost: Default::default(),
         wait_stats: WaitStats::default(),
+        board_buf: Vec::new(),
         strip_scratch: crate::tile::empty_strip(),
         strip_bytes: Vec::new(),
     };
@@ -202,7 +206,9 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
             .map(|&n| bus.notifier(&service::tile_event(n)))
             .collect::<Result<_, _>>()
             .with_context(|| c("neighbour events"))?,
-        progress: bus.progress_writer(&service::tile_progress(id)).with_context(|| c("progress writer"))?,
+        progress: bus
+            .publisher(&service::tile_progress(id), Kind::Progress, bounds::progress())
+            .with_context(|| c("progress publisher"))?,
         boards: second
             .iter()
             .flatten()
@@ -210,9 +216,9 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
             .copied()
             .collect::<std::collections::BTreeSet<TileId>>()
             .into_iter()
-            .map(|t| Ok((t, bus.progress_reader(&service::tile_progress(t))?)))
+            .map(|t| Ok((t, bus.subscriber(&service::tile_progress(t), Kind::Progress)?, std::cell::Cell::new(0))))
             .collect::<Result<_, ipc::IpcError>>()
-            .with_context(|| c("progress readers"))?,
+            .with_context(|| c("progress subscribers"))?,
         second,
         orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
         uav_events: HashMap::new(),
@@ -359,14 +365,36 @@ impl Agent {
     /// After publishing an exchange: write this tile's progress, then wake each neighbour
     /// whose input for that exchange is now complete, and only those ([`msgs::progress`]).
     fn announce(&mut self, p: &Ports, mine: u64) -> Result<()> {
-        p.progress.update_with_copy(mine);
+        ipc::publish(&p.progress, self.run, &mine, "progress")?;
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
-        let read = |t: &TileId| p.boards.binary_search_by_key(t, |(b, _)| *b).map_or(0, |i| *p.boards[i].1.get());
+        // Read lazily: a neighbour that has not published this exchange rules itself out
+        // before its own neighbours are read.
+        let mut fresh = vec![false; p.boards.len()];
+        let mut read = |t: &TileId| -> Result<u64> {
+            let Ok(i) = p.boards.binary_search_by_key(t, |(b, _, _)| *b) else { return Ok(0) };
+            let (_, sub, last) = &p.boards[i];
+            if !fresh[i] {
+                fresh[i] = true;
+                self.board_buf.clear();
+                ipc::drain(sub, self.run, &mut self.board_buf)?;
+                for v in self.board_buf.drain(..) {
+                    match v {
+                        Ok(v) => last.set(last.get().max(v)),
+                        Err(e) => drop_msg(&mut self.dropped, "progress", format!("from {t}: {e}")),
+                    }
+                }
+            }
+            Ok(last.get())
+        };
         for (i, n) in self.neighbours.iter().enumerate() {
-            // a neighbour that has not published this exchange rules itself out before its
-            // own neighbours are read
-            let theirs = read(n);
-            if theirs >= mine && completes(mine, theirs, p.second[i].iter().map(read)) {
+            if read(n)? < mine {
+                continue;
+            }
+            let mut others = Vec::with_capacity(p.second[i].len());
+            for m in &p.second[i] {
+                others.push(read(m)?);
+            }
+            if completes(mine, read(n)?, others) {
                 ipc::notify(&p.neighbour_events[i]);
             }
         }

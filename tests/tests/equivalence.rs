@@ -94,6 +94,12 @@ fn paper_50_on_2x2_tiles() {
     check("eq22", "paper-50", "2x2", "300", "1,50,185,300");
 }
 
+/// The scale case: 64 place agents and 100 UAVs (165 processes), a short run.
+#[test]
+fn swarm_200_on_8x8_tiles() {
+    check("eq88", "swarm-200", "8x8", "60", "1,30,60");
+}
+
 #[test]
 fn paper_50_on_3x2_tiles() {
     check("eq32", "paper-50", "3x2", "300", "1,120,300");

@@ -27,6 +27,36 @@ pub fn suite() -> Vec<(Case, f64)> {
     vec![(c("paper-100", "4x4", 2000), 1000.0), (c("paper-50", "2x2", 3000), 2500.0), (c("nav-100", "4x4", 500), 600.0)]
 }
 
+/// The scale case of the issue "Scale": swarm-200 on 2x2, 4x4 and 8x8 tiles; the target
+/// (200 steps/s) is for 8x8.
+pub fn scale() -> Vec<(Case, Option<f64>)> {
+    let c = |t: &str| Case { scenario: "swarm-200".into(), tiles: t.into(), steps: 1000, seed: None };
+    vec![(c("2x2"), None), (c("4x4"), None), (c("8x8"), Some(200.0))]
+}
+
+/// How the run grows with the tiling: one markdown row per case (medians over its runs).
+pub fn growth(cases: &[Measured]) -> String {
+    let mut s = String::from(
+        "| tiles | processes | services | ports | shared memory | steps/s | place wake-ups per tile and step | context switches per step |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for m in cases {
+        let col = |k: &str| median(m.multi.iter().map(|r| r["runtime"][k].as_f64().unwrap_or(f64::NAN)).collect());
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.0} | {:.0} | {:.1} MiB | {:.0} | {:.2} | {:.0} |",
+            m.case.tiles,
+            m.multi[0]["runtime"]["processes"],
+            col("services"),
+            col("ports"),
+            col("shm_bytes") / 1048576.0,
+            col("steps_per_s"),
+            col("place_wakeups_per_step"),
+            col("agent_context_switches_per_step"),
+        );
+    }
+    s
+}
+
 /// What one case measured.
 pub struct Measured {
     pub case: Case,
@@ -111,6 +141,10 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         (
             "peak RSS per agent".into(),
             format!("max {:.1} MiB, median {:.1} MiB", rss.iter().cloned().fold(0.0, f64::max), median(rss.clone())),
+        ),
+        (
+            "iceoryx2".into(),
+            format!("{} services, {} ports, {} connections", median(col("services")), median(col("ports")), median(col("connections"))),
         ),
         ("shared memory".into(), format!("{:.1} MiB in {} files", median(col("shm_bytes")) / 1048576.0, median(col("shm_files")))),
         ("dropped messages".into(), format!("{}", col("dropped_messages").iter().sum::<f64>())),

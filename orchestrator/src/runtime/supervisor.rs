@@ -68,9 +68,6 @@ enum Audience {
 
 /// The orchestrator's ports.
 struct Ports {
-    /// Every tile's progress board, kept for the run (see `msgs::progress`); made before the
-    /// config service, so that an agent that has the configuration finds them all.
-    _boards: Vec<ipc::Board>,
     config: Server,
     control: Pub,
     reports: Sub,
@@ -133,7 +130,12 @@ pub struct Supervisor<'a> {
     view: ViewPublisher,
     /// The run's secret: a hello without it is not from an agent of this run.
     token: u64,
+    /// Per role: the step of its last death and how many deaths at that step.
+    deaths: HashMap<Role, (u32, u32)>,
 }
+
+/// Deaths of one agent while the run stays at one step, before the run gives up.
+const MAX_DEATHS_AT_ONE_STEP: u32 = 5;
 
 impl<'a> Supervisor<'a> {
     /// Open the orchestrator's ports, start the agents (unless a launch script does) and
@@ -160,11 +162,6 @@ impl<'a> Supervisor<'a> {
         };
         let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
         let ports = Ports {
-            _boards: tiles
-                .iter()
-                .map(|&t| bus.create_board(&service::tile_progress(t)))
-                .collect::<Result<_, _>>()
-                .context("creating the progress boards")?,
             config: bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?,
             control: bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?,
             reports: bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?,
@@ -200,6 +197,7 @@ impl<'a> Supervisor<'a> {
         let view = ViewPublisher::new(&bus, o, &roles);
         let sup = Supervisor {
             token,
+            deaths: HashMap::new(),
             view,
             by_tile: tiles.iter().enumerate().map(|(i, t)| (*t, i)).collect(),
             tiles,
@@ -640,6 +638,20 @@ impl<'a> Supervisor<'a> {
             self.tally.detections.push(k.elapsed().as_secs_f64() * 1e3);
         }
         let next = self.next;
+        // A replacement that dies again and again before the run moves on (it cannot open
+        // its ports, say) would be restarted for ever: give up, saying why.
+        let d = self.deaths.entry(role).or_insert((next, 0));
+        *d = if d.0 == next { (next, d.1 + 1) } else { (next, 1) };
+        let deaths = *d;
+        if deaths.1 > MAX_DEATHS_AT_ONE_STEP {
+            let _ = self.broadcast(Control::Shutdown, Audience::All);
+            bail!(
+                "{} died {} times at step {next} (last: pid {pid}, {status}); giving up; the run folder holds steps 1..{}",
+                role_name(role),
+                deaths.1,
+                next - 1
+            );
+        }
         // what the dead node left (ports in every service it used) goes before a
         // replacement opens the same services (no process scans for dead nodes itself)
         let cleaned = self.bus.cleanup_dead();
@@ -720,6 +732,7 @@ impl<'a> Supervisor<'a> {
     /// `summary.json`.
     fn finish(self) -> Result<schema::Summary> {
         let shm = ipc::shm_usage(&self.o.run_name);
+        let census = ipc::census(&self.o.run_name);
         let stats: HashMap<Role, (u64, u64)> = self.hello.iter().filter_map(|(role, pid)| Some((*role, proc_stats(*pid)?))).collect();
         self.broadcast(Control::Shutdown, Audience::All)?;
         self.pb.finish_and_clear();
@@ -753,6 +766,9 @@ impl<'a> Supervisor<'a> {
             recovery_ms: t.recoveries.clone(),
             restarts: t.recoveries.len() as u32,
             setup_s: self.started.map(|s| (s - self.begin).as_secs_f64()),
+            services: census.services,
+            ports: census.ports,
+            connections: census.connections,
             shm_bytes: shm.1,
             shm_files: shm.0 as u64,
             shm_mapped_bytes: shm.2,
