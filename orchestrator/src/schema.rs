@@ -194,6 +194,8 @@ impl Summary {
 /// between equivalent runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
+// one per summary: its size does not matter
+#[allow(clippy::large_enum_variant)]
 pub enum Runtime {
     MultiProcess(MultiRuntime),
     InProcess(InProcessRuntime),
