@@ -687,6 +687,13 @@ pub fn process_alive(pid: u32) -> bool {
 /// that went missing costs at most this long.
 pub const AGENT_TICK: Duration = Duration::from_millis(100);
 
+/// The longest an agent's tick grows to while nothing but ticks wakes it (a paused or
+/// stalled run): each idle tick doubles the interval up to this, and any notification
+/// brings it back to [`AGENT_TICK`]. 165 idle agents ticking every 100 ms cost 14 % of a
+/// core; at this interval about 1.5 %. A lost wake-up happens while a process waits for
+/// traffic that just started, so its tick is short then.
+pub const IDLE_TICK: Duration = Duration::from_secs(1);
+
 /// What ended one wait of a [`Waiter`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wake {
@@ -729,6 +736,8 @@ pub struct Waiter {
     ws: iceoryx2::waitset::WaitSet<Svc>,
     listeners: Vec<Listener>,
     tick: Duration,
+    /// How far idle ticks may stretch the interval (`tick`: never).
+    idle_tick: Duration,
     stats: WaitStats,
     last_return: Instant,
 }
@@ -743,7 +752,14 @@ pub enum Flow {
 impl Waiter {
     pub fn new(listeners: Vec<Listener>, tick: Duration) -> Result<Waiter, IpcError> {
         let ws = WaitSetBuilder::new().create::<Svc>().map_err(|e| port_err("waitset", "create", e))?;
-        Ok(Waiter { ws, listeners, tick, stats: WaitStats::default(), last_return: Instant::now() })
+        Ok(Waiter { ws, listeners, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
+    }
+
+    /// Let the interval double on every tick that found nothing to do, up to `max`, and fall
+    /// back to the base tick on the next notification (agents; see [`IDLE_TICK`]).
+    pub fn with_idle_backoff(mut self, max: Duration) -> Waiter {
+        self.idle_tick = max.max(self.tick);
+        self
     }
 
     pub fn stats(&self) -> WaitStats {
@@ -761,30 +777,48 @@ impl Waiter {
             .map(|l| self.ws.attach_notification(l))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| port_err("waitset", "attach listener", e))?;
-        let tick = self.ws.attach_interval(self.tick).map_err(|e| port_err("waitset", "attach interval", e))?;
         let mut fired = vec![false; self.listeners.len()];
         let mut wake = Wake::Activity;
+        // The tick comes every `interval` whatever else wakes the process (the orchestrator's
+        // supervision and every liveness check depend on it); `interval` grows while the
+        // ticks find no notification in between, and shrinks back at the first one.
+        let mut interval = self.tick;
+        let mut next_tick = Instant::now() + interval;
+        let mut active = false;
         loop {
             if on_wake(wake, &self.stats)? == Flow::Stop {
                 return Ok(Wake::Activity);
             }
             fired.iter_mut().for_each(|f| *f = false);
-            let mut ticked = false;
             let r = self
                 .ws
-                .wait_and_process_once(|id| {
-                    if let Some(i) = guards.iter().position(|g| id.has_event_from(g)) {
-                        fired[i] = true;
-                    } else if id.has_event_from(&tick) {
-                        ticked = true;
-                    }
-                    CallbackProgression::Continue
-                })
+                .wait_and_process_once_with_timeout(
+                    |id| {
+                        if let Some(i) = guards.iter().position(|g| id.has_event_from(g)) {
+                            fired[i] = true;
+                        }
+                        CallbackProgression::Continue
+                    },
+                    next_tick.saturating_duration_since(Instant::now()),
+                )
                 .map_err(|e| port_err("waitset", "wait", e))?;
             let now = Instant::now();
             let gap = now.duration_since(self.last_return);
-            if gap > 2 * self.tick {
-                self.stats.paused += gap - 2 * self.tick;
+            if gap > 2 * interval {
+                self.stats.paused += gap - 2 * interval;
+            }
+            if fired.contains(&true) {
+                active = true;
+                if interval > self.tick {
+                    interval = self.tick;
+                    next_tick = next_tick.min(now + interval);
+                }
+            }
+            let ticked = now >= next_tick;
+            if ticked {
+                interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
+                next_tick = now + interval;
+                active = false;
             }
             self.last_return = now;
             self.stats.wakeups += 1;

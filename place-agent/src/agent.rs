@@ -234,7 +234,7 @@ impl Agent {
     /// Sleep on the tile's listener; after every wake take in what arrived and advance as
     /// far as the protocol allows. The tick checks that the orchestrator lives.
     fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: Listener) -> Result<()> {
-        let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?;
+        let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
         let mut last_progress = Instant::now();
         let mut last_step = 0;
         let end = waiter.run(|wake, stats| -> Result<Flow> {

@@ -123,7 +123,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     // A (re)started leader says where it is, for followers that wait on it.
     uav.publish_beacon(uav.step - 1)?;
-    let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?;
+    let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
     let end = waiter.run(|wake, stats| uav.on_wake(&bus, wake, stats))?;
     if end == Wake::Terminate {
         info!("termination requested");
