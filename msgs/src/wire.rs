@@ -407,12 +407,31 @@ pub struct RunConfig {
     pub epoch: u32,
     /// A replacement place agent's state to start from.
     pub tile_resume: Option<TileCheckpoint>,
-    /// Whether place agents send a [`TileCheckpoint`] with every step report.
+    /// Whether place agents send a [`TileCheckpoint`] with the step reports of every
+    /// [`RunConfig::checkpoint_every`]-th step.
     pub checkpoints: bool,
     /// A planned failure (`--lose-uavs`): these UAVs die right after reporting step
     /// `lose_at` and are not replaced.
     pub lose_at: u32,
     pub lose_uavs: Vec<u16>,
+}
+
+impl RunConfig {
+    /// Place agents keep a snapshot of, and send the orchestrator a checkpoint of, every step
+    /// that is a multiple of this (half the lookahead): a roll-back goes to the last such step
+    /// that was recorded. Every step would cost each tile a copy and an encoding of its cells
+    /// per step, and the orchestrator their decoding: at 165 processes that was a tenth of
+    /// the machine.
+    pub fn checkpoint_every(&self) -> u32 {
+        (self.lookahead / 2).max(1)
+    }
+
+    /// How many recent states an agent keeps so that any roll-back finds its step: the
+    /// lookahead it may be ahead of the last recorded step, one checkpoint interval back from
+    /// that, and a margin.
+    pub fn history_len(&self) -> usize {
+        (self.lookahead + self.checkpoint_every()) as usize + 4
+    }
 }
 
 /// The orchestrator's word to the agents.

@@ -245,6 +245,9 @@ pub struct MultiRuntime {
     pub chaos_kills: u32,
     /// Whether the place agents' state was copied (`--no-checkpoints` off).
     pub checkpoints: bool,
+    /// iceoryx2 connections (sender-receiver pairs of ports) near the run's end
+    /// (`msgs::ipc::census`).
+    pub connections: u64,
     /// Kill to detection, per chaos kill (ms).
     pub detection_ms: Vec<f64>,
     pub dropped_messages: u32,
@@ -255,15 +258,15 @@ pub struct MultiRuntime {
     pub mode: String,
     pub orchestrator_wakeups_per_step: f64,
     pub place_wakeups_per_step: f64,
+    /// iceoryx2 ports near the run's end.
+    pub ports: u64,
     pub processes: u32,
     /// Death to resumed run, per restart (ms).
     pub recovery_ms: Vec<f64>,
     pub restarts: u32,
-    pub setup_s: Option<f64>,
-    /// iceoryx2 services, ports and connections of the run near its end (`msgs::ipc::census`).
+    /// iceoryx2 services near the run's end.
     pub services: u64,
-    pub ports: u64,
-    pub connections: u64,
+    pub setup_s: Option<f64>,
     pub shm_bytes: u64,
     pub shm_files: u64,
     pub shm_mapped_bytes: u64,

@@ -545,9 +545,10 @@ impl Agent {
         let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
         let out = self.model.step(t, &wanted);
         // Roll-backs (and so snapshots) exist only when the run keeps copies.
-        if self.cfg.checkpoints {
+        if self.cfg.checkpoints && t.is_multiple_of(self.cfg.checkpoint_every()) {
             // the oldest snapshot's vectors are reused once the window is full
-            let mut snap = match self.snapshots.len() > self.cfg.lookahead as usize + 2 {
+            let keep = self.cfg.history_len() / self.cfg.checkpoint_every() as usize + 2;
+            let mut snap = match self.snapshots.len() >= keep {
                 true => self.snapshots.pop_front().expect("non-empty"),
                 false => Snapshot { step: t, cp: msgs::TileCheckpoint::default() },
             };
@@ -584,13 +585,13 @@ impl Agent {
             healed: self.wait_stats.healed as u32,
             // lent for the encoding, given back below
             checkpoint: match (self.cfg.checkpoints, self.snapshots.back_mut()) {
-                (true, Some(s)) => Some(std::mem::take(&mut s.cp)),
+                (true, Some(s)) if s.step == t => Some(std::mem::take(&mut s.cp)),
                 _ => None,
             },
         };
         let mut msg = ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) };
         let sent = ipc::publish(&p.report_pub, self.run, &msg, "reports");
-        if let (ToOrchestrator::Step { report, .. }, Some(s)) = (&mut msg, self.snapshots.back_mut()) {
+        if let (ToOrchestrator::Step { report, .. }, Some(s)) = (&mut msg, self.snapshots.back_mut().filter(|s| s.step == t)) {
             if let Some(cp) = report.checkpoint.take() {
                 s.cp = cp;
             }

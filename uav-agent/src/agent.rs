@@ -347,7 +347,7 @@ impl Uav {
         }
         self.publish_beacon(step)?;
         self.history.push_back((step, self.state));
-        while self.history.len() > self.cfg.lookahead as usize + 4 {
+        while self.history.len() > self.cfg.history_len() {
             self.history.pop_front();
         }
         if dies {

@@ -409,6 +409,12 @@ impl<'a> Supervisor<'a> {
                 }
                 Ok(ToOrchestrator::Located { .. }) => {}
                 Ok(ToOrchestrator::Step { epoch, .. }) if epoch != self.epoch || recovering => self.tally.stale += 1,
+                // a step redone after a roll-back to the last checkpoint, recorded already
+                Ok(ToOrchestrator::Step { report: r, .. }) if r.step < self.next && self.by_tile.contains_key(&r.tile) => {
+                    let reached = self.reached.entry(r.tile).or_default();
+                    *reached = (*reached).max(r.step);
+                    self.tally.stale += 1;
+                }
                 Ok(ToOrchestrator::Step { report: r, .. })
                     if r.step >= self.next && r.step <= self.o.steps && self.by_tile.contains_key(&r.tile) =>
                 {
@@ -552,6 +558,14 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
+    /// The step of the kept checkpoints (every tile's is of the same step: they come with
+    /// the reports of one step, merged together), or 0 before the first.
+    fn checkpoint_step(&self) -> u32 {
+        let step = self.checkpoints.values().map(|c| c.step).max().unwrap_or(0);
+        debug_assert!(self.checkpoints.values().all(|c| c.step == step), "the checkpoints are of one step");
+        step
+    }
+
     /// Every UAV's state after step `r`, the last recorded one: the start states, or the
     /// `expected` of the tiles' checkpoints of `r`.
     fn states_after(&self, r: u32) -> HashMap<u16, UavState> {
@@ -690,8 +704,10 @@ impl<'a> Supervisor<'a> {
                     event: Fault::AgentDied { pid, status, step: next },
                 })?;
                 if !matches!(self.phase, Phase::Recovering { .. }) {
-                    // roll back to the last recorded step; what came after is redone
-                    self.phase = Phase::Recovering { frozen: next - 1, replacing: BTreeMap::new() };
+                    // roll back to the last checkpoint recorded; what came after is redone
+                    // (the steps recorded since, again, and their reports are not written twice)
+                    let frozen = self.checkpoint_step();
+                    self.phase = Phase::Recovering { frozen, replacing: BTreeMap::new() };
                     self.pending.clear();
                     self.reached.clear();
                 }
