@@ -6,25 +6,30 @@
 //! the [`crate::RunConfig`] before it opens any service but `config`; so every process asks
 //! for the same limits and no opener is refused.
 
+use crate::service::{Endpoint, Topic};
 use crate::{decode, service, WireError};
 use iceoryx2::prelude::*;
 use serde::{de::DeserializeOwned, Serialize};
+use std::marker::PhantomData;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 pub use iceoryx2;
 
 pub type Svc = ipc::Service;
-pub type Pub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
-pub type Sub = iceoryx2::port::subscriber::Subscriber<Svc, [u8], ()>;
-pub type Client = iceoryx2::port::client::Client<Svc, [u8], (), [u8], ()>;
-pub type Server = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
-pub type Pending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
-pub type Active = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
+type RawPub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
+type RawSub = iceoryx2::port::subscriber::Subscriber<Svc, [u8], ()>;
+type RawClient = iceoryx2::port::client::Client<Svc, [u8], (), [u8], ()>;
+type RawServer = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
+type RawPending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
+type RawActive = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
 pub type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
 pub type Listener = iceoryx2::port::listener::Listener<Svc>;
 type ReqResFactory = iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>;
 type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Svc>;
+
+pub use crate::service::Kind;
 
 /// An iceoryx2 failure, naming the service or resource.
 #[derive(Debug, thiserror::Error)]
@@ -69,35 +74,29 @@ impl Limits {
 /// Ports beyond one per process that a service allows (see `Limits::agents`).
 const SPARE: usize = 8;
 
-/// What a service is for; fixes its pattern and limits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// Orchestrator -> all agents, history 1.
-    Control,
-    /// Place agents -> orchestrator.
-    Reports,
-    /// Place agent -> its neighbours ([`crate::ToNeighbours`]: moves and strips).
-    Neighbours,
-    /// UAVs -> a place agent.
-    Requests,
-    /// The leader -> every follower: the newest samples win, and late joiners get the
-    /// recent history.
-    Beacon,
-    /// A place agent -> the tiles within two of it: how far it has published
-    /// ([`crate::progress`]). Only the newest value matters: safe overflow, history 1, and
-    /// a reader that stops reading never blocks the writer. (An iceoryx2 blackboard would
-    /// be a cheaper read, but 0.10 does not remove a dead process's writer, and a blackboard
-    /// has one writer: the replacement of a killed place agent could not write.)
-    Progress,
-}
-
-/// One process's view of a run's shared memory.
+/// One process's membership of a run: its iceoryx2 node under the run's prefix. Before the
+/// process knows the run's size it can only ask for the configuration and watch the view
+/// ([`Bus::config_client`], [`Bus::view_subscriber`]); [`Bus::with_limits`] then gives the
+/// [`RunBus`] that opens the run's services.
 pub struct Bus {
     pub run_name: String,
     pub run: u64,
     pub cfg: Config,
-    pub limits: Option<Limits>,
     pub node: Node<Svc>,
+}
+
+/// A [`Bus`] that knows the run's size: every service it opens asks for the same limits
+/// ([`Limits::for_run`]), so no opener is refused.
+pub struct RunBus {
+    bus: Bus,
+    limits: Limits,
+}
+
+impl std::ops::Deref for RunBus {
+    type Target = Bus;
+    fn deref(&self) -> &Bus {
+        &self.bus
+    }
 }
 
 /// Where iceoryx2 keeps its node, service and port-tag files: on tmpfs beside the shared
@@ -135,173 +134,46 @@ impl Bus {
             .config(&cfg)
             .create::<Svc>()
             .map_err(|e| port_err("node", node_name, e))?;
-        Ok(Bus { run_name: run_name.to_string(), run: crate::run_id(run_name), cfg, limits: None, node })
+        Ok(Bus { run_name: run_name.to_string(), run: crate::run_id(run_name), cfg, node })
     }
 
-    fn limits(&self) -> Limits {
-        self.limits.expect("limits are set from the RunConfig before opening run services")
+    /// This bus for a run of `limits`' size.
+    pub fn with_limits(self, limits: Limits) -> RunBus {
+        RunBus { bus: self, limits }
     }
 
     fn name(name: &str) -> Result<ServiceName, IpcError> {
         ServiceName::new(name).map_err(|e| port_err("service name", name, e))
     }
 
-    fn pubsub(&self, name: &str, kind: Kind) -> Result<PubSubFactory, IpcError> {
-        let l = self.limits();
-        let (pubs, subs, buffer, history) = match kind {
-            Kind::Control => (2, l.agents(), 16, 1),
-            Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
-            Kind::Neighbours => (2, 18, 4, 0),
-            Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
-            // the 24 tiles within two, and a few replacements
-            Kind::Progress => (2, 24 + SPARE, 2, 1),
-            Kind::Requests => unreachable!("requests are request-response"),
-        };
-        let sname = Self::name(name)?;
-        retry(|| {
-            self.node
-                .service_builder(&sname)
-                .publish_subscribe::<[u8]>()
-                .max_publishers(pubs)
-                .max_subscribers(subs)
-                .max_nodes(l.agents() + 2)
-                .subscriber_max_buffer_size(buffer)
-                .subscriber_max_borrowed_samples(1)
-                .history_size(history)
-                .enable_safe_overflow(matches!(kind, Kind::Beacon | Kind::Progress))
-                .open_or_create()
-        })
-        .map_err(|e| port_err("publish-subscribe service", name, e))
-    }
-
-    /// A publisher whose messages encode to at most `max_len` bytes (see [`crate::bounds`]).
-    pub fn publisher(&self, name: &str, kind: Kind, max_len: usize) -> Result<Pub, IpcError> {
-        // Nobody may block on a process that stopped reading: a dead one whose ports were not
-        // cleaned up yet (a zombie nobody reaped keeps its node alive to iceoryx2), or a
-        // stopped one. A full buffer drops the sample for that receiver only. For control,
-        // beacons and progress that is by design; neighbour exchanges are bounded by the
-        // protocol (a live neighbour is at most one exchange ahead, far below the buffer), so
-        // only a dead receiver ever loses one. Reports go to the one orchestrator, which the
-        // clock keeps within the buffer: lossless.
-        let backpressure =
-            if kind != Kind::Reports { BackpressureStrategy::DiscardData } else { BackpressureStrategy::RetryUntilDelivered };
-        self.pubsub(name, kind)?
-            .publisher_builder()
-            .backpressure_strategy(backpressure)
-            .initial_max_slice_len(max_len)
-            .allocation_strategy(AllocationStrategy::Static)
-            .max_loaned_samples(1)
-            .create()
-            .map_err(|e| port_err("publisher", name, e))
-    }
-
-    pub fn subscriber(&self, name: &str, kind: Kind) -> Result<Sub, IpcError> {
-        self.pubsub(name, kind)?.subscriber_builder().create().map_err(|e| port_err("subscriber", name, e))
-    }
-
-    fn reqres(&self, name: &str, create: bool) -> Result<ReqResFactory, IpcError> {
-        let sname = Self::name(name)?;
-        if !create {
-            // The config service, opened before the run's size is known: an opener that
-            // sets no limits takes the creator's.
-            return self
-                .node
-                .service_builder(&sname)
-                .request_response::<[u8], [u8]>()
-                .open()
-                .map_err(|e| port_err("request-response service", name, e));
-        }
-        let l = self.limits();
-        // The config service (its creator is the orchestrator) serves every agent; a tile's
-        // service serves the UAVs.
-        // A tile's server: a UAV has at most a report and a query outstanding, and keeps
-        // clients to a few tiles only (uav-agent `Links`); the server's response segment
-        // (and every connection of it) is sized for clients x active requests.
-        let (clients, active) = if name == service::config() { (l.agents(), 2) } else { (l.uavs + SPARE, 2) };
-        retry(|| {
-            self.node
-                .service_builder(&sname)
-                .request_response::<[u8], [u8]>()
-                .max_clients(clients)
-                .max_servers(2)
-                .max_nodes(l.agents() + 2)
-                .max_active_requests_per_client(active)
-                .max_response_buffer_size(2)
-                .enable_safe_overflow_for_requests(false)
-                .enable_safe_overflow_for_responses(false)
-                .open_or_create()
-        })
-        .map_err(|e| port_err("request-response service", name, e))
-    }
-
-    /// A server whose responses encode to at most `max_len` bytes.
-    pub fn server(&self, name: &str, max_len: usize) -> Result<Server, IpcError> {
-        self.reqres(name, true)?
-            .server_builder()
-            // a window for a UAV that died is dropped, never waited for
-            .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .initial_max_slice_len(max_len)
-            .allocation_strategy(AllocationStrategy::Static)
-            .create()
-            .map_err(|e| port_err("server", name, e))
-    }
-
-    /// A client whose requests encode to at most `max_len` bytes.
-    pub fn client(&self, name: &str, max_len: usize) -> Result<Client, IpcError> {
-        self.reqres(name, true)?
-            .client_builder()
-            // a request to a server that died (its replacement also gets it) is dropped,
-            // never waited for: a UAV must not hang on a dead place agent
-            .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .initial_max_slice_len(max_len)
-            .allocation_strategy(AllocationStrategy::Static)
-            .create()
-            .map_err(|e| port_err("client", name, e))
-    }
-
     /// A client of the orchestrator's config service, which must exist: retried until
-    /// `wait` has passed, then [`IpcError::NoOrchestrator`].
-    pub fn config_client(&self, wait: Duration) -> Result<Client, IpcError> {
-        let name = service::config();
+    /// `wait` has passed, then [`IpcError::NoOrchestrator`]. An opener that sets no limits
+    /// takes the creator's, so this needs none.
+    pub fn config_client(&self, wait: Duration) -> Result<Client<crate::Hello, crate::RunConfig>, IpcError> {
+        let ep = service::config();
         let start = Instant::now();
+        let sname = Self::name(ep.name())?;
         loop {
-            match self.reqres(&name, false) {
+            match self.node.service_builder(&sname).request_response::<[u8], [u8]>().open() {
                 Ok(f) => {
-                    return f
+                    let port = f
                         .client_builder()
-                        .initial_max_slice_len(crate::bounds::hello())
+                        .initial_max_slice_len(ep.request_len())
                         .allocation_strategy(AllocationStrategy::Static)
                         .create()
-                        .map_err(|e| port_err("client", &name, e))
+                        .map_err(|e| port_err("client", ep.name(), e))?;
+                    return Ok(Client { port, name: ep.name().to_string(), _t: PhantomData });
                 }
                 Err(_) if start.elapsed() < wait => std::thread::sleep(Duration::from_millis(50)),
-                Err(_) => return Err(IpcError::NoOrchestrator { run: self.run_name.clone(), name, waited: start.elapsed() }),
+                Err(_) => {
+                    return Err(IpcError::NoOrchestrator {
+                        run: self.run_name.clone(),
+                        name: ep.name().to_string(),
+                        waited: start.elapsed(),
+                    })
+                }
             }
         }
-    }
-
-    /// The orchestrator's config server (created, never opened), answering with the
-    /// run configuration of `config_len` encoded bytes.
-    pub fn config_server(&self, config_len: usize) -> Result<Server, IpcError> {
-        self.server(&service::config(), config_len)
-    }
-
-    fn event(&self, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
-        let sname = Self::name(name)?;
-        let n = self.limits.map(|l| l.agents() + 2).unwrap_or(260);
-        // The leader's event wakes every follower; every other event has one listener (and
-        // room for a replacement).
-        let listeners = if name == service::leader_event() { n } else { 4 };
-        retry(|| self.node.service_builder(&sname).event().max_listeners(listeners).max_notifiers(n).max_nodes(n).open_or_create())
-            .map_err(|e| port_err("event service", name, e))
-    }
-
-    pub fn notifier(&self, name: &str) -> Result<Notifier, IpcError> {
-        self.event(name)?.notifier_builder().create().map_err(|e| port_err("notifier", name, e))
-    }
-
-    pub fn listener(&self, name: &str) -> Result<Listener, IpcError> {
-        self.event(name)?.listener_builder().create().map_err(|e| port_err("listener", name, e))
     }
 
     /// Remove what dead processes of this run left behind (cheap when there are none).
@@ -319,6 +191,138 @@ impl Bus {
     }
 }
 
+impl RunBus {
+    fn pubsub(&self, name: &str, kind: Kind) -> Result<PubSubFactory, IpcError> {
+        let l = self.limits;
+        let (pubs, subs, buffer, history) = match kind {
+            Kind::Control => (2, l.agents(), 16, 1),
+            Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
+            Kind::Neighbours => (2, 18, 4, 0),
+            Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
+            // the 24 tiles within two, and a few replacements
+            Kind::Progress => (2, 24 + SPARE, 2, 1),
+            Kind::View => return self.bus.view_pubsub(name),
+        };
+        let sname = Bus::name(name)?;
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .publish_subscribe::<[u8]>()
+                .max_publishers(pubs)
+                .max_subscribers(subs)
+                .max_nodes(l.agents() + 2)
+                .subscriber_max_buffer_size(buffer)
+                .subscriber_max_borrowed_samples(1)
+                .history_size(history)
+                .enable_safe_overflow(matches!(kind, Kind::Beacon | Kind::Progress))
+                .open_or_create()
+        })
+        .map_err(|e| port_err("publish-subscribe service", name, e))
+    }
+
+    /// A publisher of `topic`, its samples sized by the topic's bound.
+    pub fn publisher<T: Serialize>(&self, topic: &Topic<T>) -> Result<Publisher<T>, IpcError> {
+        let name = topic.name();
+        // Nobody may block on a process that stopped reading: a dead one whose ports were not
+        // cleaned up yet (a zombie nobody reaped keeps its node alive to iceoryx2), or a
+        // stopped one. A full buffer drops the sample for that receiver only. For control,
+        // beacons and progress that is by design; neighbour exchanges are bounded by the
+        // protocol (a live neighbour is at most one exchange ahead, far below the buffer), so
+        // only a dead receiver ever loses one. Reports go to the one orchestrator, which the
+        // clock keeps within the buffer: lossless.
+        let backpressure =
+            if topic.kind() != Kind::Reports { BackpressureStrategy::DiscardData } else { BackpressureStrategy::RetryUntilDelivered };
+        let port = self
+            .pubsub(name, topic.kind())?
+            .publisher_builder()
+            .backpressure_strategy(backpressure)
+            .initial_max_slice_len(topic.max_len())
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", name, e))?;
+        Ok(Publisher { port, name: name.to_string(), _t: PhantomData })
+    }
+
+    /// A subscriber of `topic`.
+    pub fn subscriber<T>(&self, topic: &Topic<T>) -> Result<Subscriber<T>, IpcError> {
+        let port =
+            self.pubsub(topic.name(), topic.kind())?.subscriber_builder().create().map_err(|e| port_err("subscriber", topic.name(), e))?;
+        Ok(Subscriber { port, name: topic.name().to_string(), _t: PhantomData })
+    }
+
+    fn reqres(&self, name: &str) -> Result<ReqResFactory, IpcError> {
+        let sname = Bus::name(name)?;
+        let l = self.limits;
+        // The config service (its creator is the orchestrator) serves every agent. A tile's
+        // server: a UAV has at most a report and a query outstanding, and keeps clients to a
+        // few tiles only (uav-agent `Links`); the server's response segment (and every
+        // connection of it) is sized for clients x active requests.
+        let (clients, active) = if name == service::config_name() { (l.agents(), 2) } else { (l.uavs + SPARE, 2) };
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .request_response::<[u8], [u8]>()
+                .max_clients(clients)
+                .max_servers(2)
+                .max_nodes(l.agents() + 2)
+                .max_active_requests_per_client(active)
+                .max_response_buffer_size(2)
+                .enable_safe_overflow_for_requests(false)
+                .enable_safe_overflow_for_responses(false)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("request-response service", name, e))
+    }
+
+    /// The server of `ep`, its responses sized by the endpoint's bound.
+    pub fn server<Req, Resp>(&self, ep: &Endpoint<Req, Resp>) -> Result<Server<Req, Resp>, IpcError> {
+        let port = self
+            .reqres(ep.name())?
+            .server_builder()
+            // a response to a client that died is dropped, never waited for
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .initial_max_slice_len(ep.response_len())
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| port_err("server", ep.name(), e))?;
+        Ok(Server { port, name: ep.name().to_string(), _t: PhantomData })
+    }
+
+    /// A client of `ep`, its requests sized by the endpoint's bound.
+    pub fn client<Req, Resp>(&self, ep: &Endpoint<Req, Resp>) -> Result<Client<Req, Resp>, IpcError> {
+        let port = self
+            .reqres(ep.name())?
+            .client_builder()
+            // a request to a server that died (its replacement also gets it) is dropped,
+            // never waited for: a UAV must not hang on a dead place agent
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .initial_max_slice_len(ep.request_len())
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| port_err("client", ep.name(), e))?;
+        Ok(Client { port, name: ep.name().to_string(), _t: PhantomData })
+    }
+
+    fn event(&self, name: &str) -> Result<EventFactory, IpcError> {
+        let sname = Bus::name(name)?;
+        let n = self.limits.agents() + 2;
+        // The leader's event wakes every follower; every other event has one listener (and
+        // room for a replacement).
+        let listeners = if name == service::leader_event() { n } else { 4 };
+        retry(|| self.node.service_builder(&sname).event().max_listeners(listeners).max_notifiers(n).max_nodes(n).open_or_create())
+            .map_err(|e| port_err("event service", name, e))
+    }
+
+    pub fn notifier(&self, name: &str) -> Result<Notifier, IpcError> {
+        self.event(name)?.notifier_builder().create().map_err(|e| port_err("notifier", name, e))
+    }
+
+    pub fn listener(&self, name: &str) -> Result<Listener, IpcError> {
+        self.event(name)?.listener_builder().create().map_err(|e| port_err("listener", name, e))
+    }
+}
+
 /// Limits of the view services (`service::view`, `view_fields`, `view_event`): fixed, not
 /// from the run's size, so a watcher that comes before the orchestrator creates them with
 /// the same limits. A few watchers; frames are lossy (safe overflow, `DiscardData`).
@@ -329,7 +333,7 @@ pub const VIEW_BUFFER: usize = 128;
 impl Bus {
     fn view_pubsub(&self, name: &str) -> Result<PubSubFactory, IpcError> {
         let sname = Self::name(name)?;
-        let buffer = if name == service::view() { VIEW_BUFFER } else { 2 };
+        let buffer = if name == service::view_frames_any().name() { VIEW_BUFFER } else { 2 };
         retry(|| {
             self.node
                 .service_builder(&sname)
@@ -346,25 +350,28 @@ impl Bus {
         .map_err(|e| port_err("publish-subscribe service", name, e))
     }
 
-    /// The orchestrator's publisher of a view service (`service::view` or `view_fields`):
-    /// never blocks, whatever the watchers do (a full buffer drops that watcher's oldest).
-    pub fn view_publisher(&self, name: &str, max_len: usize) -> Result<Pub, IpcError> {
-        self.view_pubsub(name)?
+    /// The orchestrator's publisher of a view topic: never blocks, whatever the watchers do
+    /// (a full buffer drops that watcher's oldest).
+    pub fn view_publisher<T: Serialize>(&self, topic: &Topic<T>) -> Result<Publisher<T>, IpcError> {
+        let port = self
+            .view_pubsub(topic.name())?
             .publisher_builder()
             .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .initial_max_slice_len(max_len)
+            .initial_max_slice_len(topic.max_len())
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_samples(1)
             .create()
-            .map_err(|e| port_err("publisher", name, e))
+            .map_err(|e| port_err("publisher", topic.name(), e))?;
+        Ok(Publisher { port, name: topic.name().to_string(), _t: PhantomData })
     }
 
-    /// A watcher's subscriber of a view service.
-    pub fn view_subscriber(&self, name: &str) -> Result<Sub, IpcError> {
-        self.view_pubsub(name)?.subscriber_builder().create().map_err(|e| port_err("subscriber", name, e))
+    /// A watcher's subscriber of a view topic.
+    pub fn view_subscriber<T>(&self, topic: &Topic<T>) -> Result<Subscriber<T>, IpcError> {
+        let port = self.view_pubsub(topic.name())?.subscriber_builder().create().map_err(|e| port_err("subscriber", topic.name(), e))?;
+        Ok(Subscriber { port, name: topic.name().to_string(), _t: PhantomData })
     }
 
-    fn view_event_service(&self) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
+    fn view_event_service(&self) -> Result<EventFactory, IpcError> {
         let name = service::view_event();
         let sname = Self::name(&name)?;
         retry(|| {
@@ -420,49 +427,149 @@ fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R)
     })
 }
 
-/// Publish `body` on `p` (one copy into shared memory). Returns the number of receivers.
-pub fn publish<T: Serialize>(p: &Pub, run: u64, body: &T, name: &str) -> Result<usize, IpcError> {
-    with_encoded(run, body, |bytes| {
-        let s = p.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-        s.write_from_slice(bytes).send().map_err(|e| port_err("send", name, e))
-    })
+/// A publisher of `T` (one copy into shared memory per message).
+pub struct Publisher<T> {
+    port: RawPub,
+    name: String,
+    _t: PhantomData<fn(&T)>,
 }
 
-/// Send a request; the pending response is returned (drop it for fire-and-forget).
-pub fn request<T: Serialize>(c: &Client, run: u64, body: &T, name: &str) -> Result<Pending, IpcError> {
-    with_encoded(run, body, |bytes| {
-        let r = c.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-        r.write_from_slice(bytes).send().map_err(|e| port_err("request", name, e))
-    })
+impl<T: Serialize> Publisher<T> {
+    /// Publish `body`; returns the number of receivers.
+    pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
+        with_encoded(run, body, |bytes| {
+            let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))
+        })
+    }
+
+    /// Deliver the history to subscribers that joined since the last send.
+    pub fn update_connections(&self) {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        let _ = self.port.update_connections();
+    }
 }
 
-/// Answer an active request.
-pub fn respond<T: Serialize>(a: &Active, run: u64, body: &T, name: &str) -> Result<(), IpcError> {
-    with_encoded(run, body, |bytes| {
-        let r = a.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", name, e))?;
-        r.write_from_slice(bytes).send().map_err(|e| port_err("respond", name, e))
-    })
+impl Publisher<crate::Stamped<crate::ToNeighbours<'static>>> {
+    /// [`Publisher::send`] for a neighbour message whose strips borrow from a buffer.
+    pub fn send_exchange(&self, run: u64, body: &crate::Stamped<crate::ToNeighbours<'_>>) -> Result<usize, IpcError> {
+        with_encoded(run, body, |bytes| {
+            let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))
+        })
+    }
 }
 
-/// Drain every sample of `s`, decoded; failures are returned for counting, never applied.
-pub fn drain<T: DeserializeOwned>(s: &Sub, run: u64, out: &mut Vec<Result<T, WireError>>) -> Result<(), IpcError> {
-    loop {
-        match s.receive() {
-            Ok(Some(sample)) => out.push(decode(run, sample.payload())),
-            Ok(None) => return Ok(()),
-            Err(e) => return Err(port_err("receive", "subscriber", e)),
+/// A subscriber of `T`.
+pub struct Subscriber<T> {
+    port: RawSub,
+    name: String,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Subscriber<T> {
+    /// Call `f` with the payload of every sample (for message types that borrow from it,
+    /// decoded by the caller as `T` with their lifetime).
+    pub fn for_each_sample(&self, mut f: impl FnMut(&[u8])) -> Result<(), IpcError> {
+        loop {
+            match self.port.receive() {
+                Ok(Some(sample)) => f(sample.payload()),
+                Ok(None) => return Ok(()),
+                Err(e) => return Err(port_err("receive", &self.name, e)),
+            }
         }
     }
 }
 
-/// Call `f` with the payload of every sample of `s` (for messages that borrow from it).
-pub fn for_each_sample(s: &Sub, mut f: impl FnMut(&[u8])) -> Result<(), IpcError> {
-    loop {
-        match s.receive() {
-            Ok(Some(sample)) => f(sample.payload()),
-            Ok(None) => return Ok(()),
-            Err(e) => return Err(port_err("receive", "subscriber", e)),
+impl<T: DeserializeOwned> Subscriber<T> {
+    /// Every sample waiting, decoded; failures are returned for counting, never applied.
+    pub fn drain(&self, run: u64, out: &mut Vec<Result<T, WireError>>) -> Result<(), IpcError> {
+        self.for_each_sample(|bytes| out.push(decode(run, bytes)))
+    }
+}
+
+/// A client of requests `Req` answered by `Resp`.
+pub struct Client<Req, Resp> {
+    port: RawClient,
+    name: String,
+    _t: PhantomData<fn(&Req) -> Resp>,
+}
+
+impl<Req: Serialize, Resp> Client<Req, Resp> {
+    /// Send a request; drop the [`Reply`] for fire-and-forget.
+    pub fn request(&self, run: u64, body: &Req) -> Result<Reply<Resp>, IpcError> {
+        let pending = with_encoded(run, body, |bytes| {
+            let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))
+        })?;
+        Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
+    }
+}
+
+impl<Req, Resp> Client<Req, Resp> {
+    /// Send `bytes` as they are, whatever they hold (for tests of what a server does with a
+    /// malformed request); the reply is dropped.
+    pub fn request_raw(&self, bytes: &[u8]) -> Result<(), IpcError> {
+        let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        drop(r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))?);
+        Ok(())
+    }
+}
+
+/// The pending answer to one request.
+pub struct Reply<Resp> {
+    pending: RawPending,
+    name: String,
+    _t: PhantomData<fn() -> Resp>,
+}
+
+impl<Resp: DeserializeOwned> Reply<Resp> {
+    /// The next response that has arrived, decoded (a failure is returned for counting).
+    pub fn receive(&self, run: u64) -> Result<Option<Result<Resp, WireError>>, IpcError> {
+        match self.pending.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            Some(r) => Ok(Some(decode(run, r.payload()))),
+            None => Ok(None),
         }
+    }
+}
+
+/// A server of requests `Req` answered by `Resp`.
+pub struct Server<Req, Resp> {
+    port: RawServer,
+    name: String,
+    _t: PhantomData<fn(Req) -> Resp>,
+}
+
+impl<Req: DeserializeOwned, Resp> Server<Req, Resp> {
+    /// The next request waiting, decoded (a failure is returned for counting), with the
+    /// handle to answer it.
+    pub fn receive(&self, run: u64) -> Result<Option<Incoming<Req, Resp>>, IpcError> {
+        match self.port.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            Some(active) => {
+                let req = decode(run, active.payload());
+                Ok(Some((req, Request { active, name: self.name.clone(), _t: PhantomData })))
+            }
+            None => Ok(None),
+        }
+    }
+}
+
+/// A request as a server receives it: decoded (or why not), and the handle to answer it.
+pub type Incoming<Req, Resp> = (Result<Req, WireError>, Request<Resp>);
+
+/// A received request, to be answered (or dropped: a report is never answered).
+pub struct Request<Resp> {
+    active: RawActive,
+    name: String,
+    _t: PhantomData<fn(&Resp)>,
+}
+
+impl<Resp: Serialize> Request<Resp> {
+    pub fn respond(&self, run: u64, body: &Resp) -> Result<(), IpcError> {
+        with_encoded(run, body, |bytes| {
+            let r = self.active.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            r.write_from_slice(bytes).send().map_err(|e| port_err("respond", &self.name, e))
+        })
     }
 }
 
@@ -617,21 +724,22 @@ pub fn new_run_token() -> u64 {
 /// The config service has no event of its own, so this start-up exchange polls with
 /// growing naps (at most 20 ms); it happens once per process.
 /// The client is returned for [`announce_ready`].
-pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(crate::RunConfig, Client), IpcError> {
+pub fn fetch_config(
+    bus: &Bus,
+    role: crate::Role,
+    wait: Duration,
+) -> Result<(crate::RunConfig, Client<crate::Hello, crate::RunConfig>), IpcError> {
     let client = bus.config_client(wait)?;
-    let name = service::config();
-    let pending = request(&client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: false, token: run_token() }, &name)?;
+    let reply = client.request(bus.run, &crate::Hello { role, pid: std::process::id(), ready: false, token: run_token() })?;
     let start = Instant::now();
     let mut nap = Duration::from_micros(200);
     loop {
-        if let Some(resp) = pending.receive().map_err(|e| port_err("receive", &name, e))? {
-            let cfg = decode(bus.run, resp.payload())?;
-            drop(resp);
-            drop(pending);
-            return Ok((cfg, client));
+        if let Some(cfg) = reply.receive(bus.run)? {
+            drop(reply);
+            return Ok((cfg?, client));
         }
         if start.elapsed() > wait {
-            return Err(IpcError::Timeout { name, waited: start.elapsed() });
+            return Err(IpcError::Timeout { name: service::config_name().into(), waited: start.elapsed() });
         }
         std::thread::sleep(nap);
         nap = (nap * 2).min(Duration::from_millis(20));
@@ -639,8 +747,8 @@ pub fn fetch_config(bus: &Bus, role: crate::Role, wait: Duration) -> Result<(cra
 }
 
 /// Tell the orchestrator that every port of this agent is open.
-pub fn announce_ready(client: &Client, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {
-    drop(request(client, bus.run, &crate::Hello { role, pid: std::process::id(), ready: true, token: run_token() }, &service::config())?);
+pub fn announce_ready(client: &Client<crate::Hello, crate::RunConfig>, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {
+    drop(client.request(bus.run, &crate::Hello { role, pid: std::process::id(), ready: true, token: run_token() })?);
     Ok(())
 }
 

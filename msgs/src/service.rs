@@ -1,7 +1,84 @@
-//! Service names, built in one place. Every run has its own iceoryx2 prefix (see
-//! [`iox_prefix`]), so the names themselves need not carry the run.
+//! The services of a run, built in one place. A data service is a typed value: a [`Topic`]
+//! (publish-subscribe) or an [`Endpoint`] (request-response) pairs its name, what it is for
+//! ([`Kind`], which fixes its pattern and limits), its message types and the largest message
+//! a sender may send ([`crate::bounds`]), so that no call site pairs them by hand; the
+//! typed ports of `ipc` take nothing else. Events carry no data: they are names. Every run
+//! has its own iceoryx2 prefix (see [`iox_prefix`]), so the names need not carry the run.
 
-use crate::grid::TileId;
+use crate::grid::{TileId, Tiling};
+use crate::view::{ViewFields, ViewFrame};
+use crate::{bounds, Beacon, Control, Hello, RunConfig, Scenario, Stamped, ToNeighbours, ToOrchestrator, UavRequest, Window};
+use std::marker::PhantomData;
+
+/// What a publish-subscribe service is for; fixes its limits (see `ipc::Bus`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Orchestrator -> all agents, history 1.
+    Control,
+    /// Place agents -> orchestrator.
+    Reports,
+    /// Place agent -> its neighbours ([`crate::ToNeighbours`]: moves and strips).
+    Neighbours,
+    /// The leader -> every follower: the newest samples win, and late joiners get the
+    /// recent history.
+    Beacon,
+    /// A place agent -> the tiles within two of it: how far it has published
+    /// ([`crate::progress`]). Only the newest value matters: safe overflow, history 1, and
+    /// a reader that stops reading never blocks the writer. (An iceoryx2 blackboard would
+    /// be a cheaper read, but 0.10 does not remove a dead process's blackboard writer, and a
+    /// blackboard has one writer: the replacement of a killed place agent could not write.)
+    Progress,
+    /// The orchestrator -> watchers: fixed limits (a watcher may come before the run's size
+    /// is known), lossy by design.
+    View,
+}
+
+/// A publish-subscribe service carrying `T`; senders size their samples by `max_len`.
+#[derive(Debug, Clone)]
+pub struct Topic<T> {
+    name: String,
+    kind: Kind,
+    max_len: usize,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Topic<T> {
+    fn new(name: String, kind: Kind, max_len: usize) -> Topic<T> {
+        Topic { name, kind, max_len, _t: PhantomData }
+    }
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    pub fn kind(&self) -> Kind {
+        self.kind
+    }
+    /// The largest encoded message a publisher of this topic sends.
+    pub fn max_len(&self) -> usize {
+        self.max_len
+    }
+}
+
+/// A request-response service: requests `Req` of at most `request_len` bytes answered by
+/// `Resp` of at most `response_len` bytes.
+#[derive(Debug, Clone)]
+pub struct Endpoint<Req, Resp> {
+    name: String,
+    request_len: usize,
+    response_len: usize,
+    _t: PhantomData<fn(Req) -> Resp>,
+}
+
+impl<Req, Resp> Endpoint<Req, Resp> {
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    pub fn request_len(&self) -> usize {
+        self.request_len
+    }
+    pub fn response_len(&self) -> usize {
+        self.response_len
+    }
+}
 
 /// The iceoryx2 file-name prefix of a run: `iox2_<run>_`. Only `[A-Za-z0-9_-]` survive.
 pub fn iox_prefix(run: &str) -> String {
@@ -20,60 +97,106 @@ pub fn check_run_name(name: &str) -> Result<String, String> {
     }
 }
 
-/// Request-response: agents ask the orchestrator for the run configuration.
-pub fn config() -> String {
-    "swarm/config".into()
+/// Request-response: agents ask the orchestrator for the run configuration. Its
+/// responses are sized by the orchestrator ([`config_answering`]); an agent only asks.
+pub fn config() -> Endpoint<Hello, RunConfig> {
+    Endpoint { name: CONFIG.into(), request_len: bounds::hello(), response_len: 0, _t: PhantomData }
 }
-/// Publish-subscribe: the orchestrator's [`crate::Control`] (history 1).
-pub fn control() -> String {
-    "swarm/control".into()
+
+/// [`config`] as the orchestrator serves it: answers up to a run configuration `cfg` with
+/// any resume point or a tile checkpoint of up to `checkpoint_len` bytes.
+pub fn config_answering(cfg: &RunConfig, checkpoint_len: usize) -> Endpoint<Hello, RunConfig> {
+    Endpoint { response_len: bounds::run_config(cfg, checkpoint_len), ..config() }
 }
-/// Publish-subscribe: every place agent's [`crate::StepReport`] to the orchestrator.
-pub fn reports() -> String {
-    "swarm/reports".into()
+
+const CONFIG: &str = "swarm/config";
+
+/// The name of [`config`] (the config service is opened before the run's size is known).
+pub fn config_name() -> &'static str {
+    CONFIG
 }
+
+/// Publish-subscribe: the orchestrator's [`Control`] (history 1).
+pub fn control() -> Topic<Control> {
+    Topic::new("swarm/control".into(), Kind::Control, bounds::control())
+}
+
+/// Publish-subscribe: every place agent's [`crate::StepReport`] (and `Located` answers) to the
+/// orchestrator, sized for the largest tile of `tiling`.
+pub fn reports(s: &Scenario, tiling: &Tiling) -> Topic<ToOrchestrator> {
+    let max = tiling.tiles().map(|t| bounds::step_report(s, tiling, t)).max().unwrap_or(0);
+    Topic::new("swarm/reports".into(), Kind::Reports, max)
+}
+
 /// Event: wakes the orchestrator.
 pub fn orchestrator_event() -> String {
     "swarm/orchestrator".into()
 }
-/// Request-response: UAVs to the place agent of tile `t`.
-pub fn tile_requests(t: TileId) -> String {
-    format!("swarm/tile/{t}/requests")
+
+/// Request-response: UAVs to the place agent of tile `t` ([`UavRequest`] -> [`Window`]).
+pub fn tile_requests(s: &Scenario, t: TileId) -> Endpoint<Stamped<UavRequest>, Stamped<Window>> {
+    Endpoint {
+        name: format!("swarm/tile/{t}/requests"),
+        request_len: bounds::uav_request(),
+        response_len: bounds::window_for(s),
+        _t: PhantomData,
+    }
 }
-/// Publish-subscribe: tile `t`'s [`crate::ToNeighbours`] (moves and strips) to its neighbours.
-pub fn tile_neighbours(t: TileId) -> String {
-    format!("swarm/tile/{t}/neighbours")
+
+/// Publish-subscribe: tile `t`'s [`ToNeighbours`] (moves and strips) to its neighbours.
+pub fn tile_neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> Topic<Stamped<ToNeighbours<'static>>> {
+    Topic::new(format!("swarm/tile/{t}/neighbours"), Kind::Neighbours, bounds::neighbours(s, tiling, t))
 }
+
 /// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
-pub fn tile_progress(t: TileId) -> String {
-    format!("swarm/tile/{t}/progress")
+pub fn tile_progress(t: TileId) -> Topic<u64> {
+    Topic::new(format!("swarm/tile/{t}/progress"), Kind::Progress, bounds::progress())
 }
+
 /// Event: wakes the place agent of tile `t`.
 pub fn tile_event(t: TileId) -> String {
     format!("swarm/tile/{t}")
 }
+
 /// Event: wakes UAV `k`.
 pub fn uav_event(k: u16) -> String {
     format!("swarm/uav/{k}")
 }
-/// Publish-subscribe: the leader's [`crate::Beacon`] to every follower (its own radio;
-/// history kept for followers that join late).
-pub fn leader_beacon() -> String {
-    "swarm/leader".into()
+
+/// Publish-subscribe: the leader's [`Beacon`] to every follower (its own radio; history kept
+/// for followers that join late).
+pub fn leader_beacon() -> Topic<Stamped<Beacon>> {
+    Topic::new("swarm/leader".into(), Kind::Beacon, bounds::beacon())
 }
+
 /// Event: wakes the followers when the leader has published.
 pub fn leader_event() -> String {
     "swarm/leader/event".into()
 }
-/// Publish-subscribe: the orchestrator's [`crate::view::ViewFrame`] per merged step and per
-/// supervision tick, for watchers (`orchestrator watch`); lossy by design.
-pub fn view() -> String {
-    "swarm/view".into()
+
+/// Publish-subscribe: the orchestrator's [`ViewFrame`] per merged step and per supervision
+/// tick, for watchers (`orchestrator watch`); lossy by design. `max_len` bounds a frame of
+/// the run ([`crate::view::frame_bound`]); a watcher, which does not know the run's size,
+/// subscribes by [`view_frames_any`].
+pub fn view_frames(max_len: usize) -> Topic<ViewFrame> {
+    Topic::new("swarm/view".into(), Kind::View, max_len)
 }
-/// Publish-subscribe: the whole map's fields ([`crate::view::ViewFields`]) for watchers, now and then.
-pub fn view_fields() -> String {
-    "swarm/view/fields".into()
+
+/// [`view_frames`] for a subscriber (no bound: subscribers send nothing).
+pub fn view_frames_any() -> Topic<ViewFrame> {
+    view_frames(0)
 }
+
+/// Publish-subscribe: the whole map's fields ([`ViewFields`]) for watchers, now and then.
+pub fn view_fields(width: usize, height: usize, nav: bool) -> Topic<ViewFields> {
+    Topic::new("swarm/view/fields".into(), Kind::View, crate::view::fields_bound(width, height, nav))
+}
+
+/// [`view_fields`] for a subscriber.
+pub fn view_fields_any() -> Topic<ViewFields> {
+    Topic::new("swarm/view/fields".into(), Kind::View, 0)
+}
+
 /// Event: wakes the watchers after a view frame.
 pub fn view_event() -> String {
     "swarm/view/event".into()

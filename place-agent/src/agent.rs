@@ -17,10 +17,10 @@
 
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
-use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Listener, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Flow, Limits, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
 use msgs::progress::{completes, progress, Exchange};
 use msgs::{
-    service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator, UavRequest, UavState,
+    service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator, UavRequest, UavState, Window,
 };
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -54,16 +54,16 @@ struct Received {
 type InboxKey = (u32, Exchange, u32, TileId);
 
 struct Ports {
-    server: Server,
-    neighbours_pub: Pub,
-    report_pub: Pub,
-    control: Sub,
-    neighbour_subs: Vec<(TileId, Sub)>,
+    server: Server<Stamped<UavRequest>, Stamped<Window>>,
+    neighbours_pub: Publisher<Stamped<ToNeighbours<'static>>>,
+    report_pub: Publisher<ToOrchestrator>,
+    control: Subscriber<Control>,
+    neighbour_subs: Vec<(TileId, Subscriber<Stamped<ToNeighbours<'static>>>)>,
     neighbour_events: Vec<Notifier>,
     /// This tile's progress, and that of the tiles within two of it (the newest value
     /// read so far of each).
-    progress: Pub,
-    boards: Vec<(TileId, Sub, std::cell::Cell<u64>)>,
+    progress: Publisher<u64>,
+    boards: Vec<(TileId, Subscriber<u64>, std::cell::Cell<u64>)>,
     /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
     second: Vec<Vec<TileId>>,
     orchestrator_event: Notifier,
@@ -88,7 +88,7 @@ struct Agent {
     served: BTreeMap<u16, ()>,
     reports: BTreeMap<u16, Move>,
     /// Queries for a later step, kept until that step is served.
-    early: Vec<(u32, UavState, Active)>,
+    early: Vec<(u32, UavState, Request<Stamped<Window>>)>,
     /// The neighbours' messages of this exchange and later ones (a neighbour is at most one
     /// exchange ahead; a roll-back's `Halo` may come before this tile has rolled back).
     inbox: BTreeMap<InboxKey, Received>,
@@ -120,11 +120,11 @@ struct Snapshot {
 pub fn run(args: AgentArgs) -> Result<()> {
     let span = tracing::info_span!("place_agent", tile = %args.tile);
     let _g = span.enter();
-    let mut bus = Bus::new(&args.run, &format!("place-{}", args.tile)).with_context(|| format!("joining run {}", args.run))?;
+    let bus = Bus::new(&args.run, &format!("place-{}", args.tile)).with_context(|| format!("joining run {}", args.run))?;
     let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout)
         .with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
     cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
-    bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
+    let bus = bus.with_limits(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
     let id = args.tile;
     let neighbours = cfg.tiling.neighbours(id);
     let mut model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
@@ -181,24 +181,19 @@ pub fn run(args: AgentArgs) -> Result<()> {
     result
 }
 
-fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> Result<Ports> {
-    use msgs::bounds;
+fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> Result<Ports> {
     let c = |what: &str| format!("tile {id}: opening {what}");
     let s = &cfg.scenario;
     let second: Vec<Vec<TileId>> =
         neighbours.iter().map(|&n| cfg.tiling.neighbours(n).into_iter().filter(|&m| m != id).collect()).collect();
     Ok(Ports {
-        server: bus.server(&service::tile_requests(id), bounds::window_for(s)).with_context(|| c("request server"))?,
-        neighbours_pub: bus
-            .publisher(&service::tile_neighbours(id), Kind::Neighbours, bounds::neighbours(s, &cfg.tiling, id))
-            .with_context(|| c("neighbours publisher"))?,
-        report_pub: bus
-            .publisher(&service::reports(), Kind::Reports, bounds::step_report(s, &cfg.tiling, id))
-            .with_context(|| c("report publisher"))?,
-        control: bus.subscriber(&service::control(), Kind::Control).with_context(|| c("control subscriber"))?,
+        server: bus.server(&service::tile_requests(s, id)).with_context(|| c("request server"))?,
+        neighbours_pub: bus.publisher(&service::tile_neighbours(s, &cfg.tiling, id)).with_context(|| c("neighbours publisher"))?,
+        report_pub: bus.publisher(&service::reports(s, &cfg.tiling)).with_context(|| c("report publisher"))?,
+        control: bus.subscriber(&service::control()).with_context(|| c("control subscriber"))?,
         neighbour_subs: neighbours
             .iter()
-            .map(|&n| Ok((n, bus.subscriber(&service::tile_neighbours(n), Kind::Neighbours)?)))
+            .map(|&n| Ok((n, bus.subscriber(&service::tile_neighbours(s, &cfg.tiling, n))?)))
             .collect::<Result<_, ipc::IpcError>>()
             .with_context(|| c("neighbour subscribers"))?,
         neighbour_events: neighbours
@@ -206,9 +201,7 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
             .map(|&n| bus.notifier(&service::tile_event(n)))
             .collect::<Result<_, _>>()
             .with_context(|| c("neighbour events"))?,
-        progress: bus
-            .publisher(&service::tile_progress(id), Kind::Progress, bounds::progress())
-            .with_context(|| c("progress publisher"))?,
+        progress: bus.publisher(&service::tile_progress(id)).with_context(|| c("progress publisher"))?,
         boards: second
             .iter()
             .flatten()
@@ -216,7 +209,7 @@ fn open_ports(bus: &Bus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) -> 
             .copied()
             .collect::<std::collections::BTreeSet<TileId>>()
             .into_iter()
-            .map(|t| Ok((t, bus.subscriber(&service::tile_progress(t), Kind::Progress)?, std::cell::Cell::new(0))))
+            .map(|t| Ok((t, bus.subscriber(&service::tile_progress(t))?, std::cell::Cell::new(0))))
             .collect::<Result<_, ipc::IpcError>>()
             .with_context(|| c("progress subscribers"))?,
         second,
@@ -233,7 +226,7 @@ fn drop_msg(counter: &mut u32, what: &str, why: impl std::fmt::Display) {
 impl Agent {
     /// Sleep on the tile's listener; after every wake take in what arrived and advance as
     /// far as the protocol allows. The tick checks that the orchestrator lives.
-    fn event_loop(&mut self, bus: &Bus, mut ports: Ports, listener: Listener) -> Result<()> {
+    fn event_loop(&mut self, bus: &RunBus, mut ports: Ports, listener: Listener) -> Result<()> {
         let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
         let mut last_progress = Instant::now();
         let mut last_step = 0;
@@ -268,7 +261,7 @@ impl Agent {
     /// Take in what the current phase waits for and advance the protocol as far as it
     /// goes; repeat while the phase changes. Messages for a later phase stay queued in
     /// their ports (a neighbour is never more than one exchange ahead).
-    fn pump(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+    fn pump(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         loop {
             let before = (self.step, self.phase);
             self.receive(p)?;
@@ -285,7 +278,7 @@ impl Agent {
         // supervisor's `advance_clock`).
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
-        ipc::drain(&p.control, self.run, &mut ctl)?;
+        p.control.drain(self.run, &mut ctl)?;
         for c in ctl {
             self.messages += 1;
             match c {
@@ -311,7 +304,7 @@ impl Agent {
         let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
         let (dropped, messages, inbox) = (&mut self.dropped, &mut self.messages, &mut self.inbox);
         for (from, sub) in &p.neighbour_subs {
-            ipc::for_each_sample(sub, |bytes| {
+            sub.for_each_sample(|bytes| {
                 *messages += 1;
                 match msgs::decode::<Stamped<ToNeighbours>>(run, bytes) {
                     Ok(s) if s.epoch < epoch => drop_msg(dropped, "exchange", format!("of epoch {} (now {epoch})", s.epoch)),
@@ -339,7 +332,7 @@ impl Agent {
         let ranges = self.model.encode_strips(&self.cfg.tiling, &self.neighbours, &mut self.strip_scratch, &mut self.strip_bytes);
         let strips = self.neighbours.iter().zip(ranges).map(|(&to, r)| (to, &self.strip_bytes[r])).collect();
         let body = ToNeighbours { exchange, step, from: self.id, moves, strips };
-        ipc::publish(&p.neighbours_pub, self.run, &Stamped { epoch: self.epoch, body }, "neighbours")?;
+        p.neighbours_pub.send_exchange(self.run, &Stamped { epoch: self.epoch, body })?;
         self.messages += 1;
         self.announce(p, progress(self.epoch, step, exchange))
     }
@@ -365,7 +358,7 @@ impl Agent {
     /// After publishing an exchange: write this tile's progress, then wake each neighbour
     /// whose input for that exchange is now complete, and only those ([`msgs::progress`]).
     fn announce(&mut self, p: &Ports, mine: u64) -> Result<()> {
-        ipc::publish(&p.progress, self.run, &mine, "progress")?;
+        p.progress.send(self.run, &mine)?;
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
         // Read lazily: a neighbour that has not published this exchange rules itself out
         // before its own neighbours are read.
@@ -376,7 +369,7 @@ impl Agent {
             if !fresh[i] {
                 fresh[i] = true;
                 self.board_buf.clear();
-                ipc::drain(sub, self.run, &mut self.board_buf)?;
+                sub.drain(self.run, &mut self.board_buf)?;
                 for v in self.board_buf.drain(..) {
                     match v {
                         Ok(v) => last.set(last.get().max(v)),
@@ -450,7 +443,7 @@ impl Agent {
             self.expected.get(&k).map(|s| (self.expected_step, *s))
         };
         if let Some((step, state)) = answer {
-            ipc::publish(&p.report_pub, self.run, &ToOrchestrator::Located { uav: k, step, state }, "reports")?;
+            p.report_pub.send(self.run, &ToOrchestrator::Located { uav: k, step, state })?;
             ipc::notify(&p.orchestrator_event);
             info!(uav = k, step, cell = %state.cell, "located a restarting UAV");
         }
@@ -459,13 +452,13 @@ impl Agent {
 
     fn receive_requests(&mut self, p: &mut Ports) -> Result<()> {
         loop {
-            let active = match p.server.receive() {
-                Ok(Some(a)) => a,
+            let (req, active) = match p.server.receive(self.run) {
+                Ok(Some(r)) => r,
                 Ok(None) => return Ok(()),
-                Err(e) => bail!("tile {}: receiving requests: {e:?}", self.id),
+                Err(e) => bail!("tile {}: receiving requests: {e}", self.id),
             };
             self.messages += 1;
-            match msgs::decode::<Stamped<UavRequest>>(self.run, active.payload()) {
+            match req {
                 Ok(s) if s.epoch != self.epoch => self.drop_msg("request", format!("of epoch {} (now {})", s.epoch, self.epoch)),
                 Ok(Stamped { body: UavRequest::Query { step, state }, .. }) => self.early.push((step, state, active)),
                 Ok(Stamped { body: UavRequest::Report(m), .. }) => {
@@ -496,7 +489,7 @@ impl Agent {
     /// Halo(s)     --every neighbour's Halo(s)--> strips into the halo                  --> Serve(s+1) | Done
     /// ```
     /// (`rollback` to `s` puts any phase to `Halo(s)`, after publishing its own.)
-    fn advance(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+    fn advance(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         loop {
             let moved_on = match self.phase {
                 Phase::Done => false,
@@ -512,7 +505,7 @@ impl Agent {
 
     /// `Serve`: answer the queries of step `t`; once every expected UAV has reported, pass
     /// the moves on to the neighbours, with the strips of `S(t-1)`.
-    fn serve(&mut self, bus: &Bus, p: &mut Ports) -> Result<bool> {
+    fn serve(&mut self, bus: &RunBus, p: &mut Ports) -> Result<bool> {
         if self.step > self.run_until {
             return Ok(false);
         }
@@ -590,7 +583,7 @@ impl Agent {
             },
         };
         let mut msg = ToOrchestrator::Step { epoch: self.epoch, report: Box::new(report) };
-        let sent = ipc::publish(&p.report_pub, self.run, &msg, "reports");
+        let sent = p.report_pub.send(self.run, &msg);
         if let (ToOrchestrator::Step { report, .. }, Some(s)) = (&mut msg, self.snapshots.back_mut().filter(|s| s.step == t)) {
             if let Some(cp) = report.checkpoint.take() {
                 s.cp = cp;
@@ -618,7 +611,7 @@ impl Agent {
     }
 
     /// Answer the queries for the current step; keep those for later steps.
-    fn serve_queries(&mut self, bus: &Bus, p: &mut Ports) -> Result<()> {
+    fn serve_queries(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         let t = self.step;
         let early = std::mem::take(&mut self.early);
         for (step, state, active) in early {
@@ -635,7 +628,7 @@ impl Agent {
                 continue;
             }
             let w = self.model.window(t, &state);
-            if let Err(e) = ipc::respond(&active, self.run, &Stamped { epoch: self.epoch, body: w }, "window") {
+            if let Err(e) = active.respond(self.run, &Stamped { epoch: self.epoch, body: w }) {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");
             }

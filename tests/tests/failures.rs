@@ -215,8 +215,7 @@ fn malformed_messages_are_counted_and_dropped() {
     g.spawn(orch);
     wait_for_start(&b);
     let s = msgs::Scenario::preset("paper-50").unwrap();
-    let mut bus = msgs::ipc::Bus::new(&run, "intruder").unwrap();
-    bus.limits = Some(msgs::ipc::Limits::for_run(4, s.n_uavs(), 1));
+    let bus = msgs::ipc::Bus::new(&run, "intruder").unwrap().with_limits(msgs::ipc::Limits::for_run(4, s.n_uavs(), 1));
     let tile = msgs::TileId::new(0, 0);
     let note = bus.notifier(&msgs::service::tile_event(tile)).unwrap();
     let mut sent = 0;
@@ -229,11 +228,10 @@ fn malformed_messages_are_counted_and_dropped() {
         v.push(0);
         v
     }] {
-        let client = bus.client(&msgs::service::tile_requests(tile), 64).unwrap();
-        if let Ok(r) = client.loan_slice_uninit(bytes.len()) {
-            if r.write_from_slice(&bytes).send().is_ok() {
-                sent += 1;
-            }
+        // garbage is not a message of the endpoint's type: sent as raw bytes
+        let client = bus.client(&msgs::service::tile_requests(&s, tile)).unwrap();
+        if client.request_raw(&bytes).is_ok() {
+            sent += 1;
         }
         msgs::ipc::notify(&note);
         clients.push(client);

@@ -23,7 +23,7 @@
 
 use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
-use msgs::ipc::{self, Bus, Client, Flow, Kind, Limits, Notifier, Pending, Pub, Sub, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Client, Flow, Limits, Notifier, Publisher, Reply, RunBus, Subscriber, WaitStats, Waiter, Wake};
 use msgs::{service, Beacon, Control, Nav, Role, RunConfig, Stamped, Strategy, TileId, UavRequest, UavState, Window};
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -41,7 +41,7 @@ pub struct AgentArgs {
 
 /// The ports to one place agent, opened the first time the UAV is in its tile.
 struct Link {
-    client: Client,
+    client: Client<Stamped<UavRequest>, Stamped<Window>>,
     event: Notifier,
 }
 
@@ -52,7 +52,7 @@ enum Phase {
     /// About to ask the owner of its cell for the window of `step`.
     Ready,
     /// The query is pending at `tile`; `asked` is when, on the pause-free clock.
-    Querying { pending: Pending, tile: TileId, asked: Duration },
+    Querying { pending: Reply<Stamped<Window>>, tile: TileId, asked: Duration },
     /// The window of `step` is here; a follower may still wait for the leader's beacon.
     Served { window: Box<Window>, tile: TileId, since: Instant },
     /// Every step is decided; waiting for `Shutdown`.
@@ -64,8 +64,8 @@ enum Phase {
 #[allow(clippy::large_enum_variant)]
 enum Radio {
     None,
-    Leader { publisher: Pub, event: Notifier },
-    Follower { subscriber: Sub },
+    Leader { publisher: Publisher<Stamped<Beacon>>, event: Notifier },
+    Follower { subscriber: Subscriber<Stamped<Beacon>> },
 }
 
 /// The protocol state of one UAV.
@@ -88,7 +88,7 @@ struct Uav {
     leader_lost: bool,
     links: Links,
     radio: Radio,
-    control: Sub,
+    control: Subscriber<Control>,
     dropped: u32,
     stats: WaitStats,
     started: Instant,
@@ -97,26 +97,26 @@ struct Uav {
 pub fn run(args: AgentArgs) -> Result<()> {
     let span = tracing::info_span!("uav", id = args.id);
     let _g = span.enter();
-    let mut bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
+    let bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
     let (cfg, config_client) =
         ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
     let n = cfg.scenario.n_uavs();
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
     }
-    bus.limits = Some(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
-    let control = bus.subscriber(&service::control(), Kind::Control).context("control subscriber")?;
+    let bus = bus.with_limits(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
+    let control = bus.subscriber(&service::control()).context("control subscriber")?;
     let mut listeners = vec![bus.listener(&service::uav_event(args.id)).context("uav listener")?];
     let navigates = cfg.scenario.navigates();
     let radio = match (navigates, args.id == 0) {
         (false, _) => Radio::None,
         (true, true) => Radio::Leader {
-            publisher: bus.publisher(&service::leader_beacon(), Kind::Beacon, msgs::bounds::beacon()).context("leader beacon publisher")?,
+            publisher: bus.publisher(&service::leader_beacon()).context("leader beacon publisher")?,
             event: bus.notifier(&service::leader_event()).context("leader event notifier")?,
         },
         (true, false) => {
             listeners.push(bus.listener(&service::leader_event()).context("leader event listener")?);
-            Radio::Follower { subscriber: bus.subscriber(&service::leader_beacon(), Kind::Beacon).context("leader beacon subscriber")? }
+            Radio::Follower { subscriber: bus.subscriber(&service::leader_beacon()).context("leader beacon subscriber")? }
         }
     };
     let mut uav = Uav::new(&args, cfg, bus.run, control, radio);
@@ -132,7 +132,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
 }
 
 impl Uav {
-    fn new(args: &AgentArgs, cfg: RunConfig, run: u64, control: Sub, radio: Radio) -> Uav {
+    fn new(args: &AgentArgs, cfg: RunConfig, run: u64, control: Subscriber<Control>, radio: Radio) -> Uav {
         let starts = msgs::start_states_of(&cfg.scenario);
         let (step, state) = cfg.resume.unwrap_or((1, starts[args.id as usize]));
         let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
@@ -164,7 +164,7 @@ impl Uav {
         }
     }
 
-    fn on_wake(&mut self, bus: &Bus, wake: Wake, stats: &WaitStats) -> Result<Flow> {
+    fn on_wake(&mut self, bus: &RunBus, wake: Wake, stats: &WaitStats) -> Result<Flow> {
         self.stats = *stats;
         if wake == Wake::Tick {
             if !ipc::process_alive(self.cfg.orchestrator_pid) {
@@ -172,8 +172,7 @@ impl Uav {
             }
             // deliver the beacon history to followers that joined since (restarts)
             if let Radio::Leader { publisher, .. } = &self.radio {
-                use msgs::ipc::iceoryx2::port::update_connections::UpdateConnections;
-                let _ = publisher.update_connections();
+                publisher.update_connections();
             }
         }
         if self.on_control()? == Flow::Stop {
@@ -187,7 +186,7 @@ impl Uav {
     /// Control messages: the clock, roll-backs, the leader's loss, shutdown.
     fn on_control(&mut self) -> Result<Flow> {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
-        ipc::drain(&self.control, self.run, &mut ctl)?;
+        self.control.drain(self.run, &mut ctl)?;
         for c in ctl {
             match c {
                 Ok(Control::RunUntil(_)) if matches!(self.phase, Phase::Idle) => self.phase = Phase::Ready,
@@ -234,7 +233,7 @@ impl Uav {
     fn on_beacons(&mut self) -> Result<()> {
         let Radio::Follower { subscriber } = &self.radio else { return Ok(()) };
         let mut got: Vec<Result<Stamped<Beacon>, _>> = Vec::new();
-        ipc::drain(subscriber, self.run, &mut got)?;
+        subscriber.drain(self.run, &mut got)?;
         for b in got {
             match b {
                 // The leader is deterministic: a beacon of any epoch holds the same state.
@@ -253,7 +252,7 @@ impl Uav {
     }
 
     /// Move through the phases as far as what has arrived allows.
-    fn advance(&mut self, bus: &Bus) -> Result<()> {
+    fn advance(&mut self, bus: &RunBus) -> Result<()> {
         loop {
             let next = match std::mem::replace(&mut self.phase, Phase::Idle) {
                 Phase::Ready => self.query(bus)?,
@@ -278,19 +277,19 @@ impl Uav {
     }
 
     /// Ask the owner of the UAV's cell for the window of `step`.
-    fn query(&mut self, bus: &Bus) -> Result<(Phase, bool)> {
+    fn query(&mut self, bus: &RunBus) -> Result<(Phase, bool)> {
         let tile = self.cfg.tiling.owner(self.state.cell);
-        let l = self.links.get(bus, tile)?;
+        let l = self.links.get(bus, &self.cfg.scenario, tile)?;
         let body = Stamped { epoch: self.epoch, body: UavRequest::Query { step: self.step, state: self.state } };
-        let pending = ipc::request(&l.client, self.run, &body, "query")?;
+        let pending = l.client.request(self.run, &body)?;
         ipc::notify(&l.event);
         Ok((Phase::Querying { pending, tile, asked: self.clock() }, true))
     }
 
-    fn await_window(&mut self, pending: Pending, tile: TileId, asked: Duration) -> Result<(Phase, bool)> {
+    fn await_window(&mut self, pending: Reply<Stamped<Window>>, tile: TileId, asked: Duration) -> Result<(Phase, bool)> {
         let mut window = None;
-        while let Some(resp) = pending.receive().map_err(|e| anyhow!("window from tile {tile}: {e:?}"))? {
-            match msgs::decode::<Stamped<Window>>(self.run, resp.payload()) {
+        while let Some(resp) = pending.receive(self.run).map_err(|e| anyhow!("window from tile {tile}: {e}"))? {
+            match resp {
                 Ok(w) if w.epoch == self.epoch => window = Some(w.body),
                 Ok(w) => {
                     self.dropped += 1;
@@ -316,7 +315,7 @@ impl Uav {
 
     /// Decide the step once the leader's state after the step before is known (followers),
     /// report the move to the tile that served the window, and move on.
-    fn decide(&mut self, bus: &Bus, window: Box<Window>, tile: TileId, since: Instant) -> Result<(Phase, bool)> {
+    fn decide(&mut self, bus: &RunBus, window: Box<Window>, tile: TileId, since: Instant) -> Result<(Phase, bool)> {
         let step = self.step;
         let needs_beacon = matches!(self.radio, Radio::Follower { .. }) && self.state.nav.is_some();
         let leader = match self.beacons.get(&(step - 1)) {
@@ -334,8 +333,8 @@ impl Uav {
         };
         let m = act(&self.brain, self.route.as_ref(), &window, self.state, step, leader.as_ref())
             .with_context(|| format!("uav {} step {step}", self.id))?;
-        let l = self.links.get(bus, tile)?;
-        drop(ipc::request(&l.client, self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) }, "report")?);
+        let l = self.links.get(bus, &self.cfg.scenario, tile)?;
+        drop(l.client.request(self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) })?);
         debug!(step, to = %m.to, mode = m.mode.name(), "moved");
         self.state = m.state_after();
         let last = step == self.cfg.steps;
@@ -364,7 +363,7 @@ impl Uav {
 
     fn publish_beacon(&self, step: u32) -> Result<()> {
         if let Radio::Leader { publisher, event } = &self.radio {
-            ipc::publish(publisher, self.run, &Stamped { epoch: self.epoch, body: Beacon { step, nav: self.state.nav } }, "leader beacon")?;
+            publisher.send(self.run, &Stamped { epoch: self.epoch, body: Beacon { step, nav: self.state.nav } })?;
             ipc::notify(event);
         }
         Ok(())
@@ -383,16 +382,14 @@ struct Links(Vec<(TileId, Link)>);
 impl Links {
     const KEEP: usize = 9;
 
-    fn get(&mut self, bus: &Bus, tile: TileId) -> Result<&Link> {
+    fn get(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<&Link> {
         match self.0.iter().position(|(t, _)| *t == tile) {
             Some(i) => {
                 let l = self.0.remove(i);
                 self.0.insert(0, l);
             }
             None => {
-                let client = bus
-                    .client(&service::tile_requests(tile), msgs::bounds::uav_request())
-                    .with_context(|| format!("client of tile {tile}"))?;
+                let client = bus.client(&service::tile_requests(scenario, tile)).with_context(|| format!("client of tile {tile}"))?;
                 let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
                 self.0.insert(0, (tile, Link { client, event }));
                 self.0.truncate(Self::KEEP);

@@ -24,7 +24,7 @@ use crate::runtime::world::start_states;
 use crate::runtime::RunOptions;
 use crate::schema::{self, Fault, FaultLine};
 use anyhow::{anyhow, bail, Context, Result};
-use msgs::ipc::{self, Active, Bus, Flow, Kind, Limits, Notifier, Pub, Server, Sub, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Flow, Limits, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
 use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileCheckpoint, TileId, ToOrchestrator, UavState};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -53,7 +53,7 @@ struct PlaceRestart {
 struct Restart {
     died: Instant,
     /// The replacement's hello, answered once the UAV is located.
-    hello: Option<Active>,
+    hello: Option<Request<RunConfig>>,
     located: Option<(u32, UavState)>,
     /// When `Locate` was last published for it (asked again every second until answered).
     asked: Instant,
@@ -68,9 +68,9 @@ enum Audience {
 
 /// The orchestrator's ports.
 struct Ports {
-    config: Server,
-    control: Pub,
-    reports: Sub,
+    config: Server<Hello, RunConfig>,
+    control: Publisher<Control>,
+    reports: Subscriber<ToOrchestrator>,
     tile_events: Vec<Notifier>,
     uav_events: Vec<Notifier>,
 }
@@ -98,7 +98,7 @@ pub struct Supervisor<'a> {
     m: &'a MultiOptions,
     children: &'a mut Children,
     bin: PathBuf,
-    bus: Bus,
+    bus: RunBus,
     ports: Ports,
     rec: Recorder,
     run_cfg: RunConfig,
@@ -144,8 +144,9 @@ impl<'a> Supervisor<'a> {
         let tiles: Vec<TileId> = o.tiling.tiles().collect();
         let n_uavs = o.scenario.n_uavs();
         let begin = Instant::now();
-        let mut bus = Bus::new(&o.run_name, "orchestrator").with_context(|| format!("creating the node of run {}", o.run_name))?;
-        bus.limits = Some(Limits::for_run(tiles.len(), n_uavs, o.lookahead));
+        let bus = Bus::new(&o.run_name, "orchestrator")
+            .with_context(|| format!("creating the node of run {}", o.run_name))?
+            .with_limits(Limits::for_run(tiles.len(), n_uavs, o.lookahead));
         let run_cfg = RunConfig {
             scenario: o.scenario.clone(),
             tiling: o.tiling.clone(),
@@ -162,9 +163,9 @@ impl<'a> Supervisor<'a> {
         };
         let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
         let ports = Ports {
-            config: bus.config_server(msgs::bounds::run_config(&run_cfg, cp_len)).context("creating the config service")?,
-            control: bus.publisher(&service::control(), Kind::Control, msgs::bounds::control()).context("control publisher")?,
-            reports: bus.subscriber(&service::reports(), Kind::Reports).context("reports subscriber")?,
+            config: bus.server(&service::config_answering(&run_cfg, cp_len)).context("creating the config service")?,
+            control: bus.publisher(&service::control()).context("control publisher")?,
+            reports: bus.subscriber(&service::reports(&o.scenario, &o.tiling)).context("reports subscriber")?,
             tile_events: tiles
                 .iter()
                 .map(|&t| bus.notifier(&service::tile_event(t)))
@@ -276,7 +277,7 @@ impl<'a> Supervisor<'a> {
 
     /// Publish `c` on the control service and wake its audience.
     fn broadcast(&self, c: Control, to: Audience) -> Result<()> {
-        ipc::publish(&self.ports.control, self.bus.run, &c, "control")?;
+        self.ports.control.send(self.bus.run, &c)?;
         match to {
             Audience::Tiles => self.ports.tile_events.iter().for_each(ipc::notify),
             Audience::All => self.ports.tile_events.iter().chain(&self.ports.uav_events).for_each(ipc::notify),
@@ -284,14 +285,14 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    fn respond(&self, active: &Active, cfg: &RunConfig) -> Result<()> {
-        Ok(ipc::respond(active, self.bus.run, cfg, "config")?)
+    fn respond(&self, active: &Request<RunConfig>, cfg: &RunConfig) -> Result<()> {
+        Ok(active.respond(self.bus.run, cfg)?)
     }
 
     /// Hellos: hand out the configuration; note who is ready.
     fn on_hellos(&mut self) -> Result<()> {
-        while let Some(active) = self.ports.config.receive().map_err(|e| anyhow!("config service: {e:?}"))? {
-            let h = match msgs::decode::<Hello>(self.bus.run, active.payload()) {
+        while let Some((hello, active)) = self.ports.config.receive(self.bus.run).map_err(|e| anyhow!("config service: {e}"))? {
+            let h = match hello {
                 Ok(h) => h,
                 Err(e) => {
                     self.tally.dropped += 1;
@@ -368,7 +369,7 @@ impl<'a> Supervisor<'a> {
 
     /// A replacement place agent: its first hello gets the kept checkpoint and the new
     /// epoch; its `ready` counts towards the roll-back.
-    fn replacement_hello(&mut self, t: TileId, h: Hello, active: &Active) -> Result<()> {
+    fn replacement_hello(&mut self, t: TileId, h: Hello, active: &Request<RunConfig>) -> Result<()> {
         let Phase::Recovering { frozen, replacing } = &mut self.phase else { unreachable!("checked by replacing()") };
         if h.ready {
             replacing.get_mut(&t).expect("checked").ready = true;
@@ -396,7 +397,7 @@ impl<'a> Supervisor<'a> {
     /// Step reports (and `Located` answers) from the place agents.
     fn on_reports(&mut self) -> Result<()> {
         let mut got: Vec<Result<ToOrchestrator, _>> = Vec::new();
-        ipc::drain(&self.ports.reports, self.bus.run, &mut got)?;
+        self.ports.reports.drain(self.bus.run, &mut got)?;
         let recovering = matches!(self.phase, Phase::Recovering { .. });
         for r in got {
             match r {
@@ -584,7 +585,7 @@ impl<'a> Supervisor<'a> {
         let want = self.o.steps.min(self.next - 1 + self.o.lookahead);
         if want > self.published && (want - self.published >= (self.o.lookahead / 2).max(1) || want == self.o.steps) {
             let old = std::mem::replace(&mut self.published, want);
-            ipc::publish(&self.ports.control, self.bus.run, &Control::RunUntil(want), "control")?;
+            self.ports.control.send(self.bus.run, &Control::RunUntil(want))?;
             // Wake only the tiles that have reached the old limit: a tile reads the clock
             // after it publishes its report (with a fence between), and we read the reports
             // after publishing the clock, so a tile we do not see at the limit sees the new

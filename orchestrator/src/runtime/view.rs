@@ -12,7 +12,7 @@
 
 use crate::runtime::config::RunOptions;
 use crate::runtime::record::StepRecord;
-use msgs::ipc::{self, Bus, Notifier, Pub};
+use msgs::ipc::{self, Bus, Notifier, Publisher};
 use msgs::view::{AgentHealth, AgentState, Health, ViewBody, ViewFields, ViewFrame, ViewStep};
 use msgs::{service, Role, TileCheckpoint, TileId};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -23,8 +23,8 @@ use tracing::warn;
 pub const FIELDS_EVERY: Duration = Duration::from_millis(250);
 
 struct Ports {
-    frames: Pub,
-    fields: Pub,
+    frames: Publisher<ViewFrame>,
+    fields: Publisher<ViewFields>,
     wake: Notifier,
 }
 
@@ -58,8 +58,8 @@ impl ViewPublisher {
         let frame_len = msgs::view::frame_bound(o.scenario.n_uavs(), events, roles.len(), run_dir.len());
         let ports = (|| -> Result<Ports, ipc::IpcError> {
             Ok(Ports {
-                frames: bus.view_publisher(&service::view(), frame_len)?,
-                fields: bus.view_publisher(&service::view_fields(), msgs::view::fields_bound(w, h, o.scenario.navigates()))?,
+                frames: bus.view_publisher(&service::view_frames(frame_len))?,
+                fields: bus.view_publisher(&service::view_fields(w, h, o.scenario.navigates()))?,
                 wake: bus.view_notifier()?,
             })
         })();
@@ -113,9 +113,9 @@ impl ViewPublisher {
         Health { step, steps_per_s, agents }
     }
 
-    fn send<T: serde::Serialize>(&mut self, which: fn(&Ports) -> &Pub, body: &T) -> usize {
+    fn send<T: serde::Serialize>(&mut self, which: fn(&Ports) -> &Publisher<T>, body: &T) -> usize {
         let Some(p) = &self.ports else { return 0 };
-        match ipc::publish(which(p), self.run, body, "view") {
+        match which(p).send(self.run, body) {
             Ok(n) => n,
             Err(e) => {
                 warn!(%e, "view publishing failed; no more frames for watchers");

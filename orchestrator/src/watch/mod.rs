@@ -166,8 +166,8 @@ fn subscribe(run_name: String, first: std::sync::mpsc::Sender<Result<(PathBuf, u
     };
     let ports = (|| {
         Ok::<_, ipc::IpcError>((
-            bus.view_subscriber(&service::view())?,
-            bus.view_subscriber(&service::view_fields())?,
+            bus.view_subscriber(&service::view_frames_any())?,
+            bus.view_subscriber(&service::view_fields_any())?,
             bus.view_listener()?,
         ))
     })();
@@ -192,7 +192,7 @@ fn subscribe(run_name: String, first: std::sync::mpsc::Sender<Result<(PathBuf, u
         // frames that arrive together are sent together: at most one batch per COALESCE
         std::thread::sleep(COALESCE);
         let mut got: Vec<Result<ViewFrame, _>> = Vec::new();
-        if ipc::drain(&frames, bus.run, &mut got).is_err() {
+        if frames.drain(bus.run, &mut got).is_err() {
             return Ok(ipc::Flow::Stop);
         }
         let mut end = false;
@@ -247,7 +247,7 @@ fn subscribe(run_name: String, first: std::sync::mpsc::Sender<Result<(PathBuf, u
             }
         }
         let mut fl: Vec<Result<ViewFields, _>> = Vec::new();
-        let _ = ipc::drain(&fields_sub, bus.run, &mut fl);
+        let _ = fields_sub.drain(bus.run, &mut fl);
         if let (Some(f), Some(l)) = (fl.into_iter().flatten().last(), lambdas) {
             let j: Arc<str> = fields_json(&f, l).into();
             let mut sh = shared.lock().expect("shared");
