@@ -426,27 +426,15 @@ impl TileModel {
     pub fn strip_into(&self, to: TileId, to_rect: &Rect, s: &mut Strip) {
         let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
         let ext = self.ext;
-        let rows = || {
-            (rect.y0..rect.y0 + rect.h).map(move |y| ext.index(Cell::new(rect.x0, y))..ext.index(Cell::new(rect.x0, y)) + rect.w as usize)
-        };
-        let copy = |dst: &mut Vec<f64>, src: &[f64]| {
-            dst.clear();
-            for r in rows() {
-                dst.extend_from_slice(&src[r]);
-            }
-        };
         s.to = to;
         s.rect = rect;
-        copy(&mut s.tau, &self.tau);
-        copy(&mut s.eps, &self.eps);
-        copy(&mut s.sigma, &self.sigma);
-        s.known.clear();
-        for r in rows() {
-            s.known.extend_from_slice(&self.known[r]);
-        }
+        gather(&ext, &rect, &self.tau, &mut s.tau);
+        gather(&ext, &rect, &self.eps, &mut s.eps);
+        gather(&ext, &rect, &self.sigma, &mut s.sigma);
+        gather(&ext, &rect, &self.known, &mut s.known);
         s.nav.clear();
         if self.p.nav.is_some() {
-            copy(&mut s.nav, &self.nav);
+            gather(&ext, &rect, &self.nav, &mut s.nav);
         }
         s.targets.clear();
         s.targets.extend(self.targets.iter().filter(|r| rect.contains(r.cell)).copied());
@@ -537,24 +525,13 @@ impl TileModel {
         let (own, ext) = (self.own, self.ext);
         cp.step = step;
         cp.tile = self.id;
-        let rows =
-            || (own.y0..own.y0 + own.h).map(move |y| ext.index(Cell::new(own.x0, y))..ext.index(Cell::new(own.x0, y)) + own.w as usize);
-        let copy = |dst: &mut Vec<f64>, src: &[f64]| {
-            dst.clear();
-            for r in rows() {
-                dst.extend_from_slice(&src[r]);
-            }
-        };
-        copy(&mut cp.tau, &self.tau);
-        copy(&mut cp.eps, &self.eps);
-        copy(&mut cp.sigma, &self.sigma);
-        cp.known.clear();
-        for r in rows() {
-            cp.known.extend_from_slice(&self.known[r]);
-        }
+        gather(&ext, &own, &self.tau, &mut cp.tau);
+        gather(&ext, &own, &self.eps, &mut cp.eps);
+        gather(&ext, &own, &self.sigma, &mut cp.sigma);
+        gather(&ext, &own, &self.known, &mut cp.known);
         cp.nav.clear();
         if self.p.nav.is_some() {
-            copy(&mut cp.nav, &self.nav);
+            gather(&ext, &own, &self.nav, &mut cp.nav);
         }
         cp.covered.clone_from(&self.covered);
         cp.targets.clear();
@@ -603,6 +580,16 @@ impl TileModel {
 }
 
 pub use msgs::start_states_of as start_states;
+
+/// The values of the cells of `part` (row-major) out of `src`, laid out over `layout`, into
+/// `dst` (cleared first, its allocation kept).
+fn gather<T: Copy>(layout: &Rect, part: &Rect, src: &[T], dst: &mut Vec<T>) {
+    dst.clear();
+    for y in part.y0..part.y0 + part.h {
+        let i = layout.index(Cell::new(part.x0, y));
+        dst.extend_from_slice(&src[i..i + part.w as usize]);
+    }
+}
 
 /// A strip with nothing in it, to be filled by [`TileModel::strip_into`].
 pub fn empty_strip() -> Strip {
