@@ -843,15 +843,38 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
          coverage and targets found at the end, for the pheromone swarm and the exhaustive baseline. K = 0 are the intact runs of Figs. 4-6.\n",
         after_text.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")
     );
-    let mut c = Canvas::new(1100, 430);
-    c.text(
-        550.0,
-        8.0,
-        &format!("Robustness: {scenario}, UAVs lost after step {}", after_text.first().copied().unwrap_or(0)),
-        size::TITLE,
-        colour::TEXT,
-        Align::Centre,
+    figs.push(("robustness".into(), robustness_figure(e, &series, &scenario, after_text.first().copied().unwrap_or(0))));
+    let _ = writeln!(s, "{}", figure_md("Robustness", "robustness"));
+    let (rows, loss_of) = robustness_rows(&series);
+    s += &table(
+        &[
+            "UAVs lost",
+            "strategy",
+            "runs",
+            "final coverage: median",
+            "range",
+            "targets found: median",
+            "range",
+            "runs that found all",
+            "steps to 90 % coverage: median",
+        ],
+        &rows,
     );
+    s += "\n";
+    s += &robustness_claim(e, &series, &loss_of, claims);
+    s
+}
+
+/// The series of the robustness section: per strategy, (UAVs lost, runs).
+type LossSeries<'a> = Vec<(String, Vec<(u32, &'a Group)>)>;
+/// Per strategy and UAVs lost: coverage lost against none lost, targets found, median steps to
+/// 90 % coverage.
+type LossOf = Vec<(String, u32, f64, f64, Option<f64>)>;
+
+/// Final coverage and targets found against the UAVs lost, one band a strategy.
+fn robustness_figure(e: &Experiments, series: &LossSeries, scenario: &str, after: u32) -> Canvas {
+    let mut c = Canvas::new(1100, 430);
+    c.text(550.0, 8.0, &format!("Robustness: {scenario}, UAVs lost after step {after}"), size::TITLE, colour::TEXT, Align::Centre);
     type Get = fn(&folder::Summary) -> Option<f64>;
     let panels: [(&str, &str, Get); 2] = [
         ("final coverage", "coverage", |s| Some(s.coverage)),
@@ -889,12 +912,15 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
         }
         ch.draw(&mut c, Rect::new(pi as i32 * 550, run_plots::HEAD, 550, 400));
     }
-    figs.push(("robustness".into(), c));
-    let _ = writeln!(s, "{}", figure_md("Robustness", "robustness"));
+    c
+}
+
+/// The table rows of the robustness section, and what each loss cost.
+fn robustness_rows(series: &LossSeries) -> (Vec<Vec<String>>, LossOf) {
     let mut rows = Vec::new();
     // (strategy, K, coverage lost against K = 0, targets found, median steps to 90 % coverage)
-    let mut loss_of: Vec<(String, u32, f64, f64, Option<f64>)> = Vec::new();
-    for (name, v) in &series {
+    let mut loss_of: LossOf = Vec::new();
+    for (name, v) in series {
         let base = v.iter().find(|x| x.0 == 0).and_then(|(_, g)| spread(&g.values(|s| Some(s.coverage)))).map(|s| s.median);
         for (k, g) in v {
             let cov = spread(&g.values(|s| Some(s.coverage)));
@@ -921,21 +947,12 @@ fn robustness(e: &Experiments, figs: &mut Figures, claims: &mut Vec<Vec<String>>
             }
         }
     }
-    s += &table(
-        &[
-            "UAVs lost",
-            "strategy",
-            "runs",
-            "final coverage: median",
-            "range",
-            "targets found: median",
-            "range",
-            "runs that found all",
-            "steps to 90 % coverage: median",
-        ],
-        &rows,
-    );
-    s += "\n";
+    (rows, loss_of)
+}
+
+/// What the losses say of the claim of Section 4.3.3 (text, and its row of the claims table).
+fn robustness_claim(e: &Experiments, series: &LossSeries, loss_of: &LossOf, claims: &mut Vec<Vec<String>>) -> String {
+    let mut s = String::new();
     let ks: Vec<u32> = e.losses.iter().map(|l| l.k).filter(|&k| k > 0).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     let mut holds = 0;
     let mut compared = 0;
