@@ -71,6 +71,9 @@ impl Limits {
     }
 }
 
+/// Connections of departed senders a receiving port keeps (see [`run_config`]).
+const EXPIRED_CONNECTIONS: usize = 8;
+
 /// Ports beyond one per process that a service allows (see `Limits::agents`).
 const SPARE: usize = 8;
 
@@ -122,6 +125,14 @@ pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
     cfg.global.node.cleanup_dead_nodes_on_creation = false;
     cfg.global.node.cleanup_dead_nodes_on_destruction = false;
     cfg.global.service.cleanup_dead_nodes_on_open = false;
+    // A receiving port keeps the connections of senders that left until it has read what they
+    // sent, in a table of this many slots (128 by default, allocated up front: 464 KiB per
+    // subscriber or client, 16 MiB of a place agent's 27). Senders leave only when an agent
+    // dies or a UAV closes the ports of a tile it left, a few at a time; what an expired
+    // connection still holds is of an old epoch or already answered.
+    cfg.defaults.publish_subscribe.subscriber_expired_connection_buffer = EXPIRED_CONNECTIONS;
+    cfg.defaults.request_response.client_expired_connection_buffer = EXPIRED_CONNECTIONS;
+    cfg.defaults.request_response.server_expired_connection_buffer = EXPIRED_CONNECTIONS;
     Ok(cfg)
 }
 
