@@ -445,13 +445,19 @@ pub struct Publisher<T> {
     _t: PhantomData<fn(&T)>,
 }
 
-impl<T: Serialize> Publisher<T> {
-    /// Publish `body`; returns the number of receivers.
-    pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
+impl<T> Publisher<T> {
+    fn send_encoded<U: Serialize>(&self, run: u64, body: &U) -> Result<usize, IpcError> {
         with_encoded(run, body, |bytes| {
             let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
             s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))
         })
+    }
+}
+
+impl<T: Serialize> Publisher<T> {
+    /// Publish `body`; returns the number of receivers.
+    pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
+        self.send_encoded(run, body)
     }
 
     /// Deliver the history to subscribers that joined since the last send.
@@ -464,10 +470,7 @@ impl<T: Serialize> Publisher<T> {
 impl Publisher<crate::Stamped<crate::ToNeighbours<'static>>> {
     /// [`Publisher::send`] for a neighbour message whose strips borrow from a buffer.
     pub fn send_exchange(&self, run: u64, body: &crate::Stamped<crate::ToNeighbours<'_>>) -> Result<usize, IpcError> {
-        with_encoded(run, body, |bytes| {
-            let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
-            s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))
-        })
+        self.send_encoded(run, body)
     }
 }
 
