@@ -717,6 +717,15 @@ mod tests {
     }
 
     #[test]
+    fn the_move_margin_covers_the_band_and_its_ring() {
+        // R + 1 + SD with R = SD = D0 = 4: 9 (docs/MODEL.md section 4)
+        assert_eq!(TileParams::from_scenario(&msgs::scenario::paper_50()).move_margin(), 9);
+        assert_eq!(TileParams::from_scenario(&msgs::scenario::swarm_200()).move_margin(), 9);
+        // navigating: R = 6 (the leader's window), a move covers up to 3 cells: R + D0 + 3
+        assert_eq!(TileParams::from_scenario(&msgs::scenario::nav_100()).move_margin(), 13);
+    }
+
+    #[test]
     fn only_the_region_emits_the_guiding_field() {
         let mut s = nav_scenario();
         s.nav_warmup = 3;
