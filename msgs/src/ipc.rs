@@ -811,8 +811,8 @@ pub const AGENT_TICK: Duration = Duration::from_millis(100);
 
 /// The longest an agent's tick grows to while nothing but ticks wakes it (a paused or
 /// stalled run): each idle tick doubles the interval up to this, and any notification
-/// brings it back to [`AGENT_TICK`]. 165 idle agents ticking every 100 ms cost 14 % of a
-/// core; at this interval about 1.5 %. A lost wake-up happens while a process waits for
+/// brings it back to [`AGENT_TICK`]. 164 idle agents ticking every 100 ms cost 14 % of a
+/// core; with this backoff 6-8 % (measured). A lost wake-up happens while a process waits for
 /// traffic that just started, so its tick is short then.
 pub const IDLE_TICK: Duration = Duration::from_secs(1);
 
