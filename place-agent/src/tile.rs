@@ -25,8 +25,8 @@
 
 use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
-    window_offsets, Border, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId,
-    Tiling, UavState, Window,
+    window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId, Tiling,
+    UavState, Window,
 };
 
 /// What one step of a tile produced.
@@ -425,24 +425,24 @@ impl TileModel {
     /// [`TileModel::strip_for`] into `s`, reusing its vectors.
     pub fn strip_into(&self, to: TileId, to_rect: &Rect, s: &mut Strip) {
         let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
-        let ext = self.ext;
         s.to = to;
         s.rect = rect;
-        gather(&ext, &rect, &self.tau, &mut s.tau);
-        gather(&ext, &rect, &self.eps, &mut s.eps);
-        gather(&ext, &rect, &self.sigma, &mut s.sigma);
-        gather(&ext, &rect, &self.known, &mut s.known);
-        s.nav.clear();
-        if self.p.nav.is_some() {
-            gather(&ext, &rect, &self.nav, &mut s.nav);
-        }
+        self.gather_fields(&rect, [&mut s.tau, &mut s.eps, &mut s.sigma, &mut s.nav], &mut s.known);
         s.targets.clear();
         s.targets.extend(self.targets.iter().filter(|r| rect.contains(r.cell)).copied());
     }
 
-    /// The strips of `S(step)` for all `neighbours`.
-    pub fn border(&self, step: u32, tiling: &Tiling, neighbours: &[TileId]) -> Border {
-        Border { step, from: self.id, strips: neighbours.iter().map(|&n| self.strip_for(n, &tiling.rect(n))).collect() }
+    /// The fields (tau, eps, sigma, and the guiding field when navigating, else nothing) and
+    /// the known-obstacle flags of the cells of `part`, row-major, into reused vectors.
+    fn gather_fields(&self, part: &Rect, [tau, eps, sigma, nav]: [&mut Vec<f64>; 4], known: &mut Vec<bool>) {
+        gather(&self.ext, part, &self.tau, tau);
+        gather(&self.ext, part, &self.eps, eps);
+        gather(&self.ext, part, &self.sigma, sigma);
+        gather(&self.ext, part, &self.known, known);
+        nav.clear();
+        if self.p.nav.is_some() {
+            gather(&self.ext, part, &self.nav, nav);
+        }
     }
 
     /// Every neighbour's strip of the current state, encoded one after the other into `buf`
@@ -522,17 +522,9 @@ impl TileModel {
 
     /// [`TileModel::checkpoint`] into `cp`, reusing its vectors.
     pub fn checkpoint_into(&self, step: u32, expected: impl IntoIterator<Item = msgs::UavState>, cp: &mut TileCheckpoint) {
-        let (own, ext) = (self.own, self.ext);
         cp.step = step;
         cp.tile = self.id;
-        gather(&ext, &own, &self.tau, &mut cp.tau);
-        gather(&ext, &own, &self.eps, &mut cp.eps);
-        gather(&ext, &own, &self.sigma, &mut cp.sigma);
-        gather(&ext, &own, &self.known, &mut cp.known);
-        cp.nav.clear();
-        if self.p.nav.is_some() {
-            gather(&ext, &own, &self.nav, &mut cp.nav);
-        }
+        self.gather_fields(&self.own, [&mut cp.tau, &mut cp.eps, &mut cp.sigma, &mut cp.nav], &mut cp.known);
         cp.covered.clone_from(&self.covered);
         cp.targets.clear();
         cp.targets.extend(self.own_targets().copied());
