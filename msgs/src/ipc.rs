@@ -6,7 +6,8 @@
 //! the [`crate::RunConfig`] before it opens any service but `config`; so every process asks
 //! for the same limits and no opener is refused.
 
-use crate::service::{Endpoint, Topic};
+use crate::hosts::Plan;
+use crate::service::{Endpoint, Raw, Topic};
 use crate::{decode, service, WireError};
 use iceoryx2::prelude::*;
 use serde::{de::DeserializeOwned, Serialize};
@@ -24,6 +25,10 @@ type RawServer = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
 type RawPending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
 type RawActive = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
 pub type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
+/// Which publisher sent a sample (a gateway keeps one proxy per origin).
+pub type PublisherId = iceoryx2::identifiers::UniquePublisherId;
+/// Which client sent a request.
+pub type ClientId = iceoryx2::identifiers::UniqueClientId;
 pub type Listener = iceoryx2::port::listener::Listener<Svc>;
 type ReqResFactory = iceoryx2::service::port_factory::request_response::PortFactory<Svc, [u8], (), [u8], ()>;
 type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
@@ -84,6 +89,8 @@ const SPARE: usize = 8;
 pub struct Bus {
     pub run_name: String,
     pub run: u64,
+    /// The host whose namespace this bus is in (0 on a run of one host).
+    pub host: u16,
     pub cfg: Config,
     pub node: Node<Svc>,
 }
@@ -93,6 +100,9 @@ pub struct Bus {
 pub struct RunBus {
     bus: Bus,
     limits: Limits,
+    /// Where the run's agents live, when it spans several hosts: publishers of topics that
+    /// cross to another host wake this host's gateway after each send.
+    plan: Option<Plan>,
 }
 
 impl std::ops::Deref for RunBus {
@@ -112,10 +122,42 @@ pub const ROOT_PATH: &str = "/dev/shm/swarm-iceoryx2/";
 /// The iceoryx2 configuration of run `run_name`: its own prefix, the tmpfs root path, no
 /// console logging.
 pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
+    run_config_on(run_name, 0)
+}
+
+/// The environment variable that tells an agent which host of its run it is on (absent: 0).
+pub const HOST_VAR: &str = "SWARM_HOST";
+
+/// This process's host: `SWARM_HOST`, or 0.
+pub fn host_from_env() -> Result<u16, IpcError> {
+    match std::env::var(HOST_VAR) {
+        Err(_) => Ok(0),
+        Ok(v) => v.trim().parse::<u16>().ok().filter(|&h| h < crate::hosts::MAX_HOSTS).ok_or_else(|| IpcError::Port {
+            what: "host",
+            name: format!("{HOST_VAR}={v}"),
+            detail: format!("a host is a number from 0 to {}", crate::hosts::MAX_HOSTS - 1),
+        }),
+    }
+}
+
+/// The iceoryx2 namespace of host `host` of run `run_name`: host 0 has the run's own prefix
+/// (`iox2_<run>_`) and [`ROOT_PATH`]; host `h > 0` has `iox2_<run>_.h<h>_` (no run name
+/// holds a '.', so no run's prefix is another host's) and `ROOT_PATH/h<h>/`. Processes of
+/// two hosts never open one file.
+pub fn namespace(run_name: &str, host: u16) -> (String, String) {
+    let base = service::iox_prefix(run_name);
+    match host {
+        0 => (base, ROOT_PATH.to_string()),
+        h => (format!("{base}.h{h}_"), format!("{ROOT_PATH}h{h}/")),
+    }
+}
+
+/// [`run_config`] for host `host` of the run ([`namespace`]).
+pub fn run_config_on(run_name: &str, host: u16) -> Result<Config, IpcError> {
     let mut cfg = Config::default();
-    let prefix = service::iox_prefix(run_name);
+    let (prefix, root_path) = namespace(run_name, host);
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| port_err("prefix", &prefix, e))?;
-    let root = iceoryx2::prelude::Path::new(ROOT_PATH.as_bytes()).map_err(|e| port_err("root path", ROOT_PATH, e))?;
+    let root = iceoryx2::prelude::Path::new(root_path.as_bytes()).map_err(|e| port_err("root path", &root_path, e))?;
     cfg.global.set_root_path(&root);
     // No scan for dead nodes when a node is created or dropped or a service is opened: each
     // scan reads the details file of every node of the service (or of the run), so with 165
@@ -137,20 +179,32 @@ pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
 }
 
 impl Bus {
-    /// Create this process's node in run `run_name`.
+    /// Create this process's node in run `run_name`, on the host `SWARM_HOST` names.
     pub fn new(run_name: &str, node_name: &str) -> Result<Bus, IpcError> {
-        let cfg = run_config(run_name)?;
+        Bus::new_on(run_name, node_name, host_from_env()?)
+    }
+
+    /// Create this process's node in run `run_name` on host `host`.
+    pub fn new_on(run_name: &str, node_name: &str, host: u16) -> Result<Bus, IpcError> {
+        let cfg = run_config_on(run_name, host)?;
         let node = NodeBuilder::new()
             .name(&NodeName::new(node_name).map_err(|e| port_err("node name", node_name, e))?)
             .config(&cfg)
             .create::<Svc>()
             .map_err(|e| port_err("node", node_name, e))?;
-        Ok(Bus { run_name: run_name.to_string(), run: crate::run_id(run_name), cfg, node })
+        Ok(Bus { run_name: run_name.to_string(), run: crate::run_id(run_name), host, cfg, node })
     }
 
-    /// This bus for a run of `limits`' size.
+    /// This bus for a run of `limits`' size on one host.
     pub fn with_limits(self, limits: Limits) -> RunBus {
-        RunBus { bus: self, limits }
+        RunBus { bus: self, limits, plan: None }
+    }
+
+    /// This bus for the run `cfg` describes: its size, and where its agents live.
+    pub fn for_run(self, cfg: &crate::RunConfig) -> RunBus {
+        let limits = Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead);
+        let plan = cfg.plan();
+        RunBus { bus: self, limits, plan: plan.is_multi_host().then_some(plan) }
     }
 
     fn name(name: &str) -> Result<ServiceName, IpcError> {
@@ -189,8 +243,15 @@ impl Bus {
 
     /// Remove what dead processes of this run left behind (cheap when there are none).
     pub fn cleanup_dead(&self) -> usize {
+        cleanup_dead_in(&self.cfg)
+    }
+}
+
+/// Remove what dead processes left in the namespace of `cfg` (another host's, say).
+pub fn cleanup_dead_in(cfg: &Config) -> usize {
+    {
         let mut removed = 0;
-        let _ = Node::<Svc>::list(&self.cfg, |state| {
+        let _ = Node::<Svc>::list(cfg, |state| {
             if let NodeState::Dead(view) = state {
                 if view.try_remove_stale_resources().is_ok() {
                     removed += 1;
@@ -232,7 +293,7 @@ impl RunBus {
     }
 
     /// A publisher of `topic`, its samples sized by the topic's bound.
-    pub fn publisher<T: Serialize>(&self, topic: &Topic<T>) -> Result<Publisher<T>, IpcError> {
+    pub fn publisher<T>(&self, topic: &Topic<T>) -> Result<Publisher<T>, IpcError> {
         let name = topic.name();
         // Nobody may block on a process that stopped reading: a dead one whose ports were not
         // cleaned up yet (a zombie nobody reaped keeps its node alive to iceoryx2), or a
@@ -252,7 +313,15 @@ impl RunBus {
             .max_loaned_samples(1)
             .create()
             .map_err(|e| port_err("publisher", name, e))?;
-        Ok(Publisher { port, name: name.to_string(), _t: PhantomData })
+        let here = self.bus.host;
+        let crosses = topic.route().is_some_and(|r| self.plan.as_ref().is_some_and(|p| p.crosses(r, here)));
+        let wake = if crosses { Some(self.notifier(&service::gateway_event())?) } else { None };
+        Ok(Publisher { port, name: name.to_string(), wake, _t: PhantomData })
+    }
+
+    /// Where the run's agents live, if it spans several hosts.
+    pub fn plan(&self) -> Option<&Plan> {
+        self.plan.as_ref()
     }
 
     /// A subscriber of `topic`.
@@ -373,7 +442,7 @@ impl Bus {
             .max_loaned_samples(1)
             .create()
             .map_err(|e| port_err("publisher", topic.name(), e))?;
-        Ok(Publisher { port, name: topic.name().to_string(), _t: PhantomData })
+        Ok(Publisher { port, name: topic.name().to_string(), wake: None, _t: PhantomData })
     }
 
     /// A watcher's subscriber of a view topic.
@@ -442,15 +511,24 @@ fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R)
 pub struct Publisher<T> {
     port: RawPub,
     name: String,
+    /// This host's gateway, when the topic has subscribers on another host.
+    wake: Option<Notifier>,
     _t: PhantomData<fn(&T)>,
 }
 
 impl<T> Publisher<T> {
     fn send_encoded<U: Serialize>(&self, run: u64, body: &U) -> Result<usize, IpcError> {
-        with_encoded(run, body, |bytes| {
-            let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
-            s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))
-        })
+        with_encoded(run, body, |bytes| self.send_bytes(bytes))
+    }
+
+    /// Publish `bytes` as they are (a gateway forwarding a sample); returns the receivers.
+    pub fn send_bytes(&self, bytes: &[u8]) -> Result<usize, IpcError> {
+        let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        let n = s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))?;
+        if let Some(w) = &self.wake {
+            notify(w);
+        }
+        Ok(n)
     }
 }
 
@@ -459,7 +537,9 @@ impl<T: Serialize> Publisher<T> {
     pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
         self.send_encoded(run, body)
     }
+}
 
+impl<T> Publisher<T> {
     /// Deliver the history to subscribers that joined since the last send.
     pub fn update_connections(&self) {
         use iceoryx2::port::update_connections::UpdateConnections;
@@ -485,9 +565,14 @@ impl<T> Subscriber<T> {
     /// Call `f` with the payload of every sample (for message types that borrow from it,
     /// decoded by the caller as `T` with their lifetime).
     pub fn for_each_sample(&self, mut f: impl FnMut(&[u8])) -> Result<(), IpcError> {
+        self.for_each_sample_from(|_, bytes| f(bytes))
+    }
+
+    /// [`Subscriber::for_each_sample`], with the publisher each sample came from.
+    pub fn for_each_sample_from(&self, mut f: impl FnMut(PublisherId, &[u8])) -> Result<(), IpcError> {
         loop {
             match self.port.receive() {
-                Ok(Some(sample)) => f(sample.payload()),
+                Ok(Some(sample)) => f(sample.origin(), sample.payload()),
                 Ok(None) => return Ok(()),
                 Err(e) => return Err(port_err("receive", &self.name, e)),
             }
@@ -521,6 +606,13 @@ impl<Req: Serialize, Resp> Client<Req, Resp> {
 }
 
 impl<Req, Resp> Client<Req, Resp> {
+    /// Send `bytes` as they are (a gateway forwarding a request).
+    pub fn request_bytes(&self, bytes: &[u8]) -> Result<Reply<Raw>, IpcError> {
+        let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        let pending = r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))?;
+        Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
+    }
+
     /// Send `bytes` as they are, whatever they hold (for tests of what a server does with a
     /// malformed request); the reply is dropped.
     pub fn request_raw(&self, bytes: &[u8]) -> Result<(), IpcError> {
@@ -535,6 +627,23 @@ pub struct Reply<Resp> {
     pending: RawPending,
     name: String,
     _t: PhantomData<fn() -> Resp>,
+}
+
+impl<Resp> Reply<Resp> {
+    /// Call `f` with each response that has arrived, as bytes; returns how many.
+    pub fn receive_bytes(&self, mut f: impl FnMut(&[u8])) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(r) = self.pending.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            f(r.payload());
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// False once the server let the request go (answered or not) or is gone.
+    pub fn is_connected(&self) -> bool {
+        self.pending.is_connected()
+    }
 }
 
 impl<Resp: DeserializeOwned> Reply<Resp> {
@@ -568,6 +677,17 @@ impl<Req: DeserializeOwned, Resp> Server<Req, Resp> {
     }
 }
 
+impl<Req, Resp> Server<Req, Resp> {
+    /// The next request waiting, undecoded (a gateway forwarding it).
+    pub fn receive_raw(&self) -> Result<Option<Request<Resp>>, IpcError> {
+        Ok(self.port.receive().map_err(|e| port_err("receive", &self.name, e))?.map(|active| Request {
+            active,
+            name: self.name.clone(),
+            _t: PhantomData,
+        }))
+    }
+}
+
 /// A request as a server receives it: decoded (or why not), and the handle to answer it.
 pub type Incoming<Req, Resp> = (Result<Req, WireError>, Request<Resp>);
 
@@ -580,10 +700,30 @@ pub struct Request<Resp> {
 
 impl<Resp: Serialize> Request<Resp> {
     pub fn respond(&self, run: u64, body: &Resp) -> Result<(), IpcError> {
-        with_encoded(run, body, |bytes| {
-            let r = self.active.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
-            r.write_from_slice(bytes).send().map_err(|e| port_err("respond", &self.name, e))
-        })
+        with_encoded(run, body, |bytes| self.respond_bytes(bytes))
+    }
+}
+
+impl<Resp> Request<Resp> {
+    /// Answer with `bytes` as they are (a gateway forwarding a response).
+    pub fn respond_bytes(&self, bytes: &[u8]) -> Result<(), IpcError> {
+        let r = self.active.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        r.write_from_slice(bytes).send().map_err(|e| port_err("respond", &self.name, e))
+    }
+
+    /// The request's bytes.
+    pub fn payload(&self) -> &[u8] {
+        self.active.payload()
+    }
+
+    /// The client that sent it.
+    pub fn origin(&self) -> ClientId {
+        self.active.origin()
+    }
+
+    /// False once the client let the request go.
+    pub fn is_connected(&self) -> bool {
+        self.active.is_connected()
     }
 }
 
@@ -646,16 +786,23 @@ pub fn remove_run_files(run_name: &str) -> usize {
         }
     };
     rm_prefixed(Path::new("/dev/shm"));
-    let root = Path::new(ROOT_PATH);
-    rm_prefixed(root);
-    rm_prefixed(&root.join("services"));
-    rm_prefixed(&root.join("nodes"));
-    if let Ok(rd) = std::fs::read_dir(root.join("nodes")) {
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                rm_prefixed(&p);
-                let _ = std::fs::remove_dir(&p); // only if now empty
+    // host 0's root, and every other host's (`namespace`): their files carry the run's
+    // prefix too
+    let mut roots = vec![std::path::PathBuf::from(ROOT_PATH)];
+    if let Ok(rd) = std::fs::read_dir(ROOT_PATH) {
+        roots.extend(rd.flatten().map(|e| e.path()).filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('h'))));
+    }
+    for root in &roots {
+        rm_prefixed(root);
+        rm_prefixed(&root.join("services"));
+        rm_prefixed(&root.join("nodes"));
+        if let Ok(rd) = std::fs::read_dir(root.join("nodes")) {
+            for e in rd.flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    rm_prefixed(&p);
+                    let _ = std::fs::remove_dir(&p); // only if now empty
+                }
             }
         }
     }
@@ -857,6 +1004,8 @@ pub struct WaitStats {
 pub struct Waiter {
     ws: iceoryx2::waitset::WaitSet<Svc>,
     listeners: Vec<Listener>,
+    /// Rung by other threads of the process (a gateway's Zenoh callbacks).
+    doorbell: Option<std::sync::Arc<Doorbell>>,
     tick: Duration,
     /// How far idle ticks may stretch the interval (`tick`: never).
     idle_tick: Duration,
@@ -874,7 +1023,13 @@ pub enum Flow {
 impl Waiter {
     pub fn new(listeners: Vec<Listener>, tick: Duration) -> Result<Waiter, IpcError> {
         let ws = WaitSetBuilder::new().create::<Svc>().map_err(|e| port_err("waitset", "create", e))?;
-        Ok(Waiter { ws, listeners, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
+        Ok(Waiter { ws, listeners, doorbell: None, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
+    }
+
+    /// Also wake when `bell` is rung (from any thread).
+    pub fn with_doorbell(mut self, bell: std::sync::Arc<Doorbell>) -> Waiter {
+        self.doorbell = Some(bell);
+        self
     }
 
     /// Let the interval double on every tick that found nothing to do, up to `max`, and fall
@@ -892,6 +1047,15 @@ impl Waiter {
     /// [`Flow::Stop`] or an error, or SIGINT/SIGTERM arrives (then `Ok(Wake::Terminate)`;
     /// otherwise `Ok(Wake::Activity)`).
     pub fn run<E: From<IpcError>>(&mut self, mut on_wake: impl FnMut(Wake, &WaitStats) -> Result<Flow, E>) -> Result<Wake, E> {
+        self.run_fired(|wake, stats, _| on_wake(wake, stats))
+    }
+
+    /// [`Waiter::run`], telling the callback which listeners (in the order given to
+    /// [`Waiter::new`]) held notifications since the last call.
+    pub fn run_fired<E: From<IpcError>>(
+        &mut self,
+        mut on_wake: impl FnMut(Wake, &WaitStats, &[bool]) -> Result<Flow, E>,
+    ) -> Result<Wake, E> {
         use iceoryx2::waitset::WaitSetRunResult;
         let guards = self
             .listeners
@@ -899,7 +1063,13 @@ impl Waiter {
             .map(|l| self.ws.attach_notification(l))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| port_err("waitset", "attach listener", e))?;
+        let bell = self.doorbell.clone();
+        let _bell_guard = match &bell {
+            Some(b) => Some(self.ws.attach_notification(b.as_ref()).map_err(|e| port_err("waitset", "attach doorbell", e))?),
+            None => None,
+        };
         let mut fired = vec![false; self.listeners.len()];
+        let mut bell_rang: bool;
         let mut wake = Wake::Activity;
         // The tick comes every `interval` whatever else wakes the process (the orchestrator's
         // supervision and every liveness check depend on it); `interval` grows while the
@@ -908,16 +1078,19 @@ impl Waiter {
         let mut next_tick = Instant::now() + interval;
         let mut active = false;
         loop {
-            if on_wake(wake, &self.stats)? == Flow::Stop {
+            if on_wake(wake, &self.stats, &fired)? == Flow::Stop {
                 return Ok(Wake::Activity);
             }
             fired.iter_mut().for_each(|f| *f = false);
+            bell_rang = false;
             let r = self
                 .ws
                 .wait_and_process_once_with_timeout(
                     |id| {
                         if let Some(i) = guards.iter().position(|g| id.has_event_from(g)) {
                             fired[i] = true;
+                        } else if _bell_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
+                            bell_rang = true;
                         }
                         CallbackProgression::Continue
                     },
@@ -929,7 +1102,10 @@ impl Waiter {
             if gap > 2 * interval {
                 self.stats.paused += gap - 2 * interval;
             }
-            if fired.contains(&true) {
+            if let (true, Some(b)) = (bell_rang, &bell) {
+                b.drain();
+            }
+            if fired.contains(&true) || bell_rang {
                 active = true;
                 if interval > self.tick {
                     interval = self.tick;
@@ -944,11 +1120,12 @@ impl Waiter {
             }
             self.last_return = now;
             self.stats.wakeups += 1;
-            for (l, f) in self.listeners.iter().zip(&fired) {
+            for (l, f) in self.listeners.iter().zip(fired.iter_mut()) {
                 if *f {
                     drain_events(l);
                 } else if ticked && drain_stuck(l) {
                     self.stats.healed += 1;
+                    *f = true;
                 }
             }
             if ticked {
@@ -988,3 +1165,51 @@ fn drain_stuck(l: &Listener) -> bool {
     std::thread::sleep(Duration::from_micros(200));
     !readable()
 }
+
+/// A wake-up another thread of the process can ring (an `eventfd`), waited on by a
+/// [`Waiter`] beside its listeners: a gateway's Zenoh callbacks hand over what arrived and
+/// ring it. Ringing is one `write`, safe from any thread.
+pub struct Doorbell {
+    fd: iceoryx2::prelude::FileDescriptor,
+    raw: i32,
+}
+
+impl std::fmt::Debug for Doorbell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Doorbell({})", self.raw)
+    }
+}
+
+impl Doorbell {
+    pub fn new() -> Result<Doorbell, IpcError> {
+        // SAFETY: eventfd has no memory-safety preconditions; the descriptor is owned below.
+        let raw = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
+        let fd = iceoryx2::prelude::FileDescriptor::new(raw)
+            .ok_or_else(|| port_err("doorbell", "eventfd", std::io::Error::last_os_error()))?;
+        Ok(Doorbell { fd, raw })
+    }
+
+    pub fn ring(&self) {
+        let one: u64 = 1;
+        // SAFETY: writes 8 bytes from a valid u64 to a descriptor this value owns.
+        unsafe {
+            libc::write(self.raw, (&one as *const u64).cast(), 8);
+        }
+    }
+
+    fn drain(&self) {
+        let mut v: u64 = 0;
+        // SAFETY: reads 8 bytes into a valid u64 from a non-blocking descriptor we own.
+        unsafe {
+            libc::read(self.raw, (&mut v as *mut u64).cast(), 8);
+        }
+    }
+}
+
+impl iceoryx2::prelude::FileDescriptorBased for Doorbell {
+    fn file_descriptor(&self) -> &iceoryx2::prelude::FileDescriptor {
+        &self.fd
+    }
+}
+
+impl iceoryx2::prelude::SynchronousMultiplexing for Doorbell {}

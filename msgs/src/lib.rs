@@ -6,6 +6,7 @@
 
 pub mod bounds;
 pub mod grid;
+pub mod hosts;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod progress;
@@ -22,7 +23,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 6;
+pub const PROTOCOL_VERSION: u16 = 7;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -110,18 +111,18 @@ mod tests {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 6, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 7, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x06, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x07, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x06, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x07, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x06, 0x07, 0x09, 0x01];
+        let mut want = vec![0x07, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }

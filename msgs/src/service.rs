@@ -6,6 +6,7 @@
 //! has its own iceoryx2 prefix (see [`iox_prefix`]), so the names need not carry the run.
 
 use crate::grid::{TileId, Tiling};
+use crate::hosts::{EndpointRoute, EventRoute, TopicRoute};
 use crate::view::{ViewFields, ViewFrame};
 use crate::{bounds, Beacon, Control, Hello, RunConfig, Scenario, Stamped, ToNeighbours, ToOrchestrator, UavRequest, Window};
 use std::marker::PhantomData;
@@ -39,12 +40,29 @@ pub struct Topic<T> {
     name: String,
     kind: Kind,
     max_len: usize,
+    /// How gateways name it (`None`: the view topics, which never leave host 0).
+    route: Option<TopicRoute>,
     _t: PhantomData<fn() -> T>,
 }
 
+/// The message type of a service a gateway forwards: bytes it never decodes.
+#[derive(Debug, Clone, Copy)]
+pub enum Raw {}
+
 impl<T> Topic<T> {
     fn new(name: String, kind: Kind, max_len: usize) -> Topic<T> {
-        Topic { name, kind, max_len, _t: PhantomData }
+        Topic { name, kind, max_len, route: None, _t: PhantomData }
+    }
+    fn routed(mut self, r: TopicRoute) -> Topic<T> {
+        self.route = Some(r);
+        self
+    }
+    pub fn route(&self) -> Option<TopicRoute> {
+        self.route
+    }
+    /// This topic as bytes (for a gateway).
+    pub fn erase(self) -> Topic<Raw> {
+        Topic { name: self.name, kind: self.kind, max_len: self.max_len, route: self.route, _t: PhantomData }
     }
     pub fn name(&self) -> &str {
         &self.name
@@ -69,6 +87,10 @@ pub struct Endpoint<Req, Resp> {
 }
 
 impl<Req, Resp> Endpoint<Req, Resp> {
+    /// This endpoint as bytes (for a gateway).
+    pub fn erase(self) -> Endpoint<Raw, Raw> {
+        Endpoint { name: self.name, request_len: self.request_len, response_len: self.response_len, _t: PhantomData }
+    }
     pub fn name(&self) -> &str {
         &self.name
     }
@@ -111,6 +133,13 @@ pub fn config_answering(cfg: &RunConfig, checkpoint_len: usize) -> Endpoint<Hell
 
 const CONFIG: &str = "swarm/config";
 
+/// [`config_answering`] for the run `cfg` describes: what the orchestrator serves, and what
+/// a gateway serves on the orchestrator's behalf on another host.
+pub fn config_served(cfg: &RunConfig) -> Endpoint<Hello, RunConfig> {
+    let cp_len = cfg.tiling.tiles().map(|t| bounds::step_report(&cfg.scenario, &cfg.tiling, t)).max().unwrap_or(0);
+    config_answering(cfg, cp_len)
+}
+
 /// The name of [`config`] (the config service is opened before the run's size is known).
 pub fn config_name() -> &'static str {
     CONFIG
@@ -118,14 +147,14 @@ pub fn config_name() -> &'static str {
 
 /// Publish-subscribe: the orchestrator's [`Control`] (history 1).
 pub fn control() -> Topic<Control> {
-    Topic::new("swarm/control".into(), Kind::Control, bounds::control())
+    Topic::new("swarm/control".into(), Kind::Control, bounds::control()).routed(TopicRoute::Control)
 }
 
 /// Publish-subscribe: every place agent's [`crate::StepReport`] (and `Located` answers) to the
 /// orchestrator, sized for the largest tile of `tiling`.
 pub fn reports(s: &Scenario, tiling: &Tiling) -> Topic<ToOrchestrator> {
     let max = tiling.tiles().map(|t| bounds::step_report(s, tiling, t)).max().unwrap_or(0);
-    Topic::new("swarm/reports".into(), Kind::Reports, max)
+    Topic::new("swarm/reports".into(), Kind::Reports, max).routed(TopicRoute::Reports)
 }
 
 /// Event: wakes the orchestrator.
@@ -145,12 +174,12 @@ pub fn tile_requests(s: &Scenario, t: TileId) -> Endpoint<Stamped<UavRequest>, S
 
 /// Publish-subscribe: tile `t`'s [`ToNeighbours`] (moves and strips) to its neighbours.
 pub fn tile_neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> Topic<Stamped<ToNeighbours<'static>>> {
-    Topic::new(format!("swarm/tile/{t}/neighbours"), Kind::Neighbours, bounds::neighbours(s, tiling, t))
+    Topic::new(format!("swarm/tile/{t}/neighbours"), Kind::Neighbours, bounds::neighbours(s, tiling, t)).routed(TopicRoute::Neighbours(t))
 }
 
 /// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
 pub fn tile_progress(t: TileId) -> Topic<u64> {
-    Topic::new(format!("swarm/tile/{t}/progress"), Kind::Progress, bounds::progress())
+    Topic::new(format!("swarm/tile/{t}/progress"), Kind::Progress, bounds::progress()).routed(TopicRoute::Progress(t))
 }
 
 /// Event: wakes the place agent of tile `t`.
@@ -166,7 +195,7 @@ pub fn uav_event(k: u16) -> String {
 /// Publish-subscribe: the leader's [`Beacon`] to every follower (its own radio; history kept
 /// for followers that join late).
 pub fn leader_beacon() -> Topic<Stamped<Beacon>> {
-    Topic::new("swarm/leader".into(), Kind::Beacon, bounds::beacon())
+    Topic::new("swarm/leader".into(), Kind::Beacon, bounds::beacon()).routed(TopicRoute::Beacon)
 }
 
 /// Event: wakes the followers when the leader has published.
@@ -200,4 +229,39 @@ pub fn view_fields_any() -> Topic<ViewFields> {
 /// Event: wakes the watchers after a view frame.
 pub fn view_event() -> String {
     "swarm/view/event".into()
+}
+
+/// Event: wakes the gateway of this host (a run over several hosts): every publisher of a
+/// topic with subscribers on another host notifies it after each send.
+pub fn gateway_event() -> String {
+    "swarm/gateway".into()
+}
+
+/// The topic a gateway forwards as `r`.
+pub fn topic_for(r: TopicRoute, s: &Scenario, tiling: &Tiling) -> Topic<Raw> {
+    match r {
+        TopicRoute::Control => control().erase(),
+        TopicRoute::Reports => reports(s, tiling).erase(),
+        TopicRoute::Neighbours(t) => tile_neighbours(s, tiling, t).erase(),
+        TopicRoute::Progress(t) => tile_progress(t).erase(),
+        TopicRoute::Beacon => leader_beacon().erase(),
+    }
+}
+
+/// The endpoint a gateway forwards as `r`, with the limits its owner serves it with.
+pub fn endpoint_for(r: EndpointRoute, cfg: &RunConfig) -> Endpoint<Raw, Raw> {
+    match r {
+        EndpointRoute::Config => config_served(cfg).erase(),
+        EndpointRoute::Tile(t) => tile_requests(&cfg.scenario, t).erase(),
+    }
+}
+
+/// The event a gateway forwards as `r`.
+pub fn event_for(r: EventRoute) -> String {
+    match r {
+        EventRoute::Tile(t) => tile_event(t),
+        EventRoute::Uav(k) => uav_event(k),
+        EventRoute::Orchestrator => orchestrator_event(),
+        EventRoute::Leader => leader_event(),
+    }
 }

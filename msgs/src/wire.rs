@@ -374,6 +374,8 @@ pub struct TileCheckpoint {
 pub enum Role {
     Place(TileId),
     Uav(u16),
+    /// The gateway of host `h` of a run over several hosts (crate `gateway`).
+    Gateway(u16),
 }
 
 /// An agent's first words: it asks for the run's configuration (`ready: false`), then,
@@ -414,9 +416,17 @@ pub struct RunConfig {
     /// `lose_at` and are not replaced.
     pub lose_at: u32,
     pub lose_uavs: Vec<u16>,
+    /// How many hosts the run spans (`--hosts`; 1: one iceoryx2 namespace, no gateway).
+    /// Where each agent lives follows from it ([`crate::hosts::Plan`]).
+    pub hosts: u16,
 }
 
 impl RunConfig {
+    /// Where every agent of the run lives.
+    pub fn plan(&self) -> crate::hosts::Plan {
+        crate::hosts::Plan::new(self.hosts, &self.scenario, &self.tiling)
+    }
+
     /// Place agents keep a snapshot of, and send the orchestrator a checkpoint of, every step
     /// that is a multiple of this (half the lookahead): a roll-back goes to the last such step
     /// that was recorded. Every step would cost each tile a copy and an encoding of its cells
@@ -453,6 +463,8 @@ pub enum Control {
 /// What a place agent sends the orchestrator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ToOrchestrator {
+    /// A gateway's counters since it started (sent every supervision tick).
+    Gateway(GatewayStats),
     Step {
         epoch: u32,
         report: Box<StepReport>,
@@ -463,4 +475,67 @@ pub enum ToOrchestrator {
         step: u32,
         state: UavState,
     },
+}
+
+/// What a gateway sends another in one Zenoh message: all it drained in one wake-up, in
+/// order (data before the events that announce it). The bytes inside are the local
+/// messages as they were sent, `postcard(version, run, body)`: a gateway never decodes the
+/// model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GatewayBatch<'a> {
+    /// The sending host, and its gateway's process id: a restarted gateway is a new
+    /// incarnation, whose peers drop what they held for the old one.
+    pub from: u16,
+    pub pid: u32,
+    /// The sender's `CLOCK_MONOTONIC` when it sent the batch, in nanoseconds (the hosts of a
+    /// run share one machine's clock, so the receiver can measure the hop).
+    pub sent_ns: u64,
+    #[serde(borrow)]
+    pub frames: Vec<Frame<'a>>,
+}
+
+/// One forwarded thing. `origin` names the sending port at the sending gateway (a
+/// publisher of reports, a UAV's client), so that the receiving gateway keeps one proxy port
+/// per origin and no proxy carries more than one sender's traffic.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Frame<'a> {
+    /// A sample of a topic, to be published on the receiver's host.
+    Publish {
+        route: crate::hosts::TopicRoute,
+        origin: u32,
+        #[serde(borrow)]
+        bytes: &'a [u8],
+    },
+    /// A request to the service's owner; `seq` is the sender's, for the response.
+    Request {
+        route: crate::hosts::EndpointRoute,
+        origin: u32,
+        seq: u64,
+        #[serde(borrow)]
+        bytes: &'a [u8],
+    },
+    /// The response to request `seq` of the receiver.
+    Response {
+        seq: u64,
+        #[serde(borrow)]
+        bytes: &'a [u8],
+    },
+    /// The server let request `seq` go without a response (a UAV's report): the receiver
+    /// lets its request go too.
+    Done { seq: u64 },
+    /// Wake the receivers of this event on the receiver's host.
+    Notify(crate::hosts::EventRoute),
+}
+
+/// A gateway's counters since it started: what it sent to other hosts and how long the
+/// batches it received took to arrive and be delivered.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct GatewayStats {
+    pub host: u16,
+    pub batches_out: u64,
+    pub frames_out: u64,
+    pub bytes_out: u64,
+    pub batches_in: u64,
+    /// Sum over received batches of (delivered locally - sent by the peer), microseconds.
+    pub hop_us_sum: u64,
 }

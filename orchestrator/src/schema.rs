@@ -252,6 +252,9 @@ pub struct MultiRuntime {
     pub detection_ms: Vec<f64>,
     pub dropped_messages: u32,
     pub healed_wakeups: u64,
+    /// A run over several hosts: what crossed between them (absent on one host).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hosts: Option<HostsRuntime>,
     pub lost_uavs: Vec<u16>,
     pub messages_per_step: f64,
     /// `multi-process`.
@@ -275,6 +278,22 @@ pub struct MultiRuntime {
     /// The tiling, `AxB`.
     pub tiles: String,
     pub wall_clock_s: f64,
+}
+
+/// What crossed hosts in a run over several ([`MultiRuntime::hosts`]), from the gateways'
+/// own counters as of their last report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HostsRuntime {
+    /// Zenoh messages (a gateway sends one batch per peer and wake-up), per step.
+    pub batches_per_step: f64,
+    /// Bytes of those batches, per step.
+    pub bytes_per_step: f64,
+    /// Forwarded samples, requests, responses and wake-ups, per step.
+    pub frames_per_step: f64,
+    /// Mean time from a gateway sending a batch to its peer having delivered what it
+    /// held (Zenoh and both gateways: what one hop adds), microseconds.
+    pub hop_latency_us: f64,
+    pub hosts: u16,
 }
 
 /// One agent's figures in [`MultiRuntime::agents`].
@@ -397,6 +416,8 @@ pub struct AgentEntry {
 pub enum AgentKind {
     Place,
     Uav,
+    /// A host's gateway (`id`: the host).
+    Gateway,
 }
 
 /// A JSON file as the folder has it: pretty, with a final newline.

@@ -17,7 +17,7 @@
 
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
-use msgs::ipc::{self, Bus, Flow, Limits, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Flow, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
 use msgs::progress::{completes, progress, Exchange};
 use msgs::{
     service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator, UavRequest, UavState, Window,
@@ -124,7 +124,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout)
         .with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
     cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
-    let bus = bus.with_limits(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead));
+    let bus = bus.for_run(&cfg);
     let id = args.tile;
     let neighbours = cfg.tiling.neighbours(id);
     let mut model = TileModel::new(&cfg.scenario, &cfg.tiling, id);

@@ -23,7 +23,7 @@
 
 use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
-use msgs::ipc::{self, Bus, Client, Flow, Limits, Notifier, Publisher, Reply, RunBus, Subscriber, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Client, Flow, Notifier, Publisher, Reply, RunBus, Subscriber, WaitStats, Waiter, Wake};
 use msgs::{service, Beacon, Control, Nav, Role, RunConfig, Stamped, Strategy, TileId, UavRequest, UavState, Window};
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -104,7 +104,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
     }
-    let bus = bus.with_limits(Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), n, cfg.lookahead));
+    let bus = bus.for_run(&cfg);
     let control = bus.subscriber(&service::control()).context("control subscriber")?;
     let mut listeners = vec![bus.listener(&service::uav_event(args.id)).context("uav listener")?];
     let navigates = cfg.scenario.navigates();

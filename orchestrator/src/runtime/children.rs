@@ -68,6 +68,7 @@ pub fn role_name(r: Role) -> String {
     match r {
         Role::Place(t) => format!("place agent {t}"),
         Role::Uav(k) => format!("uav {k}"),
+        Role::Gateway(h) => format!("gateway of host {h}"),
     }
 }
 
@@ -88,7 +89,7 @@ pub fn bin_dir(o: &RunOptions) -> Result<PathBuf> {
 pub fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<Command> {
     let path = bin.join(name);
     if !path.exists() {
-        bail!("{} not found; build it with `cargo build --release` or pass --bin-dir", path.display());
+        bail!("{} not found; build it with `cargo build --release --workspace` or pass --bin-dir", path.display());
     }
     let mut c = Command::new(path);
     c.arg("--run").arg(run).args(extra).stdin(Stdio::null());
@@ -113,14 +114,53 @@ pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
     Some((field("VmHWM:")?, field("voluntary_ctxt_switches:")? + field("nonvoluntary_ctxt_switches:").unwrap_or(0)))
 }
 
-/// The command line of the agent for `role` in run `run`.
-/// The command line of the agent for `role` in run `run`, with the run's token in its
-/// environment (`ipc::TOKEN_VAR`).
-pub fn role_cmd(bin: &Path, run: &str, role: Role, token: u64) -> Result<Command> {
-    let mut c = match role {
-        Role::Place(t) => agent_cmd(bin, "place-agent", run, &["--tile".into(), format!("{},{}", t.tx, t.ty)]),
-        Role::Uav(k) => agent_cmd(bin, "uav-agent", run, &["--id".into(), k.to_string()]),
-    }?;
-    c.env(ipc::TOKEN_VAR, token.to_string());
-    Ok(c)
+/// How the orchestrator starts the agents of its run: the binaries, the run's name and
+/// token, and on a run over several hosts where each one lives.
+pub struct Launcher {
+    pub bin: PathBuf,
+    pub run: String,
+    pub token: u64,
+    /// Where every agent lives (a run over several hosts).
+    pub plan: Option<msgs::hosts::Plan>,
+    /// Host h's processes start in network namespace `<netns><h>`.
+    pub netns: Option<String>,
+    /// Host 0's Zenoh endpoint, `tcp/ADDR:PORT`.
+    pub router: String,
+}
+
+impl Launcher {
+    /// The host `role` lives on.
+    pub fn host_of(&self, role: Role) -> u16 {
+        match (&self.plan, role) {
+            (None, _) => 0,
+            (Some(p), Role::Place(t)) => p.tile_host(t),
+            (Some(p), Role::Uav(k)) => p.uav_host(k),
+            (Some(_), Role::Gateway(h)) => h,
+        }
+    }
+
+    /// The command line of the agent for `role`, with the run's token (`ipc::TOKEN_VAR`)
+    /// and its host (`ipc::HOST_VAR`) in its environment, in its host's network namespace.
+    pub fn cmd(&self, role: Role) -> Result<Command> {
+        let (name, extra): (&str, Vec<String>) = match role {
+            Role::Place(t) => ("place-agent", vec!["--tile".into(), format!("{},{}", t.tx, t.ty)]),
+            Role::Uav(k) => ("uav-agent", vec!["--id".into(), k.to_string()]),
+            Role::Gateway(h) => ("gateway", vec!["--host".into(), h.to_string(), "--router".into(), self.router.clone()]),
+        };
+        let host = self.host_of(role);
+        let mut c = match &self.netns {
+            Some(prefix) => {
+                let path = self.bin.join(name);
+                if !path.exists() {
+                    bail!("{} not found; build it (`cargo build --release -p {name}`) or pass --bin-dir", path.display());
+                }
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", &format!("{prefix}{host}")]).arg(path).arg("--run").arg(&self.run).args(&extra).stdin(Stdio::null());
+                c
+            }
+            None => agent_cmd(&self.bin, name, &self.run, &extra)?,
+        };
+        c.env(ipc::TOKEN_VAR, self.token.to_string()).env(ipc::HOST_VAR, host.to_string());
+        Ok(c)
+    }
 }

@@ -32,6 +32,14 @@ pub enum UsageError {
     LoseAt { at: u32, steps: u32 },
     #[error(transparent)]
     Memory(#[from] crate::runtime::budget::MemoryError),
+    #[error(transparent)]
+    Hosts(#[from] msgs::hosts::HostsError),
+    #[error("--hosts {0}: a run over several hosts is multi-process, and its orchestrator starts every agent (not --in-process, not --external-agents)")]
+    HostsMode(u16),
+    #[error("--router-addr `{0}`: not an IP address")]
+    RouterAddr(String),
+    #[error("--host-netns `{0}`: a namespace prefix is 1 to 32 letters, digits, '_' or '-'")]
+    HostNetns(String),
 }
 
 /// `--strategy`: how the UAVs search.
@@ -181,6 +189,20 @@ pub struct RawRunOptions {
     /// No progress bar even on a terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// Spread the run over N hosts: the tile columns are cut into N blocks, each host has its
+    /// own iceoryx2 namespace, and one gateway per host forwards what crosses over Zenoh.
+    #[arg(long, default_value_t = 1)]
+    pub hosts: u16,
+    /// Start host h's processes in the Linux network namespace PREFIX<h> (`ip netns exec`;
+    /// launch-scripts/run-hosts.sh makes them). Default: every host on this namespace.
+    #[arg(long)]
+    pub host_netns: Option<String>,
+    /// Host 0's address, where its gateway (the Zenoh router) listens for the others.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub router_addr: String,
+    /// The router's TCP port (0: a free one, chosen at start).
+    #[arg(long, default_value_t = 0)]
+    pub router_port: u16,
 }
 
 impl Default for RawRunOptions {
@@ -212,6 +234,10 @@ impl Default for RawRunOptions {
             lose_at: 0,
             max_memory_mib: None,
             quiet: false,
+            hosts: 1,
+            host_netns: None,
+            router_addr: "127.0.0.1".into(),
+            router_port: 0,
         }
     }
 }
@@ -302,6 +328,16 @@ impl RawRunOptions {
         if !(1..=64).contains(&self.lookahead) {
             return Err(UsageError::Lookahead(self.lookahead));
         }
+        msgs::hosts::check(self.hosts, &tiling)?;
+        if self.hosts > 1 && (self.in_process || self.external_agents) {
+            return Err(UsageError::HostsMode(self.hosts));
+        }
+        let router_addr: std::net::IpAddr = self.router_addr.parse().map_err(|_| UsageError::RouterAddr(self.router_addr.clone()))?;
+        if let Some(p) = &self.host_netns {
+            if p.is_empty() || p.len() > 32 || !p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                return Err(UsageError::HostNetns(p.clone()));
+            }
+        }
         let shape = crate::runtime::budget::Shape {
             scenario: &scenario,
             tiling: &tiling,
@@ -323,6 +359,12 @@ impl RawRunOptions {
             chaos_every: self.chaos_every,
             stall_timeout: std::time::Duration::from_secs(self.stall_timeout_s.into()),
             chaos_seed: self.chaos_seed,
+            hosts: crate::runtime::multi::HostOptions {
+                hosts: self.hosts,
+                netns: self.host_netns.clone(),
+                router_addr,
+                router_port: self.router_port,
+            },
             ..Default::default()
         };
         Ok(RunOptions {

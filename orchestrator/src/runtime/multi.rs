@@ -37,6 +37,24 @@ pub struct MultiOptions {
     /// `chaos_every` recorded steps (0 = never).
     pub chaos_every: u32,
     pub chaos_seed: u64,
+    /// Where the agents live (`--hosts`).
+    pub hosts: HostOptions,
+}
+
+/// `--hosts`, `--host-netns`, `--router-addr`, `--router-port`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct HostOptions {
+    pub hosts: u16,
+    /// Host h's processes start in network namespace `<netns><h>`.
+    pub netns: Option<String>,
+    pub router_addr: std::net::IpAddr,
+    pub router_port: u16,
+}
+
+impl Default for HostOptions {
+    fn default() -> Self {
+        HostOptions { hosts: 1, netns: None, router_addr: std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), router_port: 0 }
+    }
 }
 
 impl Default for MultiOptions {
@@ -49,6 +67,7 @@ impl Default for MultiOptions {
             restart_places: true,
             chaos_every: 0,
             chaos_seed: 1,
+            hosts: HostOptions::default(),
         }
     }
 }

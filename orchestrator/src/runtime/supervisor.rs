@@ -15,7 +15,7 @@
 //! runs ([`Supervisor::on_death`], [`Supervisor::answer_located`]). Each method below
 //! handles one kind of event; [`Supervisor::on_wake`] calls them in a fixed order.
 
-use crate::runtime::children::{proc_stats, process_gone, role_cmd, role_name, Children};
+use crate::runtime::children::{proc_stats, process_gone, role_name, Children, Launcher};
 use crate::runtime::multi::MultiOptions;
 use crate::runtime::record::{merge, Recorder};
 use crate::runtime::run::progress_bar;
@@ -24,10 +24,10 @@ use crate::runtime::world::start_states;
 use crate::runtime::RunOptions;
 use crate::schema::{self, Fault, FaultLine};
 use anyhow::{anyhow, bail, Context, Result};
-use msgs::ipc::{self, Bus, Flow, Limits, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
+use msgs::ipc::{self, Bus, Flow, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
 use msgs::{service, Control, Hello, Role, RunConfig, StepReport, TileCheckpoint, TileId, ToOrchestrator, UavState};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
@@ -38,12 +38,12 @@ enum Phase {
     Handshake,
     /// The clock runs.
     Running,
-    /// Place agents are being replaced; the run is frozen at `frozen`, the last recorded
-    /// step, which every agent rolls back to once every replacement is ready.
-    Recovering { frozen: u32, replacing: BTreeMap<TileId, PlaceRestart> },
+    /// Place agents or gateways are being replaced; the run is frozen at `frozen`, the
+    /// last recorded step, which every agent rolls back to once every replacement is ready.
+    Recovering { frozen: u32, replacing: BTreeMap<Role, PlaceRestart> },
 }
 
-/// A place agent being replaced.
+/// A place agent or a gateway being replaced.
 struct PlaceRestart {
     died: Instant,
     ready: bool,
@@ -91,13 +91,15 @@ struct Tally {
     detections: Vec<f64>,
     recoveries: Vec<f64>,
     lost: BTreeSet<u16>,
+    /// Each gateway's latest figures.
+    gateways: BTreeMap<u16, msgs::GatewayStats>,
 }
 
 pub struct Supervisor<'a> {
     o: &'a RunOptions,
     m: &'a MultiOptions,
     children: &'a mut Children,
-    bin: PathBuf,
+    launcher: Launcher,
     bus: RunBus,
     ports: Ports,
     rec: Recorder,
@@ -144,9 +146,6 @@ impl<'a> Supervisor<'a> {
         let tiles: Vec<TileId> = o.tiling.tiles().collect();
         let n_uavs = o.scenario.n_uavs();
         let begin = Instant::now();
-        let bus = Bus::new(&o.run_name, "orchestrator")
-            .with_context(|| format!("creating the node of run {}", o.run_name))?
-            .with_limits(Limits::for_run(tiles.len(), n_uavs, o.lookahead));
         let run_cfg = RunConfig {
             scenario: o.scenario.clone(),
             tiling: o.tiling.clone(),
@@ -160,10 +159,13 @@ impl<'a> Supervisor<'a> {
             checkpoints: m.restart_places,
             lose_at: o.lose_at,
             lose_uavs: o.lose_uavs.clone(),
+            hosts: m.hosts.hosts,
         };
-        let cp_len = tiles.iter().map(|&t| msgs::bounds::step_report(&o.scenario, &o.tiling, t)).max().unwrap_or(0);
+        let bus = Bus::new_on(&o.run_name, "orchestrator", 0)
+            .with_context(|| format!("creating the node of run {}", o.run_name))?
+            .for_run(&run_cfg);
         let ports = Ports {
-            config: bus.server(&service::config_answering(&run_cfg, cp_len)).context("creating the config service")?,
+            config: bus.server(&service::config_served(&run_cfg)).context("creating the config service")?,
             control: bus.publisher(&service::control()).context("control publisher")?,
             reports: bus.subscriber(&service::reports(&o.scenario, &o.tiling)).context("reports subscriber")?,
             tile_events: tiles
@@ -178,7 +180,10 @@ impl<'a> Supervisor<'a> {
         };
         let waiter = Waiter::new(vec![bus.listener(&service::orchestrator_event()).context("orchestrator listener")?], ipc::AGENT_TICK)?;
         info!(ms = begin.elapsed().as_millis() as u64, "start-up: the orchestrator's services are up");
-        let mut roles: Vec<Role> = tiles.iter().map(|&t| Role::Place(t)).collect();
+        // The gateways first: every agent of another host reaches the orchestrator through its own.
+        let plan = run_cfg.plan();
+        let mut roles: Vec<Role> = if plan.is_multi_host() { (0..plan.hosts()).map(Role::Gateway).collect() } else { Vec::new() };
+        roles.extend(tiles.iter().map(|&t| Role::Place(t)));
         roles.extend((0..n_uavs as u16).map(Role::Uav));
         // Replacements are started from here even when a launch script started the originals.
         let bin = crate::runtime::children::bin_dir(o)?;
@@ -187,9 +192,17 @@ impl<'a> Supervisor<'a> {
             0 => ipc::new_run_token(),
             t => t,
         };
+        let launcher = Launcher {
+            bin,
+            run: o.run_name.clone(),
+            token,
+            router: router_endpoint(&m.hosts)?,
+            netns: m.hosts.netns.clone(),
+            plan: plan.is_multi_host().then_some(plan),
+        };
         if m.spawn {
             for &role in &roles {
-                children.spawn(role, role_cmd(&bin, &o.run_name, role, token)?)?;
+                children.spawn(role, launcher.cmd(role)?)?;
             }
             info!(agents = roles.len(), ms = begin.elapsed().as_millis() as u64, "start-up: agents spawned");
         }
@@ -203,7 +216,7 @@ impl<'a> Supervisor<'a> {
             by_tile: tiles.iter().enumerate().map(|(i, t)| (*t, i)).collect(),
             tiles,
             roles,
-            bin,
+            launcher,
             bus,
             ports,
             rec,
@@ -316,7 +329,7 @@ impl<'a> Supervisor<'a> {
                 continue;
             }
             match h.role {
-                Role::Place(t) if self.replacing(t) => self.replacement_hello(t, h, &active)?,
+                role @ (Role::Place(_) | Role::Gateway(_)) if self.replacing_role(role) => self.replacement_hello(role, h, &active)?,
                 _ if known && h.ready => {
                     if self.hello.get(&h.role) == Some(&h.pid) {
                         self.ready.insert(h.role);
@@ -350,7 +363,7 @@ impl<'a> Supervisor<'a> {
     fn busy(&self) -> Vec<Role> {
         let mut v: Vec<Role> = self.restarting.keys().map(|&k| Role::Uav(k)).collect();
         if let Phase::Recovering { replacing, .. } = &self.phase {
-            v.extend(replacing.keys().map(|&t| Role::Place(t)));
+            v.extend(replacing.keys().copied());
         }
         v
     }
@@ -359,23 +372,26 @@ impl<'a> Supervisor<'a> {
     fn being_replaced(&self, role: Role) -> bool {
         match role {
             Role::Uav(k) => self.restarting.contains_key(&k),
-            Role::Place(t) => self.replacing(t),
+            r => self.replacing_role(r),
         }
     }
 
-    fn replacing(&self, t: TileId) -> bool {
-        matches!(&self.phase, Phase::Recovering { replacing, .. } if replacing.contains_key(&t))
+    fn replacing_role(&self, r: Role) -> bool {
+        matches!(&self.phase, Phase::Recovering { replacing, .. } if replacing.contains_key(&r))
     }
 
     /// A replacement place agent: its first hello gets the kept checkpoint and the new
     /// epoch; its `ready` counts towards the roll-back.
-    fn replacement_hello(&mut self, t: TileId, h: Hello, active: &Request<RunConfig>) -> Result<()> {
-        let Phase::Recovering { frozen, replacing } = &mut self.phase else { unreachable!("checked by replacing()") };
+    fn replacement_hello(&mut self, role: Role, h: Hello, active: &Request<RunConfig>) -> Result<()> {
+        let Phase::Recovering { frozen, replacing } = &mut self.phase else { unreachable!("checked by replacing_role()") };
         if h.ready {
-            replacing.get_mut(&t).expect("checked").ready = true;
+            replacing.get_mut(&role).expect("checked").ready = true;
             return Ok(());
         }
-        let tile_resume = (*frozen > 0).then(|| self.checkpoints[&t].clone());
+        let tile_resume = match role {
+            Role::Place(t) => (*frozen > 0).then(|| self.checkpoints[&t].clone()),
+            _ => None,
+        };
         self.hello.insert(h.role, h.pid);
         write_agents(&self.o.out, &self.hello)?;
         let cfg = RunConfig { epoch: self.epoch, tile_resume, ..self.run_cfg.clone() };
@@ -409,6 +425,9 @@ impl<'a> Supervisor<'a> {
                     }
                 }
                 Ok(ToOrchestrator::Located { .. }) => {}
+                Ok(ToOrchestrator::Gateway(g)) => {
+                    self.tally.gateways.insert(g.host, g);
+                }
                 Ok(ToOrchestrator::Step { epoch, .. }) if epoch != self.epoch || recovering => self.tally.stale += 1,
                 // a step redone after a roll-back to the last checkpoint, recorded already
                 Ok(ToOrchestrator::Step { report: r, .. }) if r.step < self.next && self.by_tile.contains_key(&r.tile) => {
@@ -547,13 +566,13 @@ impl<'a> Supervisor<'a> {
         for (k, r) in self.restarting.iter_mut() {
             r.located = after.get(k).map(|s| (frozen + 1, *s));
         }
-        for (t, r) in replacing {
+        for (role, r) in replacing {
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             self.tally.recoveries.push(ms);
-            let pid = self.hello.get(&Role::Place(t));
+            let pid = self.hello.get(&role);
             let event = Fault::AgentRestarted { pid: pid.copied(), recovery_ms: ms, resume_step: frozen + 1, step: self.next };
-            self.rec.note_event(&FaultLine { agent: format!("place {t}"), epoch: Some(self.epoch), event })?;
-            info!(tile = %t, epoch = self.epoch, step = frozen, ms, "place agent replaced; rolled back");
+            self.rec.note_event(&FaultLine { agent: role_label(role), epoch: Some(self.epoch), event })?;
+            info!(agent = %role_name(role), epoch = self.epoch, step = frozen, ms, "replaced; rolled back");
         }
         self.last_progress = Instant::now();
         Ok(())
@@ -642,7 +661,7 @@ impl<'a> Supervisor<'a> {
             .filter(|(role, _)| !self.children.list.iter().any(|(r, _)| r == *role))
             .filter(|(role, _)| match role {
                 Role::Uav(k) => !self.restarting.contains_key(k) && !self.tally.lost.contains(k),
-                Role::Place(t) => !self.replacing(*t),
+                r => !self.replacing_role(**r),
             })
             .find(|(_, pid)| process_gone(**pid))
             .map(|(r, p)| (*r, *p, "gone".to_string()))
@@ -669,7 +688,7 @@ impl<'a> Supervisor<'a> {
         }
         // what the dead node left (ports in every service it used) goes before a
         // replacement opens the same services (no process scans for dead nodes itself)
-        let cleaned = self.bus.cleanup_dead();
+        let cleaned = self.cleanup_dead();
         info!(cleaned, "removed what dead nodes left");
         if matches!(self.phase, Phase::Handshake) {
             return self.restart_during_handshake(role, pid, status);
@@ -683,7 +702,7 @@ impl<'a> Supervisor<'a> {
                     epoch: None,
                     event: Fault::AgentDied { pid, status, step: next },
                 })?;
-                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
+                self.children.spawn(role, self.launcher.cmd(role)?)?;
                 self.restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
                 self.broadcast(Control::Locate(k), Audience::Tiles)
             }
@@ -697,10 +716,11 @@ impl<'a> Supervisor<'a> {
                 self.tally.lost.insert(k);
                 self.broadcast(Control::Lost(k), Audience::Tiles)
             }
-            Role::Place(t) if self.m.restart_places => {
-                warn!(tile = %t, pid, %status, "place agent died; replacing it");
+            // A gateway's death loses what was in flight between hosts: the same roll-back.
+            Role::Place(_) | Role::Gateway(_) if self.m.restart_places => {
+                warn!(agent = %role_name(role), pid, %status, "died; replacing it");
                 self.rec.note_event(&FaultLine {
-                    agent: format!("place {t}"),
+                    agent: role_label(role),
                     epoch: None,
                     event: Fault::AgentDied { pid, status, step: next },
                 })?;
@@ -713,13 +733,13 @@ impl<'a> Supervisor<'a> {
                     self.reached.clear();
                 }
                 self.epoch += 1;
-                self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
+                self.children.spawn(role, self.launcher.cmd(role)?)?;
                 if let Phase::Recovering { replacing, .. } = &mut self.phase {
-                    replacing.insert(t, PlaceRestart { died: Instant::now(), ready: false });
+                    replacing.insert(role, PlaceRestart { died: Instant::now(), ready: false });
                 }
                 Ok(())
             }
-            Role::Place(_) => {
+            Role::Place(_) | Role::Gateway(_) => {
                 let _ = self.broadcast(Control::Shutdown, Audience::All);
                 bail!("{} (pid {pid}) exited with {status} at step {next}; the run folder holds steps 1..{}", role_name(role), next - 1)
             }
@@ -733,7 +753,7 @@ impl<'a> Supervisor<'a> {
         self.ready.remove(&role);
         let replace = match role {
             Role::Uav(k) => self.m.respawn_uavs && !self.o.lose_uavs.contains(&k),
-            Role::Place(_) => self.m.restart_places,
+            Role::Place(_) | Role::Gateway(_) => self.m.restart_places,
         };
         if !replace {
             let _ = self.broadcast(Control::Shutdown, Audience::All);
@@ -741,8 +761,14 @@ impl<'a> Supervisor<'a> {
         }
         warn!(agent = %role_name(role), pid, %status, "agent died before the run started; starting it again");
         self.rec.note_event(&FaultLine { agent: role_label(role), epoch: None, event: Fault::AgentDied { pid, status, step: 0 } })?;
-        self.children.spawn(role, role_cmd(&self.bin, &self.o.run_name, role, self.token)?)?;
+        self.children.spawn(role, self.launcher.cmd(role)?)?;
         Ok(())
+    }
+
+    /// Remove what dead processes left, in every host's namespace.
+    fn cleanup_dead(&self) -> usize {
+        let hosts = self.launcher.plan.as_ref().map_or(1, |p| p.hosts());
+        (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).map(|c| ipc::cleanup_dead_in(&c)).sum()
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write
@@ -774,6 +800,17 @@ impl<'a> Supervisor<'a> {
             detection_ms: t.detections.clone(),
             dropped_messages: t.dropped + t.agent_dropped,
             healed_wakeups: t.healed + self.stats.healed,
+            hosts: self.launcher.plan.as_ref().map(|p| {
+                let g = t.gateways.values();
+                let sum = |f: fn(&msgs::GatewayStats) -> u64| g.clone().map(f).sum::<u64>() as f64;
+                schema::HostsRuntime {
+                    batches_per_step: per_step(sum(|s| s.batches_out)),
+                    bytes_per_step: per_step(sum(|s| s.bytes_out)),
+                    frames_per_step: per_step(sum(|s| s.frames_out)),
+                    hop_latency_us: sum(|s| s.hop_us_sum) / sum(|s| s.batches_in).max(1.0),
+                    hosts: p.hosts(),
+                }
+            }),
             lost_uavs: t.lost.iter().copied().collect(),
             messages_per_step: per_step(t.messages as f64),
             mode: "multi-process".into(),
@@ -802,7 +839,23 @@ fn role_label(role: Role) -> String {
     match role {
         Role::Uav(k) => format!("uav {k}"),
         Role::Place(t) => format!("place {t}"),
+        Role::Gateway(h) => format!("gateway {h}"),
     }
+}
+
+/// Host 0's Zenoh endpoint: `--router-addr` and `--router-port`, or a port free now.
+fn router_endpoint(h: &crate::runtime::multi::HostOptions) -> Result<String> {
+    let port = match h.router_port {
+        0 if h.hosts > 1 => std::net::TcpListener::bind((h.router_addr, 0))
+            .and_then(|l| l.local_addr())
+            .with_context(|| format!("finding a free port on {} for the Zenoh router", h.router_addr))?
+            .port(),
+        p => p,
+    };
+    Ok(match h.router_addr {
+        std::net::IpAddr::V6(a) => format!("tcp/[{a}]:{port}"),
+        a => format!("tcp/{a}:{port}"),
+    })
 }
 
 fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
@@ -813,6 +866,7 @@ fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
                 schema::AgentEntry { id: None, kind: schema::AgentKind::Place, pid, tile: Some(format!("{},{}", t.tx, t.ty)) }
             }
             Role::Uav(k) => schema::AgentEntry { id: Some(*k), kind: schema::AgentKind::Uav, pid, tile: None },
+            Role::Gateway(h) => schema::AgentEntry { id: Some(*h), kind: schema::AgentKind::Gateway, pid, tile: None },
         })
         .collect();
     let all = schema::Agents { agents, orchestrator: std::process::id() };

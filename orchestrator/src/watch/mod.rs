@@ -106,6 +106,7 @@ fn role_name(r: Role) -> String {
     match r {
         Role::Place(t) => format!("place {t}"),
         Role::Uav(k) => format!("uav {k}"),
+        Role::Gateway(h) => format!("gateway {h}"),
     }
 }
 

@@ -1,0 +1,605 @@
+//! The gateway of one host of a run over several hosts: it makes the services of the other
+//! hosts exist on this one, over Zenoh, so that no agent knows where the others live.
+//!
+//! ```text
+//!  host 1 (iceoryx2 namespace iox2_<run>_.h1_)         host 0 (iox2_<run>_)
+//!  tile 2_0 ──pub──▶ gateway 1 ══ Zenoh batch ══▶ gateway 0 ──proxy pub──▶ tile 1_0
+//!  uav 5 ──req──▶ proxy server ═══ Request ════▶ proxy client ──req──▶ tile 1_0
+//!        ◀──resp── (held request) ◀══ Response ═══ (pending)  ◀──resp──
+//!  notify swarm/tile/1_0 ──▶ listener ══ Notify ══▶ notifier ──▶ tile 1_0 wakes
+//! ```
+//!
+//! - **Exports.** For each topic whose publisher is on this host and which has subscribers on
+//!   another, the gateway subscribes here and sends every sample to those hosts. Every
+//!   publisher of such a topic wakes the gateway after each send (`ipc::RunBus::publisher`).
+//!   For each service owned elsewhere (the orchestrator's config, the other hosts' tiles) it
+//!   runs a proxy server here and forwards each request to the owner's host, holding the
+//!   request until a `Response` or `Done` comes back. For each event whose listener lives on
+//!   another host it listens here and forwards the wake-up.
+//! - **Imports.** A forwarded sample is published by a proxy publisher (one per origin for
+//!   reports, so that none carries more than one tile's backlog); a forwarded request is
+//!   sent by a proxy client (one per origin client), and its response or its end goes back;
+//!   a forwarded wake-up is notified here. A delivered control message wakes every agent of
+//!   the host, a delivered neighbour exchange the neighbours on this host
+//!   (`hosts::Plan::wake_on_delivery`): their progress copies may be stale.
+//! - **Order.** Each wake-up sends one batch per peer: the samples, requests and responses it
+//!   drained, then the wake-ups. Zenoh keeps one session's messages on one key in order, so
+//!   a receiver sees data before the event that announces it.
+//! - **Bytes.** A gateway never decodes the model: frames carry the local messages as they
+//!   were sent (`postcard(version, run, body)`). It reads only `Control::Shutdown`, to end
+//!   with the run, and its own hello's answer.
+//! - **Faults.** A gateway that dies loses what was in flight. The orchestrator notices (its
+//!   pid), starts a new one and rolls the run back once it is ready, as for a place agent.
+//!   Each batch carries its sender's pid: a peer that sees a new one drops what it held for
+//!   the old.
+//!
+//! Topology: host 0's gateway is the Zenoh router (it listens on `--router`); the others are
+//! Zenoh clients of it. Batches go to key `swarm/<run>/h<host>`.
+
+use anyhow::{anyhow, bail, Context, Result};
+use msgs::hosts::{EndpointRoute, EventRoute, Plan, TopicRoute};
+use msgs::ipc::{self, Bus, Client, Flow, Listener, Notifier, Publisher, Reply, Request, RunBus, Server, Subscriber, Waiter, Wake};
+use msgs::service::{self, Raw};
+use msgs::{Control, Frame, GatewayBatch, GatewayStats, Hello, Role, RunConfig, ToOrchestrator};
+use std::collections::{BTreeMap, HashMap};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+use zenoh::Wait;
+
+#[derive(Debug, Clone)]
+pub struct GatewayArgs {
+    pub run: String,
+    pub host: u16,
+    /// Host 0's Zenoh endpoint (`tcp/ADDR:PORT`).
+    pub router: String,
+    pub connect_timeout: Duration,
+}
+
+/// The `origin` of what a gateway sends on its own behalf (its hello, its figures).
+const SELF_ORIGIN: u32 = u32::MAX;
+
+/// Proxy ports kept per peer and service beyond the agents that could use them; older ones
+/// (of agents that were replaced) are closed, least recently used first.
+const SPARE_PROXIES: usize = 4;
+
+/// A frame as staged for sending, owning its bytes.
+enum Out {
+    Publish { route: TopicRoute, origin: u32, bytes: Vec<u8> },
+    Request { route: EndpointRoute, origin: u32, seq: u64, bytes: Vec<u8> },
+    Response { seq: u64, bytes: Vec<u8> },
+    Done { seq: u64 },
+    Notify(EventRoute),
+}
+
+impl Out {
+    fn frame(&self) -> Frame<'_> {
+        match self {
+            Out::Publish { route, origin, bytes } => Frame::Publish { route: *route, origin: *origin, bytes },
+            Out::Request { route, origin, seq, bytes } => Frame::Request { route: *route, origin: *origin, seq: *seq, bytes },
+            Out::Response { seq, bytes } => Frame::Response { seq: *seq, bytes },
+            Out::Done { seq } => Frame::Done { seq: *seq },
+            Out::Notify(e) => Frame::Notify(*e),
+        }
+    }
+}
+
+/// What Zenoh delivered, handed from its callback thread to the gateway's loop.
+#[derive(Default)]
+struct Inbox {
+    batches: Mutex<Vec<Vec<u8>>>,
+}
+
+/// A port kept per key, with when it was last used (for closing the oldest).
+struct Kept<T> {
+    port: T,
+    used: u64,
+}
+
+/// Small numbers for port ids, so that frames carry a u32.
+#[derive(Default)]
+struct Origins {
+    ids: HashMap<u128, u32>,
+}
+
+impl Origins {
+    fn of(&mut self, id: u128) -> u32 {
+        let n = self.ids.len() as u32;
+        *self.ids.entry(id).or_insert(n)
+    }
+}
+
+struct Zenoh {
+    session: zenoh::Session,
+    peers: BTreeMap<u16, zenoh::pubsub::Publisher<'static>>,
+    _sub: zenoh::pubsub::Subscriber<()>,
+}
+
+fn key(run: &str, host: u16) -> String {
+    format!("swarm/{run}/h{host}")
+}
+
+fn zenoh_config(args: &GatewayArgs) -> Result<zenoh::Config> {
+    let ep = &args.router;
+    let json = if args.host == 0 {
+        format!(
+            r#"{{ mode: "router", listen: {{ endpoints: ["{ep}"], timeout_ms: 0, exit_on_failure: true }},
+                scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+        )
+    } else {
+        let ms = args.connect_timeout.as_millis();
+        format!(
+            r#"{{ mode: "client", connect: {{ endpoints: ["{ep}"], timeout_ms: {ms}, exit_on_failure: true,
+                  retry: {{ period_init_ms: 50, period_max_ms: 500, period_increase_factor: 2 }} }},
+                scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+        )
+    };
+    zenoh::Config::from_json5(&json).map_err(|e| anyhow!("zenoh configuration for {ep}: {e}"))
+}
+
+fn open_zenoh(args: &GatewayArgs, inbox: Arc<Inbox>, bell: Arc<ipc::Doorbell>, hosts: u16) -> Result<Zenoh> {
+    let session = zenoh::open(zenoh_config(args)?).wait().map_err(|e| anyhow!("zenoh session on {}: {e}", args.router))?;
+    let sub = session
+        .declare_subscriber(key(&args.run, args.host))
+        .callback(move |sample| {
+            inbox.batches.lock().expect("inbox lock").push(sample.payload().to_bytes().into_owned());
+            bell.ring();
+        })
+        .wait()
+        .map_err(|e| anyhow!("zenoh subscriber {}: {e}", key(&args.run, args.host)))?;
+    let mut peers = BTreeMap::new();
+    for h in (0..hosts).filter(|&h| h != args.host) {
+        let p = session
+            .declare_publisher(key(&args.run, h))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .express(true)
+            .wait()
+            .map_err(|e| anyhow!("zenoh publisher {}: {e}", key(&args.run, h)))?;
+        peers.insert(h, p);
+    }
+    Ok(Zenoh { session, peers, _sub: sub })
+}
+
+fn monotonic_ns() -> u64 {
+    let mut ts = libc_timespec();
+    // SAFETY: clock_gettime writes one timespec into a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+fn libc_timespec() -> libc::timespec {
+    libc::timespec { tv_sec: 0, tv_nsec: 0 }
+}
+
+/// The gateway's ports and what it holds in flight.
+struct Gateway {
+    host: u16,
+    run: u64,
+    pid: u32,
+    cfg: RunConfig,
+    plan: Plan,
+    /// Topics published here with subscribers elsewhere, and where they go.
+    exports: Vec<(TopicRoute, Subscriber<Raw>, Vec<u16>)>,
+    publishers: Origins,
+    /// Services owned elsewhere, served here.
+    proxy_servers: Vec<(EndpointRoute, Server<Raw, Raw>)>,
+    clients: Origins,
+    /// Requests forwarded to their owner's host, by sequence number.
+    held: HashMap<u64, (u16, Request<Raw>)>,
+    next_seq: u64,
+    /// Events listened to here (in the waiter's order after the gateway's own), and the
+    /// hosts each is forwarded to.
+    events: Vec<(EventRoute, Vec<u16>)>,
+    proxy_pubs: HashMap<(TopicRoute, u16, u32), Kept<Publisher<Raw>>>,
+    proxy_clients: HashMap<(EndpointRoute, u16, u32), Kept<Client<Raw, Raw>>>,
+    /// Requests sent here for another host: (its host, its sequence number, the reply).
+    pending: Vec<(u16, u64, Reply<Raw>)>,
+    notifiers: HashMap<EventRoute, Notifier>,
+    /// Reports publisher for the gateway's own figures (host 0 only).
+    own_reports: Option<Publisher<Raw>>,
+    /// The last pid seen from each peer.
+    peer_pids: HashMap<u16, u32>,
+    out: BTreeMap<u16, Vec<Out>>,
+    clock: u64,
+    stats: GatewayStats,
+    shutdown: bool,
+    dropped: u64,
+}
+
+pub fn run(args: GatewayArgs) -> Result<()> {
+    let span = tracing::info_span!("gateway", host = args.host);
+    let _g = span.enter();
+    let bus = Bus::new_on(&args.run, &format!("gateway-{}", args.host), args.host)
+        .with_context(|| format!("joining run {} on host {}", args.run, args.host))?;
+    let inbox = Arc::new(Inbox::default());
+    let bell = Arc::new(ipc::Doorbell::new()?);
+    let role = Role::Gateway(args.host);
+    let pid = std::process::id();
+    let hello = |ready| Hello { role, pid, ready, token: ipc::run_token() };
+    // Host 0 asks the orchestrator itself; the others ask through host 0's gateway, which
+    // must be up for them to get anywhere.
+    let (cfg, zenoh, config_client) = if args.host == 0 {
+        let (cfg, client) = ipc::fetch_config(&bus, role, args.connect_timeout).context("asking the orchestrator")?;
+        let z = open_zenoh(&args, inbox.clone(), bell.clone(), cfg.hosts)?;
+        (cfg, z, Some(client))
+    } else {
+        // the hosts' count comes with the configuration: open a publisher to host 0 first
+        let z = open_zenoh(&args, inbox.clone(), bell.clone(), 1)?;
+        let cfg = remote_hello(&args, &bus, &z, &inbox, &msgs::encode(bus.run, &hello(false)))?;
+        let z = Zenoh { peers: peers_of(&z.session, &args, cfg.hosts)?, ..z };
+        (cfg, z, None)
+    };
+    if cfg.hosts <= args.host {
+        bail!("host {} does not exist: the run has {} hosts", args.host, cfg.hosts);
+    }
+    let bus = bus.for_run(&cfg);
+    let (mut gw, listeners) = Gateway::open(&bus, cfg, pid)?;
+    let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_doorbell(bell);
+    match &config_client {
+        Some(c) => ipc::announce_ready(c, &bus, role).context("announcing readiness")?,
+        None => {
+            let bytes = msgs::encode(bus.run, &hello(true));
+            let seq = gw.seq();
+            gw.stage(0, Out::Request { route: EndpointRoute::Config, origin: SELF_ORIGIN, seq, bytes });
+        }
+    }
+    info!(exports = gw.exports.len(), proxy_servers = gw.proxy_servers.len(), events = gw.events.len(), "ready");
+    let end = waiter.run_fired(|wake, _stats, fired| gw.on_wake(&bus, &zenoh, &inbox, wake, fired))?;
+    if end == Wake::Terminate {
+        info!("termination requested");
+    }
+    gw.flush(&zenoh)?;
+    Ok(())
+}
+
+fn peers_of(session: &zenoh::Session, args: &GatewayArgs, hosts: u16) -> Result<BTreeMap<u16, zenoh::pubsub::Publisher<'static>>> {
+    let mut peers = BTreeMap::new();
+    for h in (0..hosts).filter(|&h| h != args.host) {
+        let p = session
+            .declare_publisher(key(&args.run, h))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .express(true)
+            .wait()
+            .map_err(|e| anyhow!("zenoh publisher {}: {e}", key(&args.run, h)))?;
+        peers.insert(h, p);
+    }
+    Ok(peers)
+}
+
+/// A gateway of host > 0 says hello through host 0's gateway (again every half second:
+/// host 0's subscriber may not exist yet) and returns the run's configuration.
+fn remote_hello(args: &GatewayArgs, bus: &Bus, z: &Zenoh, inbox: &Inbox, hello: &[u8]) -> Result<RunConfig> {
+    let start = Instant::now();
+    let seq = (std::process::id() as u64) << 32;
+    let mut sent: Option<Instant> = None;
+    loop {
+        if sent.is_none_or(|t| t.elapsed() > Duration::from_millis(500)) {
+            let frames = vec![Frame::Request { route: EndpointRoute::Config, origin: SELF_ORIGIN, seq, bytes: hello }];
+            let batch = GatewayBatch { from: args.host, pid: std::process::id(), sent_ns: monotonic_ns(), frames };
+            z.peers[&0].put(msgs::encode(bus.run, &batch)).wait().map_err(|e| anyhow!("zenoh put to host 0: {e}"))?;
+            sent = Some(Instant::now());
+        }
+        for b in std::mem::take(&mut *inbox.batches.lock().expect("inbox lock")) {
+            let Ok(batch) = msgs::decode::<GatewayBatch>(bus.run, &b) else { continue };
+            for f in batch.frames {
+                if let Frame::Response { seq: s, bytes } = f {
+                    if s == seq {
+                        return msgs::decode::<RunConfig>(bus.run, bytes).context("the run configuration from host 0");
+                    }
+                }
+            }
+        }
+        if start.elapsed() > args.connect_timeout {
+            bail!("no answer from host 0's gateway ({}) within {:?}", args.router, args.connect_timeout);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+impl Gateway {
+    /// Open every port of the gateway; returns it and its listeners (the gateway's own
+    /// event first, then one per forwarded event, in `events` order).
+    fn open(bus: &RunBus, cfg: RunConfig, pid: u32) -> Result<(Gateway, Vec<Listener>)> {
+        let plan = cfg.plan();
+        let h = bus.host;
+        let (s, tiling) = (&cfg.scenario, &cfg.tiling);
+        let mut routes = vec![TopicRoute::Control, TopicRoute::Reports, TopicRoute::Beacon];
+        for &t in plan.tiles() {
+            routes.push(TopicRoute::Neighbours(t));
+            routes.push(TopicRoute::Progress(t));
+        }
+        let mut exports = Vec::new();
+        for r in routes {
+            if plan.crosses(r, h) {
+                let to = if r == TopicRoute::Reports { vec![0] } else { plan.topic_hosts(r).1 };
+                let sub = bus.subscriber(&service::topic_for(r, s, tiling)).with_context(|| format!("subscribing {r:?}"))?;
+                exports.push((r, sub, to));
+            }
+        }
+        let mut proxy_servers = Vec::new();
+        if h != 0 {
+            proxy_servers.push((EndpointRoute::Config, bus.server(&service::endpoint_for(EndpointRoute::Config, &cfg))?));
+        }
+        if plan.uavs_of(h).next().is_some() {
+            for &t in plan.tiles().iter().filter(|&&t| plan.tile_host(t) != h) {
+                let r = EndpointRoute::Tile(t);
+                proxy_servers.push((r, bus.server(&service::endpoint_for(r, &cfg)).with_context(|| format!("proxy server of tile {t}"))?));
+            }
+        }
+        let mut events: Vec<(EventRoute, Vec<u16>)> = Vec::new();
+        for &t in plan.tiles() {
+            if plan.tile_host(t) != h {
+                events.push((EventRoute::Tile(t), vec![plan.tile_host(t)]));
+            }
+        }
+        for k in 0..plan.uavs() as u16 {
+            if plan.uav_host(k) != h {
+                events.push((EventRoute::Uav(k), vec![plan.uav_host(k)]));
+            }
+        }
+        if h != 0 {
+            events.push((EventRoute::Orchestrator, vec![0]));
+        }
+        if plan.uavs() > 0 && plan.uav_host(0) == h && plan.leader_crosses() {
+            events.push((EventRoute::Leader, plan.topic_hosts(TopicRoute::Beacon).1));
+        }
+        let mut listeners = vec![bus.listener(&service::gateway_event()).context("gateway listener")?];
+        for (e, _) in &events {
+            listeners.push(bus.listener(&service::event_for(*e)).with_context(|| format!("listener of {e:?}"))?);
+        }
+        let own_reports = if h == 0 { Some(bus.publisher(&service::topic_for(TopicRoute::Reports, s, tiling))?) } else { None };
+        let gw = Gateway {
+            host: h,
+            run: bus.run,
+            pid,
+            plan,
+            exports,
+            publishers: Origins::default(),
+            proxy_servers,
+            clients: Origins::default(),
+            held: HashMap::new(),
+            next_seq: 1,
+            events,
+            proxy_pubs: HashMap::new(),
+            proxy_clients: HashMap::new(),
+            pending: Vec::new(),
+            notifiers: HashMap::new(),
+            own_reports,
+            peer_pids: HashMap::new(),
+            out: BTreeMap::new(),
+            clock: 0,
+            stats: GatewayStats { host: h, ..GatewayStats::default() },
+            shutdown: false,
+            dropped: 0,
+            cfg,
+        };
+        Ok((gw, listeners))
+    }
+
+    /// A sequence number no other incarnation of this gateway uses.
+    fn seq(&mut self) -> u64 {
+        self.next_seq += 1;
+        ((self.pid as u64) << 32) | (self.next_seq & 0xffff_ffff)
+    }
+
+    fn stage(&mut self, to: u16, f: Out) {
+        self.out.entry(to).or_default().push(f);
+    }
+
+    fn on_wake(&mut self, bus: &RunBus, z: &Zenoh, inbox: &Inbox, wake: Wake, fired: &[bool]) -> Result<Flow> {
+        self.clock += 1;
+        let batches = std::mem::take(&mut *inbox.batches.lock().expect("inbox lock"));
+        for b in &batches {
+            self.deliver(bus, b)?;
+        }
+        self.export()?;
+        // the wake-ups go after the data they announce
+        for (i, (e, to)) in self.events.iter().enumerate() {
+            if fired.get(i + 1).copied().unwrap_or(false) {
+                for &h in to {
+                    self.out.entry(h).or_default().push(Out::Notify(*e));
+                }
+            }
+        }
+        if wake == Wake::Tick {
+            if !ipc::process_alive(self.cfg.orchestrator_pid) {
+                bail!("host {}: the orchestrator (pid {}) is gone; exiting", self.host, self.cfg.orchestrator_pid);
+            }
+            self.publish_stats()?;
+            for k in self.proxy_pubs.values() {
+                k.port.update_connections();
+            }
+        }
+        self.flush(z)?;
+        Ok(if self.shutdown { Flow::Stop } else { Flow::Continue })
+    }
+
+    /// Apply one batch from a peer.
+    fn deliver(&mut self, bus: &RunBus, bytes: &[u8]) -> Result<()> {
+        let batch = match msgs::decode::<GatewayBatch>(self.run, bytes) {
+            Ok(b) => b,
+            Err(e) => {
+                self.dropped += 1;
+                warn!(%e, "dropped a batch");
+                return Ok(());
+            }
+        };
+        let from = batch.from;
+        if self.peer_pids.insert(from, batch.pid).is_some_and(|p| p != batch.pid) {
+            // a new incarnation: what was in flight with the old one is lost (the run rolls
+            // back); let its requests go
+            info!(peer = from, pid = batch.pid, "peer gateway restarted");
+            self.pending.retain(|(h, _, _)| *h != from);
+            self.held.retain(|_, (h, _)| *h != from);
+        }
+        for f in batch.frames {
+            match f {
+                Frame::Publish { route, origin, bytes } => self.publish(bus, route, from, origin, bytes)?,
+                Frame::Request { route, origin, seq, bytes } => self.request(bus, route, from, origin, seq, bytes)?,
+                Frame::Response { seq, bytes } => {
+                    if let Some((_, req)) = self.held.remove(&seq) {
+                        if let Err(e) = req.respond_bytes(bytes) {
+                            warn!(%e, "a response could not be passed on");
+                        }
+                    }
+                }
+                Frame::Done { seq } => drop(self.held.remove(&seq)),
+                Frame::Notify(e) => self.notify(bus, e)?,
+            }
+        }
+        let now = monotonic_ns();
+        self.stats.batches_in += 1;
+        self.stats.hop_us_sum += now.saturating_sub(batch.sent_ns) / 1_000;
+        Ok(())
+    }
+
+    fn notify(&mut self, bus: &RunBus, e: EventRoute) -> Result<()> {
+        if !self.notifiers.contains_key(&e) {
+            let n = bus.notifier(&service::event_for(e)).with_context(|| format!("notifier of {e:?}"))?;
+            self.notifiers.insert(e, n);
+        }
+        ipc::notify(&self.notifiers[&e]);
+        Ok(())
+    }
+
+    fn publish(&mut self, bus: &RunBus, route: TopicRoute, from: u16, origin: u32, bytes: &[u8]) -> Result<()> {
+        // one proxy per origin for reports (each tile's backlog in its own buffer), one per
+        // route otherwise (a topic has one live publisher)
+        let origin = if route == TopicRoute::Reports { origin } else { 0 };
+        let k = (route, from, origin);
+        if !self.proxy_pubs.contains_key(&k) {
+            let p = bus.publisher(&service::topic_for(route, &self.cfg.scenario, &self.cfg.tiling))
+                .with_context(|| format!("proxy publisher of {route:?}"))?;
+            self.proxy_pubs.insert(k, Kept { port: p, used: self.clock });
+            let cap = match route {
+                TopicRoute::Reports => self.plan.tiles_of(from).count() + SPARE_PROXIES,
+                _ => usize::MAX,
+            };
+            evict(&mut self.proxy_pubs, |key| key.0 == route && key.1 == from, cap);
+        }
+        let p = self.proxy_pubs.get_mut(&k).expect("inserted");
+        p.used = self.clock;
+        p.port.send_bytes(bytes)?;
+        if route == TopicRoute::Control && msgs::decode::<Control>(self.run, bytes) == Ok(Control::Shutdown) {
+            self.shutdown = true;
+        }
+        for e in self.plan.wake_on_delivery(route, self.host) {
+            self.notify(bus, e)?;
+        }
+        Ok(())
+    }
+
+    fn request(&mut self, bus: &RunBus, route: EndpointRoute, from: u16, origin: u32, seq: u64, bytes: &[u8]) -> Result<()> {
+        let k = (route, from, origin);
+        if !self.proxy_clients.contains_key(&k) {
+            let c = bus.client(&service::endpoint_for(route, &self.cfg)).with_context(|| format!("proxy client of {route:?}"))?;
+            self.proxy_clients.insert(k, Kept { port: c, used: self.clock });
+            let cap = match route {
+                EndpointRoute::Config => usize::MAX,
+                EndpointRoute::Tile(_) => self.plan.uavs() + SPARE_PROXIES,
+            };
+            evict(&mut self.proxy_clients, |key| key.0 == route, cap);
+        }
+        let c = self.proxy_clients.get_mut(&k).expect("inserted");
+        c.used = self.clock;
+        match c.port.request_bytes(bytes) {
+            Ok(reply) => self.pending.push((from, seq, reply)),
+            Err(e) => {
+                // a full client (a UAV's request not let go yet): the UAV's timeout or the
+                // next roll-back covers it
+                self.dropped += 1;
+                warn!(%e, ?route, "a forwarded request could not be sent");
+                self.stage(from, Out::Done { seq });
+            }
+        }
+        Ok(())
+    }
+
+    /// Drain what this host's agents sent to other hosts.
+    fn export(&mut self) -> Result<()> {
+        let mut staged: Vec<(u16, Out)> = Vec::new();
+        let run = self.run;
+        for (route, sub, to) in &self.exports {
+            let (publishers, shutdown) = (&mut self.publishers, &mut self.shutdown);
+            sub.for_each_sample_from(|origin, bytes| {
+                let origin = if *route == TopicRoute::Reports { publishers.of(origin.value()) } else { 0 };
+                *shutdown |= *route == TopicRoute::Control && msgs::decode::<Control>(run, bytes) == Ok(Control::Shutdown);
+                for &h in to {
+                    staged.push((h, Out::Publish { route: *route, origin, bytes: bytes.to_vec() }));
+                }
+            })?;
+        }
+        for i in 0..self.proxy_servers.len() {
+            let route = self.proxy_servers[i].0;
+            while let Some(req) = self.proxy_servers[i].1.receive_raw()? {
+                let seq = self.seq();
+                let origin = self.clients.of(req.origin().value());
+                let owner = self.plan.endpoint_owner(route);
+                staged.push((owner, Out::Request { route, origin, seq, bytes: req.payload().to_vec() }));
+                self.held.insert(seq, (owner, req));
+            }
+        }
+        // responses of this host's servers to requests of other hosts
+        let mut keep = Vec::with_capacity(self.pending.len());
+        for (from, seq, reply) in std::mem::take(&mut self.pending) {
+            let mut got = Vec::new();
+            reply.receive_bytes(|b| got.push(b.to_vec()))?;
+            if got.is_empty() && reply.is_connected() {
+                keep.push((from, seq, reply));
+                continue;
+            }
+            if got.is_empty() {
+                reply.receive_bytes(|b| got.push(b.to_vec()))?;
+            }
+            match got.pop() {
+                Some(bytes) => staged.push((from, Out::Response { seq, bytes })),
+                None => staged.push((from, Out::Done { seq })),
+            }
+        }
+        self.pending = keep;
+        for (h, f) in staged {
+            self.stage(h, f);
+        }
+        Ok(())
+    }
+
+    fn publish_stats(&mut self) -> Result<()> {
+        let bytes = msgs::encode(self.run, &ToOrchestrator::Gateway(self.stats));
+        match &self.own_reports {
+            Some(p) => {
+                p.send_bytes(&bytes)?;
+            }
+            None => self.stage(0, Out::Publish { route: TopicRoute::Reports, origin: SELF_ORIGIN, bytes }),
+        }
+        Ok(())
+    }
+
+    /// Send one batch to every peer something is staged for.
+    fn flush(&mut self, z: &Zenoh) -> Result<()> {
+        for (h, frames) in std::mem::take(&mut self.out) {
+            if frames.is_empty() {
+                continue;
+            }
+            let Some(p) = z.peers.get(&h) else { continue };
+            let batch = GatewayBatch { from: self.host, pid: self.pid, sent_ns: monotonic_ns(), frames: frames.iter().map(Out::frame).collect() };
+            let bytes = msgs::encode(self.run, &batch);
+            self.stats.batches_out += 1;
+            self.stats.frames_out += frames.len() as u64;
+            self.stats.bytes_out += bytes.len() as u64;
+            p.put(bytes).wait().map_err(|e| anyhow!("zenoh put to host {h}: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// Close the least recently used ports among those `matching` until at most `cap` remain.
+fn evict<K: Copy + Eq + std::hash::Hash, T>(ports: &mut HashMap<K, Kept<T>>, matching: impl Fn(&K) -> bool, cap: usize) {
+    loop {
+        let mine: Vec<(K, u64)> = ports.iter().filter(|(k, _)| matching(k)).map(|(k, v)| (*k, v.used)).collect();
+        if mine.len() <= cap {
+            return;
+        }
+        let oldest = mine.iter().min_by_key(|(_, u)| *u).map(|(k, _)| *k).expect("non-empty");
+        ports.remove(&oldest);
+    }
+}
