@@ -9,6 +9,10 @@
 # Exits 1 if a multi-process folder differs from the in-process one, 2 for bad input.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/lib.sh" # sets ROOT, BIN; cds to ROOT
-ensure_built
+# --hosts needs the gateway, which the default build leaves out
+case " $* " in
+    *" --hosts"*) ensure_built gateway ;;
+    *) ensure_built ;;
+esac
 # The runs end their own agents and remove their iceoryx2 files; exec keeps signals direct.
 exec "$BIN/orchestrator" bench "$@"

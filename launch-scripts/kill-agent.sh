@@ -6,7 +6,7 @@ set -euo pipefail
 
 usage() {
     cat <<EOF2
-Usage: ${0##*/} RUN_DIR place TX,TY | uav K | orchestrator
+Usage: ${0##*/} RUN_DIR place TX,TY | uav K | gateway H | orchestrator
 
 Sends SIGKILL to that process of a running run; pids come from RUN_DIR/agents.json.
 Only a pid whose executable is the expected agent binary is killed (guards against pid reuse).
@@ -21,8 +21,9 @@ dir="$1" role="$2" which="${3:-}"
 case "$role" in
     place) [[ "$which" =~ ^[0-9]+,[0-9]+$ ]] || { echo "${0##*/}: place needs TX,TY, got '$which'" >&2; exit 2; }; exe=place-agent ;;
     uav) [[ "$which" =~ ^[0-9]+$ ]] || { echo "${0##*/}: uav needs an id, got '$which'" >&2; exit 2; }; exe=uav-agent ;;
+    gateway) [[ "$which" =~ ^[0-9]+$ ]] || { echo "${0##*/}: gateway needs a host, got '$which'" >&2; exit 2; }; exe=gateway ;;
     orchestrator) exe=orchestrator ;;
-    *) echo "${0##*/}: unknown role '$role' (place, uav, orchestrator)" >&2; exit 2 ;;
+    *) echo "${0##*/}: unknown role '$role' (place, uav, gateway, orchestrator)" >&2; exit 2 ;;
 esac
 
 pid="$(python3 - "$dir/agents.json" "$role" "$which" <<'PY'
@@ -33,7 +34,7 @@ if role == "orchestrator":
     print(a["orchestrator"])
 else:
     for x in a["agents"]:
-        if x["kind"] == role and ((role == "place" and x["tile"] == which) or (role == "uav" and str(x["id"]) == which)):
+        if x["kind"] == role and ((role == "place" and x["tile"] == which) or (role in ("uav", "gateway") and str(x["id"]) == which)):
             print(x["pid"])
             break
 PY

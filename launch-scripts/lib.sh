@@ -26,21 +26,23 @@ abs_path() {
     esac
 }
 
-# Build the release binaries if one is missing or older than any source or manifest.
+# Build the release binaries if one is missing or older than any source or manifest
+# (`ensure_built gateway`: the gateway too, which the default build leaves out).
 ensure_built() {
-    local b stale=0
+    local b stale=0 bins=(orchestrator place-agent uav-agent "$@") cargo_args=(--release -q)
     [[ -n "${SWARM_BIN:-}" ]] && return 0
-    for b in orchestrator place-agent uav-agent; do
-        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find msgs place-agent uav-agent orchestrator vendor Cargo.toml Cargo.lock -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.html' -o -name '*.js' -o -name '*.ttf' -o -name Cargo.lock \) -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
+    (($#)) && cargo_args+=(--workspace)
+    for b in "${bins[@]}"; do
+        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find msgs place-agent uav-agent orchestrator gateway vendor Cargo.toml Cargo.lock -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.html' -o -name '*.js' -o -name '*.ttf' -o -name Cargo.lock \) -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
             stale=1
             break
         fi
     done
     if ((stale)); then
-        echo "${0##*/}: sources newer than the binaries: cargo build --release -q" >&2
-        cargo build --release -q || die "cargo build --release failed"
+        echo "${0##*/}: sources newer than the binaries: cargo build ${cargo_args[*]}" >&2
+        cargo build "${cargo_args[@]}" || die "cargo build ${cargo_args[*]} failed"
         # cargo relinks only what changed (a test file changes no binary): mark them current
-        touch "$BIN/orchestrator" "$BIN/place-agent" "$BIN/uav-agent"
+        for b in "${bins[@]}"; do touch "$BIN/$b"; done
     fi
 }
 
@@ -74,9 +76,8 @@ remove_run_files() {
     rm -f /dev/shm/iox2_"${name}"_* 2>/dev/null || true
     if [[ -d /dev/shm/swarm-iceoryx2 ]]; then
         find /dev/shm/swarm-iceoryx2 -name "iox2_${name}_*" -delete 2>/dev/null || true
-        if [[ -d /dev/shm/swarm-iceoryx2/nodes ]]; then
-            find /dev/shm/swarm-iceoryx2/nodes -mindepth 1 -maxdepth 1 -type d -empty -delete 2>/dev/null || true
-        fi
+        # node folders, of host 0 (nodes/) and of the other hosts of a run over several (h*/nodes/)
+        find /dev/shm/swarm-iceoryx2 -mindepth 2 -maxdepth 3 -path '*nodes/*' -type d -empty -delete 2>/dev/null || true
     fi
 }
 

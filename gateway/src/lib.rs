@@ -34,7 +34,11 @@
 //!   the old.
 //!
 //! Topology: host 0's gateway is the Zenoh router (it listens on `--router`); the others are
-//! Zenoh clients of it. Batches go to key `swarm/<run>/h<host>`.
+//! Zenoh clients of it. A batch for host h goes to key `swarm/<run>/to/h`; between two hosts
+//! other than 0 it goes to `swarm/<run>/relay/h`, and host 0's gateway passes it on as it is.
+//! (Zenoh 1.10 routed client-to-client puts directly, but never to a client that had
+//! reconnected after a restart; host 0's own puts always arrive. One key per link keeps
+//! each sender's batches in order through the relay.)
 
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::hosts::{EndpointRoute, EventRoute, Plan, TopicRoute};
@@ -58,6 +62,9 @@ pub struct GatewayArgs {
 
 /// The `origin` of what a gateway sends on its own behalf (its hello, its figures).
 const SELF_ORIGIN: u32 = u32::MAX;
+
+/// How long a held request stays held after its client seems to have let it go.
+const LET_GO_AFTER: Duration = Duration::from_millis(500);
 
 /// Proxy ports kept per peer and service beyond the agents that could use them; older ones
 /// (of agents that were replaced) are closed, least recently used first.
@@ -84,10 +91,11 @@ impl Out {
     }
 }
 
-/// What Zenoh delivered, handed from its callback thread to the gateway's loop.
+/// What Zenoh delivered, handed from its callback thread to the gateway's loop: batches
+/// for this host, and (host 0) batches to pass on to host `Some(h)`.
 #[derive(Default)]
 struct Inbox {
-    batches: Mutex<Vec<Vec<u8>>>,
+    batches: Mutex<Vec<(Option<u16>, Vec<u8>)>>,
 }
 
 /// A port kept per key, with when it was last used (for closing the oldest).
@@ -112,11 +120,21 @@ impl Origins {
 struct Zenoh {
     session: zenoh::Session,
     peers: BTreeMap<u16, zenoh::pubsub::Publisher<'static>>,
-    _sub: zenoh::pubsub::Subscriber<()>,
+    _subs: Vec<zenoh::pubsub::Subscriber<()>>,
 }
 
+/// Where host `host` receives its batches.
 fn key(run: &str, host: u16) -> String {
-    format!("swarm/{run}/h{host}")
+    format!("swarm/{run}/to/{host}")
+}
+
+/// Where a gateway other than host 0's sends batches for host `to` (see the module doc).
+fn send_key(run: &str, from: u16, to: u16) -> String {
+    if from == 0 || to == 0 {
+        key(run, to)
+    } else {
+        format!("swarm/{run}/relay/{to}")
+    }
 }
 
 fn zenoh_config(args: &GatewayArgs) -> Result<zenoh::Config> {
@@ -137,27 +155,29 @@ fn zenoh_config(args: &GatewayArgs) -> Result<zenoh::Config> {
     zenoh::Config::from_json5(&json).map_err(|e| anyhow!("zenoh configuration for {ep}: {e}"))
 }
 
-fn open_zenoh(args: &GatewayArgs, inbox: Arc<Inbox>, bell: Arc<ipc::Doorbell>, hosts: u16) -> Result<Zenoh> {
+fn open_zenoh(args: &GatewayArgs, inbox: &Arc<Inbox>, bell: &Arc<ipc::Doorbell>, hosts: u16) -> Result<Zenoh> {
     let session = zenoh::open(zenoh_config(args)?).wait().map_err(|e| anyhow!("zenoh session on {}: {e}", args.router))?;
-    let sub = session
-        .declare_subscriber(key(&args.run, args.host))
-        .callback(move |sample| {
-            inbox.batches.lock().expect("inbox lock").push(sample.payload().to_bytes().into_owned());
-            bell.ring();
-        })
-        .wait()
-        .map_err(|e| anyhow!("zenoh subscriber {}: {e}", key(&args.run, args.host)))?;
-    let mut peers = BTreeMap::new();
-    for h in (0..hosts).filter(|&h| h != args.host) {
-        let p = session
-            .declare_publisher(key(&args.run, h))
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(|e| anyhow!("zenoh publisher {}: {e}", key(&args.run, h)))?;
-        peers.insert(h, p);
+    let mut keys = vec![key(&args.run, args.host)];
+    if args.host == 0 {
+        keys.push(format!("swarm/{}/relay/*", args.run));
     }
-    Ok(Zenoh { session, peers, _sub: sub })
+    let mut subs = Vec::new();
+    for k in keys {
+        let (inbox, bell) = (inbox.clone(), bell.clone());
+        let sub = session
+            .declare_subscriber(&k)
+            .callback(move |sample| {
+                let ke = sample.key_expr().as_str();
+                let relay = if ke.contains("/relay/") { ke.rsplit('/').next().and_then(|h| h.parse::<u16>().ok()) } else { None };
+                inbox.batches.lock().expect("inbox lock").push((relay, sample.payload().to_bytes().into_owned()));
+                bell.ring();
+            })
+            .wait()
+            .map_err(|e| anyhow!("zenoh subscriber {k}: {e}"))?;
+        subs.push(sub);
+    }
+    let peers = peers_of(&session, args, hosts)?;
+    Ok(Zenoh { session, peers, _subs: subs })
 }
 
 fn monotonic_ns() -> u64 {
@@ -185,7 +205,7 @@ struct Gateway {
     proxy_servers: Vec<(EndpointRoute, Server<Raw, Raw>)>,
     clients: Origins,
     /// Requests forwarded to their owner's host, by sequence number.
-    held: HashMap<u64, (u16, Request<Raw>)>,
+    held: HashMap<u64, (u16, Request<Raw>, Instant)>,
     next_seq: u64,
     /// Events listened to here (in the waiter's order after the gateway's own), and the
     /// hosts each is forwarded to.
@@ -220,11 +240,11 @@ pub fn run(args: GatewayArgs) -> Result<()> {
     // must be up for them to get anywhere.
     let (cfg, zenoh, config_client) = if args.host == 0 {
         let (cfg, client) = ipc::fetch_config(&bus, role, args.connect_timeout).context("asking the orchestrator")?;
-        let z = open_zenoh(&args, inbox.clone(), bell.clone(), cfg.hosts)?;
+        let z = open_zenoh(&args, &inbox, &bell, cfg.hosts)?;
         (cfg, z, Some(client))
     } else {
         // the hosts' count comes with the configuration: open a publisher to host 0 first
-        let z = open_zenoh(&args, inbox.clone(), bell.clone(), 1)?;
+        let z = open_zenoh(&args, &inbox, &bell, 1)?;
         let cfg = remote_hello(&args, &bus, &z, &inbox, &msgs::encode(bus.run, &hello(false)))?;
         let z = Zenoh { peers: peers_of(&z.session, &args, cfg.hosts)?, ..z };
         (cfg, z, None)
@@ -255,12 +275,13 @@ pub fn run(args: GatewayArgs) -> Result<()> {
 fn peers_of(session: &zenoh::Session, args: &GatewayArgs, hosts: u16) -> Result<BTreeMap<u16, zenoh::pubsub::Publisher<'static>>> {
     let mut peers = BTreeMap::new();
     for h in (0..hosts).filter(|&h| h != args.host) {
+        let k = send_key(&args.run, args.host, h);
         let p = session
-            .declare_publisher(key(&args.run, h))
+            .declare_publisher(k.clone())
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .express(true)
             .wait()
-            .map_err(|e| anyhow!("zenoh publisher {}: {e}", key(&args.run, h)))?;
+            .map_err(|e| anyhow!("zenoh publisher {k}: {e}"))?;
         peers.insert(h, p);
     }
     Ok(peers)
@@ -279,7 +300,7 @@ fn remote_hello(args: &GatewayArgs, bus: &Bus, z: &Zenoh, inbox: &Inbox, hello: 
             z.peers[&0].put(msgs::encode(bus.run, &batch)).wait().map_err(|e| anyhow!("zenoh put to host 0: {e}"))?;
             sent = Some(Instant::now());
         }
-        for b in std::mem::take(&mut *inbox.batches.lock().expect("inbox lock")) {
+        for (_, b) in std::mem::take(&mut *inbox.batches.lock().expect("inbox lock")) {
             let Ok(batch) = msgs::decode::<GatewayBatch>(bus.run, &b) else { continue };
             for f in batch.frames {
                 if let Frame::Response { seq: s, bytes } = f {
@@ -389,8 +410,15 @@ impl Gateway {
     fn on_wake(&mut self, bus: &RunBus, z: &Zenoh, inbox: &Inbox, wake: Wake, fired: &[bool]) -> Result<Flow> {
         self.clock += 1;
         let batches = std::mem::take(&mut *inbox.batches.lock().expect("inbox lock"));
-        for b in &batches {
-            self.deliver(bus, b)?;
+        for (relay, b) in &batches {
+            match relay {
+                // host 0 passes a batch between two other hosts on as it is
+                Some(to) => match z.peers.get(to) {
+                    Some(p) => p.put(b.clone()).wait().map_err(|e| anyhow!("zenoh put to host {to}: {e}"))?,
+                    None => self.dropped += 1,
+                },
+                None => self.deliver(bus, b)?,
+            }
         }
         self.export()?;
         // the wake-ups go after the data they announce
@@ -425,24 +453,33 @@ impl Gateway {
             }
         };
         let from = batch.from;
-        if self.peer_pids.insert(from, batch.pid).is_some_and(|p| p != batch.pid) {
+        let before = self.peer_pids.insert(from, batch.pid);
+        if before.is_none() {
+            info!(peer = from, pid = batch.pid, "first batch from a peer");
+        }
+        if before.is_some_and(|p| p != batch.pid) {
             // a new incarnation: what was in flight with the old one is lost (the run rolls
             // back); let its requests go
             info!(peer = from, pid = batch.pid, "peer gateway restarted");
+            // Its requests still pending here can never be answered (they all came before this
+            // batch). Requests held here for it are not dropped: some went to the new
+            // incarnation already; those that were lost are let go by their clients at the
+            // roll-back (see `export`).
             self.pending.retain(|(h, _, _)| *h != from);
-            self.held.retain(|_, (h, _)| *h != from);
         }
         for f in batch.frames {
             match f {
                 Frame::Publish { route, origin, bytes } => self.publish(bus, route, from, origin, bytes)?,
                 Frame::Request { route, origin, seq, bytes } => self.request(bus, route, from, origin, seq, bytes)?,
-                Frame::Response { seq, bytes } => {
-                    if let Some((_, req)) = self.held.remove(&seq) {
+                Frame::Response { seq, bytes } => match self.held.remove(&seq) {
+                    Some((_, req, _)) => {
                         if let Err(e) = req.respond_bytes(bytes) {
                             warn!(%e, "a response could not be passed on");
                         }
+                        tracing::debug!(seq, connected = req.is_connected(), "response passed on");
                     }
-                }
+                    None => tracing::debug!(seq, "a response for no held request"),
+                },
                 Frame::Done { seq } => drop(self.held.remove(&seq)),
                 Frame::Notify(e) => self.notify(bus, e)?,
             }
@@ -454,9 +491,8 @@ impl Gateway {
     }
 
     fn notify(&mut self, bus: &RunBus, e: EventRoute) -> Result<()> {
-        if !self.notifiers.contains_key(&e) {
-            let n = bus.notifier(&service::event_for(e)).with_context(|| format!("notifier of {e:?}"))?;
-            self.notifiers.insert(e, n);
+        if let std::collections::hash_map::Entry::Vacant(v) = self.notifiers.entry(e) {
+            v.insert(bus.notifier(&service::event_for(e)).with_context(|| format!("notifier of {e:?}"))?);
         }
         ipc::notify(&self.notifiers[&e]);
         Ok(())
@@ -468,14 +504,21 @@ impl Gateway {
         let origin = if route == TopicRoute::Reports { origin } else { 0 };
         let k = (route, from, origin);
         if !self.proxy_pubs.contains_key(&k) {
-            let p = bus.publisher(&service::topic_for(route, &self.cfg.scenario, &self.cfg.tiling))
-                .with_context(|| format!("proxy publisher of {route:?}"))?;
-            self.proxy_pubs.insert(k, Kept { port: p, used: self.clock });
             let cap = match route {
-                TopicRoute::Reports => self.plan.tiles_of(from).count() + SPARE_PROXIES,
+                TopicRoute::Reports => self.plan.tiles_of(from).count() + 1 + SPARE_PROXIES,
                 _ => usize::MAX,
             };
-            evict(&mut self.proxy_pubs, |key| key.0 == route && key.1 == from, cap);
+            evict(&mut self.proxy_pubs, |key| key.0 == route && key.1 == from, cap.saturating_sub(1));
+            match bus.publisher(&service::topic_for(route, &self.cfg.scenario, &self.cfg.tiling)) {
+                Ok(p) => {
+                    self.proxy_pubs.insert(k, Kept { port: p, used: self.clock });
+                }
+                Err(e) => {
+                    self.dropped += 1;
+                    warn!(%e, ?route, "no proxy publisher; a sample is lost");
+                    return Ok(());
+                }
+            }
         }
         let p = self.proxy_pubs.get_mut(&k).expect("inserted");
         p.used = self.clock;
@@ -492,16 +535,29 @@ impl Gateway {
     fn request(&mut self, bus: &RunBus, route: EndpointRoute, from: u16, origin: u32, seq: u64, bytes: &[u8]) -> Result<()> {
         let k = (route, from, origin);
         if !self.proxy_clients.contains_key(&k) {
-            let c = bus.client(&service::endpoint_for(route, &self.cfg)).with_context(|| format!("proxy client of {route:?}"))?;
-            self.proxy_clients.insert(k, Kept { port: c, used: self.clock });
+            // room first: the agents of `from` that may ask (replaced ones leave proxies)
+            // (config: per peer, its agents and gateway; a tile: every UAV)
+            let per_peer = route == EndpointRoute::Config;
             let cap = match route {
-                EndpointRoute::Config => usize::MAX,
+                EndpointRoute::Config => self.plan.tiles_of(from).count() + self.plan.uavs_of(from).count() + 1 + SPARE_PROXIES,
                 EndpointRoute::Tile(_) => self.plan.uavs() + SPARE_PROXIES,
             };
-            evict(&mut self.proxy_clients, |key| key.0 == route, cap);
+            evict(&mut self.proxy_clients, |key| key.0 == route && (!per_peer || key.1 == from), cap.saturating_sub(1));
+            match bus.client(&service::endpoint_for(route, &self.cfg)) {
+                Ok(c) => {
+                    self.proxy_clients.insert(k, Kept { port: c, used: self.clock });
+                }
+                Err(e) => {
+                    self.dropped += 1;
+                    warn!(%e, ?route, "no proxy client; the request is let go");
+                    self.stage(from, Out::Done { seq });
+                    return Ok(());
+                }
+            }
         }
         let c = self.proxy_clients.get_mut(&k).expect("inserted");
         c.used = self.clock;
+        tracing::debug!(seq, ?route, from, origin, "request sent here");
         match c.port.request_bytes(bytes) {
             Ok(reply) => self.pending.push((from, seq, reply)),
             Err(e) => {
@@ -531,14 +587,31 @@ impl Gateway {
         }
         for i in 0..self.proxy_servers.len() {
             let route = self.proxy_servers[i].0;
-            while let Some(req) = self.proxy_servers[i].1.receive_raw()? {
+            loop {
+                let req = match self.proxy_servers[i].1.receive_raw() {
+                    Ok(Some(r)) => r,
+                    Ok(None) => break,
+                    // every client's requests are held here until their answers come back
+                    // (a peer that died): the rest waits for the next wake-up
+                    Err(e) => {
+                        self.dropped += 1;
+                        warn!(%e, ?route, "a request waits");
+                        break;
+                    }
+                };
                 let seq = self.seq();
+                tracing::debug!(seq, ?route, "request forwarded");
                 let origin = self.clients.of(req.origin().value());
                 let owner = self.plan.endpoint_owner(route);
                 staged.push((owner, Out::Request { route, origin, seq, bytes: req.payload().to_vec() }));
-                self.held.insert(seq, (owner, req));
+                // held until the owner's `Response` or `Done`
+                self.held.insert(seq, (owner, req, Instant::now()));
             }
         }
+        // A client that gave up waiting (a roll-back, a timeout, a request lost with a
+        // gateway that died) gets its slot on the server back. Not at once: a request of a
+        // client the server has just met reads as let go for a moment.
+        self.held.retain(|_, (_, r, since)| since.elapsed() < LET_GO_AFTER || r.is_connected());
         // responses of this host's servers to requests of other hosts
         let mut keep = Vec::with_capacity(self.pending.len());
         for (from, seq, reply) in std::mem::take(&mut self.pending) {

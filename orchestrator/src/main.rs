@@ -140,6 +140,10 @@ enum Cmd {
         /// steps/s on 8x8), with a table of how the run grows.
         #[arg(long, conflicts_with = "suite")]
         scale: bool,
+        /// The case on one host and on N hosts (a gateway each, Zenoh over loopback), side by
+        /// side: steps/s, what crosses hosts per step, the latency of a hop.
+        #[arg(long, default_value_t = 1, conflicts_with_all = ["suite", "scale"])]
+        hosts: u16,
         /// Keep the run folders here (otherwise a temporary folder, removed).
         #[arg(long)]
         keep: Option<PathBuf>,
@@ -210,15 +214,25 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
-        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, keep } => {
+        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep } => {
+            let case = |hosts| orchestrator::experiments::bench::Case { scenario: scenario.clone(), tiles: tiles.clone(), steps, seed, hosts };
             let cases = if suite {
                 orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
             } else if scale {
                 orchestrator::experiments::bench::scale()
+            } else if hosts > 1 {
+                vec![(case(1), None), (case(hosts), None)]
             } else {
-                vec![(orchestrator::experiments::bench::Case { scenario, tiles, steps, seed }, None)]
+                vec![(case(1), None)]
             };
-            bench(cases, runs, scale, keep)
+            let table = if scale {
+                Table::Growth
+            } else if hosts > 1 {
+                Table::Hosts
+            } else {
+                Table::None
+            };
+            bench(cases, runs, table, keep)
         }
         Cmd::View { run_dir } => view(&run_dir),
         Cmd::Watch { run_name, port, wait_s } => {
@@ -495,7 +509,14 @@ fn usage(e: UsageError) -> ExitCode {
 }
 
 /// `orchestrator bench`: exit 2 for bad input, 1 if a run fails or a folder differs.
-fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, growth: bool, keep: Option<PathBuf>) -> ExitCode {
+/// The summary table `bench` prints after its cases.
+enum Table {
+    None,
+    Growth,
+    Hosts,
+}
+
+fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, table: Table, keep: Option<PathBuf>) -> ExitCode {
     use orchestrator::experiments::bench;
     if runs == 0 {
         eprintln!("error: --runs must be at least 1, not 0");
@@ -527,8 +548,10 @@ fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs
             }
         }
     }
-    if growth {
-        println!("{}", bench::growth(&measured));
+    match table {
+        Table::Growth => println!("{}", bench::growth(&measured)),
+        Table::Hosts => println!("{}", bench::hosts_table(&measured)),
+        Table::None => {}
     }
     if remove {
         let _ = std::fs::remove_dir_all(&dir);

@@ -19,18 +19,20 @@ pub struct Case {
     pub tiles: String,
     pub steps: u32,
     pub seed: Option<u64>,
+    /// Hosts the run spans (`--hosts`; 1: one host, no gateway).
+    pub hosts: u16,
 }
 
 /// The cases of the issue "Runs that never crawl", with their targets in steps/s.
 pub fn suite() -> Vec<(Case, f64)> {
-    let c = |s: &str, t: &str, n| Case { scenario: s.into(), tiles: t.into(), steps: n, seed: None };
+    let c = |s: &str, t: &str, n| Case { scenario: s.into(), tiles: t.into(), steps: n, seed: None, hosts: 1 };
     vec![(c("paper-100", "4x4", 2000), 1000.0), (c("paper-50", "2x2", 3000), 2500.0), (c("nav-100", "4x4", 500), 600.0)]
 }
 
 /// The scale case of the issue "Scale": swarm-200 on 2x2, 4x4 and 8x8 tiles; the target
 /// (200 steps/s) is for 8x8.
 pub fn scale() -> Vec<(Case, Option<f64>)> {
-    let c = |t: &str| Case { scenario: "swarm-200".into(), tiles: t.into(), steps: 1000, seed: None };
+    let c = |t: &str| Case { scenario: "swarm-200".into(), tiles: t.into(), steps: 1000, seed: None, hosts: 1 };
     vec![(c("2x2"), None), (c("4x4"), None), (c("8x8"), Some(200.0))]
 }
 
@@ -78,6 +80,7 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
         lookahead: 8,
         run_name,
         quiet: true,
+        hosts: if in_process { 1 } else { c.hosts },
         ..Default::default()
     }
     .check()
@@ -148,6 +151,7 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         ),
         ("shared memory".into(), format!("{:.1} MiB in {} files", median(col("shm_bytes")) / 1048576.0, median(col("shm_files")))),
         ("dropped messages".into(), format!("{}", col("dropped_messages").iter().sum::<f64>())),
+        ("hosts".into(), hosts_row(m)),
         ("run folders identical".into(), format!("{same} of {} multi-process runs", m.diffs.len())),
     ];
     if let Some(t) = target {
@@ -160,6 +164,45 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
     let mut s = String::new();
     for (k, v) in rows {
         let _ = writeln!(s, "{k:<w$}  {v}");
+    }
+    s
+}
+
+/// What crossed hosts (medians over the runs), or "1" on one host.
+fn hosts_row(m: &Measured) -> String {
+    let h = |k: &str| median(m.multi.iter().map(|s| s["runtime"]["hosts"][k].as_f64().unwrap_or(f64::NAN)).collect());
+    if m.case.hosts <= 1 {
+        return "1 (no gateway)".into();
+    }
+    format!(
+        "{}: per step {:.1} Zenoh messages, {:.1} frames, {:.1} KiB cross hosts; a hop (gateway to gateway, delivered) {:.0} us",
+        m.case.hosts,
+        h("batches_per_step"),
+        h("frames_per_step"),
+        h("bytes_per_step") / 1024.0,
+        h("hop_latency_us")
+    )
+}
+
+/// The same case on one host and on several, side by side (medians).
+pub fn hosts_table(cases: &[Measured]) -> String {
+    let mut s = String::from(
+        "| hosts | processes | steps/s | Zenoh messages per step | frames per step | KiB per step | hop latency (us) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for m in cases {
+        let rt = |k: &str| median(m.multi.iter().map(|r| r["runtime"][k].as_f64().unwrap_or(f64::NAN)).collect());
+        let h = |k: &str| median(m.multi.iter().map(|r| r["runtime"]["hosts"][k].as_f64().unwrap_or(0.0)).collect());
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.0} |",
+            m.case.hosts,
+            m.multi[0]["runtime"]["processes"],
+            rt("steps_per_s"),
+            h("batches_per_step"),
+            h("frames_per_step"),
+            h("bytes_per_step") / 1024.0,
+            h("hop_latency_us"),
+        );
     }
     s
 }

@@ -8,7 +8,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// The folder holding `orchestrator`, `place-agent` and `uav-agent` of this build profile,
+/// The folder holding `orchestrator`, `place-agent`, `uav-agent` and `gateway` of this build profile,
 /// built once per test binary if they are missing.
 /// The run token a test hands to an orchestrator started with `--external-agents` and to the
 /// agents it starts itself (`SWARM_RUN_TOKEN`): without it their hellos would be ignored.
@@ -21,7 +21,7 @@ pub fn bin_dir() -> &'static Path {
         let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
         let release = dir.ends_with("release");
         let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-        cmd.args(["build", "-q", "-p", "orchestrator", "-p", "place-agent", "-p", "uav-agent"]);
+        cmd.args(["build", "-q", "-p", "orchestrator", "-p", "place-agent", "-p", "uav-agent", "-p", "gateway"]);
         if release {
             cmd.arg("--release");
         }
