@@ -676,3 +676,43 @@ fn evict<K: Copy + Eq + std::hash::Hash, T>(ports: &mut HashMap<K, Kept<T>>, mat
         ports.remove(&oldest);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batches_between_two_hosts_other_than_0_go_through_the_relay() {
+        assert_eq!(send_key("r", 0, 2), "swarm/r/to/2");
+        assert_eq!(send_key("r", 2, 0), "swarm/r/to/0");
+        assert_eq!(send_key("r", 1, 3), "swarm/r/relay/3");
+        assert_eq!(key("r", 3), "swarm/r/to/3");
+    }
+
+    #[test]
+    fn eviction_closes_the_least_recently_used_of_a_kind() {
+        let mut m: HashMap<(u8, u8), Kept<()>> = HashMap::new();
+        for (k, used) in [((0, 1), 5), ((0, 2), 1), ((0, 3), 9), ((1, 1), 0)] {
+            m.insert(k, Kept { port: (), used });
+        }
+        evict(&mut m, |k| k.0 == 0, 2);
+        let mut left: Vec<_> = m.keys().copied().collect();
+        left.sort();
+        // (0, 2) was the oldest of kind 0; kind 1 is not touched however old
+        assert_eq!(left, vec![(0, 1), (0, 3), (1, 1)]);
+        evict(&mut m, |k| k.0 == 0, 5);
+        assert_eq!(m.len(), 3);
+    }
+
+    #[test]
+    fn origins_are_small_and_stable() {
+        let mut o = Origins::default();
+        assert_eq!((o.of(77), o.of(5), o.of(77), o.of(9)), (0, 1, 0, 2));
+    }
+
+    #[test]
+    fn staged_frames_borrow_their_bytes() {
+        let o = Out::Response { seq: 4, bytes: vec![1, 2, 3] };
+        assert_eq!(o.frame(), Frame::Response { seq: 4, bytes: &[1, 2, 3] });
+    }
+}

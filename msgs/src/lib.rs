@@ -131,6 +131,21 @@ mod tests {
     }
 
     #[test]
+    fn golden_bytes_pin_the_gateway_batch() {
+        use crate::hosts::{EventRoute, TopicRoute};
+        let payload = [0xaa, 0xbb];
+        let b = GatewayBatch {
+            from: 1,
+            pid: 2,
+            sent_ns: 3,
+            frames: vec![Frame::Publish { route: TopicRoute::Control, origin: 4, bytes: &payload }, Frame::Notify(EventRoute::Orchestrator)],
+        };
+        // version 7, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
+        // 2 bytes aa bb; Notify (4) Orchestrator (2)
+        assert_eq!(encode(7, &b), vec![0x07, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
+    }
+
+    #[test]
     fn encode_into_writes_what_encode_returns() {
         let mut buf = vec![0xaa; 100];
         let m = Control::Rollback { epoch: 3, step: 400 };
@@ -213,7 +228,36 @@ mod tests {
         }
 
         #[test]
+        fn gateway_batches_round_trip_with_their_bytes(payloads in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..300), 1..8), run in any::<u64>(), seq in any::<u64>()) {
+            use crate::hosts::{EndpointRoute, EventRoute, TopicRoute};
+            let t = TileId::new(2, 1);
+            let mut frames = Vec::new();
+            for (i, p) in payloads.iter().enumerate() {
+                frames.push(match i % 4 {
+                    0 => Frame::Publish { route: TopicRoute::Neighbours(t), origin: i as u32, bytes: p },
+                    1 => Frame::Request { route: EndpointRoute::Tile(t), origin: 7, seq, bytes: p },
+                    2 => Frame::Response { seq, bytes: p },
+                    _ => Frame::Publish { route: TopicRoute::Reports, origin: 3, bytes: p },
+                });
+            }
+            frames.push(Frame::Done { seq });
+            frames.push(Frame::Notify(EventRoute::Uav(5)));
+            let b = GatewayBatch { from: 3, pid: 99, sent_ns: seq ^ 1, frames };
+            let bytes = encode(run, &b);
+            let back: GatewayBatch = decode(run, &bytes).unwrap();
+            prop_assert_eq!(&back, &b);
+            // the forwarded bytes come out exactly as they went in
+            for (f, p) in back.frames.iter().zip(&payloads) {
+                match f {
+                    Frame::Publish { bytes, .. } | Frame::Request { bytes, .. } | Frame::Response { bytes, .. } => prop_assert_eq!(*bytes, p.as_slice()),
+                    _ => {}
+                }
+            }
+        }
+
+        #[test]
         fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            let _ = decode::<GatewayBatch>(7, &bytes);
             let _ = decode::<StepReport>(7, &bytes);
             let _ = decode::<UavRequest>(7, &bytes);
             let _ = decode::<Border>(7, &bytes);

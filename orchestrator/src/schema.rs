@@ -484,6 +484,7 @@ mod tests {
             detection_ms: vec![1.25],
             dropped_messages: 0,
             healed_wakeups: 0,
+            hosts: Some(HostsRuntime { batches_per_step: 1.0, bytes_per_step: 2.0, frames_per_step: 3.0, hop_latency_us: 4.0, hosts: 2 }),
             lost_uavs: vec![2],
             messages_per_step: 3.0,
             mode: "multi-process".into(),

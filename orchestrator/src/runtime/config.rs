@@ -328,10 +328,10 @@ impl RawRunOptions {
         if !(1..=64).contains(&self.lookahead) {
             return Err(UsageError::Lookahead(self.lookahead));
         }
-        msgs::hosts::check(self.hosts, &tiling)?;
         if self.hosts > 1 && (self.in_process || self.external_agents) {
             return Err(UsageError::HostsMode(self.hosts));
         }
+        msgs::hosts::check(self.hosts, &tiling)?;
         let router_addr: std::net::IpAddr = self.router_addr.parse().map_err(|_| UsageError::RouterAddr(self.router_addr.clone()))?;
         if let Some(p) = &self.host_netns {
             if p.is_empty() || p.len() > 32 || !p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
@@ -428,6 +428,28 @@ mod tests {
     }
 
     /// What run.sh reads to start the agents itself.
+    #[test]
+    fn host_options_are_checked_and_name_the_bad_value() {
+        let check = |args: &[&str]| {
+            let mut v = vec!["run"];
+            v.extend_from_slice(args);
+            Cli::parse_from(v).raw.check()
+        };
+        let e = check(&["--tiles", "2x2", "--hosts", "3"]).unwrap_err().to_string();
+        assert!(e.contains("--hosts 3") && e.contains("2 columns"), "{e}");
+        let e = check(&["--hosts", "2", "--in-process"]).unwrap_err().to_string();
+        assert!(e.contains("--hosts 2") && e.contains("multi-process"), "{e}");
+        let e = check(&["--hosts", "2", "--router-addr", "nowhere"]).unwrap_err().to_string();
+        assert!(e.contains("`nowhere`"), "{e}");
+        let e = check(&["--hosts", "2", "--host-netns", "a b"]).unwrap_err().to_string();
+        assert!(e.contains("`a b`"), "{e}");
+        let o = check(&["--tiles", "4x2", "--hosts", "4", "--host-netns", "ns", "--router-addr", "10.1.2.1", "--router-port", "7000"]).unwrap();
+        assert_eq!(o.multi.hosts.hosts, 4);
+        assert_eq!(o.multi.hosts.netns.as_deref(), Some("ns"));
+        assert_eq!(o.multi.hosts.router_addr.to_string(), "10.1.2.1");
+        assert_eq!(o.multi.hosts.router_port, 7000);
+    }
+
     #[test]
     fn the_agent_plan_names_every_tile_and_uav() {
         let raw = Cli::parse_from(["run", "--tiles", "2x1", "--run-name", "p1", "--out", "/tmp/x"]).raw;
