@@ -654,7 +654,8 @@ impl Gateway {
                 continue;
             }
             let Some(p) = z.peers.get(&h) else { continue };
-            let batch = GatewayBatch { from: self.host, pid: self.pid, sent_ns: monotonic_ns(), frames: frames.iter().map(Out::frame).collect() };
+            let batch =
+                GatewayBatch { from: self.host, pid: self.pid, sent_ns: monotonic_ns(), frames: frames.iter().map(Out::frame).collect() };
             let bytes = msgs::encode(self.run, &batch);
             self.stats.batches_out += 1;
             self.stats.frames_out += frames.len() as u64;

@@ -790,7 +790,9 @@ pub fn remove_run_files(run_name: &str) -> usize {
     // prefix too
     let mut roots = vec![std::path::PathBuf::from(ROOT_PATH)];
     if let Ok(rd) = std::fs::read_dir(ROOT_PATH) {
-        roots.extend(rd.flatten().map(|e| e.path()).filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('h'))));
+        roots.extend(
+            rd.flatten().map(|e| e.path()).filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('h'))),
+        );
     }
     for root in &roots {
         rm_prefixed(root);
@@ -1184,8 +1186,8 @@ impl Doorbell {
     pub fn new() -> Result<Doorbell, IpcError> {
         // SAFETY: eventfd has no memory-safety preconditions; the descriptor is owned below.
         let raw = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
-        let fd = iceoryx2::prelude::FileDescriptor::new(raw)
-            .ok_or_else(|| port_err("doorbell", "eventfd", std::io::Error::last_os_error()))?;
+        let fd =
+            iceoryx2::prelude::FileDescriptor::new(raw).ok_or_else(|| port_err("doorbell", "eventfd", std::io::Error::last_os_error()))?;
         Ok(Doorbell { fd, raw })
     }
 

@@ -138,7 +138,10 @@ mod tests {
             from: 1,
             pid: 2,
             sent_ns: 3,
-            frames: vec![Frame::Publish { route: TopicRoute::Control, origin: 4, bytes: &payload }, Frame::Notify(EventRoute::Orchestrator)],
+            frames: vec![
+                Frame::Publish { route: TopicRoute::Control, origin: 4, bytes: &payload },
+                Frame::Notify(EventRoute::Orchestrator),
+            ],
         };
         // version 7, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
         // 2 bytes aa bb; Notify (4) Orchestrator (2)

@@ -215,7 +215,8 @@ fn main() -> ExitCode {
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
         Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep } => {
-            let case = |hosts| orchestrator::experiments::bench::Case { scenario: scenario.clone(), tiles: tiles.clone(), steps, seed, hosts };
+            let case =
+                |hosts| orchestrator::experiments::bench::Case { scenario: scenario.clone(), tiles: tiles.clone(), steps, seed, hosts };
             let cases = if suite {
                 orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
             } else if scale {

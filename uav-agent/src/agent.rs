@@ -104,6 +104,10 @@ pub fn run(args: AgentArgs) -> Result<()> {
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
     }
+    let home = cfg.plan().uav_host(args.id);
+    if bus.host != home {
+        bail!("uav {}: it lives on host {home}, not on host {} ({})", args.id, bus.host, ipc::HOST_VAR);
+    }
     let bus = bus.for_run(&cfg);
     let control = bus.subscriber(&service::control()).context("control subscriber")?;
     let mut listeners = vec![bus.listener(&service::uav_event(args.id)).context("uav listener")?];

@@ -155,7 +155,12 @@ impl Launcher {
                     bail!("{} not found; build it (`cargo build --release -p {name}`) or pass --bin-dir", path.display());
                 }
                 let mut c = Command::new("ip");
-                c.args(["netns", "exec", &format!("{prefix}{host}")]).arg(path).arg("--run").arg(&self.run).args(&extra).stdin(Stdio::null());
+                c.args(["netns", "exec", &format!("{prefix}{host}")])
+                    .arg(path)
+                    .arg("--run")
+                    .arg(&self.run)
+                    .args(&extra)
+                    .stdin(Stdio::null());
                 c
             }
             None => agent_cmd(&self.bin, name, &self.run, &extra)?,

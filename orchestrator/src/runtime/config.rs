@@ -443,7 +443,8 @@ mod tests {
         assert!(e.contains("`nowhere`"), "{e}");
         let e = check(&["--hosts", "2", "--host-netns", "a b"]).unwrap_err().to_string();
         assert!(e.contains("`a b`"), "{e}");
-        let o = check(&["--tiles", "4x2", "--hosts", "4", "--host-netns", "ns", "--router-addr", "10.1.2.1", "--router-port", "7000"]).unwrap();
+        let o =
+            check(&["--tiles", "4x2", "--hosts", "4", "--host-netns", "ns", "--router-addr", "10.1.2.1", "--router-port", "7000"]).unwrap();
         assert_eq!(o.multi.hosts.hosts, 4);
         assert_eq!(o.multi.hosts.netns.as_deref(), Some("ns"));
         assert_eq!(o.multi.hosts.router_addr.to_string(), "10.1.2.1");
