@@ -18,6 +18,7 @@ namespaces and the run's iceoryx2 files, prints a summary. Exits with the orches
 status (0 ok, 1 run error, 2 bad input). Needs root (network namespaces) and iproute2.
 
   --hosts N          hosts (network namespaces), 2 to 16               [2]
+  --watch PORT       also serve the live view on http://127.0.0.1:PORT/ (as run.sh)
 Every other option is passed on to 'orchestrator run' as it is, as with run.sh
 (--scenario, --seed, --steps, --tiles, --out, --dump-fields, --run-name, --chaos-every ...);
 the tiling needs at least N columns. A gateway can be killed like any agent:
@@ -25,10 +26,12 @@ the tiling needs at least N columns. A gateway can be killed like any agent:
 EOF
 }
 
-hosts=2 args=()
+hosts=2 watch="" args=()
 while (($#)); do
     case "$1" in
         -h | --help) usage; exit 0 ;;
+        --watch) (($# >= 2)) || usage_error "option --watch needs a value"; watch="$2"; shift 2 ;;
+        --watch=*) watch="${1#*=}"; shift ;;
         --hosts) (($# >= 2)) || usage_error "option --hosts needs a value"; hosts="$2"; shift 2 ;;
         --hosts=*) hosts="${1#*=}"; shift ;;
         --host-netns | --host-netns=* | --router-addr | --router-addr=*) usage_error "$1 is set by this script" ;;
@@ -36,6 +39,7 @@ while (($#)); do
     esac
 done
 [[ "$hosts" =~ ^[0-9]+$ && "$hosts" -ge 2 && "$hosts" -le 16 ]] || usage_error "--hosts '$hosts': expected 2 to 16"
+[[ -z "$watch" || "$watch" =~ ^[0-9]+$ && "$watch" -le 65535 ]] || usage_error "--watch '$watch': expected a port number (0-65535)"
 has_opt --runs-dir "${args[@]+"${args[@]}"}" || args=(--runs-dir "$ROOT/runs" "${args[@]+"${args[@]}"}")
 has_opt --run-name "${args[@]}" || args=(--run-name "sh$$" "${args[@]}")
 [[ "$(id -u)" == 0 ]] || die "network namespaces need root (ip netns add)"
@@ -60,9 +64,10 @@ done <<<"$plan"
 NS="sw$$h" BR="sw$$br"
 NET="10.$((($$ >> 8) & 255)).$(($$ & 255))"
 TMP="$(mktemp -d "${TMPDIR:-/tmp}/swarm-hosts.XXXXXX")"
-ORCH_PID="" MADE=()
+ORCH_PID="" WATCH_PID="" MADE=()
 
 cleanup() {
+    [[ -n "$WATCH_PID" ]] && kill_reap "$WATCH_PID" 2>/dev/null
     if [[ -n "$ORCH_PID" ]] && alive_child "$ORCH_PID"; then
         kill -TERM "$ORCH_PID" 2>/dev/null || true
         for _ in $(seq 200); do
@@ -101,12 +106,27 @@ for ((h = 0; h < hosts; h++)); do
 done
 echo "${0##*/}: run $run_name on $hosts hosts: namespaces ${NS}0..${NS}$((hosts - 1)) on $NET.0/24 -> $out" >&2
 
+# The live view reads host 0's iceoryx2 namespace (shared memory is not per network
+# namespace) and serves on this namespace's loopback.
+if [[ -n "$watch" ]]; then
+    "$BIN/orchestrator" watch "$run_name" --port "$watch" </dev/null &
+    WATCH_PID=$!
+fi
+
 ip netns exec "${NS}0" "$BIN/orchestrator" run "${args[@]}" --bin-dir "$BIN" --hosts "$hosts" \
     --host-netns "$NS" --router-addr "$NET.1" </dev/null >"$TMP/orchestrator.out" &
 ORCH_PID=$!
 rc=0
 wait "$ORCH_PID" || rc=$?
 ORCH_PID=""
+if [[ -n "$WATCH_PID" ]]; then # it ends by itself within a second of the run's end
+    for _ in $(seq 40); do
+        alive_child "$WATCH_PID" || break
+        sleep 0.05
+    done
+    kill_reap "$WATCH_PID" 2>/dev/null
+    WATCH_PID=""
+fi
 cat "$TMP/orchestrator.out"
 rm -f "$TMP/orchestrator.out"
 if [[ -f "$out/summary.json" ]]; then
