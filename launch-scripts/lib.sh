@@ -56,6 +56,20 @@ alive_child() {
     [[ "${f[0]}" != Z && "${f[1]}" == "$$" ]]
 }
 
+# Ask child $1 to stop (SIGTERM) and wait up to $2 seconds [5] for it to exit; whatever is
+# left is SIGKILLed and reaped. Call it with 2>/dev/null, as kill_reap.
+stop_child() {
+    local pid="$1" secs="${2:-5}" i
+    if alive_child "$pid"; then
+        kill -TERM "$pid" 2>/dev/null || true
+        for ((i = 0; i < secs * 20; i++)); do
+            alive_child "$pid" || break
+            sleep 0.05
+        done
+    fi
+    kill_reap "$pid"
+}
+
 # SIGKILL every pid given that is still a live child of ours, then reap them all.
 # Call it with 2>/dev/null to silence bash's "Killed" job notices.
 kill_reap() {

@@ -93,12 +93,7 @@ CUR_PID="" CUR_NAME=""
 # then the agents see their orchestrator gone and exit), and remove its iceoryx2 files.
 cleanup() {
     if [[ -n "$CUR_PID" ]] && alive_child "$CUR_PID"; then
-        kill -TERM "$CUR_PID" 2>/dev/null || true
-        for _ in $(seq 50); do
-            alive_child "$CUR_PID" || break
-            sleep 0.1
-        done
-        kill_reap "$CUR_PID" 2>/dev/null
+        stop_child "$CUR_PID" 5 2>/dev/null
         sleep 1.5 # the agents of a killed orchestrator exit within a second
     fi
     CUR_PID=""

@@ -68,14 +68,7 @@ ORCH_PID="" WATCH_PID="" MADE=()
 
 cleanup() {
     [[ -n "$WATCH_PID" ]] && kill_reap "$WATCH_PID" 2>/dev/null
-    if [[ -n "$ORCH_PID" ]] && alive_child "$ORCH_PID"; then
-        kill -TERM "$ORCH_PID" 2>/dev/null || true
-        for _ in $(seq 200); do
-            alive_child "$ORCH_PID" || break
-            sleep 0.05
-        done
-        kill_reap "$ORCH_PID" 2>/dev/null
-    fi
+    [[ -n "$ORCH_PID" ]] && stop_child "$ORCH_PID" 10 2>/dev/null
     # the orchestrator ends its agents; a namespace still holding a process is emptied first
     for ns in "${MADE[@]+"${MADE[@]}"}"; do
         for p in $(ip netns pids "$ns" 2>/dev/null); do kill -KILL "$p" 2>/dev/null || true; done
