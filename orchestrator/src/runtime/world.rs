@@ -9,8 +9,9 @@ use uav_agent::{act, Brain, Route};
 pub struct World {
     tiling: Tiling,
     tiles: Vec<TileModel>,
-    /// For each tile, the tiles whose cells its halo holds (all tiles meeting its halo, so
-    /// that even tiles narrower than the halo work in-process).
+    /// For each tile, the tiles whose cells its strips reach: all tiles meeting its halo
+    /// band and the ring beyond it (`halo + 1`, as `msgs::bounds::strip_rect`), so that even
+    /// tiles narrower than the halo work in-process.
     peers: Vec<Vec<usize>>,
     uavs: Vec<UavState>,
     brain: Brain,
@@ -29,7 +30,7 @@ impl World {
         let peers = ids
             .iter()
             .map(|&t| {
-                let halo = tiling.rect(t).grow_clipped(scenario.halo(), &map);
+                let halo = tiling.rect(t).grow_clipped(scenario.halo() + 1, &map);
                 ids.iter().enumerate().filter(|&(_, &o)| o != t && overlaps(&halo, &tiling.rect(o))).map(|(i, _)| i).collect()
             })
             .collect();
@@ -192,6 +193,20 @@ mod tests {
                 prop_assert_eq!((a.covered_free, a.found), (b.covered_free, b.found));
                 prop_assert!(bits(a) == bits(b), "fields differ at step {} with {:?}", a.step, tiling);
             }
+        }
+    }
+
+    /// A tile narrower than the halo: the ring beyond a neighbour's band lies in the tile
+    /// after this one, which must send its strip too (found by `tiled_equals_untiled`).
+    #[test]
+    fn the_ring_beyond_the_band_may_lie_two_tiles_away() {
+        let s = sized(1, msgs::Strategy::Pheromone, 36, 34);
+        let tiling = Tiling { xs: vec![0, 5, 9, 36], ys: vec![0, 34] };
+        let whole = records(&s, &Tiling::single(s.width, s.height), 150);
+        let tiled = records(&s, &tiling, 150);
+        for (a, b) in whole.iter().zip(&tiled) {
+            assert_eq!(a.moves, b.moves, "moves at step {}", a.step);
+            assert!(bits(a) == bits(b), "fields differ at step {}", a.step);
         }
     }
 
