@@ -180,15 +180,12 @@ fn open_zenoh(args: &GatewayArgs, inbox: &Arc<Inbox>, bell: &Arc<ipc::Doorbell>,
     Ok(Zenoh { session, peers, _subs: subs })
 }
 
+/// `CLOCK_MONOTONIC` in nanoseconds: one clock for every process of the machine.
 fn monotonic_ns() -> u64 {
-    let mut ts = libc_timespec();
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: clock_gettime writes one timespec into a valid pointer.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-fn libc_timespec() -> libc::timespec {
-    libc::timespec { tv_sec: 0, tv_nsec: 0 }
 }
 
 /// The gateway's ports and what it holds in flight.
@@ -223,7 +220,6 @@ struct Gateway {
     clock: u64,
     stats: GatewayStats,
     shutdown: bool,
-    dropped: u64,
 }
 
 pub fn run(args: GatewayArgs) -> Result<()> {
@@ -391,7 +387,6 @@ impl Gateway {
             clock: 0,
             stats: GatewayStats { host: h, ..GatewayStats::default() },
             shutdown: false,
-            dropped: 0,
             cfg,
         };
         Ok((gw, listeners))
@@ -415,7 +410,7 @@ impl Gateway {
                 // host 0 passes a batch between two other hosts on as it is
                 Some(to) => match z.peers.get(to) {
                     Some(p) => p.put(b.clone()).wait().map_err(|e| anyhow!("zenoh put to host {to}: {e}"))?,
-                    None => self.dropped += 1,
+                    None => self.stats.dropped += 1,
                 },
                 None => self.deliver(bus, b)?,
             }
@@ -447,7 +442,7 @@ impl Gateway {
         let batch = match msgs::decode::<GatewayBatch>(self.run, bytes) {
             Ok(b) => b,
             Err(e) => {
-                self.dropped += 1;
+                self.stats.dropped += 1;
                 warn!(%e, "dropped a batch");
                 return Ok(());
             }
@@ -514,7 +509,7 @@ impl Gateway {
                     self.proxy_pubs.insert(k, Kept { port: p, used: self.clock });
                 }
                 Err(e) => {
-                    self.dropped += 1;
+                    self.stats.dropped += 1;
                     warn!(%e, ?route, "no proxy publisher; a sample is lost");
                     return Ok(());
                 }
@@ -548,7 +543,7 @@ impl Gateway {
                     self.proxy_clients.insert(k, Kept { port: c, used: self.clock });
                 }
                 Err(e) => {
-                    self.dropped += 1;
+                    self.stats.dropped += 1;
                     warn!(%e, ?route, "no proxy client; the request is let go");
                     self.stage(from, Out::Done { seq });
                     return Ok(());
@@ -563,7 +558,7 @@ impl Gateway {
             Err(e) => {
                 // a full client (a UAV's request not let go yet): the UAV's timeout or the
                 // next roll-back covers it
-                self.dropped += 1;
+                self.stats.dropped += 1;
                 warn!(%e, ?route, "a forwarded request could not be sent");
                 self.stage(from, Out::Done { seq });
             }
@@ -594,7 +589,6 @@ impl Gateway {
                     // every client's requests are held here until their answers come back
                     // (a peer that died): the rest waits for the next wake-up
                     Err(e) => {
-                        self.dropped += 1;
                         warn!(%e, ?route, "a request waits");
                         break;
                     }

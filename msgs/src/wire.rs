@@ -538,4 +538,6 @@ pub struct GatewayStats {
     pub batches_in: u64,
     /// Sum over received batches of (delivered locally - sent by the peer), microseconds.
     pub hop_us_sum: u64,
+    /// Batches that did not decode, and samples or requests it could not pass on.
+    pub dropped: u64,
 }

@@ -798,7 +798,7 @@ impl<'a> Supervisor<'a> {
             chaos_kills: t.chaos_kills,
             checkpoints: self.m.restart_places,
             detection_ms: t.detections.clone(),
-            dropped_messages: t.dropped + t.agent_dropped,
+            dropped_messages: t.dropped + t.agent_dropped + t.gateways.values().map(|g| g.dropped as u32).sum::<u32>(),
             healed_wakeups: t.healed + self.stats.healed,
             hosts: self.launcher.plan.as_ref().map(|p| {
                 let g = t.gateways.values();
