@@ -70,6 +70,17 @@ stop_child() {
     kill_reap "$pid"
 }
 
+# Give child $1 up to $2 seconds [2] to exit by itself (a watcher ends within a second of
+# its run's end), then SIGKILL and reap it. Call it with 2>/dev/null, as kill_reap.
+await_child() {
+    local pid="$1" secs="${2:-2}" i
+    for ((i = 0; i < secs * 20; i++)); do
+        alive_child "$pid" || break
+        sleep 0.05
+    done
+    kill_reap "$pid"
+}
+
 # SIGKILL every pid given that is still a live child of ours, then reap them all.
 # Call it with 2>/dev/null to silence bash's "Killed" job notices.
 kill_reap() {

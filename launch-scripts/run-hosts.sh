@@ -112,12 +112,8 @@ ORCH_PID=$!
 rc=0
 wait "$ORCH_PID" || rc=$?
 ORCH_PID=""
-if [[ -n "$WATCH_PID" ]]; then # it ends by itself within a second of the run's end
-    for _ in $(seq 40); do
-        alive_child "$WATCH_PID" || break
-        sleep 0.05
-    done
-    kill_reap "$WATCH_PID" 2>/dev/null
+if [[ -n "$WATCH_PID" ]]; then
+    await_child "$WATCH_PID" 2>/dev/null
     WATCH_PID=""
 fi
 cat "$TMP/orchestrator.out"

@@ -170,13 +170,7 @@ for p in "${agents[@]}"; do
     fi
 done
 kill_reap "${agents[@]}" 2>/dev/null
-if [[ -n "$WATCH_PID" ]]; then # it ends by itself within a second of the run's end
-    for _ in $(seq 40); do
-        alive_child "$WATCH_PID" || break
-        sleep 0.05
-    done
-    kill_reap "$WATCH_PID" 2>/dev/null
-fi
+[[ -n "$WATCH_PID" ]] && await_child "$WATCH_PID" 2>/dev/null
 PIDS=()
 remove_run_files "$run_name"
 CLEANED=1
