@@ -212,6 +212,8 @@ struct Gateway {
     /// Requests sent here for another host: (its host, its sequence number, the reply).
     pending: Vec<(u16, u64, Reply<Raw>)>,
     notifiers: HashMap<EventRoute, Notifier>,
+    /// `Plan::wake_on_delivery` of each route delivered so far (it is asked per sample).
+    wake_lists: HashMap<TopicRoute, Vec<EventRoute>>,
     /// Reports publisher for the gateway's own figures (host 0 only).
     own_reports: Option<Publisher<Raw>>,
     /// The last pid seen from each peer.
@@ -381,6 +383,7 @@ impl Gateway {
             proxy_clients: HashMap::new(),
             pending: Vec::new(),
             notifiers: HashMap::new(),
+            wake_lists: HashMap::new(),
             own_reports,
             peer_pids: HashMap::new(),
             out: BTreeMap::new(),
@@ -521,7 +524,10 @@ impl Gateway {
         if route == TopicRoute::Control && msgs::decode::<Control>(self.run, bytes) == Ok(Control::Shutdown) {
             self.shutdown = true;
         }
-        for e in self.plan.wake_on_delivery(route, self.host) {
+        let (plan, host) = (&self.plan, self.host);
+        let n = self.wake_lists.entry(route).or_insert_with(|| plan.wake_on_delivery(route, host)).len();
+        for i in 0..n {
+            let e = self.wake_lists[&route][i];
             self.notify(bus, e)?;
         }
         Ok(())

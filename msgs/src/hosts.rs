@@ -87,10 +87,9 @@ pub fn check(hosts: u16, tiling: &Tiling) -> Result<(), HostsError> {
 impl Plan {
     /// The plan of a run (`hosts` checked by [`check`]; 1 is one host and no gateway).
     pub fn new(hosts: u16, scenario: &Scenario, tiling: &Tiling) -> Plan {
-        let nx = tiling.nx();
-        let host = |t: TileId| ((t.tx as usize * hosts as usize) / nx.max(1)) as u16;
-        let uav_hosts = crate::start_states_of(scenario).iter().map(|u| host(tiling.owner(u.cell))).collect();
-        Plan { hosts, nx, tiles: tiling.tiles().collect(), uav_hosts, leader: scenario.navigates() }
+        let mut p = Plan { hosts, nx: tiling.nx(), tiles: tiling.tiles().collect(), uav_hosts: Vec::new(), leader: scenario.navigates() };
+        p.uav_hosts = crate::start_states_of(scenario).iter().map(|u| p.tile_host(tiling.owner(u.cell))).collect();
+        p
     }
 
     pub fn hosts(&self) -> u16 {
