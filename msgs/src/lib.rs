@@ -149,6 +149,20 @@ mod tests {
     }
 
     #[test]
+    fn golden_bytes_pin_the_neighbour_exchange() {
+        let strip = [0xaa, 0xbb, 0xcc];
+        let m = Stamped {
+            epoch: 2,
+            body: ToNeighbours { exchange: Exchange::Step, step: 5, from: TileId::new(1, 2), moves: vec![], strips: vec![(TileId::new(0, 2), &strip)] },
+        };
+        // version 7, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
+        // (0, 2), 3 bytes aa bb cc (written at once, the same bytes as a sequence of u8)
+        let bytes = encode(7, &m);
+        assert_eq!(bytes, vec![0x07, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
+        assert_eq!(decode::<Stamped<ToNeighbours>>(7, &bytes), Ok(m));
+    }
+
+    #[test]
     fn encode_into_writes_what_encode_returns() {
         let mut buf = vec![0xaa; 100];
         let m = Control::Rollback { epoch: 3, step: 400 };

@@ -302,7 +302,7 @@ pub struct ToNeighbours<'a> {
     /// visits and Eq. 7 across the border; empty for [`Exchange::Halo`].
     pub moves: Vec<Move>,
     /// `(to, postcard bytes of one Strip)`.
-    #[serde(borrow)]
+    #[serde(borrow, serialize_with = "raw::strips")]
     pub strips: Vec<(TileId, &'a [u8])>,
 }
 
@@ -503,7 +503,7 @@ pub enum Frame<'a> {
     Publish {
         route: crate::hosts::TopicRoute,
         origin: u32,
-        #[serde(borrow)]
+        #[serde(borrow, serialize_with = "raw::bytes")]
         bytes: &'a [u8],
     },
     /// A request to the service's owner; `seq` is the sender's, for the response.
@@ -511,13 +511,13 @@ pub enum Frame<'a> {
         route: crate::hosts::EndpointRoute,
         origin: u32,
         seq: u64,
-        #[serde(borrow)]
+        #[serde(borrow, serialize_with = "raw::bytes")]
         bytes: &'a [u8],
     },
     /// The response to request `seq` of the receiver.
     Response {
         seq: u64,
-        #[serde(borrow)]
+        #[serde(borrow, serialize_with = "raw::bytes")]
         bytes: &'a [u8],
     },
     /// The server let request `seq` go without a response (a UAV's report): the receiver
@@ -540,4 +540,29 @@ pub struct GatewayStats {
     pub hop_us_sum: u64,
     /// Batches that did not decode, and samples or requests it could not pass on.
     pub dropped: u64,
+}
+
+/// Borrowed byte strings written with `serialize_bytes`: postcard's bytes are the same as
+/// for a sequence of `u8` (a varint length, then the bytes), but copied at once instead of
+/// one call per byte (which was most of the cost of sending a neighbour exchange).
+/// Deserializing `&[u8]` takes the bytes path already.
+mod raw {
+    use super::TileId;
+    use serde::{Serialize, Serializer};
+
+    struct Raw<'a>(&'a [u8]);
+
+    impl Serialize for Raw<'_> {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_bytes(self.0)
+        }
+    }
+
+    pub fn bytes<S: Serializer>(b: &&[u8], s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(b)
+    }
+
+    pub fn strips<S: Serializer>(v: &[(TileId, &[u8])], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|(t, b)| (t, Raw(b))))
+    }
 }
