@@ -67,7 +67,8 @@ fn window_sized(sd: i32, targets: usize, uavs: usize, nav: bool) -> usize {
 /// Any [`UavRequest`].
 pub fn uav_request() -> usize {
     let q = UavRequest::Query { step: u32::MAX, state: worst_state() };
-    len(&Stamped { epoch: u32::MAX, body: UavRequest::Report(worst_move()) }).max(len(&Stamped { epoch: u32::MAX, body: q }))
+    let m = worst_move();
+    [UavRequest::Report(m), UavRequest::Advance(m), q].into_iter().map(|body| len(&Stamped { epoch: u32::MAX, body })).max().expect("three")
 }
 
 /// Any [`Beacon`].

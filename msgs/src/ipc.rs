@@ -893,8 +893,10 @@ pub fn fetch_config(
     wait: Duration,
 ) -> Result<(crate::RunConfig, Client<crate::Hello, crate::RunConfig>), IpcError> {
     let client = bus.config_client(wait)?;
-    let reply = client.request(bus.run, &crate::Hello { role, pid: std::process::id(), ready: false, token: run_token() })?;
+    let hello = crate::Hello { role, pid: std::process::id(), ready: false, token: run_token() };
+    let mut reply = client.request(bus.run, &hello)?;
     let start = Instant::now();
+    let mut sent = start;
     let mut nap = Duration::from_micros(200);
     loop {
         if let Some(cfg) = reply.receive(bus.run)? {
@@ -904,10 +906,21 @@ pub fn fetch_config(
         if start.elapsed() > wait {
             return Err(IpcError::Timeout { name: service::config_name().into(), waited: start.elapsed() });
         }
+        // The service exists before the orchestrator's server port does: a hello sent in
+        // between reaches nobody. Unanswered, it is sent again (the orchestrator answers a
+        // repeated hello of the same process like the first).
+        if sent.elapsed() > HELLO_RESEND {
+            drop(reply);
+            reply = client.request(bus.run, &hello)?;
+            sent = Instant::now();
+        }
         std::thread::sleep(nap);
         nap = (nap * 2).min(Duration::from_millis(20));
     }
 }
+
+/// How long a hello waits for its answer before it is sent again.
+const HELLO_RESEND: Duration = Duration::from_millis(500);
 
 /// Tell the orchestrator that every port of this agent is open.
 pub fn announce_ready(client: &Client<crate::Hello, crate::RunConfig>, bus: &Bus, role: crate::Role) -> Result<(), IpcError> {

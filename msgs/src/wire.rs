@@ -338,6 +338,10 @@ pub enum UavRequest {
     Report(Move),
     /// Ask for the window of `step` at `state.cell` (sent to the owner of that cell).
     Query { step: u32, state: UavState },
+    /// `Report(m)` and then `Query { step: m.step + 1, state: m.state_after() }` in one
+    /// request, answered with that window: for a UAV whose new cell lies in the tile that
+    /// served its window (most steps), one request instead of two.
+    Advance(Move),
 }
 
 /// A step-scoped message of one *epoch*: the epoch grows whenever the run rolls back to a

@@ -60,8 +60,8 @@ struct Ports {
     control: Subscriber<Control>,
     neighbour_subs: Vec<(TileId, Subscriber<Stamped<ToNeighbours<'static>>>)>,
     neighbour_events: Vec<Notifier>,
-    /// This tile's progress, and that of the tiles within two of it (the newest value
-    /// read so far of each).
+    /// This tile's progress, and that of the tiles two away that are no neighbours of it
+    /// (the newest value read so far of each; a neighbour's shows in its exchange port).
     progress: Publisher<u64>,
     boards: Vec<(TileId, Subscriber<u64>, std::cell::Cell<u64>)>,
     /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
@@ -108,6 +108,16 @@ struct Agent {
     /// Reused for encoding strips.
     strip_scratch: Strip,
     strip_bytes: Vec<u8>,
+    /// The report of the step just updated, sent once the next step's windows are served
+    /// (the UAVs wait for those; the orchestrator is `lookahead` steps behind).
+    pending_report: Option<PendingReport>,
+}
+
+/// A step's report, waiting until the queries of the next step are answered.
+struct PendingReport {
+    step: u32,
+    moves: Vec<Move>,
+    out: crate::tile::StepOutcome,
 }
 
 /// The tile's own cells at the end of a step (the halo comes back from the neighbours on a
@@ -177,6 +187,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         board_buf: Vec::new(),
         strip_scratch: crate::tile::empty_strip(),
         strip_bytes: Vec::new(),
+        pending_report: None,
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -209,7 +220,7 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
         boards: second
             .iter()
             .flatten()
-            .chain(neighbours)
+            .filter(|t| !neighbours.contains(t))
             .copied()
             .collect::<std::collections::BTreeSet<TileId>>()
             .into_iter()
@@ -263,17 +274,26 @@ impl Agent {
     }
 
     /// Take in what the current phase waits for and advance the protocol as far as it
-    /// goes; repeat while the phase changes. Messages for a later phase stay queued in
+    /// goes; repeat while the phase changes, and after a step report went out (the clock is
+    /// read after every report: see `receive`). Messages for a later phase stay queued in
     /// their ports (a neighbour is never more than one exchange ahead).
     fn pump(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         loop {
             let before = (self.step, self.phase);
             self.receive(p)?;
             self.advance(bus, p)?;
-            if self.shutdown || (self.step, self.phase) == before {
+            let reported = self.flush_report(p)?;
+            if self.shutdown || (!reported && (self.step, self.phase) == before) {
                 return Ok(());
             }
         }
+    }
+
+    /// Send the report kept back by `update`, if any.
+    fn flush_report(&mut self, p: &mut Ports) -> Result<bool> {
+        let Some(r) = self.pending_report.take() else { return Ok(false) };
+        self.publish_report(p, r)?;
+        Ok(true)
     }
 
     fn receive(&mut self, p: &mut Ports) -> Result<()> {
@@ -296,18 +316,23 @@ impl Agent {
         }
         match self.phase {
             Phase::Serve => self.receive_requests(p),
-            Phase::Exchange | Phase::Halo => self.receive_neighbours(p),
+            Phase::Exchange => self.receive_neighbours(p, Exchange::Step),
+            Phase::Halo => self.receive_neighbours(p, Exchange::Halo),
             Phase::Done => Ok(()),
         }
     }
 
-    /// Read every neighbour's port into the inbox. A message of an earlier epoch, or of an
-    /// exchange this tile is past, is dropped; one of a later epoch is kept (its sender rolled
-    /// back first).
-    fn receive_neighbours(&mut self, p: &mut Ports) -> Result<()> {
+    /// Read the neighbours' ports into the inbox, except those whose message of the current
+    /// `exchange` is held already (what they sent since waits in their port). A message of an
+    /// earlier epoch, or of an exchange this tile is past, is dropped; one of a later epoch is
+    /// kept (its sender rolled back first).
+    fn receive_neighbours(&mut self, p: &Ports, exchange: Exchange) -> Result<()> {
         let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
         let (dropped, messages, inbox) = (&mut self.dropped, &mut self.messages, &mut self.inbox);
         for (from, sub) in &p.neighbour_subs {
+            if inbox.contains_key(&(epoch, exchange, step, *from)) {
+                continue;
+            }
             sub.for_each_sample(|bytes| {
                 *messages += 1;
                 match msgs::decode::<Stamped<ToNeighbours>>(run, bytes) {
@@ -338,7 +363,7 @@ impl Agent {
         let body = ToNeighbours { exchange, step, from: self.id, moves, strips };
         p.neighbours_pub.send_exchange(self.run, &Stamped { epoch: self.epoch, body })?;
         self.messages += 1;
-        self.announce(p, progress(self.epoch, step, exchange))
+        self.announce(p, exchange, step)
     }
 
     /// Every neighbour's message of `exchange` at the current step, if all have arrived.
@@ -359,39 +384,52 @@ impl Agent {
         }
     }
 
-    /// After publishing an exchange: write this tile's progress, then wake each neighbour
-    /// whose input for that exchange is now complete, and only those ([`msgs::progress`]).
-    fn announce(&mut self, p: &Ports, mine: u64) -> Result<()> {
+    /// After publishing `exchange` at `step`: write this tile's progress, then wake each
+    /// neighbour whose input for that exchange is now complete, and only those
+    /// ([`msgs::progress`]). Whether a neighbour has published shows in its own port (read
+    /// here, after the fence: its sample is sent before its progress is written); the boards
+    /// are read only for the tiles two away that are no neighbours of this one.
+    fn announce(&mut self, p: &Ports, exchange: Exchange, step: u32) -> Result<()> {
+        let mine = progress(self.epoch, step, exchange);
         p.progress.send(self.run, &mine)?;
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
+        self.receive_neighbours(p, exchange)?;
+        let epoch = self.epoch;
+        let inbox = &self.inbox;
+        let published = |n: TileId| if inbox.contains_key(&(epoch, exchange, step, n)) { mine } else { 0 };
         // Read lazily: a neighbour that has not published this exchange rules itself out
         // before its own neighbours are read.
         let mut fresh = vec![false; p.boards.len()];
+        let (run, dropped, buf) = (self.run, &mut self.dropped, &mut self.board_buf);
         let mut read = |t: &TileId| -> Result<u64> {
+            if self.neighbours.contains(t) {
+                return Ok(published(*t));
+            }
             let Ok(i) = p.boards.binary_search_by_key(t, |(b, _, _)| *b) else { return Ok(0) };
             let (_, sub, last) = &p.boards[i];
             if !fresh[i] {
                 fresh[i] = true;
-                self.board_buf.clear();
-                sub.drain(self.run, &mut self.board_buf)?;
-                for v in self.board_buf.drain(..) {
+                buf.clear();
+                sub.drain(run, buf)?;
+                for v in buf.drain(..) {
                     match v {
                         Ok(v) => last.set(last.get().max(v)),
-                        Err(e) => drop_msg(&mut self.dropped, "progress", format!("from {t}: {e}")),
+                        Err(e) => drop_msg(dropped, "progress", format!("from {t}: {e}")),
                     }
                 }
             }
             Ok(last.get())
         };
-        for (i, n) in self.neighbours.iter().enumerate() {
-            if read(n)? < mine {
+        for (i, &n) in self.neighbours.iter().enumerate() {
+            let theirs = published(n);
+            if theirs < mine {
                 continue;
             }
             let mut others = Vec::with_capacity(p.second[i].len());
             for m in &p.second[i] {
                 others.push(read(m)?);
             }
-            if completes(mine, read(n)?, others) {
+            if completes(mine, theirs, others) {
                 ipc::notify(&p.neighbour_events[i]);
             }
         }
@@ -466,22 +504,29 @@ impl Agent {
                 Ok(s) if s.epoch != self.epoch => self.drop_msg("request", format!("of epoch {} (now {})", s.epoch, self.epoch)),
                 Ok(Stamped { body: UavRequest::Query { step, state }, .. }) => self.early.push((step, state, active)),
                 Ok(Stamped { body: UavRequest::Report(m), .. }) => {
-                    let ok = self.phase == Phase::Serve
-                        && m.step == self.step
-                        && self.served.contains_key(&m.uav)
-                        && !self.reports.contains_key(&m.uav);
-                    if ok && self.expected.get(&m.uav).map(|u| u.cell) == Some(m.from) {
-                        self.reports.insert(m.uav, m);
-                    } else {
-                        self.drop_msg(
-                            "report",
-                            format!("uav {} step {} from {} (tile at step {}, {:?})", m.uav, m.step, m.from, self.step, self.phase),
-                        );
+                    self.take_report(m);
+                }
+                Ok(Stamped { body: UavRequest::Advance(m), .. }) => {
+                    if self.take_report(m) {
+                        self.early.push((m.step + 1, m.state_after(), active));
                     }
                 }
                 Err(e) => self.drop_msg("request", e),
             }
         }
+    }
+
+    /// Keep UAV `m.uav`'s report of the current step, if it is one this tile waits for
+    /// (otherwise it is counted and dropped).
+    fn take_report(&mut self, m: Move) -> bool {
+        let ok =
+            self.phase == Phase::Serve && m.step == self.step && self.served.contains_key(&m.uav) && !self.reports.contains_key(&m.uav);
+        if ok && self.expected.get(&m.uav).map(|u| u.cell) == Some(m.from) {
+            self.reports.insert(m.uav, m);
+            return true;
+        }
+        self.drop_msg("report", format!("uav {} step {} from {} (tile at step {}, {:?})", m.uav, m.step, m.from, self.step, self.phase));
+        false
     }
 
     /// Move through the phases as far as what has arrived allows:
@@ -528,6 +573,9 @@ impl Agent {
     fn update(&mut self, p: &mut Ports) -> Result<bool> {
         let t = self.step;
         let Some(got) = self.take_inbox(Exchange::Step) else { return Ok(false) };
+        // At most one report waits, and it describes the tile as it is now: one still here (a
+        // tile without UAVs may step twice in one go) goes before the model moves on.
+        self.flush_report(p)?;
         let mut all: Vec<Move> = self.reports.values().copied().collect();
         for (n, r) in got {
             self.apply_strips(n, &r.strips);
@@ -553,7 +601,7 @@ impl Agent {
             self.model.checkpoint_into(t, self.expected.values().copied(), &mut snap.cp);
             self.snapshots.push_back(snap);
         }
-        self.publish_report(p, t, out)?;
+        self.pending_report = Some(PendingReport { step: t, moves: self.reports.values().copied().collect(), out });
         self.next_step();
         Ok(true)
     }
@@ -566,12 +614,13 @@ impl Agent {
         debug!(step = self.step, "step complete");
     }
 
-    fn publish_report(&mut self, p: &mut Ports, t: u32, out: crate::tile::StepOutcome) -> Result<()> {
+    fn publish_report(&mut self, p: &mut Ports, r: PendingReport) -> Result<()> {
+        let PendingReport { step: t, moves, out } = r;
         let dump = self.cfg.dump_steps.binary_search(&t).is_ok();
         let report = StepReport {
             step: t,
             tile: self.id,
-            moves: self.reports.values().copied().collect(),
+            moves,
             events: out.events,
             covered_free: out.covered_free,
             found: out.found,

@@ -338,16 +338,22 @@ impl Uav {
         let m = act(&self.brain, self.route.as_ref(), &window, self.state, step, leader.as_ref())
             .with_context(|| format!("uav {} step {step}", self.id))?;
         let l = self.links.get(bus, &self.cfg.scenario, tile)?;
-        drop(l.client.request(self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) })?);
-        debug!(step, to = %m.to, mode = m.mode.name(), "moved");
         self.state = m.state_after();
         let last = step == self.cfg.steps;
         let dies = step == self.cfg.lose_at && self.cfg.lose_uavs.contains(&self.id);
-        // The report and the next query usually go to the same tile: then one notification
-        // (the query's) wakes it for both.
-        if last || dies || self.cfg.tiling.owner(self.state.cell) != tile {
+        // The new cell usually lies in the tile that served the window: then one request
+        // reports the move and asks for the next window, and one notification wakes the tile.
+        let advance = !last && !dies && self.cfg.tiling.owner(self.state.cell) == tile;
+        let next = if advance {
+            let pending = l.client.request(self.run, &Stamped { epoch: self.epoch, body: UavRequest::Advance(m) })?;
             ipc::notify(&l.event);
-        }
+            Phase::Querying { pending, tile, asked: self.clock() }
+        } else {
+            drop(l.client.request(self.run, &Stamped { epoch: self.epoch, body: UavRequest::Report(m) })?);
+            ipc::notify(&l.event);
+            Phase::Ready
+        };
+        debug!(step, to = %m.to, mode = m.mode.name(), "moved");
         self.publish_beacon(step)?;
         self.history.push_back((step, self.state));
         while self.history.len() > self.cfg.history_len() {
@@ -362,7 +368,7 @@ impl Uav {
             return Ok((Phase::Finished, false));
         }
         self.step += 1;
-        Ok((Phase::Ready, true))
+        Ok((next, true))
     }
 
     fn publish_beacon(&self, step: u32) -> Result<()> {

@@ -298,8 +298,16 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
+    /// Answer a hello. One whose agent let it go (it died, or sent its hello again because
+    /// the answer was slow) needs no answer.
     fn respond(&self, active: &Request<RunConfig>, cfg: &RunConfig) -> Result<()> {
-        Ok(active.respond(self.bus.run, cfg)?)
+        if !active.is_connected() {
+            return Ok(());
+        }
+        if let Err(e) = active.respond(self.bus.run, cfg) {
+            warn!(%e, "a hello could not be answered; its agent asks again or times out");
+        }
+        Ok(())
     }
 
     /// Hellos: hand out the configuration; note who is ready.
