@@ -4,9 +4,12 @@
 //! A tile waits, once a step, for every neighbour's exchange (`Step(t)`; after a roll-back
 //! also `Halo(s)`). If each neighbour woke it as it published, the tile would wake up to
 //! eight times for one exchange, seven of them for nothing. Instead every place agent writes its
-//! progress to its board after publishing, then (after a full fence) reads the boards
-//! around it, and wakes neighbour `n` only if `n` and all of `n`'s other neighbours have
-//! published the exchange too ([`completes`]).
+//! progress to its board after publishing, then (after a full fence) reads what the tiles
+//! around it have published, and wakes neighbour `n` only if `n` and all of `n`'s other
+//! neighbours have published the exchange too ([`completes`]). For its own neighbours it
+//! reads their exchange ports (each sends its exchange before it writes its progress, so
+//! the port shows at least what the board would); only the tiles two away that are not
+//! neighbours are read from their boards.
 //!
 //! Why no wake-up is lost: each publisher does *publish; write own progress; fence; read
 //! others*, and the waiting tile does *write own progress; fence; read its inputs* before it
