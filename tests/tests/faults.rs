@@ -88,7 +88,7 @@ fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     let run = run_name("norespawn");
     let d = tmp_dir("norespawn");
     let out = d.join("out");
-    let mut g = start_run(&run, &["--steps", "1500", "--tiles", "2x2", "--no-respawn"], &out);
+    let mut g = start_run(&run, &["--steps", "1500", "--tiles", "2x2", "--no-respawn", "--lookahead", "8"], &out);
     let pid = agent_pid(&out, "id", 2.into()).expect("uav 2 in agents.json");
     std::thread::sleep(Duration::from_millis(100));
     // SAFETY: the pid of a UAV our own orchestrator child started.

@@ -77,7 +77,7 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
         tiles: Some(c.tiles.clone()),
         in_process,
         force: true,
-        lookahead: 8,
+        lookahead: crate::runtime::config::DEFAULT_LOOKAHEAD,
         run_name,
         quiet: true,
         hosts: if in_process { 1 } else { c.hosts },

@@ -171,7 +171,7 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
                 params: params.iter().zip(&values).map(|(p, v)| format!("{}={v}", p.key)).collect(),
                 in_process: true,
                 force: req.force,
-                lookahead: 8,
+                lookahead: crate::runtime::config::DEFAULT_LOOKAHEAD,
                 stall_timeout_s: 30,
                 quiet: true,
                 ..Default::default()

@@ -85,6 +85,13 @@ impl From<LeaderArg> for LeaderMode {
     }
 }
 
+/// How many steps place agents may run ahead of the recorder by default. It also sets how
+/// often they send checkpoints (every half lookahead): paper-100 on 4x4 tiles ran at
+/// 668-782 steps/s with 8 and at 746-807 with 16, for 5-10 % less CPU (five runs each,
+/// side by side), since a checkpoint is a copy and an encoding of the whole tile, and the
+/// orchestrator's decoding of it.
+pub const DEFAULT_LOOKAHEAD: u32 = 16;
+
 /// A checked run request.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -147,7 +154,7 @@ pub struct RawRunOptions {
     #[arg(long)]
     pub force: bool,
     /// Steps the place agents may run ahead of the recorder (multi-process).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = DEFAULT_LOOKAHEAD)]
     pub lookahead: u32,
     /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
     #[arg(long, value_parser = msgs::service::check_run_name)]
@@ -220,7 +227,7 @@ impl Default for RawRunOptions {
             strategy: None,
             params: Vec::new(),
             force: false,
-            lookahead: 8,
+            lookahead: DEFAULT_LOOKAHEAD,
             run_name: None,
             bin_dir: None,
             external_agents: false,
