@@ -30,7 +30,8 @@ pub enum TopicRoute {
     Reports,
     /// `swarm/tile/X_Y/neighbours`: a tile to its neighbours.
     Neighbours(TileId),
-    /// `swarm/tile/X_Y/progress`: a tile to the tiles within two.
+    /// `swarm/tile/X_Y/progress`: a tile to the tiles two away (routed to the hosts of all
+    /// tiles within two, a superset).
     Progress(TileId),
     /// `swarm/leader`: the leader to every follower.
     Beacon,

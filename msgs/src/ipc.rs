@@ -271,7 +271,7 @@ impl RunBus {
             Kind::Reports => (2 * l.tiles + 2, 2, l.lookahead + 4, 0),
             Kind::Neighbours => (2, 18, 4, 0),
             Kind::Beacon => (2, 2 * l.uavs + 2, l.lookahead + 8, l.lookahead + 8),
-            // the 24 tiles within two, and a few replacements
+            // at most the 16 tiles two away (24 within two), and a few replacements
             Kind::Progress => (2, 24 + SPARE, 2, 1),
             Kind::View => return self.bus.view_pubsub(name),
         };

@@ -23,7 +23,8 @@ pub enum Kind {
     /// The leader -> every follower: the newest samples win, and late joiners get the
     /// recent history.
     Beacon,
-    /// A place agent -> the tiles within two of it: how far it has published
+    /// A place agent -> the tiles two away that are not its neighbours (those see its
+    /// exchange in their own port): how far it has published
     /// ([`crate::progress`]). Only the newest value matters: safe overflow, history 1, and
     /// a reader that stops reading never blocks the writer. (An iceoryx2 blackboard would
     /// be a cheaper read, but 0.10 does not remove a dead process's blackboard writer, and a
