@@ -6,8 +6,8 @@
 //! 2. **Exchange**: publish the moves with the strips of `S(t-1)` to the neighbours
 //!    ([`ToNeighbours`], one message a step); wait for theirs.
 //! 3. **Update**: take the strips into the halo, then [`TileModel::step`] with every move
-//!    that matters advances the tile and its halo band to `S(t)`; publish the
-//!    [`StepReport`]. Step `t+1` is served in the same wake-up.
+//!    that matters advances the tile and its halo band to `S(t)`. In the same wake-up step
+//!    `t+1` is served first (its UAVs wait for it), then the [`StepReport`] goes out.
 //!
 //! After a roll-back to step `s` a tile has its own cells of `S(s)` only: it sends its
 //! strips of `S(s)` (**Halo**) and waits for its neighbours' before it serves `s+1`.

@@ -2,7 +2,7 @@
 //!
 //! Per step the UAV wakes once: the window of step `t` arrives from the place agent that
 //! owns its cell; it decides, reports the move to that place agent, and asks the owner of
-//! its new cell for the window of `t+1`. It never talks to other UAVs, and to no place
+//! its new cell for the window of `t+1` (one `Advance` request when that is the same tile). It never talks to other UAVs, and to no place
 //! agent but the one owning its current cell. Every query has a deadline: a place agent
 //! that stopped answering (a killed server still looks connected) ends the UAV with an
 //! error the orchestrator reports.
