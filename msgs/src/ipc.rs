@@ -390,8 +390,17 @@ impl RunBus {
         // The leader's event wakes every follower; every other event has one listener (and
         // room for a replacement).
         let listeners = if name == service::leader_event() { n } else { 4 };
-        retry(|| self.node.service_builder(&sname).event().max_listeners(listeners).max_notifiers(n).max_nodes(n).open_or_create())
-            .map_err(|e| port_err("event service", name, e))
+        retry(|| {
+            self.node
+                .service_builder(&sname)
+                .event()
+                .event_id_max_value(EVENT_ID_MAX)
+                .max_listeners(listeners)
+                .max_notifiers(n)
+                .max_nodes(n)
+                .open_or_create()
+        })
+        .map_err(|e| port_err("event service", name, e))
     }
 
     pub fn notifier(&self, name: &str) -> Result<Notifier, IpcError> {
@@ -409,6 +418,11 @@ impl RunBus {
 pub const VIEW_WATCHERS: usize = 4;
 /// Frames a watcher's subscriber holds before the oldest is overwritten.
 pub const VIEW_BUFFER: usize = 128;
+
+/// The largest event id of every event service: the run notifies only the default id 0. A
+/// listener's drain swaps every counter from 0 to this one (iceoryx2's default of 255 made
+/// that 256 atomic swaps on every wake-up, 4 % of a UAV's CPU).
+pub const EVENT_ID_MAX: usize = 0;
 
 impl Bus {
     fn view_pubsub(&self, name: &str) -> Result<PubSubFactory, IpcError> {
@@ -458,6 +472,7 @@ impl Bus {
             self.node
                 .service_builder(&sname)
                 .event()
+                .event_id_max_value(EVENT_ID_MAX)
                 .max_listeners(VIEW_WATCHERS)
                 .max_notifiers(2)
                 .max_nodes(VIEW_WATCHERS + 4)

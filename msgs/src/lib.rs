@@ -23,7 +23,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 8;
+pub const PROTOCOL_VERSION: u16 = 9;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -111,11 +111,11 @@ mod tests {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 8, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 9, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x08, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x09, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         // a report with the next query: variant 2, step 4, uav 1, from (0, 0), to (1, 0) =
         // zigzag 02 00, heading NW = 3, mode Info = 1, route 0, nav None
@@ -129,13 +129,13 @@ mod tests {
             route: 0,
             nav: None,
         };
-        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x08, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
+        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x09, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x08, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x09, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x08, 0x07, 0x09, 0x01];
+        let mut want = vec![0x09, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }
@@ -156,9 +156,9 @@ mod tests {
                 Frame::Notify(EventRoute::Orchestrator),
             ],
         };
-        // version 8, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
+        // version 9, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
         // 2 bytes aa bb; Notify (4) Orchestrator (2)
-        assert_eq!(encode(7, &b), vec![0x08, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
+        assert_eq!(encode(7, &b), vec![0x09, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
     }
 
     #[test]
@@ -174,11 +174,47 @@ mod tests {
                 strips: vec![(TileId::new(0, 2), &strip)],
             },
         };
-        // version 8, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
+        // version 9, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
         // (0, 2), 3 bytes aa bb cc (written at once, the same bytes as a sequence of u8)
         let bytes = encode(7, &m);
-        assert_eq!(bytes, vec![0x08, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
+        assert_eq!(bytes, vec![0x09, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
         assert_eq!(decode::<Stamped<ToNeighbours>>(7, &bytes), Ok(m));
+    }
+
+    #[test]
+    fn golden_bytes_pin_the_dense_arrays() {
+        let strip = Strip {
+            to: TileId::new(1, 0),
+            rect: Rect::new(2, 3, 2, 1),
+            tau: vec![1.5, -0.25],
+            eps: vec![],
+            sigma: vec![2.0, 0.0],
+            known: vec![true, false],
+            targets: vec![],
+            nav: vec![],
+        };
+        // to (1, 0); rect x0 2, y0 3, w 2, h 1 (zigzag 04 06 04 02); tau: 16 bytes, the two
+        // values little-endian; eps: none; sigma: 16 bytes; known: 2 bytes 01 00; no
+        // targets; nav: none
+        let mut want = vec![0x01, 0x00, 0x04, 0x06, 0x04, 0x02, 0x10];
+        want.extend(1.5f64.to_le_bytes());
+        want.extend((-0.25f64).to_le_bytes());
+        want.extend([0x00, 0x10]);
+        want.extend(2.0f64.to_le_bytes());
+        want.extend(0.0f64.to_le_bytes());
+        want.extend([0x02, 0x01, 0x00, 0x00, 0x00]);
+        assert_eq!(postcard::to_stdvec(&strip).unwrap(), want);
+        assert_eq!(postcard::from_bytes::<Strip>(&want), Ok(strip));
+        // a field of 7 bytes is no array of f64, a flag 2 is no bool
+        let mut short = want.clone();
+        short[6] = 0x0f;
+        short.remove(7);
+        assert!(postcard::from_bytes::<Strip>(&short).is_err());
+        let mut flag = want.clone();
+        let k = want.len() - 4;
+        assert_eq!(flag[k], 0x01);
+        flag[k] = 0x02;
+        assert!(postcard::from_bytes::<Strip>(&flag).is_err());
     }
 
     #[test]
@@ -197,8 +233,8 @@ mod tests {
         assert_eq!(decode::<Control>(7, &bytes), Ok(Control::Shutdown));
         assert!(matches!(decode::<Control>(8, &bytes), Err(WireError::OtherRun { .. })));
         let mut v = bytes.clone();
-        v[0] = 9;
-        assert!(matches!(decode::<Control>(7, &v), Err(WireError::Version { got: 9, .. })));
+        v[0] = 10;
+        assert!(matches!(decode::<Control>(7, &v), Err(WireError::Version { got: 10, .. })));
         let mut t = bytes.clone();
         t.push(0);
         assert_eq!(decode::<Control>(7, &t), Err(WireError::Trailing(1)));

@@ -146,12 +146,17 @@ pub struct Window {
     pub step: u32,
     pub uav: u16,
     pub center: Cell,
+    #[serde(with = "dense::f64s")]
     pub tau: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub eps: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub sigma: Vec<f64>,
+    #[serde(with = "dense::bools")]
     pub obstacle: Vec<bool>,
     pub targets: Vec<SensedTarget>,
     /// The guiding field of the target region (navigation; empty otherwise).
+    #[serde(with = "dense::f64s")]
     pub nav: Vec<f64>,
     /// A follower's neighbours within `comm_r`, by UAV id (navigation; empty otherwise).
     pub peers: Vec<Peer>,
@@ -261,12 +266,17 @@ pub struct StepReport {
 pub struct Strip {
     pub to: TileId,
     pub rect: crate::grid::Rect,
+    #[serde(with = "dense::f64s")]
     pub tau: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub eps: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub sigma: Vec<f64>,
+    #[serde(with = "dense::bools")]
     pub known: Vec<bool>,
     pub targets: Vec<TargetRecord>,
     /// The guiding field (navigation; empty otherwise).
+    #[serde(with = "dense::f64s")]
     pub nav: Vec<f64>,
 }
 
@@ -359,13 +369,19 @@ pub struct Stamped<T> {
 pub struct TileCheckpoint {
     pub step: u32,
     pub tile: TileId,
+    #[serde(with = "dense::f64s")]
     pub tau: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub eps: Vec<f64>,
+    #[serde(with = "dense::f64s")]
     pub sigma: Vec<f64>,
+    #[serde(with = "dense::bools")]
     pub known: Vec<bool>,
+    #[serde(with = "dense::bools")]
     pub covered: Vec<bool>,
     pub targets: Vec<TargetRecord>,
     /// The guiding field (navigation; empty otherwise).
+    #[serde(with = "dense::f64s")]
     pub nav: Vec<f64>,
     /// The navigating followers near the tile, for the windows of `step + 1`.
     pub peers: Vec<Peer>,
@@ -568,5 +584,92 @@ mod raw {
 
     pub fn strips<S: Serializer>(v: &[(TileId, &[u8])], s: S) -> Result<S::Ok, S::Error> {
         s.collect_seq(v.iter().map(|(t, b)| (t, Raw(b))))
+    }
+}
+
+/// Dense arrays of a tile's fields, written as one byte string each (postcard: a varint
+/// byte length, then the bytes) instead of one serializer call per element: a `Vec<f64>` as
+/// the 8 little-endian bytes of every value, a `Vec<bool>` as one byte 0 or 1 per value.
+/// Strips, windows and checkpoints are mostly such arrays; element by element, decoding
+/// them was the largest single cost of receiving a neighbour exchange at 8x8 tiles.
+/// A byte string of the wrong length, or a flag other than 0 or 1, fails to decode.
+pub(crate) mod dense {
+    use serde::de::{Error, Visitor};
+    use serde::{Deserializer, Serializer};
+    use std::fmt;
+
+    pub mod f64s {
+        use super::*;
+
+        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+            #[cfg(target_endian = "little")]
+            {
+                // SAFETY: f64 has no padding and no invalid bit patterns as bytes; the byte
+                // view covers exactly the slice's memory and lives no longer than `v`.
+                let bytes = unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) };
+                s.serialize_bytes(bytes)
+            }
+            #[cfg(not(target_endian = "little"))]
+            {
+                let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+                s.serialize_bytes(&bytes)
+            }
+        }
+
+        struct V;
+
+        impl Visitor<'_> for V {
+            type Value = Vec<f64>;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a byte string of little-endian f64 values")
+            }
+
+            fn visit_bytes<E: Error>(self, b: &[u8]) -> Result<Vec<f64>, E> {
+                if b.len() % 8 != 0 {
+                    return Err(E::invalid_length(b.len(), &"a multiple of 8 bytes"));
+                }
+                Ok(b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+            }
+        }
+
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+            d.deserialize_bytes(V)
+        }
+    }
+
+    pub mod bools {
+        use super::*;
+
+        pub fn serialize<S: Serializer>(v: &[bool], s: S) -> Result<S::Ok, S::Error> {
+            // SAFETY: a bool is one byte, 0 or 1, so every bool slice is a valid u8 slice of
+            // the same length; the view lives no longer than `v`.
+            let bytes = unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), v.len()) };
+            s.serialize_bytes(bytes)
+        }
+
+        struct V;
+
+        impl Visitor<'_> for V {
+            type Value = Vec<bool>;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a byte string of flags 0 or 1")
+            }
+
+            fn visit_bytes<E: Error>(self, b: &[u8]) -> Result<Vec<bool>, E> {
+                b.iter()
+                    .map(|&x| match x {
+                        0 => Ok(false),
+                        1 => Ok(true),
+                        _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(x.into()), &"a flag 0 or 1")),
+                    })
+                    .collect()
+            }
+        }
+
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<bool>, D::Error> {
+            d.deserialize_bytes(V)
+        }
     }
 }
