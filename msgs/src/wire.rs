@@ -626,7 +626,7 @@ pub(crate) mod dense {
             }
 
             fn visit_bytes<E: Error>(self, b: &[u8]) -> Result<Vec<f64>, E> {
-                if b.len() % 8 != 0 {
+                if !b.len().is_multiple_of(8) {
                     return Err(E::invalid_length(b.len(), &"a multiple of 8 bytes"));
                 }
                 Ok(b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
