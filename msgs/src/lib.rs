@@ -204,7 +204,7 @@ mod tests {
         want.extend(0.0f64.to_le_bytes());
         want.extend([0x02, 0x01, 0x00, 0x00, 0x00]);
         assert_eq!(postcard::to_stdvec(&strip).unwrap(), want);
-        assert_eq!(postcard::from_bytes::<Strip>(&want), Ok(strip));
+        assert_eq!(postcard::from_bytes::<Strip>(&want), Ok(strip.clone()));
         // a field of 7 bytes is no array of f64, a flag 2 is no bool
         let mut short = want.clone();
         short[6] = 0x0f;
@@ -215,6 +215,12 @@ mod tests {
         assert_eq!(flag[k], 0x01);
         flag[k] = 0x02;
         assert!(postcard::from_bytes::<Strip>(&flag).is_err());
+        // read in place, the same bytes give the same strip, and the same two are refused
+        let r: StripRef = postcard::from_bytes(&want).unwrap();
+        assert_eq!((r.tau.len(), r.eps.len(), r.known.len(), r.tau.get(1), r.known.get(0)), (2, 0, 2, -0.25, true));
+        assert_eq!(r.to_strip(), strip);
+        assert!(postcard::from_bytes::<StripRef>(&short).is_err());
+        assert!(postcard::from_bytes::<StripRef>(&flag).is_err());
     }
 
     #[test]

@@ -280,6 +280,43 @@ pub struct Strip {
     pub nav: Vec<f64>,
 }
 
+/// A [`Strip`] read in place from a received message: the same bytes on the wire, but the
+/// dense arrays are borrowed (checked: whole values, flags 0 or 1) instead of copied into
+/// vectors, so a place agent takes a neighbour's strip into its halo straight from shared
+/// memory.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct StripRef<'a> {
+    pub to: TileId,
+    pub rect: crate::grid::Rect,
+    #[serde(borrow)]
+    pub tau: dense::F64s<'a>,
+    #[serde(borrow)]
+    pub eps: dense::F64s<'a>,
+    #[serde(borrow)]
+    pub sigma: dense::F64s<'a>,
+    #[serde(borrow)]
+    pub known: dense::Flags<'a>,
+    pub targets: Vec<TargetRecord>,
+    #[serde(borrow)]
+    pub nav: dense::F64s<'a>,
+}
+
+impl StripRef<'_> {
+    /// The owned strip (the same values).
+    pub fn to_strip(&self) -> Strip {
+        Strip {
+            to: self.to,
+            rect: self.rect,
+            tau: self.tau.iter().collect(),
+            eps: self.eps.iter().collect(),
+            sigma: self.sigma.iter().collect(),
+            known: self.known.iter().collect(),
+            targets: self.targets.clone(),
+            nav: self.nav.iter().collect(),
+        }
+    }
+}
+
 /// A tile's strips of `S(step)` for all its neighbours (sent as [`ToNeighbours`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Border {
@@ -327,17 +364,18 @@ impl ToNeighbours<'_> {
     /// The strips addressed to `me`, decoded (each must be exactly one strip: trailing bytes
     /// or garbage are an error).
     pub fn strips_for(&self, me: TileId) -> Result<Vec<Strip>, crate::WireError> {
-        self.strips
-            .iter()
-            .filter(|(to, _)| *to == me)
-            .map(|(_, b)| {
-                let (s, rest): (Strip, &[u8]) = postcard::take_from_bytes(b).map_err(|e| crate::WireError::Malformed(e.to_string()))?;
-                if !rest.is_empty() {
-                    return Err(crate::WireError::Trailing(rest.len()));
-                }
-                Ok(s)
-            })
-            .collect()
+        self.strip_refs_for(me).map(|s| s.map(|s| s.to_strip())).collect()
+    }
+
+    /// The strips addressed to `me`, read in place (checked as [`Self::strips_for`] checks).
+    pub fn strip_refs_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'_>, crate::WireError>> {
+        self.strips.iter().filter(move |(to, _)| *to == me).map(|(_, b)| {
+            let (s, rest): (StripRef, &[u8]) = postcard::take_from_bytes(b).map_err(|e| crate::WireError::Malformed(e.to_string()))?;
+            if !rest.is_empty() {
+                return Err(crate::WireError::Trailing(rest.len()));
+            }
+            Ok(s)
+        })
     }
 }
 
@@ -593,7 +631,7 @@ mod raw {
 /// Strips, windows and checkpoints are mostly such arrays; element by element, decoding
 /// them was the largest single cost of receiving a neighbour exchange at 8x8 tiles.
 /// A byte string of the wrong length, or a flag other than 0 or 1, fails to decode.
-pub(crate) mod dense {
+pub mod dense {
     use serde::de::{Error, Visitor};
     use serde::{Deserializer, Serializer};
     use std::fmt;
@@ -635,6 +673,65 @@ pub(crate) mod dense {
 
         pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
             d.deserialize_bytes(V)
+        }
+    }
+
+    /// Little-endian `f64` values, borrowed from a message ([`super::StripRef`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    pub struct F64s<'a>(&'a [u8]);
+
+    impl F64s<'_> {
+        pub fn len(&self) -> usize {
+            self.0.len() / 8
+        }
+        pub fn is_empty(&self) -> bool {
+            self.0.is_empty()
+        }
+        /// Value `k` (panics past the end, as a slice does).
+        pub fn get(&self, k: usize) -> f64 {
+            f64::from_le_bytes(self.0[8 * k..8 * k + 8].try_into().expect("8 bytes"))
+        }
+        pub fn iter(&self) -> impl Iterator<Item = f64> + '_ {
+            self.0.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        }
+    }
+
+    impl<'de: 'a, 'a> serde::Deserialize<'de> for F64s<'a> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            let b = <&'de [u8]>::deserialize(d)?;
+            if !b.len().is_multiple_of(8) {
+                return Err(D::Error::invalid_length(b.len(), &"a multiple of 8 bytes"));
+            }
+            Ok(F64s(b))
+        }
+    }
+
+    /// Flags 0 or 1, borrowed from a message ([`super::StripRef`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    pub struct Flags<'a>(&'a [u8]);
+
+    impl Flags<'_> {
+        pub fn len(&self) -> usize {
+            self.0.len()
+        }
+        pub fn is_empty(&self) -> bool {
+            self.0.is_empty()
+        }
+        pub fn get(&self, k: usize) -> bool {
+            self.0[k] == 1
+        }
+        pub fn iter(&self) -> impl Iterator<Item = bool> + '_ {
+            self.0.iter().map(|&x| x == 1)
+        }
+    }
+
+    impl<'de: 'a, 'a> serde::Deserialize<'de> for Flags<'a> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            let b = <&'de [u8]>::deserialize(d)?;
+            if let Some(&x) = b.iter().find(|&&x| x > 1) {
+                return Err(D::Error::invalid_value(serde::de::Unexpected::Unsigned(x.into()), &"a flag 0 or 1"));
+            }
+            Ok(Flags(b))
         }
     }
 

@@ -111,6 +111,8 @@ struct Agent {
     /// The report of the step just updated, sent once the next step's windows are served
     /// (the UAVs wait for those; the orchestrator is `lookahead` steps behind).
     pending_report: Option<PendingReport>,
+    /// The exchange this tile last published its own message of: `(epoch, exchange, step)`.
+    published: Option<(u32, Exchange, u32)>,
 }
 
 /// A step's report, waiting until the queries of the next step are answered.
@@ -188,6 +190,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         strip_scratch: crate::tile::empty_strip(),
         strip_bytes: Vec::new(),
         pending_report: None,
+        published: None,
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
@@ -278,14 +281,18 @@ impl Agent {
     /// read after every report: see `receive`). Messages for a later phase stay queued in
     /// their ports (a neighbour is never more than one exchange ahead).
     fn pump(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
+        // The control topic is read once per wake-up and again after each report (which may
+        // have brought this tile to the end of the clock), not on every round.
+        let mut read_control = true;
         loop {
             let before = (self.step, self.phase);
-            self.receive(p)?;
+            self.receive(p, read_control)?;
             self.advance(bus, p)?;
             let reported = self.flush_report(p)?;
             if self.shutdown || (!reported && (self.step, self.phase) == before) {
                 return Ok(());
             }
+            read_control = reported;
         }
     }
 
@@ -296,7 +303,19 @@ impl Agent {
         Ok(true)
     }
 
-    fn receive(&mut self, p: &mut Ports) -> Result<()> {
+    fn receive(&mut self, p: &mut Ports, read_control: bool) -> Result<()> {
+        if read_control {
+            self.receive_control(p)?;
+        }
+        match self.phase {
+            Phase::Serve => self.receive_requests(p),
+            Phase::Exchange => self.receive_neighbours(p, Exchange::Step),
+            Phase::Halo => self.receive_neighbours(p, Exchange::Halo),
+            Phase::Done => Ok(()),
+        }
+    }
+
+    fn receive_control(&mut self, p: &mut Ports) -> Result<()> {
         // A report published before this point is seen by an orchestrator that publishes the
         // clock and then looks at the reports, or this read sees its clock (see the
         // supervisor's `advance_clock`).
@@ -314,12 +333,7 @@ impl Agent {
                 Err(e) => self.drop_msg("control", e),
             }
         }
-        match self.phase {
-            Phase::Serve => self.receive_requests(p),
-            Phase::Exchange => self.receive_neighbours(p, Exchange::Step),
-            Phase::Halo => self.receive_neighbours(p, Exchange::Halo),
-            Phase::Done => Ok(()),
-        }
+        Ok(())
     }
 
     /// Read the neighbours' ports into the inbox, except those whose message of the current
@@ -327,8 +341,8 @@ impl Agent {
     /// earlier epoch, or of an exchange this tile is past, is dropped; one of a later epoch is
     /// kept (its sender rolled back first).
     fn receive_neighbours(&mut self, p: &Ports, exchange: Exchange) -> Result<()> {
-        let (run, epoch, step, me) = (self.run, self.epoch, self.step, self.id);
-        let (dropped, messages, inbox) = (&mut self.dropped, &mut self.messages, &mut self.inbox);
+        let (run, epoch, step, me, published) = (self.run, self.epoch, self.step, self.id, self.published);
+        let (dropped, messages, inbox, model) = (&mut self.dropped, &mut self.messages, &mut self.inbox, &mut self.model);
         for (from, sub) in &p.neighbour_subs {
             if inbox.contains_key(&(epoch, exchange, step, *from)) {
                 continue;
@@ -337,6 +351,18 @@ impl Agent {
                 *messages += 1;
                 match msgs::decode::<Stamped<ToNeighbours>>(run, bytes) {
                     Ok(s) if s.epoch < epoch => drop_msg(dropped, "exchange", format!("of epoch {} (now {epoch})", s.epoch)),
+                    // The exchange this tile has published its own message of: nothing reads
+                    // the halo until it moves on, so the strips go in now, read in place.
+                    Ok(Stamped { epoch: e, body: m }) if m.from == *from && published == Some((e, m.exchange, m.step)) => {
+                        for s in m.strip_refs_for(me) {
+                            match s {
+                                Ok(s) if model.apply_strip_ref(&s) => {}
+                                Ok(_) => drop_msg(dropped, "strip", format!("from {from} does not fit the halo")),
+                                Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                            }
+                        }
+                        inbox.insert((e, m.exchange, m.step, *from), Received { moves: m.moves, strips: Vec::new() });
+                    }
                     Ok(Stamped { epoch: e, body: m }) if m.from == *from && (e > epoch || m.step >= step) => match m.strips_for(me) {
                         Ok(strips) => {
                             inbox.insert((e, m.exchange, m.step, *from), Received { moves: m.moves, strips });
@@ -363,6 +389,7 @@ impl Agent {
         let body = ToNeighbours { exchange, step, from: self.id, moves, strips };
         p.neighbours_pub.send_exchange(self.run, &Stamped { epoch: self.epoch, body })?;
         self.messages += 1;
+        self.published = Some((self.epoch, exchange, step));
         self.announce(p, exchange, step)
     }
 

@@ -26,6 +26,10 @@ fn parse_tile(s: &str) -> Result<msgs::TileId, String> {
     Ok(msgs::TileId::new(a, b))
 }
 
+/// glibc's allocator was a tenth of a place agent's CPU (small vectors of every message).
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();

@@ -25,8 +25,8 @@
 
 use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
-    window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId, Tiling,
-    UavState, Window,
+    window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, StripRef, TargetRecord, TileCheckpoint,
+    TileId, Tiling, UavState, Window,
 };
 
 /// What one step of a tile produced.
@@ -469,32 +469,52 @@ impl TileModel {
     /// Take a neighbour's strip into the halo. Returns false (and changes nothing) if the
     /// strip does not fit this tile's halo.
     pub fn apply_strip(&mut self, s: &Strip) -> bool {
-        let n = s.rect.area();
-        let fits = s.rect.w >= 0
-            && s.rect.h >= 0
+        let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
+        self.apply_cells(s.rect, &s.targets, lens, |k| (s.tau[k], s.eps[k], s.sigma[k], s.known[k], s.nav.get(k).copied()))
+    }
+
+    /// [`Self::apply_strip`] straight from a received message's bytes.
+    pub fn apply_strip_ref(&mut self, s: &StripRef) -> bool {
+        let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
+        let nav = !s.nav.is_empty();
+        self.apply_cells(s.rect, &s.targets, lens, |k| {
+            (s.tau.get(k), s.eps.get(k), s.sigma.get(k), s.known.get(k), nav.then(|| s.nav.get(k)))
+        })
+    }
+
+    /// The body of both `apply_strip`s: `lens` are the lengths of tau, eps, sigma, known and
+    /// nav; `cell(k)` is the strip's `k`-th cell (nav `None` without navigation).
+    fn apply_cells(
+        &mut self,
+        rect: Rect,
+        targets: &[TargetRecord],
+        lens: [usize; 5],
+        cell: impl Fn(usize) -> (f64, f64, f64, bool, Option<f64>),
+    ) -> bool {
+        let n = rect.area();
+        let fits = rect.w >= 0
+            && rect.h >= 0
             && (n == 0
-                || (self.ext.contains(Cell::new(s.rect.x0, s.rect.y0))
-                    && self.ext.contains(Cell::new(s.rect.x0 + s.rect.w - 1, s.rect.y0 + s.rect.h - 1))))
-            && s.tau.len() == n
-            && s.eps.len() == n
-            && s.sigma.len() == n
-            && s.known.len() == n
-            && s.nav.len() == if self.p.nav.is_some() { n } else { 0 }
-            && s.targets.iter().all(|r| s.rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
+                || (self.ext.contains(Cell::new(rect.x0, rect.y0))
+                    && self.ext.contains(Cell::new(rect.x0 + rect.w - 1, rect.y0 + rect.h - 1))))
+            && lens[..4].iter().all(|&l| l == n)
+            && lens[4] == if self.p.nav.is_some() { n } else { 0 }
+            && targets.iter().all(|r| rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
         if !fits {
             return false;
         }
-        for (k, c) in s.rect.cells().enumerate() {
+        for (k, c) in rect.cells().enumerate() {
             let i = self.ext.index(c);
-            self.tau[i] = s.tau[k];
-            self.eps[i] = s.eps[k];
-            self.sigma[i] = s.sigma[k];
-            self.known[i] = s.known[k];
-            if !s.nav.is_empty() {
-                self.nav[i] = s.nav[k];
+            let (tau, eps, sigma, known, nav) = cell(k);
+            self.tau[i] = tau;
+            self.eps[i] = eps;
+            self.sigma[i] = sigma;
+            self.known[i] = known;
+            if let Some(v) = nav {
+                self.nav[i] = v;
             }
         }
-        for r in &s.targets {
+        for r in targets {
             let ti = self.target_on(r.cell).expect("checked above");
             self.targets[ti] = *r;
         }
@@ -691,6 +711,44 @@ mod tests {
             assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
             assert_eq!(wire.strips_for(n).unwrap(), vec![want]);
         }
+    }
+
+    #[test]
+    fn strips_read_in_place_go_into_the_halo_as_the_decoded_ones() {
+        let (s, tiling, tile) = busy_tile();
+        let neighbours = tiling.neighbours(tile.id);
+        let (mut scratch, mut buf) = (empty_strip(), Vec::new());
+        let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
+        let wire = msgs::ToNeighbours {
+            exchange: msgs::Exchange::Step,
+            step: 7,
+            from: tile.id,
+            moves: vec![],
+            strips: neighbours.iter().zip(&ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
+        };
+        let mut refused = 0;
+        for &n in &neighbours {
+            let owned = tile.strip_for(n, &tiling.rect(n));
+            let by_ref = wire.strip_refs_for(n).next().expect("one strip").unwrap();
+            let mut a = TileModel::new(&s, &tiling, n);
+            let mut b = a.clone();
+            assert!(a.apply_strip(&owned) && b.apply_strip_ref(&by_ref));
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "tile {n}");
+            assert_ne!(format!("{a:?}"), format!("{:?}", TileModel::new(&s, &tiling, n)), "the strip for {n} changed its halo");
+            // on every tile of the map both take the strip, or both refuse it and change nothing
+            for m in tiling.tiles() {
+                let fresh = TileModel::new(&s, &tiling, m);
+                let (mut c, mut d) = (fresh.clone(), fresh.clone());
+                let took = c.apply_strip(&owned);
+                assert_eq!(took, d.apply_strip_ref(&by_ref), "strip for {n} on tile {m}");
+                assert_eq!(format!("{c:?}"), format!("{d:?}"));
+                refused += usize::from(!took);
+                if !took {
+                    assert_eq!(format!("{d:?}"), format!("{fresh:?}"));
+                }
+            }
+        }
+        assert!(refused > 0, "some tile's halo is too far for some strip");
     }
 
     #[test]

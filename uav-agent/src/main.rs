@@ -22,6 +22,10 @@ struct Cli {
     request_timeout_ms: u64,
 }
 
+/// glibc's allocator was a tenth of a place agent's CPU (small vectors of every message).
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();
