@@ -238,6 +238,7 @@ pub fn run(args: GatewayArgs) -> Result<()> {
     // must be up for them to get anywhere.
     let (cfg, zenoh, config_client) = if args.host == 0 {
         let (cfg, client) = ipc::fetch_config(&bus, role, args.connect_timeout).context("asking the orchestrator")?;
+        ipc::set_sched(cfg.sched).context("the run's scheduling policy")?;
         let z = open_zenoh(&args, &inbox, &bell, cfg.hosts)?;
         (cfg, z, Some(client))
     } else {

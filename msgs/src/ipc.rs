@@ -49,6 +49,8 @@ pub enum IpcError {
     Timeout { name: String, waited: Duration },
     #[error(transparent)]
     Wire(#[from] WireError),
+    #[error("scheduling policy `{policy}` refused: {why}{hint}")]
+    Sched { policy: &'static str, why: String, hint: &'static str },
 }
 
 fn port_err(what: &'static str, name: &str, e: impl std::fmt::Debug) -> IpcError {
@@ -740,6 +742,36 @@ impl<Resp> Request<Resp> {
     pub fn is_connected(&self) -> bool {
         self.active.is_connected()
     }
+}
+
+/// Put the calling process under `policy` (`SCHED_FIFO` at priority 1). Children started
+/// after this inherit it; every agent also sets it itself from its [`crate::RunConfig`], so
+/// that agents a launch script starts get it too.
+pub fn set_sched(policy: crate::Sched) -> Result<(), IpcError> {
+    let (p, prio) = match policy {
+        crate::Sched::Other => (libc::SCHED_OTHER, 0),
+        crate::Sched::Batch => (libc::SCHED_BATCH, 0),
+        crate::Sched::Fifo => (libc::SCHED_FIFO, 1),
+    };
+    let param = libc::sched_param { sched_priority: prio };
+    // SAFETY: pid 0 is the calling process; `param` is a valid sched_param for the call.
+    if unsafe { libc::sched_setscheduler(0, p, &param) } == 0 {
+        return Ok(());
+    }
+    let e = std::io::Error::last_os_error();
+    let hint = match (policy, e.raw_os_error()) {
+        (crate::Sched::Fifo, Some(libc::EPERM)) => " (real-time needs CAP_SYS_NICE or an RLIMIT_RTPRIO of at least 1, see `ulimit -r`)",
+        _ => "",
+    };
+    Err(IpcError::Sched { policy: policy.name(), why: e.to_string(), hint })
+}
+
+/// The scheduling policy process `pid` runs under, from `/proc/PID/stat` (field 41).
+pub fn sched_of(pid: u32) -> Option<crate::Sched> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // fields after the command (which may hold spaces) start at field 3
+    let rest = s.rsplit_once(") ")?.1;
+    crate::Sched::from_linux(rest.split_whitespace().nth(41 - 3)?.parse().ok()?)
 }
 
 /// Wake the listener behind `n`.

@@ -477,6 +477,44 @@ pub struct RunConfig {
     /// How many hosts the run spans (`--hosts`; 1: one iceoryx2 namespace, no gateway).
     /// Where each agent lives follows from it ([`crate::hosts::Plan`]).
     pub hosts: u16,
+    /// The Linux scheduling policy of every process of the run (`--sched`).
+    pub sched: Sched,
+}
+
+/// How Linux schedules the processes of a multi-process run (`orchestrator run --sched`).
+/// The model does not depend on it: any policy gives the same run folder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Sched {
+    /// `SCHED_OTHER`: the kernel's default.
+    Other,
+    /// `SCHED_BATCH` (the default): a woken process does not preempt a running one, so a
+    /// place agent that wakes its UAVs finishes its step before they run.
+    #[default]
+    Batch,
+    /// `SCHED_FIFO` at priority 1: real-time, each process runs until it waits. Needs
+    /// `CAP_SYS_NICE` or an `RLIMIT_RTPRIO` of at least 1 (`ulimit -r`).
+    Fifo,
+}
+
+impl Sched {
+    pub fn name(self) -> &'static str {
+        match self {
+            Sched::Other => "other",
+            Sched::Batch => "batch",
+            Sched::Fifo => "fifo",
+        }
+    }
+
+    /// The policy of Linux's number for it (`/proc/PID/stat` field 41); `None` for the
+    /// others (round-robin, idle, deadline).
+    pub fn from_linux(policy: u32) -> Option<Sched> {
+        match policy {
+            0 => Some(Sched::Other),
+            1 => Some(Sched::Fifo),
+            3 => Some(Sched::Batch),
+            _ => None,
+        }
+    }
 }
 
 impl RunConfig {

@@ -25,6 +25,7 @@ fn config() -> RunConfig {
         lose_at: 0,
         lose_uavs: vec![],
         hosts: 1,
+        sched: msgs::Sched::Batch,
     }
 }
 

@@ -147,6 +147,9 @@ enum Cmd {
         /// Keep the run folders here (otherwise a temporary folder, removed).
         #[arg(long)]
         keep: Option<PathBuf>,
+        /// The scheduling policy of the multi-process runs (see `run --help`).
+        #[arg(long, value_enum, default_value_t = orchestrator::runtime::config::SchedArg::Batch)]
+        sched: orchestrator::runtime::config::SchedArg,
     },
     /// Serve the live view of a running multi-process run on 127.0.0.1 (the replay page,
     /// streamed step by step); exits when the run ends.
@@ -218,13 +221,22 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
-        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep } => {
-            let case =
-                |hosts| orchestrator::experiments::bench::Case { scenario: scenario.clone(), tiles: tiles.clone(), steps, seed, hosts };
+        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep, sched } => {
+            let case = |hosts| orchestrator::experiments::bench::Case {
+                scenario: scenario.clone(),
+                tiles: tiles.clone(),
+                steps,
+                seed,
+                hosts,
+                sched,
+            };
+            let with_sched = |cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>| {
+                cases.into_iter().map(|(c, t)| (orchestrator::experiments::bench::Case { sched, ..c }, t)).collect::<Vec<_>>()
+            };
             let cases = if suite {
-                orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()
+                with_sched(orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect())
             } else if scale {
-                orchestrator::experiments::bench::scale()
+                with_sched(orchestrator::experiments::bench::scale())
             } else if hosts > 1 {
                 vec![(case(1), None), (case(hosts), None)]
             } else {

@@ -267,6 +267,8 @@ pub struct MultiRuntime {
     /// Death to resumed run, per restart (ms).
     pub recovery_ms: Vec<f64>,
     pub restarts: u32,
+    /// The scheduling policy the run asked for (`--sched`).
+    pub sched: String,
     /// iceoryx2 services near the run's end.
     pub services: u64,
     pub setup_s: Option<f64>,
@@ -304,6 +306,8 @@ pub struct AgentStats {
     pub pid: u32,
     /// `place 1_0`, `uav 3`.
     pub role: String,
+    /// The scheduling policy it ran under, as read from /proc near the run's end.
+    pub sched: Option<String>,
 }
 
 /// A model line of `events.jsonl`: `{"step":S,"event":"NAME",...fields}`.
@@ -478,7 +482,13 @@ mod tests {
     fn multi() -> Runtime {
         Runtime::MultiProcess(MultiRuntime {
             agent_context_switches_per_step: 1.5,
-            agents: vec![AgentStats { context_switches: None, peak_rss_kib: Some(3), pid: 7, role: "uav 0".into() }],
+            agents: vec![AgentStats {
+                context_switches: None,
+                peak_rss_kib: Some(3),
+                pid: 7,
+                role: "uav 0".into(),
+                sched: Some("batch".into()),
+            }],
             chaos_kills: 0,
             checkpoints: true,
             detection_ms: vec![1.25],
@@ -493,6 +503,7 @@ mod tests {
             processes: 3,
             recovery_ms: vec![],
             restarts: 0,
+            sched: "batch".into(),
             setup_s: None,
             services: 4,
             ports: 5,

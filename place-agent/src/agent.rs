@@ -136,6 +136,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout)
         .with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
     cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
+    ipc::set_sched(cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     let home = cfg.plan().tile_host(args.tile);
     if bus.host != home {
         bail!("place agent {}: its tile lives on host {home}, not on host {} ({})", args.tile, bus.host, ipc::HOST_VAR);

@@ -26,25 +26,31 @@ fn in_process(scenario: &str, steps: &str, dumps: &str, out: &Path) {
     assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
 }
 
-fn multi(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str, out: &Path) -> serde_json::Value {
+fn multi(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str, out: &Path, extra: &[&str]) -> serde_json::Value {
     let run = run_name(test);
     let o = run_to_end(
-        orchestrator(&[
-            "--scenario",
-            scenario,
-            "--seed",
-            "7",
-            "--steps",
-            steps,
-            "--dump-fields",
-            dumps,
-            "--tiles",
-            tiles,
-            "--run-name",
-            &run,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
+        orchestrator(
+            &[
+                extra,
+                &[
+                    "--scenario",
+                    scenario,
+                    "--seed",
+                    "7",
+                    "--steps",
+                    steps,
+                    "--dump-fields",
+                    dumps,
+                    "--tiles",
+                    tiles,
+                    "--run-name",
+                    &run,
+                    "--out",
+                    out.to_str().unwrap(),
+                ],
+            ]
+            .concat(),
+        ),
         Duration::from_secs(300),
     );
     assert!(o.status.success(), "multi-process run failed: {}", String::from_utf8_lossy(&o.stderr));
@@ -69,7 +75,7 @@ fn check(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str) {
     let d = tmp_dir(test);
     let (a, b) = (d.join("in"), d.join("multi"));
     in_process(scenario, steps, dumps, &a);
-    let s = multi(test, scenario, tiles, steps, dumps, &b);
+    let s = multi(test, scenario, tiles, steps, dumps, &b, &[]);
     let n = assert_same_run(&a, &b);
     assert!(n >= 6 + dumps.split(',').count(), "only {n} files compared");
     assert_eq!(s["runtime"]["dropped_messages"], 0);
@@ -81,6 +87,71 @@ fn check(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str) {
     assert!(healed <= 10, "{healed} lost wake-ups healed by ticks in one run: {}", s["runtime"]);
     let wakeups = s["runtime"]["place_wakeups_per_step"].as_f64().expect("place_wakeups_per_step in runtime");
     assert!(wakeups > 0.0, "no place-agent wake-ups counted: {}", s["runtime"]);
+    assert_sched(&s, "batch");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Every agent ran under `policy`, as the orchestrator read it from /proc at the run's end.
+fn assert_sched(s: &serde_json::Value, policy: &str) {
+    assert_eq!(s["runtime"]["sched"], policy);
+    let agents = s["runtime"]["agents"].as_array().expect("agents in runtime");
+    assert!(!agents.is_empty());
+    for a in agents {
+        assert_eq!(a["sched"], policy, "agent {a}");
+    }
+}
+
+/// Whether this process may use SCHED_FIFO (a root CI machine may; a user account may not).
+fn fifo_allowed() -> bool {
+    std::thread::spawn(|| {
+        // only this short-lived thread changes policy
+        let ok = msgs::ipc::set_sched(msgs::Sched::Fifo).is_ok();
+        let _ = msgs::ipc::set_sched(msgs::Sched::Other);
+        ok
+    })
+    .join()
+    .unwrap()
+}
+
+/// `--sched` reaches every agent (each sets it from its configuration) and changes nothing
+/// in the run folder; where real-time is not allowed, the run refuses at once and says why.
+/// The real-time run is short: while it runs, the tests running beside it get little CPU.
+#[test]
+fn the_scheduling_policy_reaches_every_agent_and_changes_nothing() {
+    let d = tmp_dir("eqsched");
+    let (a, b) = (d.join("in"), d.join("multi"));
+    in_process("paper-50", "40", "1,40", &a);
+    if fifo_allowed() {
+        let s = multi("eqsched", "paper-50", "2x2", "40", "1,40", &b, &["--sched", "fifo"]);
+        assert_sched(&s, "fifo");
+        assert!(assert_same_run(&a, &b) >= 6);
+    } else {
+        let run = run_name("eqsched");
+        let o = run_to_end(
+            orchestrator(&[
+                "--sched",
+                "fifo",
+                "--scenario",
+                "paper-50",
+                "--steps",
+                "20",
+                "--tiles",
+                "2x2",
+                "--run-name",
+                &run,
+                "--out",
+                b.to_str().unwrap(),
+            ]),
+            Duration::from_secs(60),
+        );
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--sched fifo") && err.contains("ulimit -r"), "{err}");
+        assert!(leftover_shm(&run).is_empty());
+    }
+    let o = run_to_end(orchestrator(&["--sched", "deadline", "--scenario", "paper-50"]), Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("deadline"));
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -100,6 +100,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
     let (cfg, config_client) =
         ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
+    ipc::set_sched(cfg.sched).with_context(|| format!("uav {}", args.id))?;
     let n = cfg.scenario.n_uavs();
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));

@@ -6,7 +6,7 @@
 //! assertions: the exit status says only whether the folders were identical.
 
 use crate::analysis::equal::differences;
-use crate::runtime::config::RawRunOptions;
+use crate::runtime::config::{RawRunOptions, SchedArg};
 use anyhow::{Context, Result};
 use serde_json::Value;
 use std::fmt::Write as _;
@@ -21,18 +21,20 @@ pub struct Case {
     pub seed: Option<u64>,
     /// Hosts the run spans (`--hosts`; 1: one host, no gateway).
     pub hosts: u16,
+    /// The scheduling policy of the multi-process runs (`--sched`).
+    pub sched: SchedArg,
 }
 
 /// The cases of the issue "Runs that never crawl", with their targets in steps/s.
 pub fn suite() -> Vec<(Case, f64)> {
-    let c = |s: &str, t: &str, n| Case { scenario: s.into(), tiles: t.into(), steps: n, seed: None, hosts: 1 };
+    let c = |s: &str, t: &str, n| Case { scenario: s.into(), tiles: t.into(), steps: n, seed: None, hosts: 1, sched: SchedArg::Batch };
     vec![(c("paper-100", "4x4", 2000), 1000.0), (c("paper-50", "2x2", 3000), 2500.0), (c("nav-100", "4x4", 500), 600.0)]
 }
 
 /// The scale case of the issue "Scale": swarm-200 on 2x2, 4x4 and 8x8 tiles; the target
 /// (200 steps/s) is for 8x8.
 pub fn scale() -> Vec<(Case, Option<f64>)> {
-    let c = |t: &str| Case { scenario: "swarm-200".into(), tiles: t.into(), steps: 1000, seed: None, hosts: 1 };
+    let c = |t: &str| Case { scenario: "swarm-200".into(), tiles: t.into(), steps: 1000, seed: None, hosts: 1, sched: SchedArg::Batch };
     vec![(c("2x2"), None), (c("4x4"), None), (c("8x8"), Some(200.0))]
 }
 
@@ -81,6 +83,7 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
         run_name,
         quiet: true,
         hosts: if in_process { 1 } else { c.hosts },
+        sched: c.sched,
         ..Default::default()
     }
     .check()
@@ -134,6 +137,7 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
             format!("{} on {} tiles, {} steps, {} processes", m.case.scenario, m.case.tiles, m.case.steps, first["runtime"]["processes"]),
         ),
         ("steps/s multi-process".into(), format!("median {med:.0} of {} runs ({spread})", sps.len())),
+        ("scheduling policy".into(), format!("{} (--sched)", first["runtime"]["sched"].as_str().unwrap_or("?"))),
         ("steps/s in-process".into(), format!("{ips:.0} (multi / in-process {:.3})", med / ips)),
         ("place wake-ups per tile and step".into(), format!("{:.2}", median(col("place_wakeups_per_step")))),
         ("orchestrator wake-ups per step".into(), format!("{:.2}", median(col("orchestrator_wakeups_per_step")))),

@@ -85,6 +85,27 @@ impl From<LeaderArg> for LeaderMode {
     }
 }
 
+/// `--sched`: how Linux schedules the processes of a multi-process run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SchedArg {
+    /// SCHED_OTHER, the kernel's default.
+    Other,
+    /// SCHED_BATCH: a woken process does not preempt a running one.
+    Batch,
+    /// SCHED_FIFO, priority 1 (real-time; needs CAP_SYS_NICE or `ulimit -r` >= 1).
+    Fifo,
+}
+
+impl From<SchedArg> for msgs::Sched {
+    fn from(s: SchedArg) -> msgs::Sched {
+        match s {
+            SchedArg::Other => msgs::Sched::Other,
+            SchedArg::Batch => msgs::Sched::Batch,
+            SchedArg::Fifo => msgs::Sched::Fifo,
+        }
+    }
+}
+
 /// How many steps place agents may run ahead of the recorder by default. It also sets how
 /// often they send checkpoints (every half lookahead): paper-100 on 4x4 tiles ran at
 /// 668-782 steps/s with 8 and at 746-807 with 16, for 5-10 % less CPU (five runs each,
@@ -156,6 +177,13 @@ pub struct RawRunOptions {
     /// Steps the place agents may run ahead of the recorder (multi-process).
     #[arg(long, default_value_t = DEFAULT_LOOKAHEAD)]
     pub lookahead: u32,
+    /// The Linux scheduling policy of every process of a multi-process run. batch: a woken
+    /// process does not preempt a running one (paper-100 on 4x4 tiles ran about a tenth
+    /// faster than with other); fifo: real-time, each process runs until it waits (about a
+    /// third faster; needs CAP_SYS_NICE or `ulimit -r` of at least 1). The run folder is the
+    /// same whatever the policy.
+    #[arg(long, value_enum, default_value_t = SchedArg::Batch)]
+    pub sched: SchedArg,
     /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
     #[arg(long, value_parser = msgs::service::check_run_name)]
     pub run_name: Option<String>,
@@ -228,6 +256,7 @@ impl Default for RawRunOptions {
             params: Vec::new(),
             force: false,
             lookahead: DEFAULT_LOOKAHEAD,
+            sched: SchedArg::Batch,
             run_name: None,
             bin_dir: None,
             external_agents: false,
@@ -366,6 +395,7 @@ impl RawRunOptions {
             chaos_every: self.chaos_every,
             stall_timeout: std::time::Duration::from_secs(self.stall_timeout_s.into()),
             chaos_seed: self.chaos_seed,
+            sched: self.sched.into(),
             hosts: crate::runtime::multi::HostOptions {
                 hosts: self.hosts,
                 netns: self.host_netns.clone(),

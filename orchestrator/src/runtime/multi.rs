@@ -12,7 +12,7 @@ use crate::runtime::config::RunOptions;
 use crate::runtime::record::claim_dir;
 use crate::runtime::run::Finished;
 use crate::runtime::supervisor::Supervisor;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use msgs::ipc;
 use std::time::Duration;
 use tracing::info;
@@ -37,6 +37,8 @@ pub struct MultiOptions {
     /// `chaos_every` recorded steps (0 = never).
     pub chaos_every: u32,
     pub chaos_seed: u64,
+    /// The scheduling policy of every process of the run (`--sched`).
+    pub sched: msgs::Sched,
     /// Where the agents live (`--hosts`).
     pub hosts: HostOptions,
 }
@@ -67,6 +69,7 @@ impl Default for MultiOptions {
             restart_places: true,
             chaos_every: 0,
             chaos_seed: 1,
+            sched: msgs::Sched::default(),
             hosts: HostOptions::default(),
         }
     }
@@ -78,12 +81,20 @@ pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<Finished> {
     // What a dead run of this name left behind is removed by iceoryx2's own dead-node
     // cleanup when our node is created; files are never deleted here, since a watcher of
     // this name may already be waiting on them.
+    // The policy goes to this process first (the agents it starts inherit it, and set it
+    // again from their configuration): a policy it may not use fails here, before anything
+    // was started. It is given back once the agents are gone.
+    let own_sched = ipc::sched_of(std::process::id());
+    ipc::set_sched(m.sched).with_context(|| format!("--sched {}", m.sched.name()))?;
     let claim = claim_dir(&o.out, o.force)?;
     let mut children = Children::default();
     let result = Supervisor::start(o, m, &mut children).and_then(|(s, waiter)| s.run(waiter));
     // Whatever happened: end every agent, then remove the run's shared-memory files.
     children.finish(Duration::from_secs(5));
     drop(children);
+    if let Some(p) = own_sched {
+        let _ = ipc::set_sched(p);
+    }
     let removed = ipc::remove_run_files(&o.run_name);
     info!(removed, run = %o.run_name, "removed the run's iceoryx2 files");
     Ok(Finished { summary: result?, claim })

@@ -160,6 +160,7 @@ impl<'a> Supervisor<'a> {
             lose_at: o.lose_at,
             lose_uavs: o.lose_uavs.clone(),
             hosts: m.hosts.hosts,
+            sched: m.sched,
         };
         let bus = Bus::new_on(&o.run_name, "orchestrator", 0)
             .with_context(|| format!("creating the node of run {}", o.run_name))?
@@ -794,7 +795,13 @@ impl<'a> Supervisor<'a> {
             .iter()
             .map(|(role, pid)| {
                 let s = stats.get(role);
-                schema::AgentStats { context_switches: s.map(|s| s.1), peak_rss_kib: s.map(|s| s.0), pid: *pid, role: role_name(*role) }
+                schema::AgentStats {
+                    context_switches: s.map(|s| s.1),
+                    peak_rss_kib: s.map(|s| s.0),
+                    pid: *pid,
+                    role: role_name(*role),
+                    sched: ipc::sched_of(*pid).map(|p| p.name().to_string()),
+                }
             })
             .collect();
         let switches: u64 = stats.values().map(|s| s.1).sum();
@@ -827,6 +834,7 @@ impl<'a> Supervisor<'a> {
             processes: (self.roles.len() + 1) as u32,
             recovery_ms: t.recoveries.clone(),
             restarts: t.recoveries.len() as u32,
+            sched: self.m.sched.name().to_string(),
             setup_s: self.started.map(|s| (s - self.begin).as_secs_f64()),
             services: census.services,
             ports: census.ports,
