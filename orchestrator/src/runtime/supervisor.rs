@@ -786,6 +786,7 @@ impl<'a> Supervisor<'a> {
         let shm = ipc::shm_usage(&self.o.run_name);
         let census = ipc::census(&self.o.run_name);
         let stats: HashMap<Role, (u64, u64)> = self.hello.iter().filter_map(|(role, pid)| Some((*role, proc_stats(*pid)?))).collect();
+        let scheds: HashMap<Role, msgs::Sched> = self.hello.iter().filter_map(|(role, pid)| Some((*role, ipc::sched_of(*pid)?))).collect();
         self.broadcast(Control::Shutdown, Audience::All)?;
         self.pb.finish_and_clear();
         let o = self.o;
@@ -800,7 +801,7 @@ impl<'a> Supervisor<'a> {
                     peak_rss_kib: s.map(|s| s.0),
                     pid: *pid,
                     role: role_name(*role),
-                    sched: ipc::sched_of(*pid).map(|p| p.name().to_string()),
+                    sched: scheds.get(role).map(|p| p.name().to_string()),
                 }
             })
             .collect();
