@@ -754,8 +754,10 @@ pub fn set_sched(policy: crate::Sched) -> Result<(), IpcError> {
         crate::Sched::Fifo => (libc::SCHED_FIFO, 1),
     };
     let param = libc::sched_param { sched_priority: prio };
-    // SAFETY: pid 0 is the calling process; `param` is a valid sched_param for the call.
-    if unsafe { libc::sched_setscheduler(0, p, &param) } == 0 {
+    // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param for the call.
+    // A policy already in force is not set again (`--sched other` needs no system call).
+    let in_force = unsafe { libc::sched_getscheduler(0) } == p && policy != crate::Sched::Fifo;
+    if in_force || unsafe { libc::sched_setscheduler(0, p, &param) } == 0 {
         return Ok(());
     }
     let e = std::io::Error::last_os_error();
@@ -1275,3 +1277,29 @@ impl iceoryx2::prelude::FileDescriptorBased for Doorbell {
 }
 
 impl iceoryx2::prelude::SynchronousMultiplexing for Doorbell {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_policy_set_is_the_policy_in_force_and_proc_reads_it() {
+        // a thread of its own: the policy is per thread, and the test harness shares threads
+        std::thread::spawn(|| {
+            set_sched(crate::Sched::Batch).expect("SCHED_BATCH needs no privilege");
+            // SAFETY: querying the calling thread's policy.
+            assert_eq!(unsafe { libc::sched_getscheduler(0) }, libc::SCHED_BATCH);
+            // a child started now inherits it, and /proc shows it
+            let mut child = std::process::Command::new("sleep").arg("5").spawn().expect("sleep");
+            assert_eq!(sched_of(child.id()), Some(crate::Sched::Batch));
+            let _ = child.kill();
+            let _ = child.wait();
+            set_sched(crate::Sched::Other).unwrap();
+            assert_eq!(unsafe { libc::sched_getscheduler(0) }, libc::SCHED_OTHER);
+        })
+        .join()
+        .unwrap();
+        assert_eq!(sched_of(u32::MAX), None);
+        assert_eq!(crate::Sched::from_linux(2), None, "round-robin is none of ours");
+    }
+}
