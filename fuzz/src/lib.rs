@@ -125,7 +125,24 @@ fn read(d: &std::path::Path, which: u8, w: i32, h: i32) {
             }
         }
         1 | 2 => {
-            if let Ok(t) = folder::read_trajectories(d) {
+            // a 16x16 map without a UAV list (any id is taken), as world.json could say
+            let world = orchestrator::schema::World {
+                free_cells: None,
+                height: 16,
+                leader: None,
+                leader_mode: None,
+                obstacle_areas: Vec::new(),
+                obstacles: Vec::new(),
+                period: None,
+                scenario: None,
+                sd: None,
+                seed: None,
+                target_region: None,
+                targets: Vec::new(),
+                uavs: Vec::new(),
+                width: 16,
+            };
+            if let Ok(t) = folder::read_trajectories(d, &world) {
                 let last = t.last_step();
                 for k in 0..t.paths.len().min(64) {
                     let _ = t.upto(k, last);
