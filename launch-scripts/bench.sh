@@ -5,6 +5,7 @@
 #   launch-scripts/bench.sh                       paper-100 on 4x4 tiles, 2000 steps, 3 runs
 #   launch-scripts/bench.sh --suite               the three cases with targets
 #   launch-scripts/bench.sh --scenario paper-50 --tiles 2x2 --steps 3000 --runs 5
+#   launch-scripts/bench.sh --compare-sched --runs 5   one case under each scheduling policy
 # Every option is the orchestrator's: see `target/release/orchestrator bench --help`.
 # Exits 1 if a multi-process folder differs from the in-process one, 2 for bad input.
 set -euo pipefail

@@ -150,6 +150,10 @@ enum Cmd {
         /// The scheduling policy of the multi-process runs (see `run --help`).
         #[arg(long, value_enum, default_value_t = orchestrator::runtime::config::SchedArg::Batch)]
         sched: orchestrator::runtime::config::SchedArg,
+        /// The case under every scheduling policy, side by side (other, batch, and fifo where
+        /// this process may use it): --runs rounds, the policies alternating in each.
+        #[arg(long, conflicts_with_all = ["suite", "scale", "hosts", "sched"])]
+        compare_sched: bool,
     },
     /// Serve the live view of a running multi-process run on 127.0.0.1 (the replay page,
     /// streamed step by step); exits when the run ends.
@@ -221,7 +225,7 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Plot { run_dir } => plot(&run_dir),
-        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep, sched } => {
+        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep, sched, compare_sched } => {
             let case = |hosts| orchestrator::experiments::bench::Case {
                 scenario: scenario.clone(),
                 tiles: tiles.clone(),
@@ -233,6 +237,9 @@ fn main() -> ExitCode {
             let with_sched = |cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>| {
                 cases.into_iter().map(|(c, t)| (orchestrator::experiments::bench::Case { sched, ..c }, t)).collect::<Vec<_>>()
             };
+            if compare_sched {
+                return bench_policies(&case(1), runs, keep);
+            }
             let cases = if suite {
                 with_sched(orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect())
             } else if scale {
@@ -531,6 +538,60 @@ enum Table {
     None,
     Growth,
     Hosts,
+}
+
+/// `bench --compare-sched`: one case under each policy this process may use.
+fn bench_policies(case: &orchestrator::experiments::bench::Case, runs: usize, keep: Option<PathBuf>) -> ExitCode {
+    use orchestrator::experiments::bench;
+    use orchestrator::runtime::config::SchedArg;
+    if runs == 0 {
+        eprintln!("error: --runs must be at least 1, not 0");
+        return ExitCode::from(2);
+    }
+    // whether real-time is allowed, asked on a thread of its own (the policy is per thread)
+    let fifo = std::thread::spawn(|| {
+        let ok = msgs::ipc::set_sched(msgs::Sched::Fifo).is_ok();
+        let _ = msgs::ipc::set_sched(msgs::Sched::Other);
+        ok
+    })
+    .join()
+    .unwrap_or(false);
+    let mut policies = vec![SchedArg::Other, SchedArg::Batch];
+    if fifo {
+        policies.push(SchedArg::Fifo);
+    } else {
+        println!("(fifo left out: this process may not use real-time scheduling; see `ulimit -r`)");
+    }
+    let (dir, remove) = match bench::work_dir(keep.as_deref()) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::from(1);
+        }
+    };
+    let result = bench::measure_policies(case, &policies, runs, &dir);
+    if remove {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    match result {
+        Ok(ms) => {
+            for m in &ms {
+                println!("{}", bench::render(m, None));
+            }
+            println!("{}", bench::policies_table(&ms));
+            if ms.iter().all(|m| m.diffs.iter().all(|d| d.is_empty())) {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("error: a multi-process run folder differs from the in-process one");
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let bad_input = e.chain().any(|c| c.to_string().contains("scenario") || c.downcast_ref::<UsageError>().is_some());
+            ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
 }
 
 fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, table: Table, keep: Option<PathBuf>) -> ExitCode {

@@ -109,6 +109,55 @@ pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
     Ok(Measured { case: c.clone(), inproc, multi, diffs })
 }
 
+/// One case under several scheduling policies, side by side: the in-process run once, then
+/// `runs` rounds of one multi-process run per policy, the policies alternating within each
+/// round, so that a machine that speeds up or slows down over the minutes weighs on every
+/// policy alike. One [`Measured`] per policy, in the order given.
+pub fn measure_policies(c: &Case, policies: &[SchedArg], runs: usize, dir: &Path) -> Result<Vec<Measured>> {
+    let ref_dir = dir.join("in-process");
+    let inproc = crate::runtime::run::run_in_process(&options(c, &ref_dir, true, None)?).context("the in-process run")?;
+    let inproc = serde_json::to_value(&inproc.summary)?;
+    let mut out: Vec<Measured> = policies
+        .iter()
+        .map(|&p| Measured { case: Case { sched: p, ..c.clone() }, inproc: inproc.clone(), multi: Vec::new(), diffs: Vec::new() })
+        .collect();
+    for i in 0..runs {
+        for m in out.iter_mut() {
+            let policy = crate::runtime::config::sched_name(m.case.sched);
+            let run_dir = dir.join(format!("{policy}-{i}"));
+            let name = format!("benchp{}_{policy}_{i}", std::process::id());
+            let s = crate::runtime::run::run_multi_process(&options(&m.case, &run_dir, false, Some(name))?)
+                .with_context(|| format!("multi-process run {} of {} {} with --sched {policy}", i + 1, c.scenario, c.tiles))?;
+            m.multi.push(serde_json::to_value(&s.summary)?);
+            m.diffs.push(differences(&ref_dir, &run_dir)?);
+            let _ = std::fs::remove_dir_all(&run_dir);
+        }
+    }
+    Ok(out)
+}
+
+/// The policies of [`measure_policies`] side by side (medians, and each run's steps/s).
+pub fn policies_table(ms: &[Measured]) -> String {
+    let mut s = String::from(
+        "| policy | steps/s (median) | each run | agent context switches per step | place wake-ups per tile and step | folders identical |\n|---|---|---|---|---|---|\n",
+    );
+    for m in ms {
+        let col = |k: &str| m.multi.iter().map(|r| r["runtime"][k].as_f64().unwrap_or(f64::NAN)).collect::<Vec<f64>>();
+        let each = col("steps_per_s").iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "| {} | {:.0} | {each} | {:.1} | {:.2} | {} of {} |",
+            crate::runtime::config::sched_name(m.case.sched),
+            median(col("steps_per_s")),
+            median(col("agent_context_switches_per_step")),
+            median(col("place_wakeups_per_step")),
+            m.diffs.iter().filter(|d| d.is_empty()).count(),
+            m.diffs.len()
+        );
+    }
+    s
+}
+
 /// The median of the finite values (NaN: a figure a run did not have).
 fn median(v: Vec<f64>) -> f64 {
     crate::stats::median(&v.into_iter().filter(|x| x.is_finite()).collect::<Vec<_>>()).unwrap_or(f64::NAN)

@@ -96,6 +96,11 @@ pub enum SchedArg {
     Fifo,
 }
 
+/// `other`, `batch` or `fifo`, as `--sched` spells it.
+pub fn sched_name(s: SchedArg) -> &'static str {
+    msgs::Sched::from(s).name()
+}
+
 impl From<SchedArg> for msgs::Sched {
     fn from(s: SchedArg) -> msgs::Sched {
         match s {
@@ -178,10 +183,10 @@ pub struct RawRunOptions {
     #[arg(long, default_value_t = DEFAULT_LOOKAHEAD)]
     pub lookahead: u32,
     /// The Linux scheduling policy of every process of a multi-process run. batch: a woken
-    /// process does not preempt a running one (paper-100 on 4x4 tiles ran about a tenth
-    /// faster than with other); fifo: real-time, each process runs until it waits (about a
-    /// third faster; needs CAP_SYS_NICE or `ulimit -r` of at least 1). The run folder is the
-    /// same whatever the policy.
+    /// process does not preempt a running one (3 fewer context switches a step on paper-100
+    /// with 4x4 tiles, a few per cent faster than other); fifo: real-time, each process runs
+    /// until it waits (about a third faster than other; needs CAP_SYS_NICE or `ulimit -r` of
+    /// at least 1). The run folder is the same whatever the policy (`bench --compare-sched`).
     #[arg(long, value_enum, default_value_t = SchedArg::Batch)]
     pub sched: SchedArg,
     /// Name of the run (its iceoryx2 namespace); default derived from pid and seed.
