@@ -768,6 +768,18 @@ pub fn set_sched(policy: crate::Sched) -> Result<(), IpcError> {
     Err(IpcError::Sched { policy: policy.name(), why: e.to_string(), hint })
 }
 
+/// Whether this process may put itself under `policy` (asked on a short-lived thread of its
+/// own, since the policy is per thread: nothing of the caller changes).
+pub fn may_use(policy: crate::Sched) -> bool {
+    std::thread::spawn(move || {
+        let ok = set_sched(policy).is_ok();
+        let _ = set_sched(crate::Sched::Other);
+        ok
+    })
+    .join()
+    .unwrap_or(false)
+}
+
 /// The scheduling policy process `pid` runs under, from `/proc/PID/stat` (field 41).
 pub fn sched_of(pid: u32) -> Option<crate::Sched> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;

@@ -548,16 +548,8 @@ fn bench_policies(case: &orchestrator::experiments::bench::Case, runs: usize, ke
         eprintln!("error: --runs must be at least 1, not 0");
         return ExitCode::from(2);
     }
-    // whether real-time is allowed, asked on a thread of its own (the policy is per thread)
-    let fifo = std::thread::spawn(|| {
-        let ok = msgs::ipc::set_sched(msgs::Sched::Fifo).is_ok();
-        let _ = msgs::ipc::set_sched(msgs::Sched::Other);
-        ok
-    })
-    .join()
-    .unwrap_or(false);
     let mut policies = vec![SchedArg::Other, SchedArg::Batch];
-    if fifo {
+    if msgs::ipc::may_use(msgs::Sched::Fifo) {
         policies.push(SchedArg::Fifo);
     } else {
         println!("(fifo left out: this process may not use real-time scheduling; see `ulimit -r`)");

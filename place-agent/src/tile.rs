@@ -691,6 +691,22 @@ mod tests {
         (s, tiling, tile)
     }
 
+    /// The `Step` exchange of `tile` with the strips `encode_strips` wrote into `buf`.
+    fn exchange_of<'a>(
+        tile: &TileModel,
+        neighbours: &[TileId],
+        ranges: &[std::ops::Range<usize>],
+        buf: &'a [u8],
+    ) -> msgs::ToNeighbours<'a> {
+        msgs::ToNeighbours {
+            exchange: msgs::Exchange::Step,
+            step: 7,
+            from: tile.id,
+            moves: vec![],
+            strips: neighbours.iter().zip(ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
+        }
+    }
+
     #[test]
     fn encoded_strips_decode_to_the_strips() {
         let (_, tiling, tile) = busy_tile();
@@ -699,13 +715,7 @@ mod tests {
         let mut buf = vec![7; 3];
         let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
         assert_eq!(ranges.len(), neighbours.len());
-        let wire = msgs::ToNeighbours {
-            exchange: msgs::Exchange::Step,
-            step: 7,
-            from: tile.id,
-            moves: vec![],
-            strips: neighbours.iter().zip(&ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
-        };
+        let wire = exchange_of(&tile, &neighbours, &ranges, &buf);
         for &n in &neighbours {
             let want = tile.strip_for(n, &tiling.rect(n));
             assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
@@ -719,13 +729,7 @@ mod tests {
         let neighbours = tiling.neighbours(tile.id);
         let (mut scratch, mut buf) = (empty_strip(), Vec::new());
         let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
-        let wire = msgs::ToNeighbours {
-            exchange: msgs::Exchange::Step,
-            step: 7,
-            from: tile.id,
-            moves: vec![],
-            strips: neighbours.iter().zip(&ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
-        };
+        let wire = exchange_of(&tile, &neighbours, &ranges, &buf);
         let mut refused = 0;
         for &n in &neighbours {
             let owned = tile.strip_for(n, &tiling.rect(n));

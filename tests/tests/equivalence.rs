@@ -6,53 +6,30 @@ use common::*;
 use std::path::Path;
 use std::time::Duration;
 
+/// The options both runs of a comparison share.
+fn run_args<'a>(scenario: &'a str, steps: &'a str, dumps: &'a str, out: &'a Path) -> [&'a str; 10] {
+    ["--scenario", scenario, "--seed", "7", "--steps", steps, "--dump-fields", dumps, "--out", out.to_str().unwrap()]
+}
+
+/// A real-time run (`--sched fifo`) has the machine to itself: while it runs, the other runs of
+/// this binary would get almost no CPU (and one of them once took minutes), so they share this
+/// lock and the real-time one takes it alone.
+static REALTIME: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
 fn in_process(scenario: &str, steps: &str, dumps: &str, out: &Path) {
-    let o = run_to_end(
-        orchestrator(&[
-            "--in-process",
-            "--scenario",
-            scenario,
-            "--seed",
-            "7",
-            "--steps",
-            steps,
-            "--dump-fields",
-            dumps,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(300),
-    );
+    let _shared = REALTIME.read().unwrap_or_else(|e| e.into_inner());
+    let o = run_to_end(orchestrator(&[&["--in-process"][..], &run_args(scenario, steps, dumps, out)].concat()), Duration::from_secs(300));
     assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn multi(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let (_shared, _alone) = match extra.contains(&"fifo") {
+        true => (None, Some(REALTIME.write().unwrap_or_else(|e| e.into_inner()))),
+        false => (Some(REALTIME.read().unwrap_or_else(|e| e.into_inner())), None),
+    };
     let run = run_name(test);
-    let o = run_to_end(
-        orchestrator(
-            &[
-                extra,
-                &[
-                    "--scenario",
-                    scenario,
-                    "--seed",
-                    "7",
-                    "--steps",
-                    steps,
-                    "--dump-fields",
-                    dumps,
-                    "--tiles",
-                    tiles,
-                    "--run-name",
-                    &run,
-                    "--out",
-                    out.to_str().unwrap(),
-                ],
-            ]
-            .concat(),
-        ),
-        Duration::from_secs(300),
-    );
+    let own = ["--tiles", tiles, "--run-name", &run];
+    let o = run_to_end(orchestrator(&[extra, &run_args(scenario, steps, dumps, out), &own].concat()), Duration::from_secs(300));
     assert!(o.status.success(), "multi-process run failed: {}", String::from_utf8_lossy(&o.stderr));
     assert!(leftover_shm(&run).is_empty(), "run {run} left iceoryx2 files: {:?}", leftover_shm(&run));
     let s = summary(out);
@@ -101,18 +78,6 @@ fn assert_sched(s: &serde_json::Value, policy: &str) {
     }
 }
 
-/// Whether this process may use SCHED_FIFO (a root CI machine may; a user account may not).
-fn fifo_allowed() -> bool {
-    std::thread::spawn(|| {
-        // only this short-lived thread changes policy
-        let ok = msgs::ipc::set_sched(msgs::Sched::Fifo).is_ok();
-        let _ = msgs::ipc::set_sched(msgs::Sched::Other);
-        ok
-    })
-    .join()
-    .unwrap()
-}
-
 /// `--sched` reaches every agent (each sets it from its configuration) and changes nothing
 /// in the run folder; where real-time is not allowed, the run refuses at once and says why.
 /// The real-time run is short: while it runs, the tests running beside it get little CPU.
@@ -121,7 +86,8 @@ fn the_scheduling_policy_reaches_every_agent_and_changes_nothing() {
     let d = tmp_dir("eqsched");
     let (a, b) = (d.join("in"), d.join("multi"));
     in_process("paper-50", "40", "1,40", &a);
-    if fifo_allowed() {
+    // a root CI machine may use real-time scheduling; a user account may not
+    if msgs::ipc::may_use(msgs::Sched::Fifo) {
         let s = multi("eqsched", "paper-50", "2x2", "40", "1,40", &b, &["--sched", "fifo"]);
         assert_sched(&s, "fifo");
         assert!(assert_same_run(&a, &b) >= 6);
