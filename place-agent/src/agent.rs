@@ -279,7 +279,7 @@ impl Agent {
 
     /// Take in what the current phase waits for and advance the protocol as far as it
     /// goes; repeat while the phase changes, and after a step report went out (the clock is
-    /// read after every report: see `receive`). Messages for a later phase stay queued in
+    /// read after every report: see `receive_control`). Messages for a later phase stay queued in
     /// their ports (a neighbour is never more than one exchange ahead).
     fn pump(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         // The control topic is read once per wake-up and again after each report (which may
