@@ -238,7 +238,6 @@ pub fn run(args: GatewayArgs) -> Result<()> {
     // must be up for them to get anywhere.
     let (cfg, zenoh, config_client) = if args.host == 0 {
         let (cfg, client) = ipc::fetch_config(&bus, role, args.connect_timeout).context("asking the orchestrator")?;
-        ipc::set_sched(cfg.sched).context("the run's scheduling policy")?;
         let z = open_zenoh(&args, &inbox, &bell, cfg.hosts)?;
         (cfg, z, Some(client))
     } else {
@@ -252,6 +251,7 @@ pub fn run(args: GatewayArgs) -> Result<()> {
         bail!("host {} does not exist: the run has {} hosts", args.host, cfg.hosts);
     }
     let bus = bus.for_run(&cfg);
+    let sched = cfg.sched;
     let (mut gw, listeners) = Gateway::open(&bus, cfg, pid)?;
     let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_doorbell(bell);
     match &config_client {
@@ -262,6 +262,8 @@ pub fn run(args: GatewayArgs) -> Result<()> {
             gw.stage(0, Out::Request { route: EndpointRoute::Config, origin: SELF_ORIGIN, seq, bytes });
         }
     }
+    // the run's policy once started up (see `ipc::set_sched`; the Zenoh threads keep theirs)
+    ipc::set_sched(sched).context("the run's scheduling policy")?;
     info!(exports = gw.exports.len(), proxy_servers = gw.proxy_servers.len(), events = gw.events.len(), "ready");
     let end = waiter.run_fired(|wake, _stats, fired| gw.on_wake(&bus, &zenoh, &inbox, wake, fired))?;
     if end == Wake::Terminate {

@@ -744,14 +744,17 @@ impl<Resp> Request<Resp> {
     }
 }
 
-/// Put the calling process under `policy` (`SCHED_FIFO` at priority 1). Children started
-/// after this inherit it; every agent also sets it itself from its [`crate::RunConfig`], so
-/// that agents a launch script starts get it too.
+/// Put the calling thread under `policy` (`SCHED_FIFO` at priority 1). Every agent sets it
+/// for itself from its [`crate::RunConfig`] once it has said it is ready, so that agents a
+/// launch script starts get it too, and start-up (creating and opening services, with
+/// iceoryx2's short spins on other processes) runs under the policy the agent was started
+/// with. Real time is set with `SCHED_RESET_ON_FORK`: the children of a real-time process
+/// start unprivileged (the orchestrator's replacements) and raise themselves when ready.
 pub fn set_sched(policy: crate::Sched) -> Result<(), IpcError> {
     let (p, prio) = match policy {
         crate::Sched::Other => (libc::SCHED_OTHER, 0),
         crate::Sched::Batch => (libc::SCHED_BATCH, 0),
-        crate::Sched::Fifo => (libc::SCHED_FIFO, 1),
+        crate::Sched::Fifo => (libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK, 1),
     };
     let param = libc::sched_param { sched_priority: prio };
     // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param for the call.
@@ -1054,31 +1057,38 @@ pub enum Wake {
 /// Counters of a [`Waiter`], cumulative since it was made.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct WaitStats {
-    /// Returns from the WaitSet (notifications and ticks).
+    /// Returns from the wait (notifications, signals and ticks).
     pub wakeups: u64,
     /// Of which the interval fired.
     pub ticks: u64,
-    /// Listeners found on a tick with notifications pending but a file descriptor that was
-    /// not readable: the lost wake-up of upstream iceoryx2 (see
-    /// `docs/upstream-iceoryx2-event-race.md`), healed by draining them. With the patched
-    /// `iceoryx2-cal` of this workspace it stays 0.
+    /// Lost wake-ups a tick made up for: listeners found on a tick with notifications
+    /// pending but a file descriptor that was not readable (the lost wake-up of upstream
+    /// iceoryx2, see `docs/upstream-iceoryx2-event-race.md`, healed by draining them; none
+    /// with the patched `iceoryx2-cal` of this workspace), and ticks without any notification
+    /// on which the process found work ([`Flow::Progressed`]).
     pub healed: u64,
     /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
     /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
     /// it, so a paused run resumes rather than fails.
     pub paused: Duration,
+    /// The tick interval in force: the base tick, or longer while only ticks wake the process
+    /// ([`Waiter::with_idle_backoff`]).
+    pub interval: Duration,
 }
 
-/// How a process sleeps: one WaitSet over its listeners and an interval tick. Every process
-/// of the run waits only here.
+/// How a process sleeps: one `ppoll` over its listeners' descriptors, its doorbell and the
+/// termination pipe, with an interval tick. Every process of the run waits only here.
 ///
-/// Each wake drains the listeners whose descriptor fired (else the WaitSet would spin).
-/// Each tick also drains every other listener and counts those that held notifications
+/// Not iceoryx2's `WaitSet`: over the one or two listeners a process has, the WaitSet cost a
+/// `Vec` allocation and an `fcntl` per fired descriptor on every wake-up (about 3 % of a place
+/// agent's time, more of a UAV's), and its signal handling is replaced by [`termination_pipe`].
+///
+/// Each wake drains the listeners whose descriptor fired (else the next poll would return at
+/// once). Each tick also drains every other listener and counts those that held notifications
 /// without a readable descriptor ([`WaitStats::healed`]): a listener left in that state by
 /// the upstream race would never wake the process again, so this bounds what any lost
 /// wake-up costs to one tick, whatever the iceoryx2 build.
 pub struct Waiter {
-    ws: iceoryx2::waitset::WaitSet<Svc>,
     listeners: Vec<Listener>,
     /// Rung by other threads of the process (a gateway's Zenoh callbacks).
     doorbell: Option<std::sync::Arc<Doorbell>>,
@@ -1092,14 +1102,21 @@ pub struct Waiter {
 /// What the callback of [`Waiter::run`] asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flow {
+    /// Wait again.
     Continue,
+    /// Wait again; this wake-up moved the process on. After a tick that no notification came
+    /// with, that is work no event announced (a wake-up lost somewhere): it is counted in
+    /// [`WaitStats::healed`], and the tick stays short rather than backing off.
+    Progressed,
     Stop,
 }
 
 impl Waiter {
+    /// A waiter over `listeners`; from now on SIGINT and SIGTERM end its [`Waiter::run`]
+    /// (see [`termination_pipe`]) instead of the process.
     pub fn new(listeners: Vec<Listener>, tick: Duration) -> Result<Waiter, IpcError> {
-        let ws = WaitSetBuilder::new().create::<Svc>().map_err(|e| port_err("waitset", "create", e))?;
-        Ok(Waiter { ws, listeners, doorbell: None, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
+        termination_pipe()?;
+        Ok(Waiter { listeners, doorbell: None, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
     }
 
     /// Also wake when `bell` is rung (from any thread).
@@ -1132,20 +1149,18 @@ impl Waiter {
         &mut self,
         mut on_wake: impl FnMut(Wake, &WaitStats, &[bool]) -> Result<Flow, E>,
     ) -> Result<Wake, E> {
-        use iceoryx2::waitset::WaitSetRunResult;
-        let guards = self
-            .listeners
-            .iter()
-            .map(|l| self.ws.attach_notification(l))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| port_err("waitset", "attach listener", e))?;
-        let bell = self.doorbell.clone();
-        let _bell_guard = match &bell {
-            Some(b) => Some(self.ws.attach_notification(b.as_ref()).map_err(|e| port_err("waitset", "attach doorbell", e))?),
-            None => None,
-        };
+        use iceoryx2::prelude::FileDescriptorBased;
+        let pollfd = |fd: i32| libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY (native_handle): the descriptors belong to listeners and a doorbell this
+        // waiter holds for the whole call; poll only reads them.
+        let mut fds: Vec<libc::pollfd> = self.listeners.iter().map(|l| pollfd(unsafe { l.file_descriptor().native_handle() })).collect();
+        let bell_at = self.doorbell.as_ref().map(|b| {
+            fds.push(pollfd(b.raw));
+            fds.len() - 1
+        });
+        let term_at = fds.len();
+        fds.push(pollfd(termination_pipe()?));
         let mut fired = vec![false; self.listeners.len()];
-        let mut bell_rang: bool;
         let mut wake = Wake::Activity;
         // The tick comes every `interval` whatever else wakes the process (the orchestrator's
         // supervision and every liveness check depend on it); `interval` grows while the
@@ -1153,49 +1168,57 @@ impl Waiter {
         let mut interval = self.tick;
         let mut next_tick = Instant::now() + interval;
         let mut active = false;
+        // the last wake-up was a tick that no notification came with
+        let mut bare_tick = false;
         loop {
-            if on_wake(wake, &self.stats, &fired)? == Flow::Stop {
-                return Ok(Wake::Activity);
+            match on_wake(wake, &self.stats, &fired)? {
+                Flow::Stop => return Ok(Wake::Activity),
+                Flow::Progressed if bare_tick => {
+                    // work that no notification announced: keep the tick short while it
+                    // is what moves this process on
+                    self.stats.healed += 1;
+                    active = true;
+                    interval = self.tick;
+                    next_tick = next_tick.min(Instant::now() + interval);
+                }
+                Flow::Progressed | Flow::Continue => {}
             }
             fired.iter_mut().for_each(|f| *f = false);
-            bell_rang = false;
-            let r = self
-                .ws
-                .wait_and_process_once_with_timeout(
-                    |id| {
-                        if let Some(i) = guards.iter().position(|g| id.has_event_from(g)) {
-                            fired[i] = true;
-                        } else if _bell_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
-                            bell_rang = true;
-                        }
-                        CallbackProgression::Continue
-                    },
-                    next_tick.saturating_duration_since(Instant::now()),
-                )
-                .map_err(|e| port_err("waitset", "wait", e))?;
+            let timeout = next_tick.saturating_duration_since(Instant::now());
+            let ts = libc::timespec { tv_sec: timeout.as_secs() as libc::time_t, tv_nsec: timeout.subsec_nanos() as libc::c_long };
+            fds.iter_mut().for_each(|p| p.revents = 0);
+            // SAFETY: `fds` is a valid array of pollfds for its length; no signal mask is
+            // changed (null), so this is poll with a nanosecond timeout.
+            let r = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
+            // EINTR: some signal. SIGINT/SIGTERM show in the termination pipe; any other
+            // signal (SIGTSTP, SIGCONT, ...) must not end the run.
+            let interrupted = r < 0;
+            if interrupted {
+                let e = std::io::Error::last_os_error();
+                if e.raw_os_error() != Some(libc::EINTR) {
+                    return Err(port_err("waiter", "ppoll", e).into());
+                }
+            }
+            if let Some(bad) = fds.iter().find(|p| p.revents & libc::POLLNVAL != 0) {
+                return Err(port_err("waiter", "ppoll", format!("descriptor {} is not open", bad.fd)).into());
+            }
+            let ready = |i: usize| !interrupted && fds[i].revents != 0;
+            if ready(term_at) {
+                return Ok(Wake::Terminate);
+            }
             let now = Instant::now();
             let gap = now.duration_since(self.last_return);
             if gap > 2 * interval {
                 self.stats.paused += gap - 2 * interval;
             }
-            if let (true, Some(b)) = (bell_rang, &bell) {
+            let bell_rang = bell_at.is_some_and(ready);
+            if let (true, Some(b)) = (bell_rang, &self.doorbell) {
                 b.drain();
             }
-            if fired.contains(&true) || bell_rang {
-                active = true;
-                if interval > self.tick {
-                    interval = self.tick;
-                    next_tick = next_tick.min(now + interval);
-                }
+            for (i, f) in fired.iter_mut().enumerate() {
+                *f = ready(i);
             }
             let ticked = now >= next_tick;
-            if ticked {
-                interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
-                next_tick = now + interval;
-                active = false;
-            }
-            self.last_return = now;
-            self.stats.wakeups += 1;
             for (l, f) in self.listeners.iter().zip(fired.iter_mut()) {
                 if *f {
                     drain_events(l);
@@ -1204,19 +1227,68 @@ impl Waiter {
                     *f = true;
                 }
             }
+            let notified = fired.contains(&true) || bell_rang;
+            if notified {
+                active = true;
+                if interval > self.tick {
+                    interval = self.tick;
+                    next_tick = next_tick.min(now + interval);
+                }
+            }
+            bare_tick = ticked && !notified;
             if ticked {
+                interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
+                next_tick = now + interval;
+                active = false;
                 self.stats.ticks += 1;
             }
-            wake = match r {
-                WaitSetRunResult::TerminationRequest => return Ok(Wake::Terminate),
-                // EINTR: some signal. SIGINT is reported as a termination request by the
-                // next wait; any other signal must not end the run.
-                WaitSetRunResult::Interrupt => Wake::Activity,
-                _ if ticked => Wake::Tick,
-                _ => Wake::Activity,
-            };
+            self.last_return = now;
+            self.stats.wakeups += 1;
+            self.stats.interval = interval;
+            wake = if ticked { Wake::Tick } else { Wake::Activity };
         }
     }
+}
+
+/// The read end of the process's termination pipe, made on first use: from then on SIGINT
+/// and SIGTERM no longer end the process at once but write a byte into the pipe, which every
+/// [`Waiter`] polls and which is never drained, so the request stays visible to each later
+/// wait. The write is all the handler does (async-signal-safe), and a signal that arrives
+/// between two polls is seen by the next one: none is lost, whichever thread takes it.
+pub fn termination_pipe() -> Result<i32, IpcError> {
+    static PIPE: std::sync::OnceLock<Result<i32, String>> = std::sync::OnceLock::new();
+    static WRITE_END: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
+    extern "C" fn on_termination(_: libc::c_int) {
+        let fd = WRITE_END.load(std::sync::atomic::Ordering::Relaxed);
+        if fd >= 0 {
+            let byte = 1u8;
+            // SAFETY: write(2) is async-signal-safe; one byte from a valid local. A full
+            // pipe (EAGAIN) means the request is already visible.
+            unsafe { libc::write(fd, (&byte as *const u8).cast(), 1) };
+        }
+    }
+    let made = PIPE.get_or_init(|| {
+        let mut ends = [0i32; 2];
+        // SAFETY: pipe2 writes two descriptors into a valid array of two.
+        if unsafe { libc::pipe2(ends.as_mut_ptr(), libc::O_NONBLOCK | libc::O_CLOEXEC) } != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+        WRITE_END.store(ends[1], std::sync::atomic::Ordering::Relaxed);
+        for sig in [libc::SIGINT, libc::SIGTERM] {
+            // SAFETY: a zeroed sigaction with a handler that only calls write(2); no
+            // SA_RESTART, so a blocking call in progress returns EINTR.
+            unsafe {
+                let mut sa: libc::sigaction = std::mem::zeroed();
+                sa.sa_sigaction = on_termination as extern "C" fn(libc::c_int) as libc::sighandler_t;
+                libc::sigemptyset(&mut sa.sa_mask);
+                if libc::sigaction(sig, &sa, std::ptr::null_mut()) != 0 {
+                    return Err(std::io::Error::last_os_error().to_string());
+                }
+            }
+        }
+        Ok(ends[0])
+    });
+    made.clone().map_err(|detail| IpcError::Port { what: "waiter", name: "termination pipe".into(), detail })
 }
 
 /// Drain a listener that did not fire; true if it held notifications although its
@@ -1311,6 +1383,21 @@ mod tests {
         })
         .join()
         .unwrap();
+        // real time is not inherited: a child of a real-time thread starts under the default
+        if may_use(crate::Sched::Fifo) {
+            std::thread::spawn(|| {
+                set_sched(crate::Sched::Fifo).unwrap();
+                assert_eq!(unsafe { libc::sched_getscheduler(0) } & !libc::SCHED_RESET_ON_FORK, libc::SCHED_FIFO);
+                let mut child = std::process::Command::new("sleep").arg("5").spawn().expect("sleep");
+                let policy = sched_of(child.id());
+                let _ = child.kill();
+                let _ = child.wait();
+                set_sched(crate::Sched::Other).unwrap();
+                assert_eq!(policy, Some(crate::Sched::Other));
+            })
+            .join()
+            .unwrap();
+        }
         assert_eq!(sched_of(u32::MAX), None);
         assert_eq!(crate::Sched::from_linux(2), None, "round-robin is none of ours");
     }

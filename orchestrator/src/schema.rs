@@ -251,6 +251,8 @@ pub struct MultiRuntime {
     /// Kill to detection, per chaos kill (ms).
     pub detection_ms: Vec<f64>,
     pub dropped_messages: u32,
+    /// Lost wake-ups the place agents' and the orchestrator's ticks made up for: stuck
+    /// listeners, and ticks without a notification that found work (`msgs::ipc::WaitStats`).
     pub healed_wakeups: u64,
     /// A run over several hosts: what crossed between them (absent on one host).
     #[serde(default, skip_serializing_if = "Option::is_none")]

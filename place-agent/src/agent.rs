@@ -136,7 +136,6 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let (cfg, config_client) = ipc::fetch_config(&bus, Role::Place(args.tile), args.connect_timeout)
         .with_context(|| format!("place agent {}: run {}", args.tile, args.run))?;
     cfg.tiling.check(args.tile).with_context(|| format!("place agent for tile {}", args.tile))?;
-    ipc::set_sched(cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     let home = cfg.plan().tile_host(args.tile);
     if bus.host != home {
         bail!("place agent {}: its tile lives on host {home}, not on host {} ({})", args.tile, bus.host, ipc::HOST_VAR);
@@ -194,6 +193,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
         published: None,
     };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
+    // the run's policy once started up (see `ipc::set_sched`)
+    ipc::set_sched(agent.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     info!(own = ?agent.model.own(), neighbours = agent.neighbours.len(), "ready");
     let result = agent.event_loop(&bus, ports, listener);
     info!(step = agent.step, dropped = agent.dropped, "exiting");
@@ -260,12 +261,17 @@ impl Agent {
                     last_progress = Instant::now();
                 }
             }
+            let before = (self.step, self.phase);
             self.pump(bus, &mut ports)?;
             if self.step != last_step {
                 last_step = self.step;
                 last_progress = Instant::now();
             }
-            Ok(if self.shutdown { Flow::Stop } else { Flow::Continue })
+            Ok(match (self.shutdown, (self.step, self.phase) != before) {
+                (true, _) => Flow::Stop,
+                (false, true) => Flow::Progressed,
+                (false, false) => Flow::Continue,
+            })
         })?;
         if end == Wake::Terminate {
             info!("termination requested");

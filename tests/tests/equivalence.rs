@@ -56,12 +56,15 @@ fn check(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str) {
     let n = assert_same_run(&a, &b);
     assert!(n >= 6 + dumps.split(',').count(), "only {n} files compared");
     assert_eq!(s["runtime"]["dropped_messages"], 0);
-    // Lost wake-ups healed by a tick: none with the patched iceoryx2-cal (docs/
-    // upstream-iceoryx2-event-race.md; msgs/tests/event_race.rs checks the drain order
-    // itself). The counter can also catch a notifier preempted between its bit and its byte,
-    // so this is a sanity bound, not zero. No timing is checked.
+    // Lost wake-ups a tick made up for: stuck listeners (none with the patched iceoryx2-cal,
+    // docs/upstream-iceoryx2-event-race.md; msgs/tests/event_race.rs checks the drain order
+    // itself), and ticks on which a tile found work no notification announced (a few per
+    // hundred tile-steps: a neighbour's wake-up that `progress::completes` held back; another
+    // wake-up soon picks the work up). A crawl, whose steps only ticks move on, counts about
+    // one a step; the bound is half that. No timing is checked.
     let healed = s["runtime"]["healed_wakeups"].as_u64().expect("healed_wakeups in runtime");
-    assert!(healed <= 10, "{healed} lost wake-ups healed by ticks in one run: {}", s["runtime"]);
+    let bound = 10 + steps.parse::<u64>().unwrap() / 2;
+    assert!(healed <= bound, "{healed} lost wake-ups healed by ticks in one run (bound {bound}): {}", s["runtime"]);
     let wakeups = s["runtime"]["place_wakeups_per_step"].as_f64().expect("place_wakeups_per_step in runtime");
     assert!(wakeups > 0.0, "no place-agent wake-ups counted: {}", s["runtime"]);
     assert_sched(&s, "batch");

@@ -100,7 +100,6 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let bus = Bus::new(&args.run, &format!("uav-{}", args.id)).with_context(|| format!("joining run {}", args.run))?;
     let (cfg, config_client) =
         ipc::fetch_config(&bus, Role::Uav(args.id), args.connect_timeout).with_context(|| format!("uav {}: run {}", args.id, args.run))?;
-    ipc::set_sched(cfg.sched).with_context(|| format!("uav {}", args.id))?;
     let n = cfg.scenario.n_uavs();
     if args.id as usize >= n {
         bail!("uav {} does not exist: the scenario has {n} UAVs (ids 0..{})", args.id, n.saturating_sub(1));
@@ -124,8 +123,11 @@ pub fn run(args: AgentArgs) -> Result<()> {
             Radio::Follower { subscriber: bus.subscriber(&service::leader_beacon()).context("leader beacon subscriber")? }
         }
     };
+    let sched = cfg.sched;
     let mut uav = Uav::new(&args, cfg, bus.run, control, radio);
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
+    // the run's policy once started up (see `ipc::set_sched`)
+    ipc::set_sched(sched).with_context(|| format!("uav {}", args.id))?;
     // A (re)started leader says where it is, for followers that wait on it.
     uav.publish_beacon(uav.step - 1)?;
     let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
@@ -184,8 +186,9 @@ impl Uav {
             return Ok(Flow::Stop);
         }
         self.on_beacons()?;
+        let before = (self.step, std::mem::discriminant(&self.phase));
         self.advance(bus)?;
-        Ok(Flow::Continue)
+        Ok(if (self.step, std::mem::discriminant(&self.phase)) != before { Flow::Progressed } else { Flow::Continue })
     }
 
     /// Control messages: the clock, roll-backs, the leader's loss, shutdown.
@@ -395,10 +398,8 @@ impl Links {
 
     fn get(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<&Link> {
         match self.0.iter().position(|(t, _)| *t == tile) {
-            Some(i) => {
-                let l = self.0.remove(i);
-                self.0.insert(0, l);
-            }
+            // most recently used first; nothing moves when it is first already
+            Some(i) => self.0[..=i].rotate_right(1),
             None => {
                 let client = bus.client(&service::tile_requests(scenario, tile)).with_context(|| format!("client of tile {tile}"))?;
                 let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;

@@ -81,9 +81,9 @@ pub fn run_multi_process(o: &RunOptions, m: &MultiOptions) -> Result<Finished> {
     // What a dead run of this name left behind is removed by iceoryx2's own dead-node
     // cleanup when our node is created; files are never deleted here, since a watcher of
     // this name may already be waiting on them.
-    // The policy goes to this process first (the agents it starts inherit it, and set it
-    // again from their configuration): a policy it may not use fails here, before anything
-    // was started. It is given back once the agents are gone.
+    // The policy goes to this process first (the agents it starts set it for themselves from
+    // their configuration once ready; a real-time one is not inherited): a policy it may not
+    // use fails here, before anything was started. It is given back once the agents are gone.
     let own_sched = ipc::sched_of(std::process::id());
     ipc::set_sched(m.sched).with_context(|| format!("--sched {}", m.sched.name()))?;
     let claim = claim_dir(&o.out, o.force)?;
