@@ -1318,7 +1318,8 @@ fn drain_stuck(l: &Listener) -> bool {
 /// [`Waiter`] beside its listeners: a gateway's Zenoh callbacks hand over what arrived and
 /// ring it. Ringing is one `write`, safe from any thread.
 pub struct Doorbell {
-    fd: iceoryx2::prelude::FileDescriptor,
+    /// Owns the descriptor: it is closed when the bell is dropped.
+    _fd: iceoryx2::prelude::FileDescriptor,
     raw: i32,
 }
 
@@ -1334,7 +1335,7 @@ impl Doorbell {
         let raw = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
         let fd =
             iceoryx2::prelude::FileDescriptor::new(raw).ok_or_else(|| port_err("doorbell", "eventfd", std::io::Error::last_os_error()))?;
-        Ok(Doorbell { fd, raw })
+        Ok(Doorbell { _fd: fd, raw })
     }
 
     pub fn ring(&self) {
@@ -1353,14 +1354,6 @@ impl Doorbell {
         }
     }
 }
-
-impl iceoryx2::prelude::FileDescriptorBased for Doorbell {
-    fn file_descriptor(&self) -> &iceoryx2::prelude::FileDescriptor {
-        &self.fd
-    }
-}
-
-impl iceoryx2::prelude::SynchronousMultiplexing for Doorbell {}
 
 #[cfg(test)]
 mod tests {
