@@ -58,8 +58,8 @@ fn check(test: &str, scenario: &str, tiles: &str, steps: &str, dumps: &str) {
     assert_eq!(s["runtime"]["dropped_messages"], 0);
     // Lost wake-ups a tick made up for: stuck listeners (none with the patched iceoryx2-cal,
     // docs/upstream-iceoryx2-event-race.md; msgs/tests/event_race.rs checks the drain order
-    // itself), and ticks on which a tile found work no notification announced (a few per
-    // hundred tile-steps: a neighbour's wake-up that `progress::completes` held back; another
+    // itself), and ticks on which a tile found work no notification announced (about one per
+    // 1,600 tile-steps at 8x8: a neighbour's wake-up that `progress::completes` held back; another
     // wake-up soon picks the work up). A crawl, whose steps only ticks move on, counts about
     // one a step; the bound is half that. No timing is checked.
     let healed = s["runtime"]["healed_wakeups"].as_u64().expect("healed_wakeups in runtime");
