@@ -148,6 +148,20 @@ impl Rect {
         Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0))
     }
 
+    /// The smallest rectangle holding both (an empty one adds nothing).
+    pub fn hull(&self, other: &Rect) -> Rect {
+        if other.area() == 0 {
+            return *self;
+        }
+        if self.area() == 0 {
+            return *other;
+        }
+        let (x0, y0) = (self.x0.min(other.x0), self.y0.min(other.y0));
+        let x1 = (self.x0 + self.w).max(other.x0 + other.w);
+        let y1 = (self.y0 + self.h).max(other.y0 + other.h);
+        Rect::new(x0, y0, x1 - x0, y1 - y0)
+    }
+
     /// Squared distance from `c` to the nearest cell of the rectangle (0 inside).
     pub fn dist2_to(&self, c: Cell) -> i64 {
         let dx = if c.x < self.x0 {
@@ -364,6 +378,18 @@ mod tests {
         assert_eq!(r.dist2_to(Cell::new(12, 12)), 0);
         assert_eq!(r.dist2_to(Cell::new(8, 12)), 4);
         assert_eq!(r.dist2_to(Cell::new(16, 16)), 8);
+    }
+
+    #[test]
+    fn hull_holds_both_and_ignores_empty_rects() {
+        let (a, b) = (Rect::new(2, 3, 4, 2), Rect::new(-1, 4, 2, 5));
+        let h = a.hull(&b);
+        assert_eq!(h, Rect::new(-1, 3, 7, 6));
+        assert!(a.cells().chain(b.cells()).all(|c| h.contains(c)));
+        assert_eq!(b.hull(&a), h);
+        let empty = Rect::new(50, 50, 0, 3);
+        assert_eq!(a.hull(&empty), a);
+        assert_eq!(empty.hull(&a), a);
     }
 
     #[test]

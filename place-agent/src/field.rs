@@ -82,16 +82,31 @@ impl Diffuser {
     /// summed in [`NEIGHBOUR_ORDER`]. Cells with all 8 neighbours in the map take a
     /// branch-free path that adds the same terms in the same order.
     pub fn apply(&self, pre: &[f64], out: &mut [f64]) {
+        self.apply_part(pre, out, &self.out_rect);
+    }
+
+    /// [`Diffuser::apply`] for the cells of `part` only (a rectangle inside `out_rect`);
+    /// `out` is still laid out over `out_rect`, and its other cells are left as they are.
+    /// Each cell gets the same bits as from `apply`.
+    pub fn apply_part(&self, pre: &[f64], out: &mut [f64], part: &Rect) {
         let (pr, or, map) = (&self.pre_rect, &self.out_rect, &self.map);
         debug_assert_eq!(pre.len(), pr.area());
         debug_assert_eq!(out.len(), or.area());
+        debug_assert!(
+            part.area() == 0
+                || (or.contains(Cell::new(part.x0, part.y0)) && or.contains(Cell::new(part.x0 + part.w - 1, part.y0 + part.h - 1)))
+        );
+        if part.area() == 0 {
+            return;
+        }
         let stride = pr.w as usize;
         let (mx0, my0, mx1, my1) = (map.x0, map.y0, map.x0 + map.w, map.y0 + map.h);
         let (keep, scale, sh) = (self.keep, self.scale, &self.share[..]);
-        for (r, y) in (or.y0..or.y0 + or.h).enumerate() {
-            let out_row = &mut out[r * or.w as usize..(r + 1) * or.w as usize];
+        for y in part.y0..part.y0 + part.h {
+            let start = or.index(Cell::new(part.x0, y));
+            let out_row = &mut out[start..start + part.w as usize];
             let interior_row = y > my0 && y < my1 - 1;
-            for (k, x) in (or.x0..or.x0 + or.w).enumerate() {
+            for (k, x) in (part.x0..part.x0 + part.w).enumerate() {
                 let i = (y - pr.y0) as usize * stride + (x - pr.x0) as usize;
                 let mut sum = 0.0;
                 if interior_row && x > mx0 && x < mx1 - 1 {
@@ -376,6 +391,29 @@ mod tests {
             let mut s = vec![2.0; n];
             path_update(&map, &map, &mut s, &[Cell::new(0, 0), Cell::new(1, 1), Cell::new(1, 1)], &pp);
             prop_assert!(s.iter().all(|v| *v >= 0.1 && *v <= 2.0));
+        }
+
+        /// `apply_part` writes the cells of the part, with the bits `apply` gives them, and
+        /// leaves every other cell alone.
+        #[test]
+        fn diffusing_a_part_gives_the_bits_of_the_whole(w in 3i32..10, h in 3i32..10, seed in proptest::collection::vec(0.0f64..10.0, 100), px in 0i32..9, py in 0i32..9, pw in 0i32..9, ph in 0i32..9, e in 0.0f64..0.99, g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let out_rect = Rect::new(1, 1, w - 2, h - 2).grow_clipped(1, &map);
+            let part = Rect::new(px, py, pw, ph).grow_clipped(0, &out_rect);
+            let pre = &seed[..map.area()];
+            let d = Diffuser::new(&map, &map, &out_rect, Diffusion { e, g, d: 0.0 });
+            let mut whole = vec![0.0; out_rect.area()];
+            d.apply(pre, &mut whole);
+            let mut some = vec![-1.0; out_rect.area()];
+            d.apply_part(pre, &mut some, &part);
+            for c in out_rect.cells() {
+                let (a, b) = (whole[out_rect.index(c)], some[out_rect.index(c)]);
+                if part.contains(c) {
+                    prop_assert_eq!(a.to_bits(), b.to_bits(), "cell {}", c);
+                } else {
+                    prop_assert_eq!(b, -1.0, "cell {} outside the part was written", c);
+                }
+            }
         }
 
         /// The clipped loop of `path_update` gives the bits of the whole-square loop, for

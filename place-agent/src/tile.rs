@@ -8,8 +8,8 @@
 //! neighbours send in [`Strip`]s: of `S(t-1)` before step `t`, with their moves of step `t`
 //! (one exchange per step).
 //!
-//! [`TileModel::step`] advances all of `band`, not only `own`, because step `t+1`'s windows
-//! read `S(t)` up to `R` beyond `own`. That needs `S(t-1)` one ring further out, over `ext`,
+//! [`TileModel::step`] advances `band`, not only `own`, because step `t+1`'s windows
+//! read `S(t)` up to `R` beyond `own` (only the part they read: [`TileModel::needed`]). That needs `S(t-1)` one ring further out, over `ext`,
 //! which is why the strips reach `R + 1` into the neighbour.
 //! The band's copy of `S(t)` is the neighbours' own `S(t)` bit for bit, by construction:
 //! - the same per-cell functions run over the same inputs;
@@ -379,39 +379,62 @@ impl TileModel {
             }
         }
 
-        // 4. Fields from S(t-1): deposit over `ext`, then diffuse into `band`.
+        // 4. Fields from S(t-1): deposit, then diffuse into the cells of `band` that are read
+        // before the next exchange overwrites the halo (see `TileModel::needed`).
         let (ext, band) = (self.ext, self.band);
-        for i in 0..ext.area() {
-            let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
-            self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
-            self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
+        let need = self.needed(moves);
+        let pre = need.grow_clipped(1, &ext);
+        for y in pre.y0..pre.y0 + pre.h {
+            let i0 = ext.index(Cell::new(pre.x0, y));
+            for i in i0..i0 + pre.w as usize {
+                let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
+                self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
+                self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
+            }
         }
-        self.diffuse_tau.apply(&self.pre_tau, &mut self.new_tau);
-        self.diffuse_eps.apply(&self.pre_eps, &mut self.new_eps);
-        let w = band.w as usize;
-        for (r, y) in (band.y0..band.y0 + band.h).enumerate() {
-            let i = ext.index(Cell::new(band.x0, y));
-            self.tau[i..i + w].copy_from_slice(&self.new_tau[r * w..(r + 1) * w]);
-            self.eps[i..i + w].copy_from_slice(&self.new_eps[r * w..(r + 1) * w]);
+        self.diffuse_tau.apply_part(&self.pre_tau, &mut self.new_tau, &need);
+        self.diffuse_eps.apply_part(&self.pre_eps, &mut self.new_eps, &need);
+        let w = need.w as usize;
+        for y in need.y0..need.y0 + need.h {
+            let (i, j) = (ext.index(Cell::new(need.x0, y)), band.index(Cell::new(need.x0, y)));
+            self.tau[i..i + w].copy_from_slice(&self.new_tau[j..j + w]);
+            self.eps[i..i + w].copy_from_slice(&self.new_eps[j..j + w]);
         }
         if let (Some(np), Some(diffuse)) = (&self.p.nav, &self.diffuse_nav) {
-            for i in 0..ext.area() {
-                self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
+            for y in pre.y0..pre.y0 + pre.h {
+                let i0 = ext.index(Cell::new(pre.x0, y));
+                for i in i0..i0 + pre.w as usize {
+                    self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
+                }
             }
-            diffuse.apply(&self.pre_nav, &mut self.new_nav);
-            for (r, y) in (band.y0..band.y0 + band.h).enumerate() {
-                let i = ext.index(Cell::new(band.x0, y));
-                self.nav[i..i + w].copy_from_slice(&self.new_nav[r * w..(r + 1) * w]);
+            diffuse.apply_part(&self.pre_nav, &mut self.new_nav, &need);
+            for y in need.y0..need.y0 + need.h {
+                let (i, j) = (ext.index(Cell::new(need.x0, y)), band.index(Cell::new(need.x0, y)));
+                self.nav[i..i + w].copy_from_slice(&self.new_nav[j..j + w]);
             }
             self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
         }
         let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
-        path_update(&ext, &band, &mut self.sigma, &uav_cells, &self.p.path);
+        path_update(&ext, &need, &mut self.sigma, &uav_cells, &self.p.path);
 
         // 5. Coverage (kept incrementally above) and targets found.
         let own = self.own;
         let found = self.targets.iter().filter(|r| own.contains(r.cell) && r.found.is_some()).count() as u32;
         StepOutcome { events, covered_free: self.covered_free, found }
+    }
+
+    /// The cells whose fields step `t` must compute, given its moves: `own`, and the part
+    /// of `band` within the halo radius of a UAV that ends the step in `own` (the windows
+    /// served before the next exchange, the only readers of the band). The rest of the band
+    /// keeps older values that nothing reads: the next exchange overwrites all of
+    /// `ext \ own` with the neighbours' own cells before the step after reads it. Every
+    /// computed cell gets the same bits as when the whole band is computed.
+    pub fn needed(&self, moves: &[Move]) -> Rect {
+        let (own, band) = (self.own, self.band);
+        moves
+            .iter()
+            .filter(|m| own.contains(m.to))
+            .fold(own, |need, m| need.hull(&Rect::new(m.to.x, m.to.y, 1, 1).grow_clipped(self.p.halo, &band)))
     }
 
     /// The strip of own cells that neighbour `to` (with rectangle `to_rect`) holds: those
@@ -705,6 +728,35 @@ mod tests {
             moves: vec![],
             strips: neighbours.iter().zip(ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
         }
+    }
+
+    fn move_to(uav: u16, from: Cell, to: Cell) -> Move {
+        Move { step: 1, uav, from, to, heading: msgs::Heading::E, mode: msgs::Mode::Info, route: 0, nav: None }
+    }
+
+    #[test]
+    fn a_step_computes_own_cells_and_the_windows_it_serves_next() {
+        let s = msgs::scenario::paper_50();
+        let tiling = Tiling::even(50, 50, 2, 2, 1).unwrap();
+        let tile = TileModel::new(&s, &tiling, TileId::new(0, 0));
+        let (own, band) = (tile.own, tile.band);
+        // no UAV: the own cells only
+        assert_eq!(tile.needed(&[]), own);
+        // one that ends inside, by the east edge, and one that ends outside: only the window
+        // of the first (it is served next) reaches into the band
+        let inside = move_to(1, Cell::new(23, 10), Cell::new(24, 10));
+        let outside = move_to(2, Cell::new(26, 30), Cell::new(27, 30));
+        let need = tile.needed(&[inside, outside]);
+        for &(dx, dy) in &window_offsets(s.sd) {
+            let c = inside.to.offset(dx, dy);
+            if tile.p.map.contains(c) {
+                assert!(need.contains(c), "window cell {c} of the UAV served next is not computed");
+            }
+        }
+        assert!(own.cells().all(|c| need.contains(c)));
+        assert!(need.cells().all(|c| band.contains(c)));
+        assert!(!need.contains(outside.to), "a UAV that leaves the tile is served by another");
+        assert!(need.area() < band.area());
     }
 
     #[test]
