@@ -8,9 +8,10 @@
 //! neighbours send in [`Strip`]s: of `S(t-1)` before step `t`, with their moves of step `t`
 //! (one exchange per step).
 //!
-//! [`TileModel::step`] advances `band`, not only `own`, because step `t+1`'s windows
-//! read `S(t)` up to `R` beyond `own` (only the part they read: [`TileModel::needed`]). That needs `S(t-1)` one ring further out, over `ext`,
-//! which is why the strips reach `R + 1` into the neighbour.
+//! [`TileModel::step`] advances `band`, not only `own`, because step `t+1`'s windows read
+//! `S(t)` up to `R` beyond `own` (only the part they read: [`TileModel::needed`]). That needs
+//! `S(t-1)` one ring further out, over `ext`, which is why the strips reach `R + 1` into the
+//! neighbour.
 //! The band's copy of `S(t)` is the neighbours' own `S(t)` bit for bit, by construction:
 //! - the same per-cell functions run over the same inputs;
 //! - the marks, deposits and visits come from the same moves;
@@ -110,6 +111,16 @@ impl TileParams {
             None => detect,
         }
     }
+}
+
+/// The index range of each row of `part` in an array laid out over `layout` (row-major;
+/// `part` must lie inside `layout`).
+fn rows(layout: &Rect, part: &Rect) -> impl Iterator<Item = std::ops::Range<usize>> {
+    let (layout, part) = (*layout, *part);
+    (part.y0..part.y0 + part.h).filter(move |_| part.w > 0).map(move |y| {
+        let i = layout.index(Cell::new(part.x0, y));
+        i..i + part.w as usize
+    })
 }
 
 /// One tile's state `S(t)`.
@@ -383,34 +394,26 @@ impl TileModel {
         // before the next exchange overwrites the halo (see `TileModel::needed`).
         let (ext, band) = (self.ext, self.band);
         let need = self.needed(moves);
+        // the diffusion into `need` reads the deposits one ring further out
         let pre = need.grow_clipped(1, &ext);
-        for y in pre.y0..pre.y0 + pre.h {
-            let i0 = ext.index(Cell::new(pre.x0, y));
-            for i in i0..i0 + pre.w as usize {
-                let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
-                self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
-                self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
-            }
+        for i in rows(&ext, &pre).flatten() {
+            let signal = self.target_at[i].is_some_and(|ti| self.targets[ti as usize].signal.is_some());
+            self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
+            self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
         }
         self.diffuse_tau.apply_part(&self.pre_tau, &mut self.new_tau, &need);
         self.diffuse_eps.apply_part(&self.pre_eps, &mut self.new_eps, &need);
-        let w = need.w as usize;
-        for y in need.y0..need.y0 + need.h {
-            let (i, j) = (ext.index(Cell::new(need.x0, y)), band.index(Cell::new(need.x0, y)));
-            self.tau[i..i + w].copy_from_slice(&self.new_tau[j..j + w]);
-            self.eps[i..i + w].copy_from_slice(&self.new_eps[j..j + w]);
+        for (i, j) in rows(&ext, &need).zip(rows(&band, &need)) {
+            self.tau[i.clone()].copy_from_slice(&self.new_tau[j.clone()]);
+            self.eps[i].copy_from_slice(&self.new_eps[j]);
         }
         if let (Some(np), Some(diffuse)) = (&self.p.nav, &self.diffuse_nav) {
-            for y in pre.y0..pre.y0 + pre.h {
-                let i0 = ext.index(Cell::new(pre.x0, y));
-                for i in i0..i0 + pre.w as usize {
-                    self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
-                }
+            for i in rows(&ext, &pre).flatten() {
+                self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
             }
             diffuse.apply_part(&self.pre_nav, &mut self.new_nav, &need);
-            for y in need.y0..need.y0 + need.h {
-                let (i, j) = (ext.index(Cell::new(need.x0, y)), band.index(Cell::new(need.x0, y)));
-                self.nav[i..i + w].copy_from_slice(&self.new_nav[j..j + w]);
+            for (i, j) in rows(&ext, &need).zip(rows(&band, &need)) {
+                self.nav[i].copy_from_slice(&self.new_nav[j]);
             }
             self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
         }
@@ -699,17 +702,7 @@ mod tests {
         for t in 1..=6 {
             // a UAV by the obstacle area on the tile's east edge ([21, 26) x [12, 21)) senses it
             let from = Cell::new(19 + t as i32 % 4, 13 + t as i32);
-            let m = Move {
-                step: t,
-                uav: 1,
-                from,
-                to: from.offset(1, 0),
-                heading: msgs::Heading::E,
-                mode: msgs::Mode::Info,
-                route: 0,
-                nav: None,
-            };
-            tile.step(t, &[m]);
+            tile.step(t, &[Move { step: t, ..move_to(1, from, from.offset(1, 0)) }]);
         }
         (s, tiling, tile)
     }
