@@ -280,6 +280,16 @@ impl Tiling {
         self.ys.len() - 1
     }
 
+    /// The number of tiles.
+    pub fn count(&self) -> usize {
+        self.nx() * self.ny()
+    }
+
+    /// Tile `t`'s place in [`Self::tiles`]'s order (row by row), `0..count()`.
+    pub fn slot(&self, t: TileId) -> usize {
+        t.ty as usize * self.nx() + t.tx as usize
+    }
+
     pub fn tiles(&self) -> impl Iterator<Item = TileId> + '_ {
         (0..self.ny()).flat_map(move |ty| (0..self.nx()).map(move |tx| TileId::new(tx as u16, ty as u16)))
     }
@@ -334,6 +344,15 @@ impl Tiling {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tile_slot_is_its_place_in_the_tile_order() {
+        let t = Tiling::even(30, 20, 3, 2, 1).unwrap();
+        assert_eq!(t.count(), 6);
+        let slots: Vec<usize> = t.tiles().map(|id| t.slot(id)).collect();
+        assert_eq!(slots, (0..6).collect::<Vec<_>>());
+        assert_eq!(t.slot(TileId::new(1, 1)), 4);
+    }
 
     #[test]
     fn heading_turns_and_deltas() {

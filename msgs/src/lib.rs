@@ -4,6 +4,8 @@
 //! Every message is `postcard(version: u16, run: u64, body)`. [`decode`] rejects another
 //! protocol version, another run, and trailing bytes; the caller counts and drops what fails.
 
+#[cfg(feature = "ipc")]
+pub mod board;
 pub mod bounds;
 pub mod grid;
 pub mod hosts;

@@ -178,7 +178,15 @@ pub fn tile_neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> Topic<Stampe
     Topic::new(format!("swarm/tile/{t}/neighbours"), Kind::Neighbours, bounds::neighbours(s, tiling, t)).routed(TopicRoute::Neighbours(t))
 }
 
-/// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]).
+/// The shared-memory segment (in `/dev/shm`) where the tiles of the namespace with
+/// `prefix` keep their progress (`board::ProgressBoard`); it carries the prefix, so it goes
+/// with the run's other files.
+pub fn progress_board(prefix: &str) -> String {
+    format!("{prefix}progress.board")
+}
+
+/// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]),
+/// for the tiles two away on other hosts (on its own host, the board: `progress_board`).
 pub fn tile_progress(t: TileId) -> Topic<u64> {
     Topic::new(format!("swarm/tile/{t}/progress"), Kind::Progress, bounds::progress()).routed(TopicRoute::Progress(t))
 }

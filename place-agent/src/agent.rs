@@ -17,10 +17,12 @@
 
 use crate::tile::TileModel;
 use anyhow::{bail, Context, Result};
+use msgs::board::ProgressBoard;
 use msgs::ipc::{self, Bus, Flow, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
 use msgs::progress::{completes, progress, Exchange};
 use msgs::{
-    service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator, UavRequest, UavState, Window,
+    hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator,
+    UavRequest, UavState, Window,
 };
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -50,6 +52,13 @@ struct Received {
     strips: Vec<Strip>,
 }
 
+/// Where the progress of a tile two away is read: its slot on this host's board, or, for a
+/// tile on another host, its topic.
+enum Progress {
+    Board(usize),
+    Topic(Subscriber<u64>),
+}
+
 /// Where a neighbour's message belongs: `(epoch, exchange, step, from)`.
 type InboxKey = (u32, Exchange, u32, TileId);
 
@@ -60,10 +69,14 @@ struct Ports {
     control: Subscriber<Control>,
     neighbour_subs: Vec<(TileId, Subscriber<Stamped<ToNeighbours<'static>>>)>,
     neighbour_events: Vec<Notifier>,
-    /// This tile's progress, and that of the tiles two away that are no neighbours of it
-    /// (the newest value read so far of each; a neighbour's shows in its exchange port).
-    progress: Publisher<u64>,
-    boards: Vec<(TileId, Subscriber<u64>, std::cell::Cell<u64>)>,
+    /// This tile's progress: its slot on its host's board, and its topic when a tile two away
+    /// lives on another host (the gateways carry that; `msgs::board`).
+    board: ProgressBoard,
+    slot: usize,
+    progress: Option<Publisher<u64>>,
+    /// The progress of the tiles two away that are no neighbours of it (a neighbour's shows
+    /// in its exchange port), with the newest value read so far of each.
+    boards: Vec<(TileId, Progress, std::cell::Cell<u64>)>,
     /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
     second: Vec<Vec<TileId>>,
     orchestrator_event: Notifier,
@@ -206,6 +219,7 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
     let s = &cfg.scenario;
     let second: Vec<Vec<TileId>> =
         neighbours.iter().map(|&n| cfg.tiling.neighbours(n).into_iter().filter(|&m| m != id).collect()).collect();
+    let plan = bus.plan();
     Ok(Ports {
         server: bus.server(&service::tile_requests(s, id)).with_context(|| c("request server"))?,
         neighbours_pub: bus.publisher(&service::tile_neighbours(s, &cfg.tiling, id)).with_context(|| c("neighbours publisher"))?,
@@ -221,7 +235,14 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
             .map(|&n| bus.notifier(&service::tile_event(n)))
             .collect::<Result<_, _>>()
             .with_context(|| c("neighbour events"))?,
-        progress: bus.publisher(&service::tile_progress(id)).with_context(|| c("progress publisher"))?,
+        board: ProgressBoard::open(&bus.cfg.global.prefix.to_string(), cfg.tiling.count()).with_context(|| c("progress board"))?,
+        slot: cfg.tiling.slot(id),
+        progress: match plan {
+            Some(plan) if !plan.topic_hosts(TopicRoute::Progress(id)).1.is_empty() => {
+                Some(bus.publisher(&service::tile_progress(id)).with_context(|| c("progress publisher"))?)
+            }
+            _ => None,
+        },
         boards: second
             .iter()
             .flatten()
@@ -229,7 +250,13 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
             .copied()
             .collect::<std::collections::BTreeSet<TileId>>()
             .into_iter()
-            .map(|t| Ok((t, bus.subscriber(&service::tile_progress(t))?, std::cell::Cell::new(0))))
+            .map(|t| {
+                let source = match plan {
+                    Some(plan) if plan.tile_host(t) != bus.host => Progress::Topic(bus.subscriber(&service::tile_progress(t))?),
+                    _ => Progress::Board(cfg.tiling.slot(t)),
+                };
+                Ok((t, source, std::cell::Cell::new(0)))
+            })
             .collect::<Result<_, ipc::IpcError>>()
             .with_context(|| c("progress subscribers"))?,
         second,
@@ -425,7 +452,10 @@ impl Agent {
     /// are read only for the tiles two away that are no neighbours of this one.
     fn announce(&mut self, p: &Ports, exchange: Exchange, step: u32) -> Result<()> {
         let mine = progress(self.epoch, step, exchange);
-        p.progress.send(self.run, &mine)?;
+        p.board.raise(p.slot, mine);
+        if let Some(topic) = &p.progress {
+            topic.send(self.run, &mine)?;
+        }
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
         self.receive_neighbours(p, exchange)?;
         let epoch = self.epoch;
@@ -440,15 +470,20 @@ impl Agent {
                 return Ok(published(*t));
             }
             let Ok(i) = p.boards.binary_search_by_key(t, |(b, _, _)| *b) else { return Ok(0) };
-            let (_, sub, last) = &p.boards[i];
+            let (_, source, last) = &p.boards[i];
             if !fresh[i] {
                 fresh[i] = true;
-                buf.clear();
-                sub.drain(run, buf)?;
-                for v in buf.drain(..) {
-                    match v {
-                        Ok(v) => last.set(last.get().max(v)),
-                        Err(e) => drop_msg(dropped, "progress", format!("from {t}: {e}")),
+                match source {
+                    Progress::Board(slot) => last.set(last.get().max(p.board.read(*slot))),
+                    Progress::Topic(sub) => {
+                        buf.clear();
+                        sub.drain(run, buf)?;
+                        for v in buf.drain(..) {
+                            match v {
+                                Ok(v) => last.set(last.get().max(v)),
+                                Err(e) => drop_msg(dropped, "progress", format!("from {t}: {e}")),
+                            }
+                        }
                     }
                 }
             }

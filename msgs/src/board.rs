@@ -1,0 +1,161 @@
+//! The progress board of one host's namespace: a small shared-memory segment with one slot
+//! per tile, in which each place agent raises its own progress ([`crate::progress`]) and
+//! reads that of the tiles two away.
+//!
+//! It replaces what were 64 publish-subscribe services at 8x8 (one per tile, with up to 16
+//! subscribers each): reading a tile's progress is now one atomic load in one page, where a
+//! subscriber's `receive` touched a connection segment of its own, and writing it one atomic
+//! `fetch_max`, where a publisher delivered into every connection and reclaimed from each.
+//! A tile whose progress must reach another host (a run over several hosts) also publishes
+//! it on its topic, which the gateways carry (`service::tile_progress`).
+//!
+//! - **Who creates it**: whoever opens it first (`O_CREAT`, never `O_EXCL`); every opener
+//!   sizes it to the same length, so the order does not matter. It is zero-filled, and 0 is
+//!   "published nothing".
+//! - **Its name** carries the namespace's prefix (`<prefix>progress.board` in `/dev/shm`), so
+//!   [`crate::ipc::remove_run_files`] removes it with the run's iceoryx2 files, also after a
+//!   SIGKILL.
+//! - **A slot only grows** (`fetch_max`): a replacement of a dead tile, or a zombie that
+//!   writes late, can never move a tile's progress back. Progress grows with the epoch, so a
+//!   roll-back's values are above every value of the epochs before it.
+//! - **Ordering**: both operations are `SeqCst`, which is what the argument that no
+//!   wake-up is lost needs (*write own progress; fence; read others*, `progress.rs`).
+
+use crate::ipc::IpcError;
+use std::ptr::NonNull;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Bytes per slot: one cache line, so that two tiles' writes never share one.
+const SLOT: usize = 64;
+
+/// A mapped progress board with `slots` slots.
+pub struct ProgressBoard {
+    base: NonNull<u8>,
+    len: usize,
+    slots: usize,
+    name: String,
+}
+
+// SAFETY: the mapping is shared memory accessed only through atomics; the pointer stays valid
+// until `drop` unmaps it.
+unsafe impl Send for ProgressBoard {}
+unsafe impl Sync for ProgressBoard {}
+
+impl ProgressBoard {
+    /// Open (or create) the board of the namespace `prefix` with `slots` slots.
+    pub fn open(prefix: &str, slots: usize) -> Result<ProgressBoard, IpcError> {
+        let name = crate::service::progress_board(prefix);
+        let err = |what: &str| IpcError::Port {
+            what: "progress board",
+            name: format!("/dev/shm/{name}"),
+            detail: format!("{what}: {}", std::io::Error::last_os_error()),
+        };
+        let len = slots.max(1) * SLOT;
+        let c_name = std::ffi::CString::new(format!("/{name}")).map_err(|_| IpcError::Port {
+            what: "progress board",
+            name: name.clone(),
+            detail: "a NUL in the name".into(),
+        })?;
+        // SAFETY: plain POSIX calls on a descriptor this function owns and closes.
+        unsafe {
+            let fd = libc::shm_open(c_name.as_ptr(), libc::O_CREAT | libc::O_RDWR | libc::O_CLOEXEC, 0o600);
+            if fd < 0 {
+                return Err(err("shm_open"));
+            }
+            let mut st: libc::stat = std::mem::zeroed();
+            let sized = libc::fstat(fd, &mut st) == 0
+                && (st.st_size as usize == len || (st.st_size == 0 && libc::ftruncate(fd, len as libc::off_t) == 0));
+            if !sized {
+                let e = if st.st_size != 0 && st.st_size as usize != len {
+                    IpcError::Port {
+                        what: "progress board",
+                        name: format!("/dev/shm/{name}"),
+                        detail: format!("it holds {} bytes, this run needs {len} ({slots} tiles)", st.st_size),
+                    }
+                } else {
+                    err("sizing")
+                };
+                libc::close(fd);
+                return Err(e);
+            }
+            let p = libc::mmap(std::ptr::null_mut(), len, libc::PROT_READ | libc::PROT_WRITE, libc::MAP_SHARED, fd, 0);
+            libc::close(fd);
+            if p == libc::MAP_FAILED {
+                return Err(err("mmap"));
+            }
+            Ok(ProgressBoard { base: NonNull::new(p.cast()).expect("mmap returned a mapping"), len, slots, name })
+        }
+    }
+
+    fn slot(&self, i: usize) -> &AtomicU64 {
+        assert!(i < self.slots, "progress board {}: slot {i} of {}", self.name, self.slots);
+        // SAFETY: in bounds (checked), 64-byte aligned (page-aligned base, SLOT stride), and
+        // only ever accessed atomically by every process that maps it.
+        unsafe { &*self.base.as_ptr().add(i * SLOT).cast::<AtomicU64>() }
+    }
+
+    /// Raise slot `i` to at least `v`.
+    pub fn raise(&self, i: usize, v: u64) {
+        self.slot(i).fetch_max(v, Ordering::SeqCst);
+    }
+
+    /// The value of slot `i`.
+    pub fn read(&self, i: usize) -> u64 {
+        self.slot(i).load(Ordering::SeqCst)
+    }
+}
+
+impl Drop for ProgressBoard {
+    fn drop(&mut self) {
+        // SAFETY: the mapping made in `open`, unmapped once.
+        unsafe { libc::munmap(self.base.as_ptr().cast(), self.len) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prefix(tag: &str) -> String {
+        format!("iox2_boardtest_{tag}_{}_", std::process::id())
+    }
+
+    fn remove(prefix: &str) {
+        let _ = std::fs::remove_file(format!("/dev/shm/{}", crate::service::progress_board(prefix)));
+    }
+
+    #[test]
+    fn two_openers_share_the_slots_and_a_slot_never_falls() {
+        let p = prefix("share");
+        let a = ProgressBoard::open(&p, 6).unwrap();
+        let b = ProgressBoard::open(&p, 6).unwrap();
+        assert_eq!(b.read(4), 0, "a new board reads 0");
+        a.raise(4, 7);
+        assert_eq!(b.read(4), 7);
+        b.raise(4, 3);
+        assert_eq!(a.read(4), 7, "a lower value leaves the slot as it was");
+        b.raise(4, 9);
+        assert_eq!(a.read(4), 9);
+        assert_eq!(a.read(3), 0, "other slots untouched");
+        drop((a, b));
+        remove(&p);
+    }
+
+    #[test]
+    fn a_board_of_another_size_is_refused_with_both_sizes() {
+        let p = prefix("size");
+        let _a = ProgressBoard::open(&p, 4).unwrap();
+        let e = ProgressBoard::open(&p, 8).err().expect("a board of 4 slots is not one of 8").to_string();
+        assert!(e.contains("256 bytes") && e.contains("512"), "{e}");
+        remove(&p);
+    }
+
+    #[test]
+    #[should_panic(expected = "slot 5 of 5")]
+    fn a_slot_outside_the_board_panics() {
+        let p = prefix("range");
+        let a = ProgressBoard::open(&p, 5).unwrap();
+        remove(&p);
+        a.read(5);
+    }
+}
