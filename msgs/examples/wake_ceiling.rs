@@ -1,0 +1,250 @@
+//! The wake-up ceiling: how many steps a second this machine can run with the swarm's
+//! processes and the swarm's wake-ups per step, and nothing else: no model, no payloads.
+//!
+//! Every tile and every UAV is its own process, as in a run. A step does what a step of a
+//! run does to the scheduler: each tile wakes its UAVs (a window), each UAV wakes its tile
+//! back (a report), a tile whose UAVs have all reported raises its progress and wakes each
+//! neighbour whose input is then complete (`msgs::progress::completes`), and a tile whose
+//! neighbours have all published goes on to the next step. State lives on a progress board
+//! (`msgs::board`); waking is iceoryx2 events through `ipc::Waiter`, as in the agents.
+//!
+//!   cargo run --release -p msgs --features ipc --example wake_ceiling -- 8x8 100 2000
+//!
+//! prints the steps a second, the CPU a step and the context switches a step. A run of the
+//! swarm cannot be faster than this on the same machine with the same tiles and UAVs.
+use msgs::board::ProgressBoard;
+use msgs::ipc::{self, Bus, Flow, Limits, RunBus, Waiter, Wake};
+use msgs::progress::completes;
+use msgs::{service, TileId, Tiling};
+use std::time::{Duration, Instant};
+
+struct Layout {
+    tiling: Tiling,
+    uavs: usize,
+    steps: u64,
+}
+
+impl Layout {
+    fn tiles(&self) -> usize {
+        self.tiling.count()
+    }
+    /// UAV `k`'s tile: spread evenly over the tiles, one or two each at 8x8 and 100 UAVs.
+    fn home(&self, k: usize) -> TileId {
+        let i = k * self.tiles() / self.uavs;
+        TileId::new((i % self.tiling.nx()) as u16, (i / self.tiling.nx()) as u16)
+    }
+    // board slots: tiles' progress, then each UAV's served step, its reported step, then
+    // every process's readiness
+    fn progress(&self, t: TileId) -> usize {
+        self.tiling.slot(t)
+    }
+    fn served(&self, k: usize) -> usize {
+        self.tiles() + k
+    }
+    fn reported(&self, k: usize) -> usize {
+        self.tiles() + self.uavs + k
+    }
+    fn ready(&self, p: usize) -> usize {
+        self.tiles() + 2 * self.uavs + p
+    }
+    fn go(&self) -> usize {
+        self.tiles() + 2 * self.uavs + self.tiles() + self.uavs
+    }
+    fn slots(&self) -> usize {
+        self.go() + 1
+    }
+}
+
+fn parse(args: &[String]) -> Result<Layout, String> {
+    let [tiles, uavs, steps] = args else { return Err("usage: wake_ceiling AxB UAVS STEPS".into()) };
+    let (nx, ny) = Tiling::parse_spec(tiles).map_err(|e| e.to_string())?;
+    let tiling = Tiling::even(nx * 10, ny * 10, nx, ny, 1).map_err(|e| e.to_string())?;
+    let uavs: usize = uavs.parse().map_err(|_| format!("UAVS must be a number, not `{uavs}`"))?;
+    let steps: u64 = steps.parse().map_err(|_| format!("STEPS must be a number, not `{steps}`"))?;
+    if uavs == 0 || steps == 0 {
+        return Err(format!("UAVS ({uavs}) and STEPS ({steps}) must be at least 1"));
+    }
+    Ok(Layout { tiling, uavs, steps })
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("--tile") | Some("--uav") => agent(&args),
+        _ => parse(&args).and_then(|l| orchestrate(&l, &args)),
+    };
+    if let Err(e) = result {
+        eprintln!("wake_ceiling: {e}");
+        std::process::exit(2);
+    }
+}
+
+/// Children that are killed and reaped when this goes out of scope, also on an error.
+struct Children(Vec<std::process::Child>);
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
+    let run = format!("ceiling{}", std::process::id());
+    let _lock = ipc::RunLock::acquire(&run).map_err(|e| e.to_string())?;
+    let result = (|| {
+        let bus = bus(&run, "main", l)?;
+        let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
+        let listener = bus.listener(&service::orchestrator_event()).map_err(|e| e.to_string())?;
+        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let mut kids = Children(Vec::new());
+        let roles = l.tiling.tiles().map(|t| ("--tile".to_string(), l.tiling.slot(t))).chain((0..l.uavs).map(|k| ("--uav".to_string(), k)));
+        for (role, i) in roles {
+            let c = std::process::Command::new(&exe).arg(&role).arg(i.to_string()).args(args).arg(&run).spawn();
+            kids.0.push(c.map_err(|e| format!("starting {}: {e}", exe.display()))?);
+        }
+        let n = kids.0.len();
+        // every process says it is ready (board, then a notification)
+        let mut waiter = Waiter::new(vec![listener], Duration::from_millis(100)).map_err(|e| e.to_string())?;
+        let deadline = Instant::now() + Duration::from_secs(60);
+        waiter
+            .run(|_, _| -> Result<Flow, ipc::IpcError> {
+                let ready = (0..n).filter(|&p| board.read(l.ready(p)) > 0).count();
+                Ok(if ready == n || Instant::now() > deadline { Flow::Stop } else { Flow::Continue })
+            })
+            .map_err(|e| e.to_string())?;
+        if (0..n).any(|p| board.read(l.ready(p)) == 0) {
+            return Err("not every process was ready within 60 s".into());
+        }
+        let t0 = Instant::now();
+        board.raise(l.go(), 1);
+        for t in l.tiling.tiles() {
+            ipc::notify(&bus.notifier(&service::tile_event(t)).map_err(|e| e.to_string())?);
+        }
+        let (mut cpu, mut switches) = (0.0, 0u64);
+        for c in std::mem::take(&mut kids.0) {
+            let (st, ru) = wait4(c.id() as i32)?;
+            if st != 0 {
+                return Err(format!("process {} ended with status {st}", c.id()));
+            }
+            cpu += ru.ru_utime.tv_sec as f64
+                + ru.ru_utime.tv_usec as f64 * 1e-6
+                + ru.ru_stime.tv_sec as f64
+                + ru.ru_stime.tv_usec as f64 * 1e-6;
+            switches += (ru.ru_nvcsw + ru.ru_nivcsw) as u64;
+        }
+        let s = t0.elapsed().as_secs_f64();
+        let steps = l.steps as f64;
+        println!("processes                  {} ({} tiles, {} UAVs)", n, l.tiles(), l.uavs);
+        println!("steps/s                    {:.0} ({} steps in {s:.2} s)", steps / s, l.steps);
+        println!("CPU per step               {:.0} us (start-up included)", cpu / steps * 1e6);
+        println!("context switches per step  {:.0}", switches as f64 / steps);
+        Ok(())
+    })();
+    ipc::remove_run_files(&run);
+    result
+}
+
+fn wait4(pid: i32) -> Result<(i32, libc::rusage), String> {
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid out-parameter; `pid` is a child of this process.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::wait4(pid, &mut status, 0, &mut ru) } != pid {
+        return Err(format!("waiting for {pid}: {}", std::io::Error::last_os_error()));
+    }
+    Ok((status, ru))
+}
+
+fn bus(run: &str, node: &str, l: &Layout) -> Result<RunBus, String> {
+    Ok(Bus::new_on(run, node, 0).map_err(|e| e.to_string())?.with_limits(Limits::for_run(l.tiles(), l.uavs, 16)))
+}
+
+/// A tile or a UAV: `--tile I` or `--uav K`, then the layout and the run's name.
+fn agent(args: &[String]) -> Result<(), String> {
+    let [role, i, layout @ .., run] = args else { return Err("agent: missing arguments".into()) };
+    let l = parse(layout)?;
+    let i: usize = i.parse().map_err(|_| format!("bad index `{i}`"))?;
+    let bus = bus(run, &format!("{}{i}", &role[2..]), &l)?;
+    let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
+    let main = bus.notifier(&service::orchestrator_event()).map_err(|e| e.to_string())?;
+    let e = |e: ipc::IpcError| e.to_string();
+    if role == "--uav" {
+        let home = l.home(i);
+        let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+        let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
+        board.raise(l.ready(l.tiles() + i), 1);
+        ipc::notify(&main);
+        let mut step = 1;
+        waiter
+            .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+                if wake == Wake::Terminate {
+                    return Ok(Flow::Stop);
+                }
+                if board.read(l.served(i)) < step {
+                    return Ok(Flow::Continue);
+                }
+                board.raise(l.reported(i), step);
+                ipc::notify(&tile);
+                step += 1;
+                Ok(if step > l.steps { Flow::Stop } else { Flow::Progressed })
+            })
+            .map_err(e)?;
+        return Ok(());
+    }
+    let tiles: Vec<TileId> = l.tiling.tiles().collect();
+    let me = *tiles.get(i).ok_or_else(|| format!("no tile {i}"))?;
+    let mine: Vec<usize> = (0..l.uavs).filter(|&k| l.home(k) == me).collect();
+    let neighbours = l.tiling.neighbours(me);
+    let second: Vec<Vec<TileId>> = neighbours.iter().map(|&n| l.tiling.neighbours(n).into_iter().filter(|&m| m != me).collect()).collect();
+    let uav_events = mine.iter().map(|&k| bus.notifier(&service::uav_event(k as u16))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let neighbour_events = neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let mut waiter = Waiter::new(vec![bus.listener(&service::tile_event(me)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+    board.raise(l.ready(i), 1);
+    ipc::notify(&main);
+    // 0: serve step `step`; 1: wait for the reports; 2: wait for the neighbours
+    let (mut step, mut phase) = (1u64, 0);
+    let read = |t: TileId| board.read(l.progress(t));
+    waiter
+        .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+            if wake == Wake::Terminate {
+                return Ok(Flow::Stop);
+            }
+            if board.read(l.go()) == 0 {
+                return Ok(Flow::Continue);
+            }
+            let before = (step, phase);
+            loop {
+                match phase {
+                    0 => {
+                        for (&k, ev) in mine.iter().zip(&uav_events) {
+                            board.raise(l.served(k), step);
+                            ipc::notify(ev);
+                        }
+                        phase = 1;
+                    }
+                    1 if mine.iter().all(|&k| board.read(l.reported(k)) >= step) => {
+                        board.raise(l.progress(me), step);
+                        for (j, &n) in neighbours.iter().enumerate() {
+                            if completes(step, read(n), second[j].iter().map(|&m| read(m))) {
+                                ipc::notify(&neighbour_events[j]);
+                            }
+                        }
+                        phase = 2;
+                    }
+                    2 if neighbours.iter().all(|&n| read(n) >= step) => {
+                        if step == l.steps {
+                            return Ok(Flow::Stop);
+                        }
+                        step += 1;
+                        phase = 0;
+                    }
+                    _ => break,
+                }
+            }
+            Ok(if (step, phase) != before { Flow::Progressed } else { Flow::Continue })
+        })
+        .map_err(e)?;
+    Ok(())
+}
