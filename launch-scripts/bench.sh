@@ -4,6 +4,7 @@
 # healed wake-ups, identity of the folders). Builds the release binaries if needed.
 #   launch-scripts/bench.sh                       paper-100 on 4x4 tiles, 2000 steps, 3 runs
 #   launch-scripts/bench.sh --suite               the three cases with targets
+#   launch-scripts/bench.sh --scale               swarm-200 on 2x2, 4x4, 8x8, then the wake-up ceiling
 #   launch-scripts/bench.sh --scenario paper-50 --tiles 2x2 --steps 3000 --runs 5
 #   launch-scripts/bench.sh --compare-sched --runs 5   one case under each scheduling policy
 # Every option is the orchestrator's: see `target/release/orchestrator bench --help`.
@@ -15,5 +16,19 @@ case " $* " in
     *" --hosts"*) ensure_built gateway ;;
     *) ensure_built ;;
 esac
-# The runs end their own agents and remove their iceoryx2 files; exec keeps signals direct.
-exec "$BIN/orchestrator" bench "$@"
+case " $* " in
+    *" --scale "*)
+        "$BIN/orchestrator" bench "$@"
+        # The same processes and wake-ups per step with no model and no payloads: the
+        # fastest any run of these sizes can be on this machine (msgs/examples/wake_ceiling.rs).
+        cargo build --release -q -p msgs --features ipc --example wake_ceiling || die "building the wake_ceiling example failed"
+        echo
+        echo "wake-up ceiling (no model, no payloads; 100 UAVs, 2000 steps):"
+        for t in 2x2 4x4 8x8; do
+            printf '%s  ' "$t"
+            "$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 | sed -n '2,4p' | tr -s ' ' | paste -sd';'
+        done
+        ;;
+    # The runs end their own agents and remove their iceoryx2 files; exec keeps signals direct.
+    *) exec "$BIN/orchestrator" bench "$@" ;;
+esac

@@ -161,6 +161,11 @@ fn bus(run: &str, node: &str, l: &Layout) -> Result<RunBus, String> {
     Ok(Bus::new_on(run, node, 0).map_err(|e| e.to_string())?.with_limits(Limits::for_run(l.tiles(), l.uavs, 16)))
 }
 
+/// On a tick: whether the process that started this one is gone (then it ends too).
+fn orphaned(wake: Wake) -> bool {
+    wake == Wake::Tick && std::os::unix::process::parent_id() == 1
+}
+
 /// A tile or a UAV: `--tile I` or `--uav K`, then the layout and the run's name.
 fn agent(args: &[String]) -> Result<(), String> {
     let [role, i, layout @ .., run] = args else { return Err("agent: missing arguments".into()) };
@@ -179,7 +184,7 @@ fn agent(args: &[String]) -> Result<(), String> {
         let mut step = 1;
         waiter
             .run(|wake, _| -> Result<Flow, ipc::IpcError> {
-                if wake == Wake::Terminate {
+                if wake == Wake::Terminate || orphaned(wake) {
                     return Ok(Flow::Stop);
                 }
                 if board.read(l.served(i)) < step {
@@ -208,7 +213,7 @@ fn agent(args: &[String]) -> Result<(), String> {
     let read = |t: TileId| board.read(l.progress(t));
     waiter
         .run(|wake, _| -> Result<Flow, ipc::IpcError> {
-            if wake == Wake::Terminate {
+            if wake == Wake::Terminate || orphaned(wake) {
                 return Ok(Flow::Stop);
             }
             if board.read(l.go()) == 0 {
