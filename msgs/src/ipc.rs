@@ -229,7 +229,7 @@ impl Bus {
                         .allocation_strategy(AllocationStrategy::Static)
                         .create()
                         .map_err(|e| port_err("client", ep.name(), e))?;
-                    return Ok(Client { port, name: ep.name().to_string(), _t: PhantomData });
+                    return Ok(Client { port, name: ep.name().into(), _t: PhantomData });
                 }
                 Err(_) if start.elapsed() < wait => std::thread::sleep(Duration::from_millis(50)),
                 Err(_) => {
@@ -368,7 +368,7 @@ impl RunBus {
             .allocation_strategy(AllocationStrategy::Static)
             .create()
             .map_err(|e| port_err("server", ep.name(), e))?;
-        Ok(Server { port, name: ep.name().to_string(), _t: PhantomData })
+        Ok(Server { port, name: ep.name().into(), _t: PhantomData })
     }
 
     /// A client of `ep`, its requests sized by the endpoint's bound.
@@ -383,7 +383,7 @@ impl RunBus {
             .allocation_strategy(AllocationStrategy::Static)
             .create()
             .map_err(|e| port_err("client", ep.name(), e))?;
-        Ok(Client { port, name: ep.name().to_string(), _t: PhantomData })
+        Ok(Client { port, name: ep.name().into(), _t: PhantomData })
     }
 
     fn event(&self, name: &str) -> Result<EventFactory, IpcError> {
@@ -607,7 +607,7 @@ impl<T: DeserializeOwned> Subscriber<T> {
 /// A client of requests `Req` answered by `Resp`.
 pub struct Client<Req, Resp> {
     port: RawClient,
-    name: String,
+    name: std::sync::Arc<str>,
     _t: PhantomData<fn(&Req) -> Resp>,
 }
 
@@ -642,7 +642,7 @@ impl<Req, Resp> Client<Req, Resp> {
 /// The pending answer to one request.
 pub struct Reply<Resp> {
     pending: RawPending,
-    name: String,
+    name: std::sync::Arc<str>,
     _t: PhantomData<fn() -> Resp>,
 }
 
@@ -676,7 +676,7 @@ impl<Resp: DeserializeOwned> Reply<Resp> {
 /// A server of requests `Req` answered by `Resp`.
 pub struct Server<Req, Resp> {
     port: RawServer,
-    name: String,
+    name: std::sync::Arc<str>,
     _t: PhantomData<fn(Req) -> Resp>,
 }
 
@@ -711,7 +711,7 @@ pub type Incoming<Req, Resp> = (Result<Req, WireError>, Request<Resp>);
 /// A received request, to be answered (or dropped: a report is never answered).
 pub struct Request<Resp> {
     active: RawActive,
-    name: String,
+    name: std::sync::Arc<str>,
     _t: PhantomData<fn(&Resp)>,
 }
 
