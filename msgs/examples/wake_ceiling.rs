@@ -124,10 +124,15 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
             ipc::notify(&bus.notifier(&service::tile_event(t)).map_err(|e| e.to_string())?);
         }
         let (mut cpu, mut switches) = (0.0, 0u64);
-        for c in std::mem::take(&mut kids.0) {
-            let (st, ru) = wait4(c.id() as i32)?;
+        // Whichever child ends first is reaped first, so one that fails ends the measurement
+        // at once (the others would wait for it for ever). A child leaves the guard only once
+        // it is reaped: on an error the guard kills every one not yet reaped, and never
+        // signals a reaped pid, which may be reused.
+        while !kids.0.is_empty() {
+            let (pid, st, ru) = wait4_any()?;
+            kids.0.retain(|c| c.id() != pid as u32);
             if st != 0 {
-                return Err(format!("process {} ended with status {st}", c.id()));
+                return Err(format!("process {pid} ended with status {st}"));
             }
             cpu += ru.ru_utime.tv_sec as f64
                 + ru.ru_utime.tv_usec as f64 * 1e-6
@@ -147,14 +152,15 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
     result
 }
 
-fn wait4(pid: i32) -> Result<(i32, libc::rusage), String> {
+fn wait4_any() -> Result<(i32, i32, libc::rusage), String> {
     let mut status = 0;
-    // SAFETY: a zeroed rusage is a valid out-parameter; `pid` is a child of this process.
+    // SAFETY: a zeroed rusage is a valid out-parameter; -1 waits for any child of this process.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::wait4(pid, &mut status, 0, &mut ru) } != pid {
-        return Err(format!("waiting for {pid}: {}", std::io::Error::last_os_error()));
+    let pid = unsafe { libc::wait4(-1, &mut status, 0, &mut ru) };
+    if pid <= 0 {
+        return Err(format!("waiting for the agents: {}", std::io::Error::last_os_error()));
     }
-    Ok((status, ru))
+    Ok((pid, status, ru))
 }
 
 fn bus(run: &str, node: &str, l: &Layout) -> Result<RunBus, String> {
