@@ -1024,10 +1024,19 @@ pub fn kill_self() -> ! {
     std::process::abort()
 }
 
-/// Whether process `pid` is alive (signal 0 probes without sending anything).
+/// Whether process `pid` is alive: it exists (signal 0 probes without sending anything)
+/// and is not a zombie. A killed process its parent has not reaped yet still answers
+/// signal 0; its agents must see it as gone, or they outlive it for as long as its parent
+/// waits, holding the pipes they inherited from it.
 pub fn process_alive(pid: u32) -> bool {
     // SAFETY: kill with signal 0 only checks for existence and permission.
-    unsafe { libc::kill(pid as i32, 0) == 0 }
+    if unsafe { libc::kill(pid as i32, 0) } != 0 {
+        return false;
+    }
+    // the state follows the command name, which may itself hold ") "
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.rsplit_once(") ").is_some_and(|(_, rest)| !rest.starts_with(['Z', 'X'])))
+        .unwrap_or(false)
 }
 
 /// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
@@ -1358,6 +1367,25 @@ impl Doorbell {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_killed_child_is_not_alive_before_it_is_reaped() {
+        let mut child = std::process::Command::new("sleep").arg("5").spawn().expect("sleep");
+        let pid = child.id();
+        assert!(process_alive(pid), "a sleeping child is alive");
+        child.kill().unwrap();
+        // a zombie until reaped: signal 0 still reaches it
+        let t = std::time::Instant::now();
+        while std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z")) && t.elapsed() < Duration::from_secs(5)
+        {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // SAFETY: signal 0 to our own unreaped child.
+        assert_eq!(unsafe { libc::kill(pid as i32, 0) }, 0, "the zombie still answers signal 0");
+        assert!(!process_alive(pid), "a zombie is not alive");
+        child.wait().unwrap();
+        assert!(!process_alive(pid), "a reaped child is not alive");
+    }
 
     #[test]
     fn a_policy_set_is_the_policy_in_force_and_proc_reads_it() {

@@ -184,8 +184,7 @@ fn a_killed_place_agent_ends_the_run_with_a_clear_error() {
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
     let st = g.wait(0, Duration::from_secs(30)).expect("the orchestrator hung after a place agent died");
     assert!(!st.success());
-    let child = g.children.remove(0);
-    let o = child.wait_with_output().unwrap();
+    let o = output_of(g.children.remove(0));
     let e = stderr_of(&o);
     assert!(e.contains("place agent 1_0"), "{e}");
     // what was recorded before the failure is intact: one metrics row per recorded step
@@ -267,7 +266,7 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
     assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
     let st = g.wait(0, Duration::from_secs(60)).expect("the run hung behind a silent place agent");
     assert!(!st.success());
-    let o = g.children.remove(0).wait_with_output().unwrap();
+    let o = output_of(g.children.remove(0));
     let e = stderr_of(&o);
     assert!(e.contains("did not answer") || e.contains("no progress"), "{e}");
     // the stopped agent cannot notice anything: end it ourselves

@@ -58,7 +58,7 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
         }
     }
     let st = wait_run(&mut g, &b, Duration::from_secs(120), "after the kills");
-    let out = g.children.remove(0).wait_with_output().unwrap();
+    let out = output_of(g.children.remove(0));
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_run(&a, &b);
     let faults = fault_events(&b);
@@ -94,7 +94,7 @@ fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     // SAFETY: the pid of a UAV our own orchestrator child started.
     unsafe { libc::kill(pid, libc::SIGKILL) };
     let st = g.wait(0, Duration::from_secs(120)).expect("the run hung after losing a UAV");
-    let o = g.children.remove(0).wait_with_output().unwrap();
+    let o = output_of(g.children.remove(0));
     assert!(st.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let faults = fault_events(&out);
     let lost = faults.iter().find(|e| e["event"] == "agent_lost" && e["agent"] == "uav 2").expect("the loss is recorded");
@@ -179,7 +179,7 @@ fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victim
         }
     }
     let st = wait_run(&mut g, &b, Duration::from_secs(120), "after the kills");
-    let out = g.children.remove(0).wait_with_output().unwrap();
+    let out = output_of(g.children.remove(0));
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_run(&a, &b);
     let faults = fault_events(&b);
@@ -263,7 +263,7 @@ fn agents_started_by_a_launcher_are_replaced_too() {
     std::thread::sleep(Duration::from_millis(400));
     let _ = g.children[5 + 3].kill();
     let st = g.wait(0, Duration::from_secs(120)).expect("the run did not finish");
-    let out = g.children.remove(0).wait_with_output().unwrap();
+    let out = output_of(g.children.remove(0));
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_run(&a, &b);
     let faults = fault_events(&b);

@@ -216,11 +216,7 @@ fn sigterm_to_run_sh_stops_the_run_cleanly() {
     }
     kill(s.0.id() as i32, libc::SIGTERM);
     let st = s.0.wait().unwrap();
-    let mut err = String::new();
-    if let Some(mut e) = s.0.stderr.take() {
-        use std::io::Read;
-        let _ = e.read_to_string(&mut err);
-    }
+    let err = s.0.stderr.take().map(|e| read_for(e, Duration::from_secs(30))).unwrap_or_default();
     assert_eq!(st.code(), Some(143), "{err}");
     assert!(err.contains("interrupted at step"), "the orchestrator did not say where it stopped: {err}");
     let traj = std::fs::read(out.join("trajectories.csv")).unwrap();
@@ -250,12 +246,7 @@ fn exe_name(pid: i32) -> Option<String> {
 
 /// What the orchestrator (child 0) printed on stderr, once it has ended.
 fn stderr(g: &mut Guard) -> String {
-    let mut err = String::new();
-    if let Some(mut e) = g.children[0].stderr.take() {
-        use std::io::Read;
-        let _ = e.read_to_string(&mut err);
-    }
-    err
+    g.children[0].stderr.take().map(|e| read_for(e, Duration::from_secs(30))).unwrap_or_default()
 }
 
 /// Navigation: the leader and a follower SIGKILLed together are both restarted, the

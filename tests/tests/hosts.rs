@@ -132,7 +132,7 @@ fn run_hosts_script_runs_in_network_namespaces_and_removes_them() {
     cmd.env("SWARM_BIN", bin_dir()).stdout(Stdio::piped()).stderr(Stdio::piped());
     let pid = g.spawn(cmd);
     let st = g.wait(0, Duration::from_secs(240)).expect("run-hosts.sh did not finish");
-    let out = g.children.remove(0).wait_with_output().unwrap();
+    let out = output_of(g.children.remove(0));
     let text = String::from_utf8_lossy(&out.stderr);
     assert!(st.success(), "run-hosts.sh failed: {text}");
     // the namespaces were real: the gateways listened on their veth addresses

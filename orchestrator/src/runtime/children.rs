@@ -98,12 +98,7 @@ pub fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<
 
 /// Whether process `pid` has exited (gone, or a zombie nobody has reaped yet).
 pub fn process_gone(pid: u32) -> bool {
-    if !ipc::process_alive(pid) {
-        return true;
-    }
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| s.rsplit_once(") ").is_some_and(|(_, rest)| rest.starts_with('Z')))
-        .unwrap_or(true)
+    !ipc::process_alive(pid)
 }
 
 /// Peak resident memory (KiB) and context switches of a live process, from /proc.

@@ -139,6 +139,9 @@ pub struct Supervisor<'a> {
 /// Deaths of one agent while the run stays at one step, before the run gives up.
 const MAX_DEATHS_AT_ONE_STEP: u32 = 5;
 
+/// The longest the supervisor waits for iceoryx2's dead-node cleanup (it takes milliseconds).
+const CLEANUP_LIMIT: Duration = Duration::from_secs(5);
+
 impl<'a> Supervisor<'a> {
     /// Open the orchestrator's ports, start the agents (unless a launch script does) and
     /// write step 0.
@@ -774,10 +777,18 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    /// Remove what dead processes left, in every host's namespace.
+    /// Remove what dead processes left, in every host's namespace. On a thread of its own,
+    /// waited for [`CLEANUP_LIMIT`] at most: the cleanup is iceoryx2's, and a hang in it
+    /// (docs/upstream-iceoryx2-zero-size-open.md) must cost a warning, not the supervisor.
     fn cleanup_dead(&self) -> usize {
         let hosts = self.launcher.plan.as_ref().map_or(1, |p| p.hosts());
-        (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).map(|c| ipc::cleanup_dead_in(&c)).sum()
+        let cfgs: Vec<_> = (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).collect();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || tx.send(cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>()));
+        rx.recv_timeout(CLEANUP_LIMIT).unwrap_or_else(|_| {
+            warn!(limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not return; going on without it");
+            0
+        })
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write

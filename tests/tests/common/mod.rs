@@ -137,8 +137,7 @@ pub fn run_to_end(cmd: Command, deadline: Duration) -> Output {
     g.spawn(cmd);
     let st = g.wait(0, deadline);
     assert!(st.is_some(), "command did not finish within {deadline:?}");
-    let child = g.children.remove(0);
-    child.wait_with_output().expect("output")
+    output_of(g.children.remove(0))
 }
 
 /// Run folders `a` and `b` hold the same run (`orchestrator::analysis::equal::differences`:
@@ -205,17 +204,57 @@ pub fn wait_run(g: &mut Guard, dir: &Path, deadline: Duration, what: &str) -> st
     }
     let recorded = std::fs::read_to_string(dir.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0);
     let _ = g.children[0].kill();
-    let mut err = String::new();
-    if let Some(mut e) = g.children[0].stderr.take() {
-        use std::io::Read;
-        let _ = e.read_to_string(&mut err);
-    }
+    let _ = g.children[0].wait();
+    // Its agents inherited the pipe; a wedged one may hold it open, so read for a while only.
+    let err = g.children[0].stderr.take().map(|e| read_for(e, Duration::from_secs(10))).unwrap_or_default();
     let tail: Vec<&str> = err.lines().rev().take(30).collect();
     panic!(
         "{what}: the run did not finish within {deadline:?}; {recorded} steps recorded; load {}; its last output:\n{}",
         std::fs::read_to_string("/proc/loadavg").unwrap_or_default().trim(),
         tail.into_iter().rev().collect::<Vec<_>>().join("\n")
     );
+}
+
+/// A thread that reads `pipe` to its end and hands over what it reads.
+fn drain(mut pipe: impl std::io::Read + Send + 'static) -> std::sync::mpsc::Receiver<Vec<u8>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut chunk = [0u8; 4096];
+        while let Ok(n) = pipe.read(&mut chunk) {
+            if n == 0 || tx.send(chunk[..n].to_vec()).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// What a [`drain`] yields until the pipe's end or `end`, whichever comes first (a process
+/// that still holds the pipe open leaves its reading thread behind, never the test).
+fn collect(rx: std::sync::mpsc::Receiver<Vec<u8>>, end: Instant) -> Vec<u8> {
+    let mut out = Vec::new();
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match rx.recv_timeout(left) {
+            Ok(bytes) => out.extend(bytes),
+            Err(_) => break,
+        }
+    }
+    out
+}
+
+/// What `pipe` yields until its end, for at most `deadline`.
+pub fn read_for(pipe: impl std::io::Read + Send + 'static, deadline: Duration) -> String {
+    String::from_utf8_lossy(&collect(drain(pipe), Instant::now() + deadline)).into_owned()
+}
+
+/// The status and output of a child that has ended (or is about to). Its pipes are read for
+/// at most 30 s: an agent it started inherited them, and one that outlives it would
+/// otherwise hang the test for as long as it lives.
+pub fn output_of(mut child: Child) -> Output {
+    let (out, err) = (child.stdout.take().map(drain), child.stderr.take().map(drain));
+    let status = child.wait().expect("wait");
+    let end = Instant::now() + Duration::from_secs(30);
+    Output { status, stdout: out.map(|r| collect(r, end)).unwrap_or_default(), stderr: err.map(|r| collect(r, end)).unwrap_or_default() }
 }
 
 pub fn summary(dir: &Path) -> serde_json::Value {
