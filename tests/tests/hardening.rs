@@ -6,7 +6,7 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 fn in_process(args: &[&str], out: &Path) {
     let mut a = args.to_vec();
@@ -215,7 +215,14 @@ fn sigterm_to_run_sh_stops_the_run_cleanly() {
         std::thread::sleep(Duration::from_millis(5));
     }
     kill(s.0.id() as i32, libc::SIGTERM);
-    let st = s.0.wait().unwrap();
+    let t = Instant::now();
+    let st = loop {
+        if let Some(st) = s.0.try_wait().unwrap() {
+            break st;
+        }
+        assert!(t.elapsed() < Duration::from_secs(60), "run.sh did not end within 60 s of SIGTERM");
+        std::thread::sleep(Duration::from_millis(10));
+    };
     let err = s.0.stderr.take().map(|e| read_for(e, Duration::from_secs(30))).unwrap_or_default();
     assert_eq!(st.code(), Some(143), "{err}");
     assert!(err.contains("interrupted at step"), "the orchestrator did not say where it stopped: {err}");
