@@ -1039,6 +1039,50 @@ pub fn process_alive(pid: u32) -> bool {
         .unwrap_or(false)
 }
 
+/// A watch on one other process (an agent's orchestrator): a pidfd, which turns readable
+/// once the process has exited, reaped or not. Asking it is one `poll` with no timeout,
+/// where [`process_alive`] opens and parses `/proc/<pid>/stat` (that was about 1 % of a
+/// swarm-200 run's CPU at 8x8, on every agent's tick); and it cannot be fooled by the pid
+/// being reused. Where pidfds are not available it falls back to [`process_alive`].
+pub struct ProcessWatch {
+    pid: u32,
+    fd: Option<std::os::fd::OwnedFd>,
+}
+
+impl ProcessWatch {
+    /// Watch `pid`, which should be alive now (a pid that is already gone is reported gone).
+    pub fn new(pid: u32) -> ProcessWatch {
+        // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+        let raw = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
+        let fd = (raw >= 0).then(|| {
+            use std::os::fd::FromRawFd;
+            // SAFETY: the descriptor was just returned to us and nothing else owns it.
+            unsafe { std::os::fd::OwnedFd::from_raw_fd(raw as i32) }
+        });
+        ProcessWatch { pid, fd }
+    }
+
+    /// The process watched.
+    pub fn pid(&self) -> u32 {
+        self.pid
+    }
+
+    /// Whether the process still runs (not exited, not a zombie).
+    pub fn alive(&self) -> bool {
+        use std::os::fd::AsRawFd;
+        let Some(fd) = &self.fd else { return process_alive(self.pid) };
+        let mut p = libc::pollfd { fd: fd.as_raw_fd(), events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd, no timeout.
+        let n = unsafe { libc::poll(&mut p, 1, 0) };
+        match n {
+            0 => true,
+            1.. => false,
+            // EINTR and the like: ask the slow way rather than guess
+            _ => process_alive(self.pid),
+        }
+    }
+}
+
 /// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
 /// lives, heals a listener that missed a wake-up and re-examines every port, so a wake-up
 /// that went missing costs at most this long.
@@ -1385,6 +1429,28 @@ mod tests {
         assert!(!process_alive(pid), "a zombie is not alive");
         child.wait().unwrap();
         assert!(!process_alive(pid), "a reaped child is not alive");
+    }
+
+    #[test]
+    fn a_watched_process_is_gone_once_killed_also_before_it_is_reaped() {
+        let mut child = std::process::Command::new("sleep").arg("5").spawn().expect("sleep");
+        let w = ProcessWatch::new(child.id());
+        assert!(w.fd.is_some(), "pidfd_open is available on this kernel");
+        assert!(w.alive(), "a sleeping child is alive");
+        child.kill().unwrap();
+        let t = std::time::Instant::now();
+        while w.alive() && t.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // SAFETY: signal 0 to our own unreaped child.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, 0) }, 0, "not reaped yet: a zombie still answers signal 0");
+        assert!(!w.alive(), "a killed child is gone to its watch before it is reaped");
+        child.wait().unwrap();
+        assert!(!w.alive(), "and after");
+        // the fallback agrees
+        let fallback = ProcessWatch { pid: child.id(), fd: None };
+        assert!(!fallback.alive());
+        assert!(ProcessWatch { pid: std::process::id(), fd: None }.alive());
     }
 
     #[test]

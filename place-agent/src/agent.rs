@@ -277,10 +277,11 @@ impl Agent {
         let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
         let mut last_progress = Instant::now();
         let mut last_step = 0;
+        let orchestrator = ipc::ProcessWatch::new(self.cfg.orchestrator_pid);
         let end = waiter.run(|wake, stats| -> Result<Flow> {
             self.wait_stats = *stats;
             if wake == Wake::Tick {
-                if !ipc::process_alive(self.cfg.orchestrator_pid) {
+                if !orchestrator.alive() {
                     bail!("tile {}: the orchestrator (pid {}) is gone; exiting", self.id, self.cfg.orchestrator_pid);
                 }
                 if last_progress.elapsed() > Duration::from_secs(10) && self.phase != Phase::Done {

@@ -92,6 +92,8 @@ struct Uav {
     dropped: u32,
     stats: WaitStats,
     started: Instant,
+    /// The orchestrator, looked at on every tick.
+    orchestrator: ipc::ProcessWatch,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -167,6 +169,7 @@ impl Uav {
             dropped: 0,
             stats: WaitStats::default(),
             started: Instant::now(),
+            orchestrator: ipc::ProcessWatch::new(cfg.orchestrator_pid),
             cfg,
         }
     }
@@ -174,7 +177,7 @@ impl Uav {
     fn on_wake(&mut self, bus: &RunBus, wake: Wake, stats: &WaitStats) -> Result<Flow> {
         self.stats = *stats;
         if wake == Wake::Tick {
-            if !ipc::process_alive(self.cfg.orchestrator_pid) {
+            if !self.orchestrator.alive() {
                 bail!("uav {}: the orchestrator (pid {}) is gone; exiting (dropped {})", self.id, self.cfg.orchestrator_pid, self.dropped);
             }
             // deliver the beacon history to followers that joined since (restarts)
