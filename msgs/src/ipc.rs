@@ -1062,11 +1062,6 @@ impl ProcessWatch {
         ProcessWatch { pid, fd }
     }
 
-    /// The process watched.
-    pub fn pid(&self) -> u32 {
-        self.pid
-    }
-
     /// Whether the process still runs (not exited, not a zombie).
     pub fn alive(&self) -> bool {
         use std::os::fd::AsRawFd;
