@@ -96,11 +96,6 @@ pub fn agent_cmd(bin: &Path, name: &str, run: &str, extra: &[String]) -> Result<
     Ok(c)
 }
 
-/// Whether process `pid` has exited (gone, or a zombie nobody has reaped yet).
-pub fn process_gone(pid: u32) -> bool {
-    !ipc::process_alive(pid)
-}
-
 /// Peak resident memory (KiB) and context switches of a live process, from /proc.
 pub fn proc_stats(pid: u32) -> Option<(u64, u64)> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;

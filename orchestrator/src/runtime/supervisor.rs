@@ -15,7 +15,7 @@
 //! runs ([`Supervisor::on_death`], [`Supervisor::answer_located`]). Each method below
 //! handles one kind of event; [`Supervisor::on_wake`] calls them in a fixed order.
 
-use crate::runtime::children::{proc_stats, process_gone, role_name, Children, Launcher};
+use crate::runtime::children::{proc_stats, role_name, Children, Launcher};
 use crate::runtime::multi::MultiOptions;
 use crate::runtime::record::{merge, Recorder};
 use crate::runtime::run::progress_bar;
@@ -675,7 +675,8 @@ impl<'a> Supervisor<'a> {
                 Role::Uav(k) => !self.restarting.contains_key(k) && !self.tally.lost.contains(k),
                 r => !self.replacing_role(**r),
             })
-            .find(|(_, pid)| process_gone(**pid))
+            // gone, or a zombie nobody has reaped yet
+            .find(|(_, pid)| !ipc::process_alive(**pid))
             .map(|(r, p)| (*r, *p, "gone".to_string()))
     }
 
