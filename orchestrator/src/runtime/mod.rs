@@ -3,6 +3,7 @@
 
 pub mod budget;
 pub mod children;
+pub mod cleanup;
 pub mod config;
 pub mod multi;
 pub mod record;

@@ -16,6 +16,7 @@
 //! handles one kind of event; [`Supervisor::on_wake`] calls them in a fixed order.
 
 use crate::runtime::children::{proc_stats, role_name, Children, Launcher};
+use crate::runtime::cleanup::{Bounded, Outcome};
 use crate::runtime::multi::MultiOptions;
 use crate::runtime::record::{merge, Recorder};
 use crate::runtime::run::progress_bar;
@@ -134,6 +135,8 @@ pub struct Supervisor<'a> {
     token: u64,
     /// Per role: the step of its last death and how many deaths at that step.
     deaths: HashMap<Role, (u32, u32)>,
+    /// iceoryx2's dead-node cleanup, waited for [`CLEANUP_LIMIT`] at most, one at a time.
+    cleanup: Bounded<usize>,
 }
 
 /// Deaths of one agent while the run stays at one step, before the run gives up.
@@ -239,6 +242,7 @@ impl<'a> Supervisor<'a> {
             started: None,
             last_progress: Instant::now(),
             chaos_state: m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15,
+            cleanup: Bounded::new(CLEANUP_LIMIT),
             tally: Tally::default(),
             stats: WaitStats::default(),
             pb: progress_bar(o.progress, o.steps),
@@ -778,18 +782,28 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    /// Remove what dead processes left, in every host's namespace. On a thread of its own,
-    /// waited for [`CLEANUP_LIMIT`] at most: the cleanup is iceoryx2's, and a hang in it
-    /// (docs/upstream-iceoryx2-zero-size-open.md) must cost a warning, not the supervisor.
-    fn cleanup_dead(&self) -> usize {
+    /// Remove what dead processes left, in every host's namespace. The cleanup is
+    /// iceoryx2's, and a hang in it (docs/upstream-iceoryx2-zero-size-open.md) must cost a
+    /// warning, not the supervisor: it runs on a thread of its own, waited for
+    /// [`CLEANUP_LIMIT`] at most, and while one that did not return still runs no other starts.
+    fn cleanup_dead(&mut self) -> usize {
         let hosts = self.launcher.plan.as_ref().map_or(1, |p| p.hosts());
         let cfgs: Vec<_> = (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).collect();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || tx.send(cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>()));
-        rx.recv_timeout(CLEANUP_LIMIT).unwrap_or_else(|_| {
-            warn!(limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not return; going on without it");
-            0
-        })
+        match self.cleanup.run(move || cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>()) {
+            Outcome::Done(n) => n,
+            Outcome::TimedOut => {
+                warn!(limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not return; going on without it");
+                0
+            }
+            Outcome::Busy => {
+                warn!("an earlier dead-node cleanup has still not returned; not starting another");
+                0
+            }
+            Outcome::Failed => {
+                warn!("the dead-node cleanup panicked; going on without it");
+                0
+            }
+        }
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write
