@@ -97,10 +97,9 @@ mod tests {
         assert_eq!(started.load(Ordering::SeqCst), 1, "a second job started beside the hung one");
         // once it returns, the next call runs again
         release.send(()).unwrap();
-        let s = started.clone();
         let mut outcome = Outcome::Busy;
         for _ in 0..200 {
-            let s = s.clone();
+            let s = started.clone();
             outcome = b.run(move || {
                 s.fetch_add(1, Ordering::SeqCst);
                 3

@@ -791,16 +791,9 @@ impl<'a> Supervisor<'a> {
         let cfgs: Vec<_> = (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).collect();
         match self.cleanup.run(move || cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>()) {
             Outcome::Done(n) => n,
-            Outcome::TimedOut => {
-                warn!(limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not return; going on without it");
-                0
-            }
-            Outcome::Busy => {
-                warn!("an earlier dead-node cleanup has still not returned; not starting another");
-                0
-            }
-            Outcome::Failed => {
-                warn!("the dead-node cleanup panicked; going on without it");
+            // timed out, or an earlier one still runs, or it panicked
+            outcome => {
+                warn!(?outcome, limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not come back; going on without it");
                 0
             }
         }
