@@ -19,14 +19,18 @@ esac
 case " $* " in
     *" --scale "*)
         "$BIN/orchestrator" bench "$@"
-        # The same processes and wake-ups per step with no model and no payloads: the
-        # fastest any run of these sizes can be on this machine (msgs/examples/wake_ceiling.rs).
+        # The same processes and wake-ups per step with no model: the fastest any run of
+        # these sizes can be on this machine (msgs/examples/wake_ceiling.rs); `ports` also
+        # sends a step's data over the run's own iceoryx2 services, at swarm-200's sizes.
         cargo build --release -q -p msgs --features ipc --example wake_ceiling || die "building the wake_ceiling example failed"
         echo
-        echo "wake-up ceiling (no model, no payloads; 100 UAVs, 2000 steps):"
+        echo "wake-up ceiling (no model; 100 UAVs, 2000 steps), without payloads, then with ports:"
         for t in 2x2 4x4 8x8; do
-            printf '%s  ' "$t"
-            "$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 | sed -n '2,4p' | tr -s ' ' | paste -sd';'
+            for mode in "" ports; do
+                printf '%s %-5s  ' "$t" "$mode"
+                # shellcheck disable=SC2086 # an empty mode is no argument
+                "$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 $mode | sed -n '2,4p' | tr -s ' ' | paste -sd';'
+            done
         done
         ;;
     # The runs end their own agents and remove their iceoryx2 files; exec keeps signals direct.

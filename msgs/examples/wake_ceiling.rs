@@ -9,9 +9,13 @@
 //! (`msgs::board`); waking is iceoryx2 events through `ipc::Waiter`, as in the agents.
 //!
 //!   cargo run --release -p msgs --features ipc --example wake_ceiling -- 8x8 100 2000
+//!   cargo run --release -p msgs --features ipc --example wake_ceiling -- 8x8 100 2000 ports
 //!
 //! prints the steps a second, the CPU a step and the context switches a step. A run of the
 //! swarm cannot be faster than this on the same machine with the same tiles and UAVs.
+//! With `ports` the step's data also goes over the run's own iceoryx2 services, at
+//! swarm-200's sizes (`ports_agent`): what is left between that and a run is the agents'
+//! own work.
 use msgs::board::ProgressBoard;
 use msgs::ipc::{self, Bus, Flow, Limits, RunBus, Waiter, Wake};
 use msgs::progress::completes;
@@ -22,6 +26,8 @@ struct Layout {
     tiling: Tiling,
     uavs: usize,
     steps: u64,
+    /// `ports`: the data goes over the run's own iceoryx2 ports as well (see `ports_agent`).
+    ports: bool,
 }
 
 impl Layout {
@@ -56,16 +62,26 @@ impl Layout {
 }
 
 fn parse(args: &[String]) -> Result<Layout, String> {
-    let [tiles, uavs, steps] = args else { return Err("usage: wake_ceiling AxB UAVS STEPS".into()) };
+    let usage = || "usage: wake_ceiling AxB UAVS STEPS [ports]".to_string();
+    let (tiles, uavs, steps, ports) = match args {
+        [t, u, s] => (t, u, s, false),
+        [t, u, s, p] if p == "ports" => (t, u, s, true),
+        _ => return Err(usage()),
+    };
     let (nx, ny) = Tiling::parse_spec(tiles).map_err(|e| e.to_string())?;
-    let tiling = Tiling::even(nx * 10, ny * 10, nx, ny, 1).map_err(|e| e.to_string())?;
+    // with ports, swarm-200's map, so that every payload has its size in a swarm-200 run
+    let (w, h) = if ports { (SCALE.0, SCALE.1) } else { (nx * 10, ny * 10) };
+    let tiling = Tiling::even(w, h, nx, ny, 1).map_err(|e| e.to_string())?;
     let uavs: usize = uavs.parse().map_err(|_| format!("UAVS must be a number, not `{uavs}`"))?;
     let steps: u64 = steps.parse().map_err(|_| format!("STEPS must be a number, not `{steps}`"))?;
     if uavs == 0 || steps == 0 {
         return Err(format!("UAVS ({uavs}) and STEPS ({steps}) must be at least 1"));
     }
-    Ok(Layout { tiling, uavs, steps })
+    Ok(Layout { tiling, uavs, steps, ports })
 }
+
+/// The map of `swarm-200`, whose payload sizes the `ports` mode sends.
+const SCALE: (i32, i32) = (200, 200);
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -123,6 +139,12 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
         for t in l.tiling.tiles() {
             ipc::notify(&bus.notifier(&service::tile_event(t)).map_err(|e| e.to_string())?);
         }
+        if l.ports {
+            // a UAV's first query starts its first step
+            for k in 0..l.uavs {
+                ipc::notify(&bus.notifier(&service::uav_event(k as u16)).map_err(|e| e.to_string())?);
+            }
+        }
         let (mut cpu, mut switches) = (0.0, 0u64);
         // Whichever child ends first is reaped first, so one that fails ends the measurement
         // at once (the others would wait for it for ever). A child leaves the guard only once
@@ -146,6 +168,16 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
         println!("steps/s                    {:.0} ({} steps in {s:.2} s)", steps / s, l.steps);
         println!("CPU per step               {:.0} us (start-up included)", cpu / steps * 1e6);
         println!("context switches per step  {:.0}", switches as f64 / steps);
+        if l.ports {
+            let s = scenario();
+            let t = TileId::new((l.tiling.nx() / 2) as u16, (l.tiling.ny() / 2) as u16);
+            println!(
+                "payloads                   query {} B, window {} B, exchange {} B (tile {t}), swarm-200's bounds",
+                msgs::bounds::uav_request(),
+                msgs::bounds::window_for(&s),
+                msgs::bounds::neighbours(&s, &l.tiling, t)
+            );
+        }
         Ok(())
     })();
     ipc::remove_run_files(&run);
@@ -177,6 +209,9 @@ fn agent(args: &[String]) -> Result<(), String> {
     let [role, i, layout @ .., run] = args else { return Err("agent: missing arguments".into()) };
     let l = parse(layout)?;
     let i: usize = i.parse().map_err(|_| format!("bad index `{i}`"))?;
+    if l.ports {
+        return ports_agent(role, i, &l, run);
+    }
     let bus = bus(run, &format!("{}{i}", &role[2..]), &l)?;
     let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
     let main = bus.notifier(&service::orchestrator_event()).map_err(|e| e.to_string())?;
@@ -257,5 +292,160 @@ fn agent(args: &[String]) -> Result<(), String> {
             Ok(if (step, phase) != before { Flow::Progressed } else { Flow::Continue })
         })
         .map_err(e)?;
+    Ok(())
+}
+
+fn scenario() -> msgs::Scenario {
+    msgs::Scenario::preset("swarm-200").expect("swarm-200 is a preset")
+}
+
+/// Read every byte, as a decoder would.
+fn touch(bytes: &[u8]) -> u8 {
+    bytes.iter().fold(0u8, |a, &b| a.wrapping_add(b))
+}
+
+/// The `ports` mode: the same wake-ups, and the data of a step over the run's own services
+/// with swarm-200's payload sizes (the bounds the run sizes its samples by), still no model
+/// and no encoding. A UAV asks its tile (request-response, `tile_requests`) and is answered
+/// with a window; a tile whose UAVs have all asked again publishes its exchange
+/// (`tile_neighbours`) to its neighbours' subscribers, raises its progress on the board and
+/// wakes the neighbours whose input is complete; a tile that has every neighbour's exchange
+/// of the step serves the next one. UAVs stay on their home tile, so no port is opened
+/// mid-run: a run also pays for a UAV's first visit to a tile.
+fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String> {
+    let e = |e: ipc::IpcError| e.to_string();
+    let s = scenario();
+    let bus = bus(run, &format!("{}{i}", &role[2..]), l)?;
+    let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
+    let main = bus.notifier(&service::orchestrator_event()).map_err(e)?;
+    let tiles: Vec<TileId> = l.tiling.tiles().collect();
+    if role == "--uav" {
+        let home = l.home(i);
+        let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+        let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
+        let client = bus.client(&service::tile_requests(&s, home)).map_err(e)?;
+        let query = vec![1u8; msgs::bounds::uav_request()];
+        board.raise(l.ready(l.tiles() + i), 1);
+        ipc::notify(&main);
+        // the step whose window is awaited, and its pending reply
+        let (mut step, mut reply, mut sum): (u64, Option<ipc::Reply<msgs::service::Raw>>, u8) = (1, None, 0);
+        waiter
+            .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+                if wake == Wake::Terminate || orphaned(wake) {
+                    return Ok(Flow::Stop);
+                }
+                if board.read(l.go()) == 0 {
+                    return Ok(Flow::Continue);
+                }
+                if step > l.steps {
+                    // the last report is in once the tile has published the last step (a
+                    // request whose client is gone would be dropped unread)
+                    return Ok(if board.read(l.progress(home)) >= l.steps { Flow::Stop } else { Flow::Continue });
+                }
+                let answered = match &reply {
+                    None => true,
+                    Some(r) => r.receive_bytes(|b: &[u8]| sum = sum.wrapping_add(touch(b)))? > 0,
+                };
+                if !answered {
+                    return Ok(Flow::Continue);
+                }
+                if reply.is_some() {
+                    step += 1;
+                }
+                // the report of the step just served and the next query, as one request
+                reply = Some(client.request_bytes(&query)?);
+                ipc::notify(&tile);
+                Ok(Flow::Progressed)
+            })
+            .map_err(e)?;
+        std::hint::black_box(sum);
+        return Ok(());
+    }
+    let me = *tiles.get(i).ok_or_else(|| format!("no tile {i}"))?;
+    let mine: Vec<usize> = (0..l.uavs).filter(|&k| l.home(k) == me).collect();
+    let neighbours = l.tiling.neighbours(me);
+    let second: Vec<Vec<TileId>> = neighbours.iter().map(|&n| l.tiling.neighbours(n).into_iter().filter(|&m| m != me).collect()).collect();
+    let uav_events = mine.iter().map(|&k| bus.notifier(&service::uav_event(k as u16))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let neighbour_events = neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let server = bus.server(&service::tile_requests(&s, me)).map_err(e)?;
+    let publisher = bus.publisher(&service::tile_neighbours(&s, &l.tiling, me)).map_err(e)?;
+    let inputs = neighbours
+        .iter()
+        .map(|&n| bus.subscriber(&service::tile_neighbours(&s, &l.tiling, n)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(e)?;
+    let window = vec![2u8; msgs::bounds::window_for(&s)];
+    let exchange = vec![3u8; msgs::bounds::neighbours(&s, &l.tiling, me)];
+    let mut waiter = Waiter::new(vec![bus.listener(&service::tile_event(me)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+    board.raise(l.ready(i), 1);
+    ipc::notify(&main);
+    // 0: serve step `step` (every UAV has asked); 1: wait for every UAV to ask again;
+    // 2: wait for every neighbour's exchange of the step
+    let (mut step, mut phase, mut sum) = (1u64, 0, 0u8);
+    let mut pending = Vec::new();
+    let mut got = vec![0u64; neighbours.len()];
+    let read = |t: TileId| board.read(l.progress(t));
+    waiter
+        .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+            if wake == Wake::Terminate || orphaned(wake) {
+                return Ok(Flow::Stop);
+            }
+            if board.read(l.go()) == 0 {
+                return Ok(Flow::Continue);
+            }
+            let before = (step, phase);
+            loop {
+                // read after every own publication too: a neighbour that published before
+                // this tile raised its progress does not wake it (`progress::completes`)
+                while let Some(r) = server.receive_raw()? {
+                    sum = sum.wrapping_add(touch(r.payload()));
+                    pending.push(r);
+                }
+                for (g, sub) in got.iter_mut().zip(&inputs) {
+                    sub.for_each_sample(|b| {
+                        sum = sum.wrapping_add(touch(b));
+                        *g += 1;
+                    })?;
+                }
+                match phase {
+                    0 if pending.len() == mine.len() => {
+                        // every answer before any wake-up: requests come in any order
+                        for r in pending.drain(..) {
+                            r.respond_bytes(&window)?;
+                        }
+                        uav_events.iter().for_each(ipc::notify);
+                        phase = 1;
+                    }
+                    1 if pending.len() == mine.len() => {
+                        publisher.send_bytes(&exchange)?;
+                        board.raise(l.progress(me), step);
+                        for (j, &n) in neighbours.iter().enumerate() {
+                            if completes(step, read(n), second[j].iter().map(|&m| read(m))) {
+                                ipc::notify(&neighbour_events[j]);
+                            }
+                        }
+                        if step == l.steps {
+                            // let the reports go before the UAVs may leave: a request still
+                            // held when its client is gone counts against the server's few
+                            // expired connections
+                            pending.clear();
+                            uav_events.iter().for_each(ipc::notify);
+                        }
+                        phase = 2;
+                    }
+                    2 if got.iter().all(|&g| g >= step) => {
+                        if step == l.steps {
+                            return Ok(Flow::Stop);
+                        }
+                        step += 1;
+                        phase = 0;
+                    }
+                    _ => break,
+                }
+            }
+            Ok(if (step, phase) != before { Flow::Progressed } else { Flow::Continue })
+        })
+        .map_err(e)?;
+    std::hint::black_box(sum);
     Ok(())
 }
