@@ -66,6 +66,7 @@ fn parse(args: &[String]) -> Result<Layout, String> {
     let (tiles, uavs, steps, ports) = match args {
         [t, u, s] => (t, u, s, false),
         [t, u, s, p] if p == "ports" => (t, u, s, true),
+        [_, _, _, p] => return Err(format!("the fourth argument can only be `ports`, not `{p}`; {}", usage())),
         _ => return Err(usage()),
     };
     let (nx, ny) = Tiling::parse_spec(tiles).map_err(|e| e.to_string())?;
