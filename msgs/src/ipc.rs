@@ -81,6 +81,10 @@ impl Limits {
 /// Connections of departed senders a receiving port keeps (see [`run_config`]).
 const EXPIRED_CONNECTIONS: usize = 8;
 
+/// Connections of departed clients a server keeps, each possibly with a request the server
+/// still holds (see [`run_config`]): as many UAVs as may leave one tile at once.
+const SERVER_EXPIRED_CONNECTIONS: usize = 128;
+
 /// Ports beyond one per process that a service allows (see `Limits::agents`).
 const SPARE: usize = 8;
 
@@ -174,9 +178,14 @@ pub fn run_config_on(run_name: &str, host: u16) -> Result<Config, IpcError> {
     // subscriber or client, 16 MiB of a place agent's 27). Senders leave only when an agent
     // dies or a UAV closes the ports of a tile it left, a few at a time; what an expired
     // connection still holds is of an old epoch or already answered.
+    // A server is the exception: a place agent holds the queries of its UAVs until its halo is
+    // complete, and iceoryx2 panics (receiver.rs, "Expired connection buffer exceeded") when
+    // more clients leave with a request still held than the table has slots. With 8, killing
+    // a dozen UAVs of one tile at once took the tile down with them (swarm-200 on 2x2
+    // tiles, 25 UAVs a tile). There is one server a process, so it keeps iceoryx2's 128.
     cfg.defaults.publish_subscribe.subscriber_expired_connection_buffer = EXPIRED_CONNECTIONS;
     cfg.defaults.request_response.client_expired_connection_buffer = EXPIRED_CONNECTIONS;
-    cfg.defaults.request_response.server_expired_connection_buffer = EXPIRED_CONNECTIONS;
+    cfg.defaults.request_response.server_expired_connection_buffer = SERVER_EXPIRED_CONNECTIONS;
     Ok(cfg)
 }
 
