@@ -972,9 +972,18 @@ pub fn fetch_config(
     let mut sent = start;
     let mut nap = Duration::from_micros(200);
     loop {
-        if let Some(cfg) = reply.receive(bus.run)? {
-            drop(reply);
-            return Ok((cfg?, client));
+        match reply.receive(bus.run)? {
+            // iceoryx2 delivers a response by connection slot, and a slot of an agent that
+            // died can be this one's by now (docs/upstream-iceoryx2-response-slot.md): a
+            // restarted UAV's configuration, meant for another, is dropped and asked again
+            Some(Ok(cfg)) if !configures(&cfg, role) => {
+                tracing::warn!(?role, resume = ?cfg.resume.map(|(step, s)| (step, s.uav)), "dropped a configuration meant for another agent");
+            }
+            Some(cfg) => {
+                drop(reply);
+                return Ok((cfg?, client));
+            }
+            None => {}
         }
         if start.elapsed() > wait {
             return Err(IpcError::Timeout { name: service::config_name().into(), waited: start.elapsed() });
@@ -989,6 +998,14 @@ pub fn fetch_config(
         }
         std::thread::sleep(nap);
         nap = (nap * 2).min(Duration::from_millis(20));
+    }
+}
+
+/// Whether `cfg` can be the answer to `role`'s hello: a UAV resumes only its own state.
+fn configures(cfg: &crate::RunConfig, role: crate::Role) -> bool {
+    match (role, cfg.resume) {
+        (crate::Role::Uav(k), Some((_, state))) => state.uav == k,
+        _ => true,
     }
 }
 

@@ -549,6 +549,14 @@ impl Agent {
     /// Say where UAV `k` resumes, if this tile knows: it reported its move of the current
     /// step here, or this tile expects its next query.
     fn locate(&mut self, p: &mut Ports, k: u16) -> Result<()> {
+        // The queries of UAV k held here are the dead process's (its replacement asks only
+        // once it is located). Answered, a window would reach whichever client holds that
+        // connection slot by now (docs/upstream-iceoryx2-response-slot.md).
+        let held = self.early.len();
+        self.early.retain(|(_, state, _)| state.uav != k);
+        if self.early.len() < held {
+            debug!(uav = k, dropped = held - self.early.len(), "queries of a dead UAV let go");
+        }
         let answer = if let Some(m) = self.reports.get(&k) {
             Some((self.step + 1, m.state_after()))
         } else {

@@ -301,7 +301,14 @@ impl Uav {
         let mut window = None;
         while let Some(resp) = pending.receive(self.run).map_err(|e| anyhow!("window from tile {tile}: {e}"))? {
             match resp {
-                Ok(w) if w.epoch == self.epoch => window = Some(w.body),
+                Ok(w) if w.epoch == self.epoch && w.body.uav == self.id && w.body.step == self.step => window = Some(w.body),
+                // iceoryx2 delivers a response by connection slot: one a tile still sent to a
+                // UAV that died can reach the client that took over its slot (docs/upstream-
+                // iceoryx2-response-slot.md); it is not this UAV's window
+                Ok(w) if w.epoch == self.epoch => {
+                    self.dropped += 1;
+                    warn!(uav = w.body.uav, step = w.body.step, "dropped a window for another UAV or step");
+                }
                 Ok(w) => {
                     self.dropped += 1;
                     warn!(epoch = w.epoch, "dropped a window of another epoch");
