@@ -112,6 +112,10 @@ pub struct Supervisor<'a> {
     hello: BTreeMap<Role, u32>,
     ready: BTreeSet<Role>,
     restarting: BTreeMap<u16, Restart>,
+    /// The answer each restarted UAV's process (by pid) got: a hello it sends again, because
+    /// the answer crossed its resent hello, gets the same (`ipc::fetch_config` resends after
+    /// 500 ms), never the start-of-run configuration.
+    resumed: BTreeMap<u16, (u32, RunConfig)>,
     /// Each tile's state after the last recorded step: what its replacement starts from.
     checkpoints: HashMap<TileId, TileCheckpoint>,
     epoch: u32,
@@ -232,6 +236,7 @@ impl<'a> Supervisor<'a> {
             hello: BTreeMap::new(),
             ready: BTreeSet::new(),
             restarting: BTreeMap::new(),
+            resumed: BTreeMap::new(),
             checkpoints: HashMap::new(),
             epoch: 0,
             next: 1,
@@ -358,6 +363,10 @@ impl<'a> Supervisor<'a> {
                     self.hello.insert(h.role, h.pid);
                     self.restarting.get_mut(&k).expect("checked").hello = Some(active);
                     write_agents(&self.o.out, &self.hello)?;
+                }
+                Role::Uav(k) if self.resumed.get(&k).is_some_and(|(pid, _)| *pid == h.pid) => {
+                    let cfg = self.resumed[&k].1.clone();
+                    self.respond(&active, &cfg)?;
                 }
                 _ if known => {
                     self.respond(&active, &self.run_cfg)?;
@@ -556,6 +565,9 @@ impl<'a> Supervisor<'a> {
             let ms = r.died.elapsed().as_secs_f64() * 1e3;
             self.tally.recoveries.push(ms);
             let pid = self.hello.get(&Role::Uav(k));
+            if let Some(&p) = pid {
+                self.resumed.insert(k, (p, cfg));
+            }
             let event = Fault::AgentRestarted { pid: pid.copied(), recovery_ms: ms, resume_step: resume.0, step: self.next };
             self.rec.note_event(&FaultLine { agent: format!("uav {k}"), epoch: None, event })?;
             info!(uav = k, resume_step = resume.0, ms, "uav restarted");
