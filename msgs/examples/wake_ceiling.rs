@@ -240,19 +240,13 @@ fn agent(args: &[String]) -> Result<(), String> {
             .map_err(e)?;
         return Ok(());
     }
-    let tiles: Vec<TileId> = l.tiling.tiles().collect();
-    let me = *tiles.get(i).ok_or_else(|| format!("no tile {i}"))?;
-    let mine: Vec<usize> = (0..l.uavs).filter(|&k| l.home(k) == me).collect();
-    let neighbours = l.tiling.neighbours(me);
-    let second: Vec<Vec<TileId>> = neighbours.iter().map(|&n| l.tiling.neighbours(n).into_iter().filter(|&m| m != me).collect()).collect();
-    let uav_events = mine.iter().map(|&k| bus.notifier(&service::uav_event(k as u16))).collect::<Result<Vec<_>, _>>().map_err(e)?;
-    let neighbour_events = neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let t = TileWiring::open(&bus, &l, i)?;
+    let (me, mine) = (t.me, &t.mine);
     let mut waiter = Waiter::new(vec![bus.listener(&service::tile_event(me)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
     board.raise(l.ready(i), 1);
     ipc::notify(&main);
     // 0: serve step `step`; 1: wait for the reports; 2: wait for the neighbours
     let (mut step, mut phase) = (1u64, 0);
-    let read = |t: TileId| board.read(l.progress(t));
     waiter
         .run(|wake, _| -> Result<Flow, ipc::IpcError> {
             if wake == Wake::Terminate || orphaned(wake) {
@@ -265,22 +259,17 @@ fn agent(args: &[String]) -> Result<(), String> {
             loop {
                 match phase {
                     0 => {
-                        for (&k, ev) in mine.iter().zip(&uav_events) {
+                        for (&k, ev) in mine.iter().zip(&t.uav_events) {
                             board.raise(l.served(k), step);
                             ipc::notify(ev);
                         }
                         phase = 1;
                     }
                     1 if mine.iter().all(|&k| board.read(l.reported(k)) >= step) => {
-                        board.raise(l.progress(me), step);
-                        for (j, &n) in neighbours.iter().enumerate() {
-                            if completes(step, read(n), second[j].iter().map(|&m| read(m))) {
-                                ipc::notify(&neighbour_events[j]);
-                            }
-                        }
+                        t.publish(&board, &l, step);
                         phase = 2;
                     }
-                    2 if neighbours.iter().all(|&n| read(n) >= step) => {
+                    2 if t.neighbours.iter().all(|&n| board.read(l.progress(n)) >= step) => {
                         if step == l.steps {
                             return Ok(Flow::Stop);
                         }
@@ -294,6 +283,43 @@ fn agent(args: &[String]) -> Result<(), String> {
         })
         .map_err(e)?;
     Ok(())
+}
+
+/// A tile's place in the step, the same in both modes: its UAVs, its neighbours and the
+/// tiles two away through each, and the notifiers that wake them.
+struct TileWiring {
+    me: TileId,
+    mine: Vec<usize>,
+    neighbours: Vec<TileId>,
+    second: Vec<Vec<TileId>>,
+    uav_events: Vec<ipc::Notifier>,
+    neighbour_events: Vec<ipc::Notifier>,
+}
+
+impl TileWiring {
+    fn open(bus: &RunBus, l: &Layout, i: usize) -> Result<TileWiring, String> {
+        let e = |e: ipc::IpcError| e.to_string();
+        let me = l.tiling.tiles().nth(i).ok_or_else(|| format!("no tile {i}"))?;
+        let mine: Vec<usize> = (0..l.uavs).filter(|&k| l.home(k) == me).collect();
+        let neighbours = l.tiling.neighbours(me);
+        let second = neighbours.iter().map(|&n| l.tiling.neighbours(n).into_iter().filter(|&m| m != me).collect()).collect();
+        let uav_events = mine.iter().map(|&k| bus.notifier(&service::uav_event(k as u16))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+        let neighbour_events =
+            neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+        Ok(TileWiring { me, mine, neighbours, second, uav_events, neighbour_events })
+    }
+
+    /// Raise this tile's progress to `step` and wake each neighbour whose input is then
+    /// complete (`progress::completes`), as a place agent does after its exchange.
+    fn publish(&self, board: &ProgressBoard, l: &Layout, step: u64) {
+        let read = |t: TileId| board.read(l.progress(t));
+        board.raise(l.progress(self.me), step);
+        for (j, &n) in self.neighbours.iter().enumerate() {
+            if completes(step, read(n), self.second[j].iter().map(|&m| read(m))) {
+                ipc::notify(&self.neighbour_events[j]);
+            }
+        }
+    }
 }
 
 fn scenario() -> msgs::Scenario {
@@ -319,7 +345,6 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
     let bus = bus(run, &format!("{}{i}", &role[2..]), l)?;
     let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
     let main = bus.notifier(&service::orchestrator_event()).map_err(e)?;
-    let tiles: Vec<TileId> = l.tiling.tiles().collect();
     if role == "--uav" {
         let home = l.home(i);
         let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
@@ -362,12 +387,8 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
         std::hint::black_box(sum);
         return Ok(());
     }
-    let me = *tiles.get(i).ok_or_else(|| format!("no tile {i}"))?;
-    let mine: Vec<usize> = (0..l.uavs).filter(|&k| l.home(k) == me).collect();
-    let neighbours = l.tiling.neighbours(me);
-    let second: Vec<Vec<TileId>> = neighbours.iter().map(|&n| l.tiling.neighbours(n).into_iter().filter(|&m| m != me).collect()).collect();
-    let uav_events = mine.iter().map(|&k| bus.notifier(&service::uav_event(k as u16))).collect::<Result<Vec<_>, _>>().map_err(e)?;
-    let neighbour_events = neighbours.iter().map(|&n| bus.notifier(&service::tile_event(n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let t = TileWiring::open(&bus, l, i)?;
+    let (me, mine, neighbours) = (t.me, &t.mine, &t.neighbours);
     let server = bus.server(&service::tile_requests(&s, me)).map_err(e)?;
     let publisher = bus.publisher(&service::tile_neighbours(&s, &l.tiling, me)).map_err(e)?;
     let inputs = neighbours
@@ -385,7 +406,6 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
     let (mut step, mut phase, mut sum) = (1u64, 0, 0u8);
     let mut pending = Vec::new();
     let mut got = vec![0u64; neighbours.len()];
-    let read = |t: TileId| board.read(l.progress(t));
     waiter
         .run(|wake, _| -> Result<Flow, ipc::IpcError> {
             if wake == Wake::Terminate || orphaned(wake) {
@@ -414,23 +434,18 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
                         for r in pending.drain(..) {
                             r.respond_bytes(&window)?;
                         }
-                        uav_events.iter().for_each(ipc::notify);
+                        t.uav_events.iter().for_each(ipc::notify);
                         phase = 1;
                     }
                     1 if pending.len() == mine.len() => {
                         publisher.send_bytes(&exchange)?;
-                        board.raise(l.progress(me), step);
-                        for (j, &n) in neighbours.iter().enumerate() {
-                            if completes(step, read(n), second[j].iter().map(|&m| read(m))) {
-                                ipc::notify(&neighbour_events[j]);
-                            }
-                        }
+                        t.publish(&board, l, step);
                         if step == l.steps {
                             // let the reports go before the UAVs may leave: a request still
                             // held when its client is gone counts against the server's few
                             // expired connections
                             pending.clear();
-                            uav_events.iter().for_each(ipc::notify);
+                            t.uav_events.iter().for_each(ipc::notify);
                         }
                         phase = 2;
                     }

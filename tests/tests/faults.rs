@@ -130,12 +130,6 @@ enum Victims {
     DuringRestart,
 }
 
-fn place_pid(dir: &std::path::Path, tile: &str) -> Option<i32> {
-    let pid = agent_pid(dir, "tile", tile.into())?;
-    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
-    exe.ends_with("place-agent").then_some(pid)
-}
-
 fn kill_places_and_compare(test: &str, seed: u64, rounds: usize, victims: Victims) {
     let (d, a, b, run, mut g) = reference_then_start(test, seed, "600,1500");
     let tiles = ["0,0", "1,0", "0,1", "1,1"];

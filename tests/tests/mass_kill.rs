@@ -5,12 +5,6 @@ mod common;
 use common::*;
 use std::time::{Duration, Instant};
 
-fn place_pid(dir: &std::path::Path, tile: &str) -> Option<i32> {
-    let pid = agent_pid(dir, "tile", tile.into())?;
-    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
-    exe.ends_with("place-agent").then_some(pid)
-}
-
 /// Forty of swarm-200's 100 UAVs killed at once mid-run while the tiles hold their queries:
 /// place agent 0,0 is stopped first, so every other tile waits for its exchange with the
 /// queries of its UAVs (about 25 a tile on 2x2) in hand. A place agent's server must outlive

@@ -185,6 +185,14 @@ pub fn agent_pid(dir: &Path, key: &str, value: serde_json::Value) -> Option<i32>
     v["agents"].as_array()?.iter().find(|a| a[key] == value).and_then(|a| a["pid"].as_u64()).map(|p| p as i32)
 }
 
+/// The pid of the place agent of `tile` ("TX,TY") if agents.json lists it and it is running
+/// the place-agent binary (not a pid reused since).
+pub fn place_pid(dir: &Path, tile: &str) -> Option<i32> {
+    let pid = agent_pid(dir, "tile", tile.into())?;
+    let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
+    exe.ends_with("place-agent").then_some(pid)
+}
+
 /// The fault events of a run folder.
 pub fn fault_events(dir: &Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(dir.join("events.jsonl"))
