@@ -780,6 +780,18 @@ pub fn set_sched(policy: crate::Sched) -> Result<(), IpcError> {
     Err(IpcError::Sched { policy: policy.name(), why: e.to_string(), hint })
 }
 
+/// Lower the calling thread's nice value to `nice` (a higher share of the CPU against the
+/// run's agents), if this process may (`CAP_SYS_NICE`); whether it did. Linux keeps a nice
+/// value per thread.
+pub fn raise_this_thread(nice: i32) -> bool {
+    // SAFETY: gettid has no preconditions; setpriority with PRIO_PROCESS and a thread id
+    // changes that thread's nice value only.
+    unsafe {
+        let tid = libc::gettid();
+        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, nice) == 0
+    }
+}
+
 /// Whether this process may put itself under `policy` (asked on a short-lived thread of its
 /// own, since the policy is per thread: nothing of the caller changes).
 pub fn may_use(policy: crate::Sched) -> bool {

@@ -16,6 +16,11 @@ fn lcg(state: &mut u64) -> u64 {
 /// The in-process reference run of paper-50 (1,500 steps, `seed`) in `<tmp>/in`, then the
 /// same run multi-process on 2x2 tiles started into `<tmp>/multi` under a guard.
 fn reference_then_start(test: &str, seed: u64, dumps: &str) -> (PathBuf, PathBuf, PathBuf, String, Guard) {
+    reference_then_start_with(test, seed, dumps, &[])
+}
+
+/// [`reference_then_start`] with `env` set for the multi-process orchestrator.
+fn reference_then_start_with(test: &str, seed: u64, dumps: &str, env: &[(&str, &str)]) -> (PathBuf, PathBuf, PathBuf, String, Guard) {
     let d = tmp_dir(test);
     let (a, b) = (d.join("in"), d.join("multi"));
     let seed_s = seed.to_string();
@@ -30,7 +35,7 @@ fn reference_then_start(test: &str, seed: u64, dumps: &str) -> (PathBuf, PathBuf
     let mut args: Vec<&str> = common_args.to_vec();
     args.extend(["--tiles", "2x2", "--run-name", &run, "--out", b.to_str().unwrap()]);
     let mut orch = orchestrator(&args);
-    orch.stdout(Stdio::null()).stderr(Stdio::piped());
+    orch.envs(env.iter().copied()).stdout(Stdio::null()).stderr(Stdio::piped());
     g.spawn(orch);
     wait_for_start(&b);
     (d, a, b, run, g)
@@ -83,6 +88,51 @@ fn killed_uavs_are_restarted_and_the_run_stays_identical_seed_2() {
 
 /// With --no-respawn the swarm carries on without a dead UAV: the run completes, records
 /// when the UAV was lost, and its trajectory stops there while the others go on.
+/// On a machine too loaded to give iceoryx2's dead-node cleanup its time, a round can take
+/// seconds (forty dead UAVs beside another large run: 4-10 s). A replacement starts only
+/// once a round that began after its death is back (it would find the dead one's ports still
+/// holding the slots it needs), and meanwhile the other UAVs, whose queries wait for the
+/// dead ones, must not take the wait for a lost window (their timeout is 5 s): the
+/// orchestrator repeats the clock. Here every round takes 7 s; two UAVs are killed at once.
+#[test]
+fn a_slow_dead_node_cleanup_delays_the_replacements_and_kills_nobody_else() {
+    let delay = 7000;
+    let env = [(orchestrator::runtime::supervisor::CLEANUP_DELAY_VAR, "7000")];
+    let (d, a, b, run, mut g) = reference_then_start_with("slowclean", 1, "700,1500", &env);
+    let recorded = || std::fs::read_to_string(b.join("metrics.csv")).map_or(0, |m| m.lines().count().saturating_sub(1));
+    let t = Instant::now();
+    while recorded() < 20 {
+        assert!(t.elapsed() < Duration::from_secs(60), "the run recorded no steps within 60 s");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut killed = Vec::new();
+    for k in [2u16, 5] {
+        let pid = agent_pid(&b, "id", k.into()).expect("uav listed");
+        assert!(std::fs::read_link(format!("/proc/{pid}/exe")).ok().is_some_and(|e| e.ends_with("uav-agent")));
+        // SAFETY: the pid of a UAV our own orchestrator child started, checked just above.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        killed.push(format!("uav {k}"));
+    }
+    let st = wait_run(&mut g, &b, Duration::from_secs(180), "after the kills");
+    let out = output_of(g.children.remove(0));
+    assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_run(&a, &b);
+    let faults = fault_events(&b);
+    let of = |ev: &str| -> Vec<&serde_json::Value> { faults.iter().filter(|e| e["event"] == ev).collect() };
+    let mut died: Vec<String> = of("agent_died").iter().map(|e| e["agent"].as_str().unwrap().to_string()).collect();
+    died.sort();
+    assert_eq!(died, killed, "only the killed UAVs died: {faults:?}");
+    let restarts = of("agent_restarted");
+    assert_eq!(restarts.len(), 2, "{faults:?}");
+    for r in restarts {
+        let ms = r["recovery_ms"].as_f64().unwrap();
+        assert!(ms >= f64::from(delay), "{} resumed {ms} ms after its death, before the cleanup round was back", r["agent"]);
+    }
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn without_respawn_the_swarm_carries_on_without_the_dead_uav() {
     let run = run_name("norespawn");

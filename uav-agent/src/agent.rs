@@ -92,6 +92,10 @@ struct Uav {
     dropped: u32,
     stats: WaitStats,
     started: Instant,
+    /// When the last clock message (`RunUntil`) came, on [`Uav::clock`]: a query's timeout
+    /// counts from it too. The orchestrator repeats the clock while it replaces agents, so a
+    /// swarm that waits for a slow replacement is not taken for a lost window.
+    last_clock: Duration,
     /// The orchestrator, looked at on every tick.
     orchestrator: ipc::ProcessWatch,
 }
@@ -169,6 +173,7 @@ impl Uav {
             dropped: 0,
             stats: WaitStats::default(),
             started: Instant::now(),
+            last_clock: Duration::ZERO,
             orchestrator: ipc::ProcessWatch::new(cfg.orchestrator_pid),
             cfg,
         }
@@ -198,7 +203,11 @@ impl Uav {
     fn on_control(&mut self) -> Result<Flow> {
         let mut ctl: Vec<Result<Control, _>> = Vec::new();
         self.control.drain(self.run, &mut ctl)?;
+        let now = self.clock();
         for c in ctl {
+            if matches!(c, Ok(Control::RunUntil(_))) {
+                self.last_clock = now;
+            }
             match c {
                 Ok(Control::RunUntil(_)) if matches!(self.phase, Phase::Idle) => self.phase = Phase::Ready,
                 Ok(Control::RunUntil(_)) => {}
@@ -321,7 +330,7 @@ impl Uav {
         }
         match window {
             Some(w) => Ok((Phase::Served { window: Box::new(w), tile, since: Instant::now() }, true)),
-            None if self.clock().saturating_sub(asked) > self.request_timeout => bail!(
+            None if self.clock().saturating_sub(asked.max(self.last_clock)) > self.request_timeout => bail!(
                 "uav {}: place agent {tile} did not answer the query for step {} within {:?}",
                 self.id,
                 self.step,

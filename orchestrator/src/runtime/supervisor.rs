@@ -16,7 +16,7 @@
 //! handles one kind of event; [`Supervisor::on_wake`] calls them in a fixed order.
 
 use crate::runtime::children::{proc_stats, role_name, Children, Launcher};
-use crate::runtime::cleanup::{Bounded, Outcome};
+use crate::runtime::cleanup::{Ended, Rounds};
 use crate::runtime::multi::MultiOptions;
 use crate::runtime::record::{merge, Recorder};
 use crate::runtime::run::progress_bar;
@@ -139,15 +139,66 @@ pub struct Supervisor<'a> {
     token: u64,
     /// Per role: the step of its last death and how many deaths at that step.
     deaths: HashMap<Role, (u32, u32)>,
-    /// iceoryx2's dead-node cleanup, waited for [`CLEANUP_LIMIT`] at most, one at a time.
-    cleanup: Bounded<usize>,
+    /// iceoryx2's dead-node cleanup in every host's namespace, in rounds on a thread of
+    /// its own; a replacement starts once a round that began after the death came back.
+    cleanup: Rounds<usize>,
+    /// Dead agents whose replacement waits for its cleanup round, in the order they died.
+    deferred: Vec<Deferred>,
+    /// When the clock was last repeated for UAVs that wait for a replacement.
+    clock_repeated: Option<Instant>,
 }
+
+/// A death whose replacement waits for the dead-node cleanup round `round`.
+struct Deferred {
+    role: Role,
+    pid: u32,
+    status: String,
+    round: u64,
+    died: Instant,
+    /// The step being recorded when it died.
+    step: u32,
+}
+
+/// iceoryx2's dead-node cleanup of run `run` in each of its `hosts` namespaces, as rounds.
+/// `SWARM_CLEANUP_DELAY_MS` (fault injection, for tests): every round takes at least that
+/// long, as on a machine too loaded to give the cleanup its time.
+fn cleanup_rounds(run: &str, hosts: u16) -> Result<Rounds<usize>> {
+    let cfgs: Vec<_> = (0..hosts).filter_map(|h| ipc::run_config_on(run, h).ok()).collect();
+    let delay = match std::env::var(CLEANUP_DELAY_VAR) {
+        Ok(v) => Duration::from_millis(v.parse().map_err(|e| anyhow!("{CLEANUP_DELAY_VAR}={v:?}: not a number of milliseconds ({e})"))?),
+        Err(_) => Duration::ZERO,
+    };
+    Ok(Rounds::new(move || {
+        let t = Instant::now();
+        // the replacements wait for it, and the agents of a busy run would take most of its
+        // time slices: ahead of them where allowed (as root), at their share otherwise
+        ipc::raise_this_thread(CLEANUP_NICE);
+        let n = cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>();
+        std::thread::sleep(delay.saturating_sub(t.elapsed()));
+        n
+    }))
+}
+
+/// See [`cleanup_rounds`].
+pub const CLEANUP_DELAY_VAR: &str = "SWARM_CLEANUP_DELAY_MS";
 
 /// Deaths of one agent while the run stays at one step, before the run gives up.
 const MAX_DEATHS_AT_ONE_STEP: u32 = 5;
 
-/// The longest the supervisor waits for iceoryx2's dead-node cleanup (it takes milliseconds).
-const CLEANUP_LIMIT: Duration = Duration::from_secs(5);
+/// How long the supervisor stands still for iceoryx2's dead-node cleanup after a death (it
+/// takes milliseconds; under load with dozens of dead nodes, seconds). Longer, and the
+/// replacement waits for the round on the supervisor's ticks instead.
+const CLEANUP_WAIT: Duration = Duration::from_millis(500);
+
+/// How often the clock is repeated while agents are replaced (a UAV's query timeout is 5 s).
+const CLOCK_REPEAT: Duration = Duration::from_secs(1);
+
+/// The nice value of the cleanup's thread, where the process may lower it.
+const CLEANUP_NICE: i32 = -10;
+
+/// How long a replacement waits for a cleanup round that does not come back (a hang inside
+/// iceoryx2) before it starts without it.
+const CLEANUP_GIVE_UP: Duration = Duration::from_secs(60);
 
 impl<'a> Supervisor<'a> {
     /// Open the orchestrator's ports, start the agents (unless a launch script does) and
@@ -217,6 +268,7 @@ impl<'a> Supervisor<'a> {
             }
             info!(agents = roles.len(), ms = begin.elapsed().as_millis() as u64, "start-up: agents spawned");
         }
+        let hosts = launcher.plan.as_ref().map_or(1, |p| p.hosts());
         let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
         rec.plan_loss(o.lose_at, &o.lose_uavs);
         let view = ViewPublisher::new(&bus, o, &roles);
@@ -247,7 +299,9 @@ impl<'a> Supervisor<'a> {
             started: None,
             last_progress: Instant::now(),
             chaos_state: m.chaos_seed ^ 0x9e37_79b9_7f4a_7c15,
-            cleanup: Bounded::new(CLEANUP_LIMIT),
+            cleanup: cleanup_rounds(&o.run_name, hosts)?,
+            deferred: Vec::new(),
+            clock_repeated: None,
             tally: Tally::default(),
             stats: WaitStats::default(),
             pb: progress_bar(o.progress, o.steps),
@@ -387,6 +441,7 @@ impl<'a> Supervisor<'a> {
     /// The agents being replaced right now (for the live view).
     fn busy(&self) -> Vec<Role> {
         let mut v: Vec<Role> = self.restarting.keys().map(|&k| Role::Uav(k)).collect();
+        v.extend(self.deferred.iter().map(|d| d.role));
         if let Phase::Recovering { replacing, .. } = &self.phase {
             v.extend(replacing.keys().copied());
         }
@@ -653,6 +708,8 @@ impl<'a> Supervisor<'a> {
         while let Some((role, pid, status)) = self.next_death() {
             self.on_death(role, pid, status)?;
         }
+        self.replace_deferred()?;
+        self.repeat_clock()?;
         // A slow start is not a failure: dead agents are noticed by their pids above, so the
         // handshake fails only when no agent has moved it on for the whole timeout.
         if matches!(self.phase, Phase::Handshake) && self.last_progress.elapsed() > self.m.handshake_timeout {
@@ -691,6 +748,7 @@ impl<'a> Supervisor<'a> {
                 Role::Uav(k) => !self.restarting.contains_key(k) && !self.tally.lost.contains(k),
                 r => !self.replacing_role(**r),
             })
+            .filter(|(role, _)| !self.deferred.iter().any(|d| d.role == **role))
             // gone, or a zombie nobody has reaped yet
             .find(|(_, pid)| !ipc::process_alive(**pid))
             .map(|(r, p)| (*r, *p, "gone".to_string()))
@@ -715,10 +773,74 @@ impl<'a> Supervisor<'a> {
                 next - 1
             );
         }
-        // what the dead node left (ports in every service it used) goes before a
-        // replacement opens the same services (no process scans for dead nodes itself)
-        let cleaned = self.cleanup_dead();
-        info!(cleaned, "removed what dead nodes left");
+        // What the dead node left (ports in every service it used) goes before a replacement
+        // opens the same services (no process scans for dead nodes itself): by a cleanup
+        // round that starts after the death. The supervisor waits for it a little; a slow
+        // round (dozens of dead nodes on a loaded machine) is waited for on the ticks, and the
+        // replacement starts when it is back ([`Supervisor::replace_deferred`]).
+        let (round, died) = (self.cleanup.want(), Instant::now());
+        if self.deferred.is_empty() && self.cleanup.wait(round, CLEANUP_WAIT) {
+            self.note_cleanups();
+            return self.replace(role, pid, status, (died, next));
+        }
+        info!(agent = %role_name(role), round, "the dead-node cleanup is still running; the replacement waits for it");
+        self.deferred.push(Deferred { role, pid, status, round, died, step: next });
+        Ok(())
+    }
+
+    /// Start the replacements whose cleanup round came back, in the order their agents died
+    /// (or, after [`CLEANUP_GIVE_UP`], without it). While some wait, the run is not stalled.
+    fn replace_deferred(&mut self) -> Result<()> {
+        if self.deferred.is_empty() {
+            return Ok(());
+        }
+        self.cleanup.poll();
+        self.note_cleanups();
+        self.last_progress = Instant::now();
+        let cleanup = &self.cleanup;
+        let (ready, waiting): (Vec<_>, Vec<_>) =
+            std::mem::take(&mut self.deferred).into_iter().partition(|d| cleanup.done(d.round) || d.died.elapsed() > CLEANUP_GIVE_UP);
+        self.deferred = waiting;
+        for d in ready {
+            if !self.cleanup.done(d.round) {
+                warn!(agent = %role_name(d.role), limit = ?CLEANUP_GIVE_UP, "the dead-node cleanup did not come back; replacing without it");
+            }
+            self.replace(d.role, d.pid, d.status, (d.died, d.step))?;
+        }
+        Ok(())
+    }
+
+    /// While UAVs are being restarted (or wait for their cleanup), the swarm waits for them:
+    /// repeat the clock once a second so that a UAV whose query waits counts that as the run
+    /// going on, not as a lost window (its query timeout counts from the last clock message).
+    /// The UAVs read it on their ticks; nothing is woken for it.
+    fn repeat_clock(&mut self) -> Result<()> {
+        let replacing = !self.deferred.is_empty() || !self.restarting.is_empty();
+        if self.started.is_none() || !replacing || matches!(self.phase, Phase::Recovering { .. }) {
+            return Ok(());
+        }
+        if self.clock_repeated.is_some_and(|t| t.elapsed() < CLOCK_REPEAT) {
+            return Ok(());
+        }
+        self.clock_repeated = Some(Instant::now());
+        self.ports.control.send(self.bus.run, &Control::RunUntil(self.published))?;
+        Ok(())
+    }
+
+    /// Log what the cleanup rounds that came back removed.
+    fn note_cleanups(&mut self) {
+        for (ended, took) in self.cleanup.take_ended() {
+            let ms = took.as_millis() as u64;
+            match ended {
+                Ended::Returned(cleaned) => info!(cleaned, ms, "removed what dead nodes left"),
+                Ended::Panicked => warn!(ms, "the dead-node cleanup panicked"),
+            }
+        }
+    }
+
+    /// Replace (or, for good, lose) an agent that died at `died`, while step `next` was being
+    /// recorded, once what it left is gone.
+    fn replace(&mut self, role: Role, pid: u32, status: String, (died, next): (Instant, u32)) -> Result<()> {
         if matches!(self.phase, Phase::Handshake) {
             return self.restart_during_handshake(role, pid, status);
         }
@@ -732,7 +854,7 @@ impl<'a> Supervisor<'a> {
                     event: Fault::AgentDied { pid, status, step: next },
                 })?;
                 self.children.spawn(role, self.launcher.cmd(role)?)?;
-                self.restarting.insert(k, Restart { died: Instant::now(), hello: None, located: None, asked: Instant::now() });
+                self.restarting.insert(k, Restart { died, hello: None, located: None, asked: Instant::now() });
                 self.broadcast(Control::Locate(k), Audience::Tiles)
             }
             Role::Uav(k) => {
@@ -764,7 +886,7 @@ impl<'a> Supervisor<'a> {
                 self.epoch += 1;
                 self.children.spawn(role, self.launcher.cmd(role)?)?;
                 if let Phase::Recovering { replacing, .. } = &mut self.phase {
-                    replacing.insert(role, PlaceRestart { died: Instant::now(), ready: false });
+                    replacing.insert(role, PlaceRestart { died, ready: false });
                 }
                 Ok(())
             }
@@ -792,23 +914,6 @@ impl<'a> Supervisor<'a> {
         self.rec.note_event(&FaultLine { agent: role_label(role), epoch: None, event: Fault::AgentDied { pid, status, step: 0 } })?;
         self.children.spawn(role, self.launcher.cmd(role)?)?;
         Ok(())
-    }
-
-    /// Remove what dead processes left, in every host's namespace. The cleanup is
-    /// iceoryx2's, and a hang in it (docs/upstream-iceoryx2-zero-size-open.md) must cost a
-    /// warning, not the supervisor: it runs on a thread of its own, waited for
-    /// [`CLEANUP_LIMIT`] at most, and while one that did not return still runs no other starts.
-    fn cleanup_dead(&mut self) -> usize {
-        let hosts = self.launcher.plan.as_ref().map_or(1, |p| p.hosts());
-        let cfgs: Vec<_> = (0..hosts).filter_map(|h| ipc::run_config_on(&self.o.run_name, h).ok()).collect();
-        match self.cleanup.run(move || cfgs.iter().map(ipc::cleanup_dead_in).sum::<usize>()) {
-            Outcome::Done(n) => n,
-            // timed out, or an earlier one still runs, or it panicked
-            outcome => {
-                warn!(?outcome, limit = ?CLEANUP_LIMIT, "the dead-node cleanup did not come back; going on without it");
-                0
-            }
-        }
     }
 
     /// The last step is recorded: read the agents' figures while they live, end them, write
