@@ -70,26 +70,36 @@ pub struct Diffuser {
     scale: f64,
     /// `G/|N(j)|` for every cell of `pre_rect`.
     share: Vec<f64>,
+    /// Reused: the terms `G/|N(j)| * pre_j` over `pre_rect`, each computed once for the up to
+    /// eight cells that add it.
+    term: Vec<f64>,
 }
 
 impl Diffuser {
     pub fn new(map: &Rect, pre_rect: &Rect, out_rect: &Rect, p: Diffusion) -> Diffuser {
         let share = pre_rect.cells().map(|c| p.g / neighbour_count(map, c) as f64).collect();
-        Diffuser { pre_rect: *pre_rect, out_rect: *out_rect, map: *map, keep: 1.0 - p.g, scale: 1.0 - p.e, share }
+        Diffuser { pre_rect: *pre_rect, out_rect: *out_rect, map: *map, keep: 1.0 - p.g, scale: 1.0 - p.e, share, term: Vec::new() }
     }
 
     /// `out_i = (1-E) * ((1-G) * pre_i + sum_{j in N(i)} G/|N(j)| * pre_j)`, the neighbours
     /// summed in [`NEIGHBOUR_ORDER`]. Cells with all 8 neighbours in the map take a
     /// branch-free path that adds the same terms in the same order.
-    pub fn apply(&self, pre: &[f64], out: &mut [f64]) {
-        self.apply_part(pre, out, &self.out_rect);
+    pub fn apply(&mut self, pre: &[f64], out: &mut [f64]) {
+        let all = self.out_rect;
+        self.apply_part(pre, out, &all);
     }
 
     /// [`Diffuser::apply`] for the cells of `part` only (a rectangle inside `out_rect`);
     /// `out` is still laid out over `out_rect`, and its other cells are left as they are.
     /// Each cell gets the same bits as from `apply`.
-    pub fn apply_part(&self, pre: &[f64], out: &mut [f64], part: &Rect) {
-        let (pr, or, map) = (&self.pre_rect, &self.out_rect, &self.map);
+    ///
+    /// Each term `G/|N(j)| * pre_j` is computed once (the same product every neighbour of `j`
+    /// would compute), then every cell adds its neighbours' terms to `0.0` in
+    /// [`NEIGHBOUR_ORDER`]: the same operations in the same order as one product per
+    /// neighbour, so the same bits. Cells with all 8 neighbours in the map take a loop over
+    /// whole row segments that the compiler vectorises.
+    pub fn apply_part(&mut self, pre: &[f64], out: &mut [f64], part: &Rect) {
+        let (pr, or, map) = (self.pre_rect, self.out_rect, self.map);
         debug_assert_eq!(pre.len(), pr.area());
         debug_assert_eq!(out.len(), or.area());
         debug_assert!(
@@ -101,35 +111,46 @@ impl Diffuser {
         }
         let stride = pr.w as usize;
         let (mx0, my0, mx1, my1) = (map.x0, map.y0, map.x0 + map.w, map.y0 + map.h);
-        let (keep, scale, sh) = (self.keep, self.scale, &self.share[..]);
+        let (keep, scale) = (self.keep, self.scale);
+        // the terms of the cells read: the part and its ring, inside `pre_rect`
+        self.term.resize(pr.area(), 0.0);
+        let read = part.grow_clipped(1, &pr);
+        for y in read.y0..read.y0 + read.h {
+            let s = pr.index(Cell::new(read.x0, y));
+            let e = s + read.w as usize;
+            for ((t, &sh), &p) in self.term[s..e].iter_mut().zip(&self.share[s..e]).zip(&pre[s..e]) {
+                *t = sh * p;
+            }
+        }
+        let term = &self.term[..];
+        let (px0, px1) = (part.x0, part.x0 + part.w);
         for y in part.y0..part.y0 + part.h {
             let start = or.index(Cell::new(part.x0, y));
             let out_row = &mut out[start..start + part.w as usize];
-            let interior_row = y > my0 && y < my1 - 1;
-            for (k, x) in (part.x0..part.x0 + part.w).enumerate() {
-                let i = (y - pr.y0) as usize * stride + (x - pr.x0) as usize;
+            // the cells of this row with all 8 neighbours in the map: `fx0..fx1`
+            let (fx0, fx1) = if y > my0 && y < my1 - 1 { (px0.max(mx0 + 1), px1.min(mx1 - 1)) } else { (px1, px1) };
+            let (fx0, fx1) = if fx0 < fx1 { (fx0, fx1) } else { (px1, px1) };
+            let index = |x: i32| (y - pr.y0) as usize * stride + (x - pr.x0) as usize;
+            for x in (px0..fx0).chain(fx1..px1) {
+                let i = index(x);
                 let mut sum = 0.0;
-                if interior_row && x > mx0 && x < mx1 - 1 {
-                    let (b, m, t) = (i - stride, i, i + stride);
-                    sum += sh[b - 1] * pre[b - 1];
-                    sum += sh[b] * pre[b];
-                    sum += sh[b + 1] * pre[b + 1];
-                    sum += sh[m - 1] * pre[m - 1];
-                    sum += sh[m + 1] * pre[m + 1];
-                    sum += sh[t - 1] * pre[t - 1];
-                    sum += sh[t] * pre[t];
-                    sum += sh[t + 1] * pre[t + 1];
-                } else {
-                    for &(dx, dy) in &NEIGHBOUR_ORDER {
-                        let (nx, ny) = (x + dx, y + dy);
-                        if nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1 {
-                            continue;
-                        }
-                        let j = (i as isize + dy as isize * stride as isize + dx as isize) as usize;
-                        sum += sh[j] * pre[j];
+                for &(dx, dy) in &NEIGHBOUR_ORDER {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1 {
+                        continue;
                     }
+                    sum += term[(i as isize + dy as isize * stride as isize + dx as isize) as usize];
                 }
-                out_row[k] = scale * (keep * pre[i] + sum);
+                out_row[(x - px0) as usize] = scale * (keep * pre[i] + sum);
+            }
+            if fx0 < fx1 {
+                let (i, n) = (index(fx0), (fx1 - fx0) as usize);
+                let (b, m, t) = (&term[i - stride - 1..][..n + 2], &term[i - 1..][..n + 2], &term[i + stride - 1..][..n + 2]);
+                let (pm, o) = (&pre[i..][..n], &mut out_row[(fx0 - px0) as usize..][..n]);
+                for k in 0..n {
+                    let sum = 0.0 + b[k] + b[k + 1] + b[k + 2] + m[k] + m[k + 2] + t[k] + t[k + 1] + t[k + 2];
+                    o[k] = scale * (keep * pm[k] + sum);
+                }
             }
         }
     }
@@ -143,7 +164,7 @@ impl Diffuser {
 pub fn nav_warmup(map: &Rect, sources: &[bool], p: Diffusion, steps: u32) -> Vec<f64> {
     let mut field = vec![0.0; map.area()];
     let mut pre = vec![0.0; map.area()];
-    let d = Diffuser::new(map, map, map, p);
+    let mut d = Diffuser::new(map, map, map, p);
     for _ in 0..steps {
         for ((q, &f), &src) in pre.iter_mut().zip(&field).zip(sources) {
             *q = deposit(f, src, p.d);
@@ -393,6 +414,33 @@ mod tests {
             prop_assert!(s.iter().all(|v| *v >= 0.1 && *v <= 2.0));
         }
 
+        /// `apply_part` on a tile's layout (`pre_rect` = the part's rectangle grown by one,
+        /// inside the map) gives the bits of Eqs. (1)-(4) written out as they read: for each
+        /// cell, `G/|N(j)|` times `pre_j` for each in-map neighbour `j` in
+        /// [`NEIGHBOUR_ORDER`], added to `0.0` one by one.
+        #[test]
+        fn diffusion_gives_the_bits_of_the_equation_as_written(w in 1i32..14, h in 1i32..14, ox in 0i32..13, oy in 0i32..13, ow in 1i32..14, oh in 1i32..14, seed in proptest::collection::vec(0.0f64..10.0, 196), e in 0.0f64..0.99, g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let out_rect = Rect::new(ox, oy, ow, oh).grow_clipped(0, &map);
+            prop_assume!(out_rect.area() > 0);
+            let pre_rect = out_rect.grow_clipped(1, &map);
+            let pre: Vec<f64> = pre_rect.cells().map(|c| seed[map.index(c)]).collect();
+            let mut d = Diffuser::new(&map, &pre_rect, &out_rect, Diffusion { e, g, d: 0.0 });
+            let mut got = vec![0.0; out_rect.area()];
+            d.apply(&pre, &mut got);
+            for c in out_rect.cells() {
+                let mut sum = 0.0;
+                for &(dx, dy) in &NEIGHBOUR_ORDER {
+                    let j = c.offset(dx, dy);
+                    if map.contains(j) {
+                        sum += g / neighbour_count(&map, j) as f64 * pre[pre_rect.index(j)];
+                    }
+                }
+                let want = (1.0 - e) * ((1.0 - g) * pre[pre_rect.index(c)] + sum);
+                prop_assert_eq!(got[out_rect.index(c)].to_bits(), want.to_bits(), "cell {}", c);
+            }
+        }
+
         /// `apply_part` writes the cells of the part, with the bits `apply` gives them, and
         /// leaves every other cell alone.
         #[test]
@@ -401,7 +449,7 @@ mod tests {
             let out_rect = Rect::new(1, 1, w - 2, h - 2).grow_clipped(1, &map);
             let part = Rect::new(px, py, pw, ph).grow_clipped(0, &out_rect);
             let pre = &seed[..map.area()];
-            let d = Diffuser::new(&map, &map, &out_rect, Diffusion { e, g, d: 0.0 });
+            let mut d = Diffuser::new(&map, &map, &out_rect, Diffusion { e, g, d: 0.0 });
             let mut whole = vec![0.0; out_rect.area()];
             d.apply(pre, &mut whole);
             let mut some = vec![-1.0; out_rect.area()];

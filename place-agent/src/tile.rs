@@ -407,7 +407,7 @@ impl TileModel {
             self.tau[i.clone()].copy_from_slice(&self.new_tau[j.clone()]);
             self.eps[i].copy_from_slice(&self.new_eps[j]);
         }
-        if let (Some(np), Some(diffuse)) = (&self.p.nav, &self.diffuse_nav) {
+        if let (Some(np), Some(diffuse)) = (&self.p.nav, &mut self.diffuse_nav) {
             for i in rows(&ext, &pre).flatten() {
                 self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
             }
