@@ -194,6 +194,8 @@ struct Gateway {
     run: u64,
     pid: u32,
     cfg: RunConfig,
+    /// The orchestrator, looked at on every tick (a pidfd, as the agents do).
+    orchestrator: ipc::ProcessWatch,
     plan: Plan,
     /// Topics published here with subscribers elsewhere, and where they go.
     exports: Vec<(TopicRoute, Subscriber<Raw>, Vec<u16>)>,
@@ -393,6 +395,7 @@ impl Gateway {
             clock: 0,
             stats: GatewayStats { host: h, ..GatewayStats::default() },
             shutdown: false,
+            orchestrator: ipc::ProcessWatch::new(cfg.orchestrator_pid),
             cfg,
         };
         Ok((gw, listeners))
@@ -431,7 +434,7 @@ impl Gateway {
             }
         }
         if wake == Wake::Tick {
-            if !ipc::process_alive(self.cfg.orchestrator_pid) {
+            if !self.orchestrator.alive() {
                 bail!("host {}: the orchestrator (pid {}) is gone; exiting", self.host, self.cfg.orchestrator_pid);
             }
             self.publish_stats()?;

@@ -281,17 +281,31 @@ fn a_silent_place_agent_makes_the_run_fail_not_hang() {
 /// and once the run's files are removed (as run.sh does) a new run starts cleanly.
 #[test]
 fn a_killed_orchestrator_takes_every_agent_down() {
-    let run = run_name("killorch");
-    let d = tmp_dir("killorch");
+    killed_orchestrator_takes_every_agent_down("killorch", &[], 12);
+}
+
+/// The same over two hosts: the gateways, which carry each host's traffic, go down with the
+/// agents (they watch the orchestrator by a pidfd too).
+#[test]
+fn a_killed_orchestrator_takes_the_gateways_down_too() {
+    killed_orchestrator_takes_every_agent_down("killorchhosts", &["--hosts", "2"], 14);
+}
+
+/// SIGKILL the orchestrator of a paper-50 run on 2x2 tiles (with `extra` options) once its
+/// `agents` agents are listed; every one of them must be gone within 5 s.
+fn killed_orchestrator_takes_every_agent_down(test: &str, extra: &[&str], agents: usize) {
+    let run = run_name(test);
+    let d = tmp_dir(test);
     let out = d.join("out");
     let mut g = Guard::default();
     g.own_run(&run);
-    let mut orch =
-        orchestrator(&["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    let mut args = vec!["--scenario", "paper-50", "--steps", "3000", "--tiles", "2x2", "--run-name", &run, "--out", out.to_str().unwrap()];
+    args.extend(extra);
+    let mut orch = orchestrator(&args);
     orch.env("SWARM_RUN_TOKEN", TOKEN).stdout(Stdio::null()).stderr(Stdio::null());
     g.spawn(orch);
     let t = Instant::now();
-    let agents: Vec<i32> = loop {
+    let pids: Vec<i32> = loop {
         if let Ok(b) = std::fs::read(out.join("agents.json")) {
             let v: serde_json::Value = serde_json::from_slice(&b).unwrap();
             break v["agents"].as_array().unwrap().iter().map(|a| a["pid"].as_u64().unwrap() as i32).collect();
@@ -299,25 +313,26 @@ fn a_killed_orchestrator_takes_every_agent_down() {
         assert!(t.elapsed() < Duration::from_secs(30), "the run never started");
         std::thread::sleep(Duration::from_millis(20));
     };
-    assert_eq!(agents.len(), 12);
+    assert_eq!(pids.len(), agents);
     std::thread::sleep(Duration::from_millis(200));
     let _ = g.children[0].kill();
     let _ = g.children[0].wait();
     let killed = Instant::now();
     let our_agent = |pid: i32| {
-        std::fs::read_link(format!("/proc/{pid}/exe")).is_ok_and(|e| e.ends_with("place-agent") || e.ends_with("uav-agent"))
+        std::fs::read_link(format!("/proc/{pid}/exe"))
+            .is_ok_and(|e| e.ends_with("place-agent") || e.ends_with("uav-agent") || e.ends_with("gateway"))
             && !std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default().contains(") Z")
     };
-    while agents.iter().any(|&p| our_agent(p)) {
-        assert!(killed.elapsed() < Duration::from_secs(5), "agents outlived their orchestrator by 5 s");
+    while pids.iter().any(|&p| our_agent(p)) {
+        let left: Vec<i32> = pids.iter().copied().filter(|&p| our_agent(p)).collect();
+        assert!(killed.elapsed() < Duration::from_secs(5), "agents {left:?} outlived their orchestrator by 5 s");
         std::thread::sleep(Duration::from_millis(50));
     }
     // what a killed run leaves, the launch script removes; then the same name runs cleanly
     msgs::ipc::remove_run_files(&run);
-    let o = run_to_end(
-        orchestrator(&["--steps", "50", "--tiles", "2x2", "--run-name", &run, "--force", "--out", out.to_str().unwrap()]),
-        Duration::from_secs(60),
-    );
+    let mut args = vec!["--steps", "50", "--tiles", "2x2", "--run-name", &run, "--force", "--out", out.to_str().unwrap()];
+    args.extend(extra);
+    let o = run_to_end(orchestrator(&args), Duration::from_secs(60));
     assert!(o.status.success(), "{}", stderr_of(&o));
     drop(g);
     assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
