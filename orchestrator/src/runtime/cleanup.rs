@@ -49,7 +49,9 @@ impl<T: Send + 'static> Rounds<T> {
 
     /// Ask for a round that starts after now; the round that will be it.
     pub fn want(&mut self) -> u64 {
-        self.poll();
+        // a round that came back is taken in first, so that the round this call starts (or the
+        // one asked for before, started now) counts: it starts after the call
+        self.take_in();
         match self.running {
             Some((r, ..)) => {
                 self.wanted = true;
@@ -66,6 +68,12 @@ impl<T: Send + 'static> Rounds<T> {
 
     /// Take in a round that came back, if one did, and start the one asked for meanwhile.
     pub fn poll(&mut self) {
+        self.take_in();
+        self.start_wanted();
+    }
+
+    /// Take in the running round if it came back (nothing is started).
+    fn take_in(&mut self) {
         let Some((r, rx, _)) = &self.running else { return };
         let ended = match rx.try_recv() {
             Ok(v) => Ended::Returned(v),
@@ -74,6 +82,12 @@ impl<T: Send + 'static> Rounds<T> {
         };
         let r = *r;
         self.finish(r, ended);
+    }
+
+    fn start_wanted(&mut self) {
+        if self.wanted && self.running.is_none() {
+            self.start();
+        }
     }
 
     /// Wait until round `round` has come back, `limit` at most; whether it has.
@@ -89,6 +103,7 @@ impl<T: Send + 'static> Rounds<T> {
                 Err(RecvTimeoutError::Timeout) => return false,
             };
             self.finish(r, ended);
+            self.start_wanted();
         }
         true
     }
@@ -115,9 +130,6 @@ impl<T: Send + 'static> Rounds<T> {
         self.finished = r;
         if let Some((.., since)) = self.running.take() {
             self.ended.push((ended, since.elapsed()));
-        }
-        if self.wanted {
-            self.start();
         }
     }
 }
@@ -193,6 +205,28 @@ mod tests {
             std::thread::sleep(Duration::from_millis(1));
         }
         // the second round started on its own, without another ask
+        while started.load(Ordering::SeqCst) < 2 {
+            assert!(t.elapsed() < LONG, "the round asked for did not start");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        release.send(()).unwrap();
+        assert!(r.wait(second, LONG));
+    }
+
+    #[test]
+    fn a_death_just_after_a_round_came_back_needs_the_round_it_starts_not_one_more() {
+        let (mut r, started, release) = gated();
+        let first = r.want();
+        let second = r.want();
+        release.send(()).unwrap();
+        // round one comes back unseen; the next ask takes it in and starts the round asked for
+        // before, which begins after this ask and so covers it
+        while Arc::strong_count(&r.job) > 1 {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(r.want(), second, "asked for one round more than needed");
+        assert!(r.done(first));
+        let t = Instant::now();
         while started.load(Ordering::SeqCst) < 2 {
             assert!(t.elapsed() < LONG, "the round asked for did not start");
             std::thread::sleep(Duration::from_millis(1));
