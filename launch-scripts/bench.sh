@@ -18,7 +18,9 @@ case " $* " in
 esac
 case " $* " in
     *" --scale "*)
-        "$BIN/orchestrator" bench "$@"
+        out=$(mktemp)
+        trap 'rm -f "$out"' EXIT
+        "$BIN/orchestrator" bench "$@" | tee "$out"
         # The same processes and wake-ups per step with no model: the fastest any run of
         # these sizes can be on this machine (msgs/examples/wake_ceiling.rs); `ports` also
         # sends a step's data over the run's own iceoryx2 services, at swarm-200's sizes.
@@ -29,9 +31,24 @@ case " $* " in
             for mode in "" ports; do
                 printf '%s %-5s  ' "$t" "$mode"
                 # shellcheck disable=SC2086 # an empty mode is no argument
-                "$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 $mode | sed -n '2,4p' | tr -s ' ' | paste -sd';'
+                line=$("$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 $mode | sed -n '2,4p' | tr -s ' ' | paste -sd';')
+                echo "$line"
+                if [ "$t $mode" = "8x8 ports" ]; then ports8=$line; fi
             done
         done
+        # No run is faster than its own wake-ups and payloads plus its model: the 8x8 target
+        # (200 steps/s) against this machine's CPU budget, from the ceiling with ports (CPU a
+        # step, no model) and the in-process 8x8 case above (the model alone, warm).
+        inproc=$(grep 'steps/s in-process' "$out" | tail -1 | awk '{print $3}')
+        ports_us=$(echo "$ports8" | sed -n 's/.*CPU per step \([0-9]*\) us.*/\1/p')
+        if [ -n "$inproc" ] && [ -n "$ports_us" ]; then
+            awk -v cpus="$(nproc)" -v p="$ports_us" -v i="$inproc" 'BEGIN {
+                budget = cpus * 1000 / 200; t = p / 1000; m = 1000 / i; left = budget - t - m
+                printf "8x8 at 200 steps/s: %d CPUs give %.1f ms of CPU a step; the transport alone takes %.1f, the model alone %.1f: ", cpus, budget, t, m
+                if (left > 0) printf "%.1f ms left for all the agents\047 other work\n", left
+                else print "beyond this machine before any of the agents\047 other work"
+            }'
+        fi
         ;;
     # The runs end their own agents and remove their iceoryx2 files; exec keeps signals direct.
     *) exec "$BIN/orchestrator" bench "$@" ;;
