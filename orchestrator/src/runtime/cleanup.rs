@@ -161,6 +161,17 @@ mod tests {
         (rounds, started, release)
     }
 
+    /// The round `second` starts by itself (no further ask) within `LONG` of `t`; once
+    /// released, it comes back.
+    fn second_round_starts_and_returns(r: &mut Rounds<usize>, second: u64, started: &AtomicUsize, release: &mpsc::Sender<()>, t: Instant) {
+        while started.load(Ordering::SeqCst) < 2 {
+            assert!(t.elapsed() < LONG, "the round asked for did not start");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        release.send(()).unwrap();
+        assert!(r.wait(second, LONG));
+    }
+
     #[test]
     fn a_round_that_returns_in_time_is_done_with_its_value() {
         let mut r = Rounds::new(|| 7);
@@ -205,12 +216,7 @@ mod tests {
             std::thread::sleep(Duration::from_millis(1));
         }
         // the second round started on its own, without another ask
-        while started.load(Ordering::SeqCst) < 2 {
-            assert!(t.elapsed() < LONG, "the round asked for did not start");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        release.send(()).unwrap();
-        assert!(r.wait(second, LONG));
+        second_round_starts_and_returns(&mut r, second, &started, &release, t);
     }
 
     #[test]
@@ -227,12 +233,7 @@ mod tests {
         assert_eq!(r.want(), second, "asked for one round more than needed");
         assert!(r.done(first));
         let t = Instant::now();
-        while started.load(Ordering::SeqCst) < 2 {
-            assert!(t.elapsed() < LONG, "the round asked for did not start");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        release.send(()).unwrap();
-        assert!(r.wait(second, LONG));
+        second_round_starts_and_returns(&mut r, second, &started, &release, t);
     }
 
     #[test]
