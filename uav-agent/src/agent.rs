@@ -205,12 +205,13 @@ impl Uav {
         self.control.drain(self.run, &mut ctl)?;
         let now = self.clock();
         for c in ctl {
-            if matches!(c, Ok(Control::RunUntil(_))) {
-                self.last_clock = now;
-            }
             match c {
-                Ok(Control::RunUntil(_)) if matches!(self.phase, Phase::Idle) => self.phase = Phase::Ready,
-                Ok(Control::RunUntil(_)) => {}
+                Ok(Control::RunUntil(_)) => {
+                    self.last_clock = now;
+                    if matches!(self.phase, Phase::Idle) {
+                        self.phase = Phase::Ready;
+                    }
+                }
                 // The leader is gone for good (`--no-respawn`): no beacon will come; its
                 // followers stop following and detect (when depends on timing, as every
                 // no-respawn loss does).
