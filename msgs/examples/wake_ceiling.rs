@@ -163,32 +163,38 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
                 + ru.ru_stime.tv_usec as f64 * 1e-6;
             switches += (ru.ru_nvcsw + ru.ru_nivcsw) as u64;
         }
-        let s = t0.elapsed().as_secs_f64();
-        let steps = l.steps as f64;
-        println!("processes                  {} ({} tiles, {} UAVs)", n, l.tiles(), l.uavs);
-        println!("steps/s                    {:.0} ({} steps in {s:.2} s)", steps / s, l.steps);
-        println!("CPU per step               {:.0} us (start-up included)", cpu / steps * 1e6);
-        println!("context switches per step  {:.0}", switches as f64 / steps);
-        if l.ports {
-            let s = scenario();
-            let t = TileId::new((l.tiling.nx() / 2) as u16, (l.tiling.ny() / 2) as u16);
-            println!(
-                "payloads                   query {} B, window {} B, exchange {} B (tile {t}), swarm-200's bounds",
-                msgs::bounds::uav_request(),
-                msgs::bounds::window_for(&s),
-                msgs::bounds::neighbours(&s, &l.tiling, t)
-            );
-        }
+        print_figures(l, n, t0.elapsed().as_secs_f64(), cpu, switches);
         Ok(())
     })();
     ipc::remove_run_files(&run);
     result
 }
 
+/// The figures of a measurement: `n` processes ran `l.steps` steps in `s` seconds, using
+/// `cpu` seconds of CPU and `switches` context switches.
+fn print_figures(l: &Layout, n: usize, s: f64, cpu: f64, switches: u64) {
+    let steps = l.steps as f64;
+    println!("processes                  {} ({} tiles, {} UAVs)", n, l.tiles(), l.uavs);
+    println!("steps/s                    {:.0} ({} steps in {s:.2} s)", steps / s, l.steps);
+    println!("CPU per step               {:.0} us (start-up included)", cpu / steps * 1e6);
+    println!("context switches per step  {:.0}", switches as f64 / steps);
+    if l.ports {
+        let s = scenario();
+        let t = TileId::new((l.tiling.nx() / 2) as u16, (l.tiling.ny() / 2) as u16);
+        println!(
+            "payloads                   query {} B, window {} B, exchange {} B (tile {t}), swarm-200's bounds",
+            msgs::bounds::uav_request(),
+            msgs::bounds::window_for(&s),
+            msgs::bounds::neighbours(&s, &l.tiling, t)
+        );
+    }
+}
+
 fn wait4_any() -> Result<(i32, i32, libc::rusage), String> {
     let mut status = 0;
     // SAFETY: a zeroed rusage is a valid out-parameter; -1 waits for any child of this process.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: `status` and `ru` are valid out-parameters for the call.
     let pid = unsafe { libc::wait4(-1, &mut status, 0, &mut ru) };
     if pid <= 0 {
         return Err(format!("waiting for the agents: {}", std::io::Error::last_os_error()));
@@ -216,35 +222,48 @@ fn agent(args: &[String]) -> Result<(), String> {
     let bus = bus(run, &format!("{}{i}", &role[2..]), &l)?;
     let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
     let main = bus.notifier(&service::orchestrator_event()).map_err(|e| e.to_string())?;
-    let e = |e: ipc::IpcError| e.to_string();
     if role == "--uav" {
-        let home = l.home(i);
-        let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
-        let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
-        board.raise(l.ready(l.tiles() + i), 1);
-        ipc::notify(&main);
-        let mut step = 1;
-        waiter
-            .run(|wake, _| -> Result<Flow, ipc::IpcError> {
-                if wake == Wake::Terminate || orphaned(wake) {
-                    return Ok(Flow::Stop);
-                }
-                if board.read(l.served(i)) < step {
-                    return Ok(Flow::Continue);
-                }
-                board.raise(l.reported(i), step);
-                ipc::notify(&tile);
-                step += 1;
-                Ok(if step > l.steps { Flow::Stop } else { Flow::Progressed })
-            })
-            .map_err(e)?;
-        return Ok(());
+        return wake_uav(&bus, &board, &main, &l, i);
     }
-    let t = TileWiring::open(&bus, &l, i)?;
+    wake_tile(&bus, &board, &main, &l, i)
+}
+
+/// UAV `i` without `ports`: each step, once its tile has served it, it reports and wakes
+/// the tile.
+fn wake_uav(bus: &RunBus, board: &ProgressBoard, main: &ipc::Notifier, l: &Layout, i: usize) -> Result<(), String> {
+    let e = |e: ipc::IpcError| e.to_string();
+    let home = l.home(i);
+    let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+    let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
+    board.raise(l.ready(l.tiles() + i), 1);
+    ipc::notify(main);
+    let mut step = 1;
+    waiter
+        .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+            if wake == Wake::Terminate || orphaned(wake) {
+                return Ok(Flow::Stop);
+            }
+            if board.read(l.served(i)) < step {
+                return Ok(Flow::Continue);
+            }
+            board.raise(l.reported(i), step);
+            ipc::notify(&tile);
+            step += 1;
+            Ok(if step > l.steps { Flow::Stop } else { Flow::Progressed })
+        })
+        .map_err(e)?;
+    Ok(())
+}
+
+/// Tile `i` without `ports`: serves its UAVs, waits for their reports, publishes its
+/// progress, and waits for its neighbours before the next step.
+fn wake_tile(bus: &RunBus, board: &ProgressBoard, main: &ipc::Notifier, l: &Layout, i: usize) -> Result<(), String> {
+    let e = |e: ipc::IpcError| e.to_string();
+    let t = TileWiring::open(bus, l, i)?;
     let (me, mine) = (t.me, &t.mine);
     let mut waiter = Waiter::new(vec![bus.listener(&service::tile_event(me)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
     board.raise(l.ready(i), 1);
-    ipc::notify(&main);
+    ipc::notify(main);
     // 0: serve step `step`; 1: wait for the reports; 2: wait for the neighbours
     let (mut step, mut phase) = (1u64, 0);
     waiter
@@ -266,7 +285,7 @@ fn agent(args: &[String]) -> Result<(), String> {
                         phase = 1;
                     }
                     1 if mine.iter().all(|&k| board.read(l.reported(k)) >= step) => {
-                        t.publish(&board, &l, step);
+                        t.publish(board, l, step);
                         phase = 2;
                     }
                     2 if t.neighbours.iter().all(|&n| board.read(l.progress(n)) >= step) => {
@@ -346,61 +365,72 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
     let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
     let main = bus.notifier(&service::orchestrator_event()).map_err(e)?;
     if role == "--uav" {
-        let home = l.home(i);
-        let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
-        let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
-        let client = bus.client(&service::tile_requests(&s, home)).map_err(e)?;
-        let query = vec![1u8; msgs::bounds::uav_request()];
-        board.raise(l.ready(l.tiles() + i), 1);
-        ipc::notify(&main);
-        // the step whose window is awaited, and its pending reply
-        let (mut step, mut reply, mut sum): (u64, Option<ipc::Reply<msgs::service::Raw>>, u8) = (1, None, 0);
-        waiter
-            .run(|wake, _| -> Result<Flow, ipc::IpcError> {
-                if wake == Wake::Terminate || orphaned(wake) {
-                    return Ok(Flow::Stop);
-                }
-                if board.read(l.go()) == 0 {
-                    return Ok(Flow::Continue);
-                }
-                if step > l.steps {
-                    // the last report is in once the tile has published the last step (a
-                    // request whose client is gone would be dropped unread)
-                    return Ok(if board.read(l.progress(home)) >= l.steps { Flow::Stop } else { Flow::Continue });
-                }
-                let answered = match &reply {
-                    None => true,
-                    Some(r) => r.receive_bytes(|b: &[u8]| sum = sum.wrapping_add(touch(b)))? > 0,
-                };
-                if !answered {
-                    return Ok(Flow::Continue);
-                }
-                if reply.is_some() {
-                    step += 1;
-                }
-                // the report of the step just served and the next query, as one request
-                reply = Some(client.request_bytes(&query)?);
-                ipc::notify(&tile);
-                Ok(Flow::Progressed)
-            })
-            .map_err(e)?;
-        std::hint::black_box(sum);
-        return Ok(());
+        return ports_uav(&bus, &board, &main, l, i, &s);
     }
-    let t = TileWiring::open(&bus, l, i)?;
-    let (me, mine, neighbours) = (t.me, &t.mine, &t.neighbours);
-    let server = bus.server(&service::tile_requests(&s, me)).map_err(e)?;
-    let publisher = bus.publisher(&service::tile_neighbours(&s, &l.tiling, me)).map_err(e)?;
-    let inputs = neighbours
-        .iter()
-        .map(|&n| bus.subscriber(&service::tile_neighbours(&s, &l.tiling, n)))
-        .collect::<Result<Vec<_>, _>>()
+    ports_tile(&bus, &board, &main, l, i, &s)
+}
+
+/// UAV `i` of the `ports` mode: asks its tile, and once answered asks again (the report of
+/// the step served and the next query, as one request).
+fn ports_uav(bus: &RunBus, board: &ProgressBoard, main: &ipc::Notifier, l: &Layout, i: usize, s: &msgs::Scenario) -> Result<(), String> {
+    let e = |e: ipc::IpcError| e.to_string();
+    let home = l.home(i);
+    let mut waiter = Waiter::new(vec![bus.listener(&service::uav_event(i as u16)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
+    let tile = bus.notifier(&service::tile_event(home)).map_err(e)?;
+    let client = bus.client(&service::tile_requests(s, home)).map_err(e)?;
+    let query = vec![1u8; msgs::bounds::uav_request()];
+    board.raise(l.ready(l.tiles() + i), 1);
+    ipc::notify(main);
+    // the step whose window is awaited, and its pending reply
+    let (mut step, mut reply, mut sum): (u64, Option<ipc::Reply<msgs::service::Raw>>, u8) = (1, None, 0);
+    waiter
+        .run(|wake, _| -> Result<Flow, ipc::IpcError> {
+            if wake == Wake::Terminate || orphaned(wake) {
+                return Ok(Flow::Stop);
+            }
+            if board.read(l.go()) == 0 {
+                return Ok(Flow::Continue);
+            }
+            if step > l.steps {
+                // the last report is in once the tile has published the last step (a
+                // request whose client is gone would be dropped unread)
+                return Ok(if board.read(l.progress(home)) >= l.steps { Flow::Stop } else { Flow::Continue });
+            }
+            let answered = match &reply {
+                None => true,
+                Some(r) => r.receive_bytes(|b: &[u8]| sum = sum.wrapping_add(touch(b)))? > 0,
+            };
+            if !answered {
+                return Ok(Flow::Continue);
+            }
+            if reply.is_some() {
+                step += 1;
+            }
+            // the report of the step just served and the next query, as one request
+            reply = Some(client.request_bytes(&query)?);
+            ipc::notify(&tile);
+            Ok(Flow::Progressed)
+        })
         .map_err(e)?;
-    let window = vec![2u8; msgs::bounds::window_for(&s)];
-    let exchange = vec![3u8; msgs::bounds::neighbours(&s, &l.tiling, me)];
+    std::hint::black_box(sum);
+    Ok(())
+}
+
+/// Tile `i` of the `ports` mode: answers its UAVs with windows, publishes its exchange once
+/// they have all asked again, and serves the next step once it has every neighbour's.
+fn ports_tile(bus: &RunBus, board: &ProgressBoard, main: &ipc::Notifier, l: &Layout, i: usize, s: &msgs::Scenario) -> Result<(), String> {
+    let e = |e: ipc::IpcError| e.to_string();
+    let t = TileWiring::open(bus, l, i)?;
+    let (me, mine, neighbours) = (t.me, &t.mine, &t.neighbours);
+    let server = bus.server(&service::tile_requests(s, me)).map_err(e)?;
+    let publisher = bus.publisher(&service::tile_neighbours(s, &l.tiling, me)).map_err(e)?;
+    let inputs =
+        neighbours.iter().map(|&n| bus.subscriber(&service::tile_neighbours(s, &l.tiling, n))).collect::<Result<Vec<_>, _>>().map_err(e)?;
+    let window = vec![2u8; msgs::bounds::window_for(s)];
+    let exchange = vec![3u8; msgs::bounds::neighbours(s, &l.tiling, me)];
     let mut waiter = Waiter::new(vec![bus.listener(&service::tile_event(me)).map_err(e)?], ipc::AGENT_TICK).map_err(e)?;
     board.raise(l.ready(i), 1);
-    ipc::notify(&main);
+    ipc::notify(main);
     // 0: serve step `step` (every UAV has asked); 1: wait for every UAV to ask again;
     // 2: wait for every neighbour's exchange of the step
     let (mut step, mut phase, mut sum) = (1u64, 0, 0u8);
@@ -439,7 +469,7 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
                     }
                     1 if pending.len() == mine.len() => {
                         publisher.send_bytes(&exchange)?;
-                        t.publish(&board, l, step);
+                        t.publish(board, l, step);
                         if step == l.steps {
                             // let the reports go before the UAVs may leave: a request still
                             // held when its client is gone counts against the server's few

@@ -1,0 +1,261 @@
+//! The typed ports: publishers, subscribers, clients and servers of postcard messages
+//! (one copy into shared memory per message), and waking a listener.
+
+use super::{ClientId, Listener, Notifier, PublisherId, Svc};
+use crate::ipc::{port_err, IpcError};
+use crate::service::Raw;
+use crate::{decode, WireError};
+use serde::{de::DeserializeOwned, Serialize};
+use std::marker::PhantomData;
+
+type RawPub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
+type RawSub = iceoryx2::port::subscriber::Subscriber<Svc, [u8], ()>;
+type RawClient = iceoryx2::port::client::Client<Svc, [u8], (), [u8], ()>;
+type RawServer = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
+type RawPending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
+type RawActive = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
+
+thread_local! {
+    /// The encoding buffer of this thread's senders (see [`crate::encode_into`]).
+    static ENCODED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Call `f` with `body` encoded for run `run`, in this thread's reused buffer.
+fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R) -> R {
+    ENCODED.with(|b| {
+        let mut b = b.borrow_mut();
+        crate::encode_into(run, body, &mut b);
+        f(&b)
+    })
+}
+
+/// A publisher of `T` (one copy into shared memory per message).
+pub struct Publisher<T> {
+    pub(super) port: RawPub,
+    pub(super) name: String,
+    /// This host's gateway, when the topic has subscribers on another host.
+    pub(super) wake: Option<Notifier>,
+    pub(super) _t: PhantomData<fn(&T)>,
+}
+
+impl<T> Publisher<T> {
+    fn send_encoded<U: Serialize>(&self, run: u64, body: &U) -> Result<usize, IpcError> {
+        with_encoded(run, body, |bytes| self.send_bytes(bytes))
+    }
+
+    /// Publish `bytes` as they are (a gateway forwarding a sample); returns the receivers.
+    pub fn send_bytes(&self, bytes: &[u8]) -> Result<usize, IpcError> {
+        let s = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        let n = s.write_from_slice(bytes).send().map_err(|e| port_err("send", &self.name, e))?;
+        if let Some(w) = &self.wake {
+            notify(w);
+        }
+        Ok(n)
+    }
+}
+
+impl<T: Serialize> Publisher<T> {
+    /// Publish `body`; returns the number of receivers.
+    pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
+        self.send_encoded(run, body)
+    }
+}
+
+impl<T> Publisher<T> {
+    /// Deliver the history to subscribers that joined since the last send.
+    pub fn update_connections(&self) {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        let _ = self.port.update_connections();
+    }
+}
+
+impl Publisher<crate::Stamped<crate::ToNeighbours<'static>>> {
+    /// [`Publisher::send`] for a neighbour message whose strips borrow from a buffer.
+    pub fn send_exchange(&self, run: u64, body: &crate::Stamped<crate::ToNeighbours<'_>>) -> Result<usize, IpcError> {
+        self.send_encoded(run, body)
+    }
+}
+
+/// A subscriber of `T`.
+pub struct Subscriber<T> {
+    pub(super) port: RawSub,
+    pub(super) name: String,
+    pub(super) _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Subscriber<T> {
+    /// Call `f` with the payload of every sample (for message types that borrow from it,
+    /// decoded by the caller as `T` with their lifetime).
+    pub fn for_each_sample(&self, mut f: impl FnMut(&[u8])) -> Result<(), IpcError> {
+        self.for_each_sample_from(|_, bytes| f(bytes))
+    }
+
+    /// [`Subscriber::for_each_sample`], with the publisher each sample came from.
+    pub fn for_each_sample_from(&self, mut f: impl FnMut(PublisherId, &[u8])) -> Result<(), IpcError> {
+        loop {
+            match self.port.receive() {
+                Ok(Some(sample)) => f(sample.origin(), sample.payload()),
+                Ok(None) => return Ok(()),
+                Err(e) => return Err(port_err("receive", &self.name, e)),
+            }
+        }
+    }
+}
+
+impl<T: DeserializeOwned> Subscriber<T> {
+    /// Every sample waiting, decoded; failures are returned for counting, never applied.
+    pub fn drain(&self, run: u64, out: &mut Vec<Result<T, WireError>>) -> Result<(), IpcError> {
+        self.for_each_sample(|bytes| out.push(decode(run, bytes)))
+    }
+}
+
+/// A client of requests `Req` answered by `Resp`.
+pub struct Client<Req, Resp> {
+    pub(super) port: RawClient,
+    pub(super) name: std::sync::Arc<str>,
+    pub(super) _t: PhantomData<fn(&Req) -> Resp>,
+}
+
+impl<Req: Serialize, Resp> Client<Req, Resp> {
+    /// Send a request; drop the [`Reply`] for fire-and-forget.
+    pub fn request(&self, run: u64, body: &Req) -> Result<Reply<Resp>, IpcError> {
+        let pending = with_encoded(run, body, |bytes| {
+            let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))
+        })?;
+        Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
+    }
+}
+
+impl<Req, Resp> Client<Req, Resp> {
+    /// Send `bytes` as they are (a gateway forwarding a request).
+    pub fn request_bytes(&self, bytes: &[u8]) -> Result<Reply<Raw>, IpcError> {
+        let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        let pending = r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))?;
+        Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
+    }
+
+    /// Send `bytes` as they are, whatever they hold (for tests of what a server does with a
+    /// malformed request); the reply is dropped.
+    pub fn request_raw(&self, bytes: &[u8]) -> Result<(), IpcError> {
+        let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        drop(r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))?);
+        Ok(())
+    }
+}
+
+/// The pending answer to one request.
+pub struct Reply<Resp> {
+    pending: RawPending,
+    name: std::sync::Arc<str>,
+    _t: PhantomData<fn() -> Resp>,
+}
+
+impl<Resp> Reply<Resp> {
+    /// Call `f` with each response that has arrived, as bytes; returns how many.
+    pub fn receive_bytes(&self, mut f: impl FnMut(&[u8])) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(r) = self.pending.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            f(r.payload());
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// False once the server let the request go (answered or not) or is gone.
+    pub fn is_connected(&self) -> bool {
+        self.pending.is_connected()
+    }
+}
+
+impl<Resp: DeserializeOwned> Reply<Resp> {
+    /// The next response that has arrived, decoded (a failure is returned for counting).
+    pub fn receive(&self, run: u64) -> Result<Option<Result<Resp, WireError>>, IpcError> {
+        match self.pending.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            Some(r) => Ok(Some(decode(run, r.payload()))),
+            None => Ok(None),
+        }
+    }
+}
+
+/// A server of requests `Req` answered by `Resp`.
+pub struct Server<Req, Resp> {
+    pub(super) port: RawServer,
+    pub(super) name: std::sync::Arc<str>,
+    pub(super) _t: PhantomData<fn(Req) -> Resp>,
+}
+
+impl<Req: DeserializeOwned, Resp> Server<Req, Resp> {
+    /// The next request waiting, decoded (a failure is returned for counting), with the
+    /// handle to answer it.
+    pub fn receive(&self, run: u64) -> Result<Option<Incoming<Req, Resp>>, IpcError> {
+        match self.port.receive().map_err(|e| port_err("receive", &self.name, e))? {
+            Some(active) => {
+                let req = decode(run, active.payload());
+                Ok(Some((req, Request { active, name: self.name.clone(), _t: PhantomData })))
+            }
+            None => Ok(None),
+        }
+    }
+}
+
+impl<Req, Resp> Server<Req, Resp> {
+    /// The next request waiting, undecoded (a gateway forwarding it).
+    pub fn receive_raw(&self) -> Result<Option<Request<Resp>>, IpcError> {
+        Ok(self.port.receive().map_err(|e| port_err("receive", &self.name, e))?.map(|active| Request {
+            active,
+            name: self.name.clone(),
+            _t: PhantomData,
+        }))
+    }
+}
+
+/// A request as a server receives it: decoded (or why not), and the handle to answer it.
+pub type Incoming<Req, Resp> = (Result<Req, WireError>, Request<Resp>);
+
+/// A received request, to be answered (or dropped: a report is never answered).
+pub struct Request<Resp> {
+    active: RawActive,
+    name: std::sync::Arc<str>,
+    _t: PhantomData<fn(&Resp)>,
+}
+
+impl<Resp: Serialize> Request<Resp> {
+    pub fn respond(&self, run: u64, body: &Resp) -> Result<(), IpcError> {
+        with_encoded(run, body, |bytes| self.respond_bytes(bytes))
+    }
+}
+
+impl<Resp> Request<Resp> {
+    /// Answer with `bytes` as they are (a gateway forwarding a response).
+    pub fn respond_bytes(&self, bytes: &[u8]) -> Result<(), IpcError> {
+        let r = self.active.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+        r.write_from_slice(bytes).send().map_err(|e| port_err("respond", &self.name, e))
+    }
+
+    /// The request's bytes.
+    pub fn payload(&self) -> &[u8] {
+        self.active.payload()
+    }
+
+    /// The client that sent it.
+    pub fn origin(&self) -> ClientId {
+        self.active.origin()
+    }
+
+    /// False once the client let the request go.
+    pub fn is_connected(&self) -> bool {
+        self.active.is_connected()
+    }
+}
+
+/// Wake the listener behind `n`.
+pub fn notify(n: &Notifier) {
+    // A notify can only fail if the service is gone; the receiver's timeout covers that.
+    let _ = n.notify();
+}
+
+/// Drain a listener's pending events without blocking.
+pub fn drain_events(l: &Listener) {
+    let _ = l.try_wait(|_| {});
+}

@@ -1,0 +1,330 @@
+//! How a process sleeps: [`Waiter`], one `ppoll` over its listeners, a [`Doorbell`] and the
+//! [`termination_pipe`], with an interval tick.
+
+use super::{drain_events, port_err, IpcError, Listener};
+use std::time::{Duration, Instant};
+
+/// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
+/// lives, heals a listener that missed a wake-up and re-examines every port, so a wake-up
+/// that went missing costs at most this long.
+pub const AGENT_TICK: Duration = Duration::from_millis(100);
+
+/// The longest an agent's tick grows to while nothing but ticks wakes it (a paused or
+/// stalled run): each idle tick doubles the interval up to this, and any notification
+/// brings it back to [`AGENT_TICK`]. 164 idle agents ticking every 100 ms cost 14 % of a
+/// core; with this backoff 6-8 % (measured). A lost wake-up happens while a process waits for
+/// traffic that just started, so its tick is short then.
+pub const IDLE_TICK: Duration = Duration::from_secs(1);
+
+/// What ended one wait of a [`Waiter`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// A notification arrived (and was drained), or a signal other than SIGINT/SIGTERM
+    /// interrupted the wait (SIGTSTP, SIGCONT, SIGUSR1, ...: they never end a run).
+    Activity,
+    /// The interval fired.
+    Tick,
+    /// SIGINT or SIGTERM: the process should end.
+    Terminate,
+}
+
+/// Counters of a [`Waiter`], cumulative since it was made.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WaitStats {
+    /// Returns from the wait (notifications, signals and ticks).
+    pub wakeups: u64,
+    /// Of which the interval fired.
+    pub ticks: u64,
+    /// Lost wake-ups a tick made up for: listeners found on a tick with notifications
+    /// pending but a file descriptor that was not readable (the lost wake-up of upstream
+    /// iceoryx2, see `docs/upstream-iceoryx2-event-race.md`, healed by draining them; none
+    /// with the patched `iceoryx2-cal` of this workspace), and ticks without any notification
+    /// on which the process found work ([`Flow::Progressed`]).
+    pub healed: u64,
+    /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
+    /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
+    /// it, so a paused run resumes rather than fails.
+    pub paused: Duration,
+    /// The tick interval in force: the base tick, or longer while only ticks wake the process
+    /// ([`Waiter::with_idle_backoff`]).
+    pub interval: Duration,
+}
+
+/// How a process sleeps: one `ppoll` over its listeners' descriptors, its doorbell and the
+/// termination pipe, with an interval tick. Every process of the run waits only here.
+///
+/// Not iceoryx2's `WaitSet`: over the one or two listeners a process has, the WaitSet cost a
+/// `Vec` allocation and an `fcntl` per fired descriptor on every wake-up (about 3 % of a place
+/// agent's time, more of a UAV's), and its signal handling is replaced by [`termination_pipe`].
+///
+/// Each wake drains the listeners whose descriptor fired (else the next poll would return at
+/// once). Each tick also drains every other listener and counts those that held notifications
+/// without a readable descriptor ([`WaitStats::healed`]): a listener left in that state by
+/// the upstream race would never wake the process again, so this bounds what any lost
+/// wake-up costs to one tick, whatever the iceoryx2 build.
+pub struct Waiter {
+    listeners: Vec<Listener>,
+    /// Rung by other threads of the process (a gateway's Zenoh callbacks).
+    doorbell: Option<std::sync::Arc<Doorbell>>,
+    tick: Duration,
+    /// How far idle ticks may stretch the interval (`tick`: never).
+    idle_tick: Duration,
+    stats: WaitStats,
+    last_return: Instant,
+}
+
+/// What the callback of [`Waiter::run`] asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Wait again.
+    Continue,
+    /// Wait again; this wake-up moved the process on. After a tick that no notification came
+    /// with, that is work no event announced (a wake-up lost somewhere): it is counted in
+    /// [`WaitStats::healed`], and the tick stays short rather than backing off.
+    Progressed,
+    Stop,
+}
+
+impl Waiter {
+    /// A waiter over `listeners`; from now on SIGINT and SIGTERM end its [`Waiter::run`]
+    /// (see [`termination_pipe`]) instead of the process.
+    pub fn new(listeners: Vec<Listener>, tick: Duration) -> Result<Waiter, IpcError> {
+        termination_pipe()?;
+        Ok(Waiter { listeners, doorbell: None, tick, idle_tick: tick, stats: WaitStats::default(), last_return: Instant::now() })
+    }
+
+    /// Also wake when `bell` is rung (from any thread).
+    pub fn with_doorbell(mut self, bell: std::sync::Arc<Doorbell>) -> Waiter {
+        self.doorbell = Some(bell);
+        self
+    }
+
+    /// Let the interval double on every tick that found nothing to do, up to `max`, and fall
+    /// back to the base tick on the next notification (agents; see [`IDLE_TICK`]).
+    pub fn with_idle_backoff(mut self, max: Duration) -> Waiter {
+        self.idle_tick = max.max(self.tick);
+        self
+    }
+
+    pub fn stats(&self) -> WaitStats {
+        self.stats
+    }
+
+    /// Call `on_wake` once at once, then after every wake, until it returns
+    /// [`Flow::Stop`] or an error, or SIGINT/SIGTERM arrives (then `Ok(Wake::Terminate)`;
+    /// otherwise `Ok(Wake::Activity)`).
+    pub fn run<E: From<IpcError>>(&mut self, mut on_wake: impl FnMut(Wake, &WaitStats) -> Result<Flow, E>) -> Result<Wake, E> {
+        self.run_fired(|wake, stats, _| on_wake(wake, stats))
+    }
+
+    /// [`Waiter::run`], telling the callback which listeners (in the order given to
+    /// [`Waiter::new`]) held notifications since the last call.
+    pub fn run_fired<E: From<IpcError>>(
+        &mut self,
+        mut on_wake: impl FnMut(Wake, &WaitStats, &[bool]) -> Result<Flow, E>,
+    ) -> Result<Wake, E> {
+        use iceoryx2::prelude::FileDescriptorBased;
+        let pollfd = |fd: i32| libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: (native_handle) the descriptors belong to listeners and a doorbell this
+        // waiter holds for the whole call; poll only reads them.
+        let mut fds: Vec<libc::pollfd> = self.listeners.iter().map(|l| pollfd(unsafe { l.file_descriptor().native_handle() })).collect();
+        let bell_at = self.doorbell.as_ref().map(|b| {
+            fds.push(pollfd(b.raw));
+            fds.len() - 1
+        });
+        let term_at = fds.len();
+        fds.push(pollfd(termination_pipe()?));
+        let mut fired = vec![false; self.listeners.len()];
+        let mut wake = Wake::Activity;
+        // The tick comes every `interval` whatever else wakes the process (the orchestrator's
+        // supervision and every liveness check depend on it); `interval` grows while the
+        // ticks find no notification in between, and shrinks back at the first one.
+        let mut interval = self.tick;
+        let mut next_tick = Instant::now() + interval;
+        let mut active = false;
+        // the last wake-up was a tick that no notification came with
+        let mut bare_tick = false;
+        loop {
+            match on_wake(wake, &self.stats, &fired)? {
+                Flow::Stop => return Ok(Wake::Activity),
+                Flow::Progressed if bare_tick => {
+                    // work that no notification announced: keep the tick short while it
+                    // is what moves this process on
+                    self.stats.healed += 1;
+                    active = true;
+                    interval = self.tick;
+                    next_tick = next_tick.min(Instant::now() + interval);
+                }
+                Flow::Progressed | Flow::Continue => {}
+            }
+            fired.iter_mut().for_each(|f| *f = false);
+            let timeout = next_tick.saturating_duration_since(Instant::now());
+            let ts = libc::timespec { tv_sec: timeout.as_secs() as libc::time_t, tv_nsec: timeout.subsec_nanos() as libc::c_long };
+            fds.iter_mut().for_each(|p| p.revents = 0);
+            // SAFETY: `fds` is a valid array of pollfds for its length; no signal mask is
+            // changed (null), so this is poll with a nanosecond timeout.
+            let r = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
+            // EINTR: some signal. SIGINT/SIGTERM show in the termination pipe; any other
+            // signal (SIGTSTP, SIGCONT, ...) must not end the run.
+            let interrupted = r < 0;
+            if interrupted {
+                let e = std::io::Error::last_os_error();
+                if e.raw_os_error() != Some(libc::EINTR) {
+                    return Err(port_err("waiter", "ppoll", e).into());
+                }
+            }
+            if let Some(bad) = fds.iter().find(|p| p.revents & libc::POLLNVAL != 0) {
+                return Err(port_err("waiter", "ppoll", format!("descriptor {} is not open", bad.fd)).into());
+            }
+            let ready = |i: usize| !interrupted && fds[i].revents != 0;
+            if ready(term_at) {
+                return Ok(Wake::Terminate);
+            }
+            let now = Instant::now();
+            let gap = now.duration_since(self.last_return);
+            if gap > 2 * interval {
+                self.stats.paused += gap - 2 * interval;
+            }
+            let bell_rang = bell_at.is_some_and(ready);
+            if let (true, Some(b)) = (bell_rang, &self.doorbell) {
+                b.drain();
+            }
+            for (i, f) in fired.iter_mut().enumerate() {
+                *f = ready(i);
+            }
+            let ticked = now >= next_tick;
+            for (l, f) in self.listeners.iter().zip(fired.iter_mut()) {
+                if *f {
+                    drain_events(l);
+                } else if ticked && drain_stuck(l) {
+                    self.stats.healed += 1;
+                    *f = true;
+                }
+            }
+            let notified = fired.contains(&true) || bell_rang;
+            if notified {
+                active = true;
+                if interval > self.tick {
+                    interval = self.tick;
+                    next_tick = next_tick.min(now + interval);
+                }
+            }
+            bare_tick = ticked && !notified;
+            if ticked {
+                interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
+                next_tick = now + interval;
+                active = false;
+                self.stats.ticks += 1;
+            }
+            self.last_return = now;
+            self.stats.wakeups += 1;
+            self.stats.interval = interval;
+            wake = if ticked { Wake::Tick } else { Wake::Activity };
+        }
+    }
+}
+
+/// The read end of the process's termination pipe, made on first use: from then on SIGINT
+/// and SIGTERM no longer end the process at once but write a byte into the pipe, which every
+/// [`Waiter`] polls and which is never drained, so the request stays visible to each later
+/// wait. The write is all the handler does (async-signal-safe), and a signal that arrives
+/// between two polls is seen by the next one: none is lost, whichever thread takes it.
+pub fn termination_pipe() -> Result<i32, IpcError> {
+    static PIPE: std::sync::OnceLock<Result<i32, String>> = std::sync::OnceLock::new();
+    static WRITE_END: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
+    extern "C" fn on_termination(_: libc::c_int) {
+        let fd = WRITE_END.load(std::sync::atomic::Ordering::Relaxed);
+        if fd >= 0 {
+            let byte = 1u8;
+            // SAFETY: write(2) is async-signal-safe; one byte from a valid local. A full
+            // pipe (EAGAIN) means the request is already visible.
+            unsafe { libc::write(fd, (&byte as *const u8).cast(), 1) };
+        }
+    }
+    let made = PIPE.get_or_init(|| {
+        let mut ends = [0i32; 2];
+        // SAFETY: pipe2 writes two descriptors into a valid array of two.
+        if unsafe { libc::pipe2(ends.as_mut_ptr(), libc::O_NONBLOCK | libc::O_CLOEXEC) } != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+        WRITE_END.store(ends[1], std::sync::atomic::Ordering::Relaxed);
+        for sig in [libc::SIGINT, libc::SIGTERM] {
+            // SAFETY: a zeroed sigaction with a handler that only calls write(2); no
+            // SA_RESTART, so a blocking call in progress returns EINTR.
+            unsafe {
+                let mut sa: libc::sigaction = std::mem::zeroed();
+                sa.sa_sigaction = on_termination as extern "C" fn(libc::c_int) as libc::sighandler_t;
+                libc::sigemptyset(&mut sa.sa_mask);
+                if libc::sigaction(sig, &sa, std::ptr::null_mut()) != 0 {
+                    return Err(std::io::Error::last_os_error().to_string());
+                }
+            }
+        }
+        Ok(ends[0])
+    });
+    made.clone().map_err(|detail| IpcError::Port { what: "waiter", name: "termination pipe".into(), detail })
+}
+
+/// Drain a listener that did not fire; true if it held notifications although its
+/// descriptor was not readable, and still is not a moment later (the stuck state of the
+/// upstream race). A notifier caught between setting its bit and sending its byte looks the
+/// same for a few microseconds: its byte arrives during the pause, and it is not counted.
+fn drain_stuck(l: &Listener) -> bool {
+    use iceoryx2::prelude::FileDescriptorBased;
+    // SAFETY: the descriptor belongs to `l`, which outlives this call; poll only reads it.
+    let fd = unsafe { l.file_descriptor().native_handle() };
+    let readable = || {
+        let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd, timeout 0 (never blocks).
+        unsafe { libc::poll(&mut p, 1, 0) > 0 && p.revents & libc::POLLIN != 0 }
+    };
+    let was_readable = readable();
+    let mut n = 0u64;
+    let _ = l.try_wait(|_| n += 1);
+    if was_readable || n == 0 {
+        return false;
+    }
+    std::thread::sleep(Duration::from_micros(200));
+    !readable()
+}
+
+/// A wake-up another thread of the process can ring (an `eventfd`), waited on by a
+/// [`Waiter`] beside its listeners: a gateway's Zenoh callbacks hand over what arrived and
+/// ring it. Ringing is one `write`, safe from any thread.
+pub struct Doorbell {
+    /// Owns the descriptor: it is closed when the bell is dropped.
+    _fd: iceoryx2::prelude::FileDescriptor,
+    raw: i32,
+}
+
+impl std::fmt::Debug for Doorbell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Doorbell({})", self.raw)
+    }
+}
+
+impl Doorbell {
+    pub fn new() -> Result<Doorbell, IpcError> {
+        // SAFETY: eventfd has no memory-safety preconditions; the descriptor is owned below.
+        let raw = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
+        let fd =
+            iceoryx2::prelude::FileDescriptor::new(raw).ok_or_else(|| port_err("doorbell", "eventfd", std::io::Error::last_os_error()))?;
+        Ok(Doorbell { _fd: fd, raw })
+    }
+
+    pub fn ring(&self) {
+        let one: u64 = 1;
+        // SAFETY: writes 8 bytes from a valid u64 to a descriptor this value owns.
+        unsafe {
+            libc::write(self.raw, (&one as *const u64).cast(), 8);
+        }
+    }
+
+    fn drain(&self) {
+        let mut v: u64 = 0;
+        // SAFETY: reads 8 bytes into a valid u64 from a non-blocking descriptor we own.
+        unsafe {
+            libc::read(self.raw, (&mut v as *mut u64).cast(), 8);
+        }
+    }
+}
