@@ -16,31 +16,11 @@ EOF2
 [[ "${1:-}" == -h || "${1:-}" == --help ]] && { usage; exit 0; }
 (($# >= 2)) || { usage >&2; exit 2; }
 dir="$1" role="$2" which="${3:-}"
-[[ -f "$dir/agents.json" ]] || { echo "${0##*/}: $dir/agents.json not found (is the run multi-process and started?)" >&2; exit 2; }
-
-case "$role" in
-    place) [[ "$which" =~ ^[0-9]+,[0-9]+$ ]] || { echo "${0##*/}: place needs TX,TY, got '$which'" >&2; exit 2; }; exe=place-agent ;;
-    uav) [[ "$which" =~ ^[0-9]+$ ]] || { echo "${0##*/}: uav needs an id, got '$which'" >&2; exit 2; }; exe=uav-agent ;;
-    gateway) [[ "$which" =~ ^[0-9]+$ ]] || { echo "${0##*/}: gateway needs a host, got '$which'" >&2; exit 2; }; exe=gateway ;;
-    orchestrator) exe=orchestrator ;;
-    *) echo "${0##*/}: unknown role '$role' (place, uav, gateway, orchestrator)" >&2; exit 2 ;;
-esac
-
-pid="$(python3 - "$dir/agents.json" "$role" "$which" <<'PY'
-import json, sys
-a = json.load(open(sys.argv[1]))
-role, which = sys.argv[2], sys.argv[3]
-if role == "orchestrator":
-    print(a["orchestrator"])
-else:
-    for x in a["agents"]:
-        if x["kind"] == role and ((role == "place" and x["tile"] == which) or (role in ("uav", "gateway") and str(x["id"]) == which)):
-            print(x["pid"])
-            break
-PY
-)"
-[[ -n "$pid" ]] || { echo "${0##*/}: no $role $which in $dir/agents.json" >&2; exit 2; }
-actual="$(readlink "/proc/$pid/exe" 2>/dev/null || true)"
-[[ "${actual##*/}" == "$exe" ]] || { echo "${0##*/}: pid $pid is not a running $exe (found '${actual##*/}')" >&2; exit 1; }
+# `orchestrator pid` reads agents.json and checks that the pid still runs the role's
+# binary (exit 2 for a bad name or folder, 1 for a pid that is gone or reused)
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+[[ -x "$BIN/orchestrator" ]] || die "$BIN/orchestrator not found: build it first (cargo build --release)"
+dir="$(abs_path "$dir")"
+pid="$("$BIN/orchestrator" pid "$dir" "$role" ${which:+"$which"})" || exit $?
 kill -KILL "$pid"
 echo "killed $role ${which:+$which }(pid $pid)"

@@ -93,16 +93,19 @@ kill_reap() {
     done
 }
 
-# Remove the iceoryx2 files of run $1 (only that run's), then empty node folders.
-# Call only when no process of that run is alive.
+# This user's folder of runs (msgs::ipc::user_dir): the iceoryx2 roots and the run locks.
+USER_DIR="/dev/shm/swarm-$(id -u)"
+
+# Remove the iceoryx2 files of run $1 (only that run's, only this user's), then empty node
+# folders. Call only when no process of that run is alive.
 remove_run_files() {
     local name="$1"
     [[ "$name" =~ ^[A-Za-z0-9_-]+$ ]] || die "refusing to clean run name '$name'"
-    rm -f /dev/shm/iox2_"${name}"_* 2>/dev/null || true
-    if [[ -d /dev/shm/swarm-iceoryx2 ]]; then
-        find /dev/shm/swarm-iceoryx2 -name "iox2_${name}_*" -delete 2>/dev/null || true
+    find /dev/shm -maxdepth 1 -user "$(id -u)" -name "iox2_${name}_*" -delete 2>/dev/null || true
+    if [[ -d "$USER_DIR" ]]; then
+        find "$USER_DIR" -name "iox2_${name}_*" -delete 2>/dev/null || true
         # node folders, of host 0 (nodes/) and of the other hosts of a run over several (h*/nodes/)
-        find /dev/shm/swarm-iceoryx2 -mindepth 2 -maxdepth 3 -path '*nodes/*' -type d -empty -delete 2>/dev/null || true
+        find "$USER_DIR" -mindepth 2 -maxdepth 3 -path '*nodes/*' -type d -empty -delete 2>/dev/null || true
     fi
 }
 
@@ -110,8 +113,8 @@ remove_run_files() {
 count_run_files() {
     local name="$1" n=0
     n=$(ls /dev/shm 2>/dev/null | grep -c "^iox2_${name}_" || true)
-    if [[ -d /dev/shm/swarm-iceoryx2 ]]; then
-        n=$((n + $(find /dev/shm/swarm-iceoryx2 -name "iox2_${name}_*" 2>/dev/null | wc -l)))
+    if [[ -d "$USER_DIR" ]]; then
+        n=$((n + $(find "$USER_DIR" -name "iox2_${name}_*" 2>/dev/null | wc -l)))
     fi
     echo "$n"
 }

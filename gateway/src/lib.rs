@@ -67,8 +67,9 @@ const SELF_ORIGIN: u32 = u32::MAX;
 const LET_GO_AFTER: Duration = Duration::from_millis(500);
 
 /// Proxy ports kept per peer and service beyond the agents that could use them; older ones
-/// (of agents that were replaced) are closed, least recently used first.
-const SPARE_PROXIES: usize = 4;
+/// (of agents that were replaced) are closed, least recently used first. The config
+/// service's limit counts them in (`ipc::Limits::config_clients`).
+const SPARE_PROXIES: usize = ipc::PROXY_SPARE;
 
 /// A frame as staged for sending, owning its bytes.
 enum Out {
@@ -545,10 +546,7 @@ impl Gateway {
             // room first: the agents of `from` that may ask (replaced ones leave proxies)
             // (config: per peer, its agents and gateway; a tile: every UAV)
             let per_peer = route == EndpointRoute::Config;
-            let cap = match route {
-                EndpointRoute::Config => self.plan.tiles_of(from).count() + self.plan.uavs_of(from).count() + 1 + SPARE_PROXIES,
-                EndpointRoute::Tile(_) => self.plan.uavs() + SPARE_PROXIES,
-            };
+            let cap = proxy_client_cap(&self.plan, self.host, route, from);
             evict(&mut self.proxy_clients, |key| key.0 == route && (!per_peer || key.1 == from), cap.saturating_sub(1));
             match bus.client(&service::endpoint_for(route, &self.cfg)) {
                 Ok(c) => {
@@ -673,6 +671,21 @@ impl Gateway {
 }
 
 /// Close the least recently used ports among those `matching` until at most `cap` remain.
+/// How many proxy clients of `route` this gateway (of `host`) keeps for peer `from` (config)
+/// or for all peers together (a tile), least recently used ones closed first: room for the
+/// agents that may ask, plus [`SPARE_PROXIES`] of replaced ones.
+///
+/// A tile's service allows `uavs + ipc::SPARE` clients in all, and this host's own UAVs hold
+/// one each: proxies are for the other hosts' UAVs only, so that the two together never
+/// outgrow the service however long the run (a UAV that reopens its link to a tile comes
+/// back as a new origin, and the proxy of its old one is the least recently used).
+fn proxy_client_cap(plan: &msgs::hosts::Plan, host: u16, route: EndpointRoute, from: u16) -> usize {
+    match route {
+        EndpointRoute::Config => plan.tiles_of(from).count() + plan.uavs_of(from).count() + 1 + SPARE_PROXIES,
+        EndpointRoute::Tile(_) => plan.uavs() - plan.uavs_of(host).count() + SPARE_PROXIES,
+    }
+}
+
 fn evict<K: Copy + Eq + std::hash::Hash, T>(ports: &mut HashMap<K, Kept<T>>, matching: impl Fn(&K) -> bool, cap: usize) {
     loop {
         let mine: Vec<(K, u64)> = ports.iter().filter(|(k, _)| matching(k)).map(|(k, v)| (*k, v.used)).collect();
@@ -709,6 +722,23 @@ mod tests {
         assert_eq!(left, vec![(0, 1), (0, 3), (1, 1)]);
         evict(&mut m, |k| k.0 == 0, 5);
         assert_eq!(m.len(), 3);
+    }
+
+    #[test]
+    fn a_tiles_proxies_and_its_hosts_own_uavs_fit_its_service() {
+        let sc = msgs::Scenario::preset("paper-100").unwrap();
+        for (hosts, tiles) in [(2u16, (4, 4)), (4, (4, 4)), (16, (16, 1))] {
+            let tiling = msgs::grid::Tiling::even(sc.width, sc.height, tiles.0, tiles.1, 4).unwrap();
+            let plan = msgs::hosts::Plan::new(hosts, &sc, &tiling);
+            for h in 0..hosts {
+                let t = plan.tiles_of(h).next().unwrap();
+                let proxies = proxy_client_cap(&plan, h, EndpointRoute::Tile(t), (h + 1) % hosts);
+                let local = plan.uavs_of(h).count();
+                // the tile's service: uavs + SPARE clients (msgs::ipc Limits)
+                assert!(proxies + local <= plan.uavs() + ipc::SPARE, "{hosts} hosts, host {h}: {proxies} proxies + {local} UAVs");
+                assert!(proxies >= plan.uavs() - local, "{hosts} hosts, host {h}: no room for every remote UAV");
+            }
+        }
     }
 
     #[test]

@@ -21,16 +21,19 @@ mod wait;
 pub use crate::service::Kind;
 pub use iceoryx2;
 
-pub use files::{census, cleanup_dead_in, remove_run_files, shm_usage, tidy_after_no_orchestrator, Census, RunLock};
+pub use files::{
+    census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files, shm_usage,
+    tidy_after_no_orchestrator, user_dir, Census, Member, RunLock,
+};
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
     ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of, set_sched, ProcessWatch,
 };
 pub use ports::{
     drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener, Notifier,
-    Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, ROOT_PATH, VIEW_BUFFER, VIEW_WATCHERS,
+    Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, PROXY_SPARE, SPARE, VIEW_BUFFER, VIEW_WATCHERS,
 };
-pub use wait::{termination_pipe, Doorbell, Flow, WaitStats, Waiter, Wake, AGENT_TICK, IDLE_TICK};
+pub use wait::{termination_pipe, termination_requested, Doorbell, Flow, WaitStats, Waiter, Wake, AGENT_TICK, IDLE_TICK, TERMINATION_SIGNALS};
 
 use crate::WireError;
 use std::time::Duration;
@@ -50,6 +53,10 @@ pub enum IpcError {
     Wire(#[from] WireError),
     #[error("scheduling policy `{policy}` refused: {why}{hint}")]
     Sched { policy: &'static str, why: String, hint: &'static str },
+    #[error("{path}: {detail}")]
+    UnsafeDir { path: String, detail: String },
+    #[error("run `{run}`: {path} belongs to uid {uid}, another user, and cannot be removed; choose another --run-name")]
+    Foreign { run: String, path: String, uid: u32 },
 }
 
 fn port_err(what: &'static str, name: &str, e: impl std::fmt::Debug) -> IpcError {

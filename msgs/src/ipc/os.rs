@@ -70,20 +70,43 @@ pub(super) fn try_lock_exclusive(file: &std::fs::File) -> bool {
     unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
 }
 
-/// What every process of a run does first: [`ignore_stray_signals`], then tracing to
-/// stderr filtered by `RUST_LOG` (default: warnings, and iceoryx2's own log only for errors).
+/// Take a shared advisory lock (`flock`) on `file` without waiting; whether it was taken.
+pub(super) fn try_lock_shared(file: &std::fs::File) -> bool {
+    use std::os::fd::AsRawFd;
+    // SAFETY: flock on a descriptor `file` owns, open for the whole call.
+    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) == 0 }
+}
+
+/// Let go of this descriptor's advisory lock on `file`.
+pub(super) fn unlock(file: &std::fs::File) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: flock on a descriptor `file` owns, open for the whole call.
+    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_UN) };
+}
+
+/// What every process of a run does first: [`ignore_stray_signals`], the termination
+/// handlers ([`super::termination_pipe`]: SIGINT, SIGTERM, SIGHUP and the timer signals stop
+/// it cleanly, also when it was started with them ignored), then tracing to stderr filtered
+/// by `RUST_LOG` (default: warnings, and iceoryx2's own log only for errors), in colour only
+/// on a terminal.
 pub fn process_setup() {
+    use std::io::IsTerminal;
     ignore_stray_signals();
+    if let Err(e) = super::termination_pipe() {
+        eprintln!("warning: {e}: SIGINT and SIGTERM end this process at once");
+    }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,iceoryx2_bb_loggers=error".into()))
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .init();
 }
 
-/// Only SIGINT and SIGTERM end a run: ignore the signals whose default action would
-/// terminate a process but that nobody means as "stop the run" (SIGUSR1, SIGUSR2). Stop and
-/// continue (Ctrl-Z, `fg`) and SIGURG keep their defaults, which pause or do nothing. Call it
-/// first thing in `main`; agents inherit it across `exec`.
+/// The signals that stop a run (see [`super::termination_pipe`]) are handled; of the others
+/// whose default action would terminate a process, nobody means SIGUSR1 or SIGUSR2 as "stop
+/// the run": they are ignored. Stop and continue (Ctrl-Z, `fg`) and SIGURG keep their
+/// defaults, which pause or do nothing. Call it first thing in `main`; agents inherit it
+/// across `exec`.
 pub fn ignore_stray_signals() {
     for sig in [libc::SIGUSR1, libc::SIGUSR2] {
         // SAFETY: setting a signal's disposition to SIG_IGN has no memory-safety preconditions.

@@ -224,8 +224,9 @@ impl Waiter {
     }
 }
 
-/// The read end of the process's termination pipe, made on first use: from then on SIGINT
-/// and SIGTERM no longer end the process at once but write a byte into the pipe, which every
+/// The read end of the process's termination pipe, made on first use (every process's
+/// `process_setup` does): from then on [`TERMINATION_SIGNALS`] no longer end the process at
+/// once but set [`termination_requested`] and write a byte into the pipe, which every
 /// [`Waiter`] polls and which is never drained, so the request stays visible to each later
 /// wait. The write is all the handler does (async-signal-safe), and a signal that arrives
 /// between two polls is seen by the next one: none is lost, whichever thread takes it.
@@ -233,6 +234,7 @@ pub fn termination_pipe() -> Result<i32, IpcError> {
     static PIPE: std::sync::OnceLock<Result<i32, String>> = std::sync::OnceLock::new();
     static WRITE_END: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
     extern "C" fn on_termination(_: libc::c_int) {
+        TERMINATED.store(true, std::sync::atomic::Ordering::Relaxed);
         let fd = WRITE_END.load(std::sync::atomic::Ordering::Relaxed);
         if fd >= 0 {
             let byte = 1u8;
@@ -248,7 +250,7 @@ pub fn termination_pipe() -> Result<i32, IpcError> {
             return Err(std::io::Error::last_os_error().to_string());
         }
         WRITE_END.store(ends[1], std::sync::atomic::Ordering::Relaxed);
-        for sig in [libc::SIGINT, libc::SIGTERM] {
+        for sig in TERMINATION_SIGNALS {
             // SAFETY: a zeroed sigaction with a handler that only calls write(2); no
             // SA_RESTART, so a blocking call in progress returns EINTR.
             unsafe {
@@ -263,6 +265,20 @@ pub fn termination_pipe() -> Result<i32, IpcError> {
         Ok(ends[0])
     });
     made.clone().map_err(|detail| IpcError::Port { what: "waiter", name: "termination pipe".into(), detail })
+}
+
+/// The signals that stop a run cleanly: SIGINT and SIGTERM, SIGHUP (a closed terminal) and
+/// the signals whose default action would end the process at once, torn files and all
+/// (SIGALRM, SIGXCPU, SIGVTALRM, SIGPROF).
+pub const TERMINATION_SIGNALS: [libc::c_int; 7] =
+    [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGALRM, libc::SIGXCPU, libc::SIGVTALRM, libc::SIGPROF];
+
+static TERMINATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether one of [`TERMINATION_SIGNALS`] has arrived since [`termination_pipe`] installed
+/// the handlers: what a loop that does not wait on a [`Waiter`] (the in-process run) checks.
+pub fn termination_requested() -> bool {
+    TERMINATED.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Drain a listener that did not fire; true if it held notifications although its

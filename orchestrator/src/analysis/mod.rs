@@ -1,6 +1,7 @@
 //! A finished run folder in, pictures and text out: nothing here runs a model (see
 //! [`crate::runtime`]).
 
+pub mod agents;
 pub mod equal;
 pub mod folder;
 pub mod nav_study;

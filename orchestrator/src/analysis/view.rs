@@ -183,9 +183,24 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     Ok((d, faults))
 }
 
-/// JSON that is safe inside `<script>`: `</` never appears.
-fn script_json(v: &Value) -> String {
-    v.to_string().replace("</", "<\\/")
+/// JSON that is safe inside an inline `<script>`, whatever its strings hold: `<`, `>` and `&`
+/// become `\u003c`, `\u003e` and `\u0026` (so neither `</script`, `<!--` nor `<script` can
+/// appear and switch the HTML parser's state), and U+2028/U+2029 become `\u2028`/`\u2029`.
+/// Outside strings JSON holds none of these characters, so the value reads back the same.
+pub fn script_json(v: &Value) -> String {
+    let text = v.to_string();
+    let mut out = String::with_capacity(text.len() + 16);
+    for c in text.chars() {
+        match c {
+            '<' => out.push_str("\\u003c"),
+            '>' => out.push_str("\\u003e"),
+            '&' => out.push_str("\\u0026"),
+            '\u{2028}' => out.push_str("\\u2028"),
+            '\u{2029}' => out.push_str("\\u2029"),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 /// The page for `data` (see [`replay_data`], [`world_data`]) and `faults`.
@@ -228,6 +243,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn script_json_holds_no_markup_and_reads_back_the_same() {
+        let v = json!({"name": "<!--<script>&</script>\u{2028}\u{2029}>", "n": [1, 2.5], "ok": "plain"});
+        let s = script_json(&v);
+        for bad in ['<', '>', '&', '\u{2028}', '\u{2029}'] {
+            assert!(!s.contains(bad), "{bad:?} in {s}");
+        }
+        assert_eq!(serde_json::from_str::<Value>(&s).unwrap(), v);
+    }
+
+    #[test]
     fn base64_matches_the_standard() {
         assert_eq!(base64(b""), "");
         assert_eq!(base64(b"f"), "Zg==");
@@ -242,7 +267,7 @@ mod tests {
         let data = json!({"scenario": "a</script><b", "seed": 3});
         let p = page(&data, &json!([[4, "agent_died", "uav 1"]]));
         assert!(!p.contains("a</script>"));
-        assert!(p.contains("a<\\/script>"));
+        assert!(p.contains("a\\u003c/script\\u003e\\u003cb"));
         for bad in ["http://", "https://", "src=\"", "<link", "@import", "fetch("] {
             assert!(!p.contains(bad), "the page holds `{bad}`");
         }

@@ -157,9 +157,20 @@ fn fields_json(f: &ViewFields, l: folder::Lambdas) -> String {
 
 /// The subscriber loop (its own thread: iceoryx2 ports stay on it). Sends the first frame's
 /// run folder and step count through `first`, then keeps `shared` up to date until the run ends.
-fn subscribe(run_name: String, first: std::sync::mpsc::Sender<Result<(PathBuf, u32), WatchError>>, shared: SharedRef) {
+fn subscribe(
+    run_name: String,
+    first: std::sync::mpsc::Sender<Result<(PathBuf, u32), WatchError>>,
+    shared: SharedRef,
+    quit: Arc<std::sync::atomic::AtomicBool>,
+) {
     let fail = |e: WatchError| {
         let _ = first.send(Err(e));
+    };
+    // A member of the run for as long as its node lives (declared first, dropped last): the
+    // last process out of the run removes its files, this watcher too.
+    let _member = match ipc::Member::join(&run_name) {
+        Ok(m) => m,
+        Err(e) => return fail(e.into()),
     };
     let bus = match Bus::new(&run_name, "watcher") {
         Ok(b) => b,
@@ -190,6 +201,9 @@ fn subscribe(run_name: String, first: std::sync::mpsc::Sender<Result<(PathBuf, u
     let mut pending_faults: Vec<serde_json::Value> = Vec::new();
     let mut newest_health: Option<Health> = None;
     let _ = waiter.run(|_, _| -> Result<ipc::Flow, ipc::IpcError> {
+        if quit.load(std::sync::atomic::Ordering::Relaxed) {
+            return Ok(ipc::Flow::Stop);
+        }
         // frames that arrive together are sent together: at most one batch per COALESCE
         std::thread::sleep(COALESCE);
         let mut got: Vec<Result<ViewFrame, _>> = Vec::new();
@@ -353,6 +367,35 @@ async fn not_allowed(method: axum::http::Method, uri: axum::http::Uri) -> Respon
     text(StatusCode::METHOD_NOT_ALLOWED, format!("{method} {}: the watcher only answers GET", uri.path()))
 }
 
+/// Whether a `Host` header names this machine's loopback: `127.0.0.1`, `localhost` or
+/// `[::1]`, with or without a port.
+fn loopback_host(host: &str) -> bool {
+    let (name, port) = match host.strip_prefix('[') {
+        Some(rest) => match rest.split_once(']') {
+            Some((name, port)) => (name, port),
+            None => return false,
+        },
+        None => match host.split_once(':') {
+            Some((name, _)) => (name, &host[name.len()..]),
+            None => (host, ""),
+        },
+    };
+    let port_ok = port.is_empty() || port.strip_prefix(':').is_some_and(|p| p.parse::<u16>().is_ok());
+    port_ok && (name == "127.0.0.1" || name.eq_ignore_ascii_case("localhost") || name == "::1")
+}
+
+/// DNS rebinding: a page of another site whose name resolves to 127.0.0.1 could otherwise
+/// read the live view from the user's browser. A request whose `Host` names anything but the
+/// loopback gets a 403 (a request without one comes from no browser and is answered).
+async fn only_loopback_hosts(req: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    match req.headers().get(header::HOST).map(|h| h.to_str().unwrap_or("")) {
+        Some(h) if !loopback_host(h) => {
+            text(StatusCode::FORBIDDEN, format!("host `{h}` is not served: the live view answers 127.0.0.1, localhost and [::1] only"))
+        }
+        _ => next.run(req).await,
+    }
+}
+
 /// Watch run `o.run_name` until it ends. Prints `watching RUN at http://127.0.0.1:PORT/` on
 /// stdout once the page is served.
 pub fn watch(o: &WatchOptions) -> Result<(), WatchError> {
@@ -363,18 +406,29 @@ pub fn watch(o: &WatchOptions) -> Result<(), WatchError> {
     let shared: SharedRef =
         Arc::new(Mutex::new(Shared { history: Vec::new(), health: None, fields: None, faults: Vec::new(), ended: false, tx: Some(tx) }));
     let (first_tx, first_rx) = std::sync::mpsc::channel();
+    let quit = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let sub = {
-        let (name, shared) = (o.run_name.clone(), shared.clone());
+        let (name, shared, quit) = (o.run_name.clone(), shared.clone(), quit.clone());
         std::thread::Builder::new()
             .name("view-subscriber".into())
-            .spawn(move || subscribe(name, first_tx, shared))
+            .spawn(move || subscribe(name, first_tx, shared, quit))
             .map_err(|e| WatchError::Other(e.to_string()))?
     };
-    let (dir, _steps) = match first_rx.recv_timeout(o.wait) {
-        Ok(r) => r?,
-        Err(_) => return Err(WatchError::NoRun { run: o.run_name.clone(), waited: o.wait }),
+    let result = match first_rx.recv_timeout(o.wait) {
+        Ok(Ok((dir, _steps))) => serve(o, &dir, &shared),
+        Ok(Err(e)) => Err(e),
+        Err(_) => Err(WatchError::NoRun { run: o.run_name.clone(), waited: o.wait }),
     };
-    let mut data = page::world_data(&dir).map_err(|e| WatchError::Folder { dir: dir.clone(), source: e })?;
+    // Whatever happened: the subscriber's node goes (it notices within a tick), and as the
+    // run's last member out it takes the run's files with it (ipc::Member).
+    quit.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = sub.join();
+    result
+}
+
+/// Serve the live page of the run writing `dir` until the run ends.
+fn serve(o: &WatchOptions, dir: &std::path::Path, shared: &SharedRef) -> Result<(), WatchError> {
+    let mut data = page::world_data(dir).map_err(|e| WatchError::Folder { dir: dir.to_path_buf(), source: e })?;
     data["live"] = json!(true);
     let html = page::page(&data, &json!([]));
     let app = Arc::new(App { page: html, shared: shared.clone() });
@@ -391,6 +445,7 @@ pub fn watch(o: &WatchOptions) -> Result<(), WatchError> {
             .route("/events", get(events))
             .fallback(not_found)
             .method_not_allowed_fallback(not_allowed)
+            .layer(axum::middleware::from_fn(only_loopback_hosts))
             .with_state(app);
         let mut ended = shared.lock().expect("shared").subscribe();
         let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
@@ -412,14 +467,22 @@ pub fn watch(o: &WatchOptions) -> Result<(), WatchError> {
         let _ = stop_tx.send(());
         let _ = tokio::time::timeout(Duration::from_secs(3), serve).await;
         Ok::<_, WatchError>(())
-    })?;
-    let _ = sub.join();
-    Ok(())
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_loopback_host_names_are_served() {
+        for ok in ["127.0.0.1", "127.0.0.1:8080", "localhost", "LOCALHOST:1", "[::1]", "[::1]:80"] {
+            assert!(loopback_host(ok), "{ok}");
+        }
+        for bad in ["", "evil.example", "127.0.0.1.evil.example", "localhost.evil:80", "[::1", "[::2]:80", "127.0.0.1:x", "127.0.0.1:99999", "::1"] {
+            assert!(!loopback_host(bad), "{bad}");
+        }
+    }
 
     #[test]
     fn queries_are_checked() {

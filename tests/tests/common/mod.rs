@@ -14,9 +14,14 @@ use std::time::{Duration, Instant};
 /// agents it starts itself (`SWARM_RUN_TOKEN`): without it their hellos would be ignored.
 pub const TOKEN: &str = "4242";
 
+/// `SWARM_TEST_BIN_DIR`, when set, names another folder holding the four binaries (an
+/// installed or an older build, to run the tests against it); nothing is built then.
 pub fn bin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
+        if let Some(d) = std::env::var_os("SWARM_TEST_BIN_DIR") {
+            return PathBuf::from(d);
+        }
         let exe = std::env::current_exe().expect("test executable");
         let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
         let release = dir.ends_with("release");
@@ -103,16 +108,15 @@ impl Drop for Guard {
     }
 }
 
-/// The iceoryx2 files of run `run` still in /dev/shm.
-/// The iceoryx2 files of run `run` still in `/dev/shm` or under the iceoryx2 root.
+/// The iceoryx2 files of run `run` still in `/dev/shm` or under this user's iceoryx2 roots.
 pub fn leftover_shm(run: &str) -> Vec<String> {
     let prefix = msgs::service::iox_prefix(run);
     let mut left = Vec::new();
-    let mut dirs = vec![PathBuf::from("/dev/shm"), PathBuf::from(msgs::ipc::ROOT_PATH)];
+    let mut dirs = vec![PathBuf::from("/dev/shm"), PathBuf::from(msgs::ipc::user_dir())];
     while let Some(d) = dirs.pop() {
         for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if e.path().is_dir() && e.path().starts_with(msgs::ipc::ROOT_PATH) {
+            if e.path().is_dir() && e.path().starts_with(msgs::ipc::user_dir()) {
                 dirs.push(e.path());
             }
             if name.starts_with(&prefix) {

@@ -27,11 +27,23 @@ pub struct Limits {
     pub tiles: usize,
     pub uavs: usize,
     pub lookahead: usize,
+    /// The hosts of the run: each other host's gateway asks for the configuration on its own
+    /// behalf and on its agents' (through host 0's gateway, [`PROXY_SPARE`]).
+    pub hosts: usize,
 }
 
 impl Limits {
     pub fn for_run(tiles: usize, uavs: usize, lookahead: u32) -> Limits {
-        Limits { tiles, uavs, lookahead: lookahead as usize }
+        Limits { tiles, uavs, lookahead: lookahead as usize, hosts: 1 }
+    }
+    /// The same limits for a run over `hosts` hosts.
+    pub fn with_hosts(self, hosts: u16) -> Limits {
+        Limits { hosts: usize::from(hosts.max(1)), ..self }
+    }
+    /// Clients of the config service: every agent, and per host its gateway with the
+    /// [`PROXY_SPARE`] proxies of replaced agents that the gateway of host 0 may still hold.
+    pub fn config_clients(&self) -> usize {
+        self.agents() + self.hosts * (1 + PROXY_SPARE)
     }
     /// Every process of the run, and room for a few replacements that open their ports
     /// while a dead process's are not yet removed (the orchestrator removes them before it
@@ -49,8 +61,13 @@ const EXPIRED_CONNECTIONS: usize = 8;
 /// still holds (see [`run_config`]): as many UAVs as may leave one tile at once.
 const SERVER_EXPIRED_CONNECTIONS: usize = 128;
 
-/// Ports beyond one per process that a service allows (see `Limits::agents`).
-const SPARE: usize = 8;
+/// Ports beyond one per process that a service allows (see `Limits::agents`); a tile's
+/// server allows `uavs + SPARE` clients.
+pub const SPARE: usize = 8;
+
+/// Proxy ports a gateway keeps per peer and service beyond the agents that could use them
+/// (those of agents that were replaced, closed least recently used first).
+pub const PROXY_SPARE: usize = 4;
 
 /// One process's membership of a run: its iceoryx2 node under the run's prefix. Before the
 /// process knows the run's size it can only ask for the configuration and watch the view
@@ -82,13 +99,6 @@ impl std::ops::Deref for RunBus {
     }
 }
 
-/// Where iceoryx2 keeps its node, service and port-tag files: on tmpfs beside the shared
-/// memory, not under `/tmp` (a disk here), because creating a port writes and fsyncs tag
-/// files, and UAVs and tiles open ports as the UAVs roam: on disk that cost was a visible
-/// part of every step. `iox2` (the CLI) finds it through a `config/iceoryx2.toml` with
-/// `root-path-unix` set to this.
-pub const ROOT_PATH: &str = "/dev/shm/swarm-iceoryx2/";
-
 /// The iceoryx2 configuration of run `run_name`: its own prefix, the tmpfs root path, no
 /// console logging.
 pub fn run_config(run_name: &str) -> Result<Config, IpcError> {
@@ -111,20 +121,24 @@ pub fn host_from_env() -> Result<u16, IpcError> {
 }
 
 /// The iceoryx2 namespace of host `host` of run `run_name`: host 0 has the run's own prefix
-/// (`iox2_<run>_`) and [`ROOT_PATH`]; host `h > 0` has `iox2_<run>_.h<h>_` (no run name
-/// holds a '.', so no run's prefix is another host's) and `ROOT_PATH/h<h>/`. Processes of
+/// (`iox2_<run>_`) and this user's folder of runs ([`super::user_dir`]) as its root; host
+/// `h > 0` has `iox2_<run>_.h<h>_` (no run name holds a '.', so no run's prefix is another
+/// host's) and `<user_dir>h<h>/`. Processes of
 /// two hosts never open one file.
 pub fn namespace(run_name: &str, host: u16) -> (String, String) {
     let base = service::iox_prefix(run_name);
     match host {
-        0 => (base, ROOT_PATH.to_string()),
-        h => (format!("{base}.h{h}_"), format!("{ROOT_PATH}h{h}/")),
+        0 => (base, super::user_dir().to_string()),
+        h => (format!("{base}.h{h}_"), format!("{}h{h}/", super::user_dir())),
     }
 }
 
 /// [`run_config`] for host `host` of the run ([`namespace`]).
 pub fn run_config_on(run_name: &str, host: u16) -> Result<Config, IpcError> {
     let mut cfg = Config::default();
+    // this user's folder, 0700, before iceoryx2 makes anything in it (a host's own root
+    // inside it iceoryx2 makes itself)
+    super::ensure_user_dir()?;
     let (prefix, root_path) = namespace(run_name, host);
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| port_err("prefix", &prefix, e))?;
     let root = iceoryx2::prelude::Path::new(root_path.as_bytes()).map_err(|e| port_err("root path", &root_path, e))?;
@@ -177,7 +191,7 @@ impl Bus {
 
     /// This bus for the run `cfg` describes: its size, and where its agents live.
     pub fn for_run(self, cfg: &crate::RunConfig) -> RunBus {
-        let limits = Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead);
+        let limits = Limits::for_run(cfg.tiling.nx() * cfg.tiling.ny(), cfg.scenario.n_uavs(), cfg.lookahead).with_hosts(cfg.hosts);
         let plan = cfg.plan();
         RunBus { bus: self, limits, plan: plan.is_multi_host().then_some(plan) }
     }

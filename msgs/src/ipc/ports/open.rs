@@ -121,7 +121,7 @@ impl RunBus {
         // server: a UAV has at most a report and a query outstanding, and keeps clients to a
         // few tiles only (uav-agent `Links`); the server's response segment (and every
         // connection of it) is sized for clients x active requests.
-        let (clients, active) = if name == service::config_name() { (l.agents(), 2) } else { (l.uavs + SPARE, 2) };
+        let (clients, active) = if name == service::config_name() { (l.config_clients(), 2) } else { (l.uavs + SPARE, 2) };
         retry(|| {
             self.node
                 .service_builder(&sname)

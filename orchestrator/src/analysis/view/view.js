@@ -1,6 +1,6 @@
 "use strict";
 // The swarm's replay page (and, with D.live, the live page of `orchestrator watch`).
-// Data: the JSON of <script id="run-data"> (see orchestrator/src/analysis/view.rs).
+// Data: the JSON of the script element `run-data` (see orchestrator/src/analysis/view.rs).
 // Hash options: #step=N&layer=none|target|obstacle|path|sum|nav&trail=N&speed=N&play=1&bench=1
 (function () {
   const D = JSON.parse(document.getElementById("run-data").textContent);

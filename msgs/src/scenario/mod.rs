@@ -6,6 +6,13 @@
 //! The scenario also travels on the wire (the orchestrator hands it to every agent), which is
 //! why it lives in `msgs`.
 
+mod presets;
+mod validate;
+
+pub use presets::{nav_100, paper_100, paper_50, swarm_200};
+pub use validate::ScenarioError;
+use validate::invalid;
+
 use crate::grid::{Cell, Heading, Rect};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -256,68 +263,6 @@ fn default_nav_warmup() -> u32 {
     1500
 }
 
-/// A scenario that cannot be used, naming the key and the value at fault.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ScenarioError {
-    #[error("scenario key `{key}` = {value}: {reason}")]
-    Invalid { key: String, value: String, reason: String },
-    #[error("scenario {source_name}: {message}")]
-    Parse { source_name: String, message: String },
-    #[error("unknown scenario `{0}`: not a preset (paper-50, paper-100, nav-100) and not a readable file")]
-    Unknown(String),
-}
-
-fn invalid(key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> ScenarioError {
-    ScenarioError::Invalid { key: key.into(), value: value.to_string(), reason: reason.into() }
-}
-
-/// `v` in `[0, 1)`.
-fn unit(key: &str, v: f64) -> Result<(), ScenarioError> {
-    closed_open(key, v, 0.0, 1.0, "must lie in [0, 1)")
-}
-
-/// `v` in `(0, 1)`.
-fn open(key: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 && v < 1.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must lie in (0, 1)"))
-    }
-}
-
-fn closed_open(key: &str, v: f64, lo: f64, hi: f64, reason: &str) -> Result<(), ScenarioError> {
-    if v.is_finite() && (lo..hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(invalid(key, v, reason))
-    }
-}
-
-/// `v` finite and `> 0`.
-fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, v, "must be a finite number > 0"))
-    }
-}
-
-/// `v` in `[lo, hi]`.
-fn closed(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(invalid(key, v, format!("must lie in [{lo}, {hi}]")))
-    }
-}
-
-/// `[x, x+w) x [y, y+h)` is non-empty and inside a `width x height` map (in 64 bits: any
-/// `i32`s are fine).
-fn inside(x: i32, y: i32, w: i32, h: i32, width: i32, height: i32) -> bool {
-    let (x, y, w, h) = (i64::from(x), i64::from(y), i64::from(w), i64::from(h));
-    w >= 1 && h >= 1 && x >= 0 && y >= 0 && x + w <= i64::from(width) && y + h <= i64::from(height)
-}
-
 /// The largest map side (cells): a map of at most 10^8 cells, whose indices fit `i32`.
 pub const MAX_SIDE: i32 = 10_000;
 /// The largest sensor radius `sd`: a window of about 31,000 cells.
@@ -388,7 +333,7 @@ impl Scenario {
         let merged = match table.remove("base") {
             Some(toml::Value::String(base)) => {
                 let preset = Scenario::preset(&base)
-                    .ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100, nav-100)"))?;
+                    .ok_or_else(|| invalid("base", format!("{base:?}"), "not a preset (paper-50, paper-100, nav-100, swarm-200)"))?;
                 let mut t = preset.to_table();
                 for (k, v) in table {
                     t.insert(k, v);
@@ -432,192 +377,6 @@ impl Scenario {
         };
         t.insert(key.to_string(), new);
         Scenario::from_table(t, "parameter override")
-    }
-
-    /// Check every range; the error names the first bad key and its value. The ranges are
-    /// listed in docs/MODEL.md ("Validation ranges"); sizes and counts are checked before
-    /// anything proportional to them is computed, in 64-bit arithmetic, so no input overflows.
-    pub fn validate(&self) -> Result<(), ScenarioError> {
-        self.validate_sizes()?;
-        self.validate_rates()?;
-        if self.navigates() {
-            // before the obstacle mask: the seeded areas keep clear of the region by sensor_ld
-            self.validate_navigation_params()?;
-        }
-        self.validate_cells()?;
-        if self.navigates() {
-            self.validate_region()?;
-        }
-        Ok(())
-    }
-
-    /// The map, the sensor, the clock, the seed and the counts.
-    fn validate_sizes(&self) -> Result<(), ScenarioError> {
-        let s = self;
-        for (key, v) in [("width", s.width), ("height", s.height)] {
-            if !(1..=MAX_SIDE).contains(&v) {
-                return Err(invalid(key, v, format!("must lie in 1..={MAX_SIDE} cells")));
-            }
-        }
-        if !(1..=MAX_SD).contains(&s.sd) {
-            return Err(invalid("sd", s.sd, format!("the sensor radius must lie in 1..={MAX_SD}")));
-        }
-        let diameter = 2 * s.sd + 1;
-        if s.width < diameter {
-            return Err(invalid("width", s.width, format!("the map is smaller than the sensor (2*sd+1 = {diameter})")));
-        }
-        if s.height < diameter {
-            return Err(invalid("height", s.height, format!("the map is smaller than the sensor (2*sd+1 = {diameter})")));
-        }
-        if !(1..=MAX_STEPS).contains(&s.steps) {
-            return Err(invalid("steps", s.steps, format!("must lie in 1..={MAX_STEPS}")));
-        }
-        if s.period < 1 {
-            return Err(invalid("period", s.period, "the revisit period T must be at least 1"));
-        }
-        if s.seed > MAX_SEED {
-            return Err(invalid(
-                "seed",
-                s.seed,
-                format!("must lie in 0..={MAX_SEED}: TOML integers are signed 64-bit, and a larger seed could not be written to scenario.toml and read back"),
-            ));
-        }
-        let counts = [
-            ("targets", s.targets.len(), MAX_TARGETS),
-            ("uavs", s.uavs.len(), MAX_UAVS),
-            ("obstacles", s.obstacles.len(), MAX_OBSTACLES),
-            ("random_obstacles", s.random_obstacles as usize, MAX_RANDOM_OBSTACLES),
-        ];
-        for (key, n, max) in counts {
-            if n > max {
-                let value = if key == "random_obstacles" { n.to_string() } else { format!("{n} entries") };
-                return Err(invalid(key, value, format!("at most {max}")));
-            }
-        }
-        if s.targets.is_empty() {
-            return Err(invalid("targets", "[]", "at least one target is needed"));
-        }
-        if s.uavs.is_empty() {
-            return Err(invalid("uavs", "[]", "at least one UAV is needed"));
-        }
-        Ok(())
-    }
-
-    /// The pheromone and decision parameters (Eqs. 1-9).
-    fn validate_rates(&self) -> Result<(), ScenarioError> {
-        let s = self;
-        unit("e_tau", s.e_tau)?;
-        unit("g_tau", s.g_tau)?;
-        unit("e_eps", s.e_eps)?;
-        unit("g_eps", s.g_eps)?;
-        unit("path_recovery", s.path_recovery)?;
-        closed("d_tau", s.d_tau, 0.0, MAX_AMOUNT)?;
-        closed("d_eps", s.d_eps, 0.0, MAX_AMOUNT)?;
-        closed("d0", s.d0, 0.0, MAX_D0)?;
-        closed("alpha", s.alpha, 0.0, MAX_EXPONENT)?;
-        closed("beta", s.beta, 0.0, MAX_EXPONENT)?;
-        positive("sigma0", s.sigma0)?;
-        closed("sigma0", s.sigma0, 0.0, MAX_AMOUNT)?;
-        if !(s.sigma_min.is_finite() && s.sigma_min >= 0.0 && s.sigma_min <= s.sigma0) {
-            return Err(invalid("sigma_min", s.sigma_min, format!("must lie in [0, sigma0 = {}]", s.sigma0)));
-        }
-        positive("q", s.q)?;
-        closed("q", s.q, 0.0, MAX_AMOUNT)?;
-        closed("lambda_ta", s.lambda_ta, 0.0, 1.0)?;
-        closed("lambda_th", s.lambda_th, -1.0, 0.0)?;
-        closed("lambda_tr", s.lambda_tr, 0.0, 1.0)?;
-        closed("p_random", s.p_random, 0.0, 1.0)
-    }
-
-    /// Obstacle areas, targets and UAV starts: inside the map, not on obstacles.
-    fn validate_cells(&self) -> Result<(), ScenarioError> {
-        let s = self;
-        let map = self.bounds();
-        for (i, o) in s.obstacles.iter().enumerate() {
-            if !inside(o.x, o.y, o.w, o.h, s.width, s.height) {
-                return Err(invalid(
-                    format!("obstacles[{i}]"),
-                    format!("{{x = {}, y = {}, w = {}, h = {}}}", o.x, o.y, o.w, o.h),
-                    "must be a non-empty rectangle inside the map",
-                ));
-            }
-        }
-        let obstacle = self.obstacle_mask();
-        let mut seen = std::collections::HashSet::with_capacity(s.targets.len());
-        for (i, t) in s.targets.iter().enumerate() {
-            let c = Cell::new(t[0], t[1]);
-            if !map.contains(c) {
-                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "outside the map"));
-            }
-            if obstacle[map.index(c)] {
-                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "lies on an obstacle"));
-            }
-            if !seen.insert(c) {
-                return Err(invalid(format!("targets[{i}]"), format!("[{}, {}]", t[0], t[1]), "a second target on the same cell"));
-            }
-        }
-        for (i, u) in s.uavs.iter().enumerate() {
-            let c = Cell::new(u.x, u.y);
-            if !map.contains(c) {
-                return Err(invalid(format!("uavs[{i}]"), format!("{{x = {}, y = {}}}", u.x, u.y), "outside the map"));
-            }
-            if obstacle[map.index(c)] {
-                return Err(invalid(format!("uavs[{i}]"), format!("{{x = {}, y = {}}}", u.x, u.y), "starts on an obstacle"));
-            }
-        }
-        Ok(())
-    }
-
-    fn validate_region(&self) -> Result<(), ScenarioError> {
-        let s = self;
-        let map = s.bounds();
-        let c = s.region_centre();
-        if s.obstacle_mask()[map.index(c)] {
-            return Err(invalid("region_x/region_y/region_w/region_h", format!("centre {c}"), "the region's centre lies on an obstacle"));
-        }
-        Ok(())
-    }
-
-    /// The scalar keys of Section 5 (Table 2).
-    fn validate_navigation_params(&self) -> Result<(), ScenarioError> {
-        let s = self;
-        let r = s.region();
-        if !inside(r.x0, r.y0, r.w, r.h, s.width, s.height) {
-            return Err(invalid(
-                "region_x/region_y/region_w/region_h",
-                format!("{}/{}/{}/{}", r.x0, r.y0, r.w, r.h),
-                "the target region must be a non-empty rectangle inside the map",
-            ));
-        }
-        positive("sensor_ld", s.sensor_ld)?;
-        positive("rho", s.rho)?;
-        positive("comm_r", s.comm_r)?;
-        positive("v_max", s.v_max)?;
-        if s.sensor_ld > 20.0 {
-            return Err(invalid("sensor_ld", s.sensor_ld, "at most 20 cells"));
-        }
-        if s.comm_r > 20.0 {
-            return Err(invalid("comm_r", s.comm_r, "at most 20 cells"));
-        }
-        // A UAV moves only where its window shows it the cells (see docs/MODEL.md).
-        if s.rho + 1.5 > s.leader_window() as f64 {
-            return Err(invalid("rho", s.rho, format!("the leader must see where it moves: rho + 1.5 <= {}", s.leader_window())));
-        }
-        if s.v_max + 1.5 > s.sd as f64 {
-            return Err(invalid("v_max", s.v_max, format!("a follower must see where it moves: v_max + 1.5 <= sd = {}", s.sd)));
-        }
-        open("flock_h", s.flock_h)?;
-        open("flock_eps", s.flock_eps)?;
-        closed("c1", s.c1, 0.0, MAX_AMOUNT)?;
-        closed("c2", s.c2, 0.0, MAX_AMOUNT)?;
-        closed("nav_d", s.nav_d, 0.0, MAX_AMOUNT)?;
-        for (key, v) in [("nav_e", s.nav_e), ("nav_g", s.nav_g)] {
-            unit(key, v)?;
-        }
-        if s.nav_warmup > 100_000 {
-            return Err(invalid("nav_warmup", s.nav_warmup, "at most 100000 steps"));
-        }
-        Ok(())
     }
 
     /// Whether this is the whole mission of Section 5.
@@ -736,217 +495,6 @@ impl Scenario {
     }
 }
 
-/// Table 1 values shared by both paper presets.
-#[allow(clippy::too_many_arguments)]
-fn table1(
-    name: &str,
-    size: i32,
-    steps: u32,
-    period: u32,
-    targets: Vec<[i32; 2]>,
-    obstacles: Vec<ObstacleArea>,
-    uavs: Vec<UavStart>,
-) -> Scenario {
-    Scenario {
-        name: name.to_string(),
-        width: size,
-        height: size,
-        steps,
-        seed: 1,
-        strategy: Strategy::Pheromone,
-        sd: 4,
-        period,
-        e_tau: 0.2,
-        g_tau: 0.2,
-        d_tau: 1.0,
-        e_eps: 0.2,
-        g_eps: 0.2,
-        d_eps: 1.0,
-        sigma0: 2.0,
-        sigma_min: 0.1,
-        d0: 4.0,
-        q: 1.0,
-        path_recovery: 0.0,
-        lambda_ta: 1.0,
-        lambda_th: -0.3,
-        lambda_tr: 0.3,
-        alpha: 1.0,
-        beta: 1.0,
-        p_random: 0.2,
-        targets,
-        obstacles,
-        uavs,
-        random_obstacles: 0,
-        mission: Mission::Detect,
-        leader: LeaderMode::Vector,
-        region_x: 0,
-        region_y: 0,
-        region_w: 0,
-        region_h: 0,
-        sensor_ld: default_sensor_ld(),
-        rho: default_rho(),
-        flock_h: default_flock_h(),
-        flock_eps: default_flock_eps(),
-        c1: default_c1(),
-        c2: default_c2(),
-        comm_r: default_comm_r(),
-        v_max: default_v_max(),
-        nav_e: default_nav_e(),
-        nav_g: default_nav_g(),
-        nav_d: default_nav_d(),
-        nav_warmup: default_nav_warmup(),
-    }
-}
-
-fn area(x: i32, y: i32, w: i32, h: i32) -> ObstacleArea {
-    ObstacleArea { x, y, w, h }
-}
-
-/// `n` UAVs on the southern edge, two cells apart, centred, facing north (a launch line).
-fn launch_line(size: i32, n: i32) -> Vec<UavStart> {
-    let x0 = size / 2 - n;
-    (0..n).map(|k| UavStart { x: x0 + 2 * k, y: 1, heading: Heading::N }).collect()
-}
-
-/// `paper-50`: 50x50, 5 targets, T = 500, Nc = 3000, SD = 4; 8 UAVs, 4 obstacle areas.
-pub fn paper_50() -> Scenario {
-    table1(
-        "paper-50",
-        50,
-        3000,
-        500,
-        vec![[6, 44], [43, 45], [25, 29], [11, 9], [45, 21]],
-        vec![area(8, 30, 6, 8), area(30, 34, 10, 4), area(21, 12, 5, 9), area(37, 8, 4, 10)],
-        launch_line(50, 8),
-    )
-}
-
-/// `paper-100`: 100x100, 20 targets, T = 800, Nc = 10 000, SD = 4; 16 UAVs, 10 obstacle areas.
-pub fn paper_100() -> Scenario {
-    table1(
-        "paper-100",
-        100,
-        10_000,
-        800,
-        vec![
-            [5, 95],
-            [95, 95],
-            [50, 95],
-            [25, 75],
-            [75, 80],
-            [45, 40],
-            [90, 40],
-            [10, 15],
-            [50, 15],
-            [85, 10],
-            [65, 50],
-            [30, 55],
-            [95, 70],
-            [5, 50],
-            [60, 30],
-            [35, 5],
-            [75, 62],
-            [15, 92],
-            [55, 85],
-            [88, 25],
-        ],
-        vec![
-            area(10, 60, 12, 8),
-            area(30, 20, 6, 18),
-            area(55, 70, 18, 5),
-            area(70, 25, 8, 12),
-            area(40, 50, 10, 10),
-            area(85, 55, 6, 15),
-            area(15, 30, 8, 6),
-            area(60, 5, 15, 4),
-            area(20, 85, 10, 6),
-            area(80, 85, 12, 5),
-        ],
-        launch_line(100, 16),
-    )
-}
-
-/// `nav-100`: the whole mission of Section 5 (Table 2): a 100x100 task space with two
-/// walls and 16 obstacle areas drawn from
-/// the seed, a 20x20 target region with 6 targets in the east (centre (80, 55)), one leader
-/// (UAV 0, sensorLD = 5, rho = 2) and 8 followers starting together in the south-west;
-/// Nc = 500. After the leader arrives, the group detects and revisits (T = 100) inside the
-/// region.
-pub fn nav_100() -> Scenario {
-    let mut uavs = vec![UavStart { x: 14, y: 14, heading: Heading::NE }];
-    for y in [8, 10] {
-        for x in [6, 8, 10, 12] {
-            uavs.push(UavStart { x, y, heading: Heading::NE });
-        }
-    }
-    let mut s = table1(
-        "nav-100",
-        100,
-        500,
-        100,
-        vec![[73, 49], [86, 47], [79, 62], [71, 59], [84, 56], [77, 53]],
-        // Walls: one across the diagonal south-west of the middle, one along the east.
-        vec![area(30, 46, 26, 2), area(62, 12, 2, 28)],
-        uavs,
-    );
-    s.mission = Mission::Navigate;
-    s.random_obstacles = 16;
-    s.region_x = 70;
-    s.region_y = 45;
-    s.region_w = 20;
-    s.region_h = 20;
-    s
-}
-
-/// `swarm-200`: the scale case. 200x200, 100 UAVs on a 10x10 grid of launch points (one
-/// every 20 cells, so that every 25-cell tile of an 8x8 cut starts with one to four), 60 targets
-/// and 12 obstacle areas, T = 800, Nc = 2000; every other value as Table 1. The targets are
-/// spread by a fixed rule (a low-discrepancy sequence, off obstacles and launch points), not
-/// drawn from the seed, so that every seed searches the same map.
-pub fn swarm_200() -> Scenario {
-    // each area's x or y range lies between two launch rows or columns
-    let obstacles = vec![
-        area(20, 42, 24, 6),
-        area(72, 12, 6, 36),
-        area(120, 32, 30, 6),
-        area(162, 60, 6, 36),
-        area(32, 112, 6, 28),
-        area(80, 92, 36, 6),
-        area(132, 122, 16, 16),
-        area(60, 152, 30, 6),
-        area(152, 165, 6, 25),
-        area(100, 172, 8, 16),
-        area(5, 172, 25, 6),
-        area(172, 2, 12, 6),
-    ];
-    let blocked = |x: i32, y: i32| obstacles.iter().any(|a| x >= a.x && x < a.x + a.w && y >= a.y && y < a.y + a.h);
-    let uavs: Vec<UavStart> =
-        (0..10).flat_map(|j| (0..10).map(move |i| UavStart { x: 10 + 20 * i, y: 10 + 20 * j, heading: Heading::N })).collect();
-    let launch = |x: i32, y: i32| uavs.iter().any(|u| u.x == x && u.y == y);
-    // the 2-D Halton sequence (bases 2 and 3), skipping cells that are blocked or taken
-    let halton = |mut i: u32, b: u32| {
-        let (mut f, mut r) = (1.0f64, 0.0f64);
-        while i > 0 {
-            f /= b as f64;
-            r += f * (i % b) as f64;
-            i /= b;
-        }
-        r
-    };
-    let mut targets: Vec<[i32; 2]> = Vec::new();
-    let mut i = 1;
-    while targets.len() < 60 {
-        let (x, y) = ((halton(i, 2) * 196.0) as i32 + 2, (halton(i, 3) * 196.0) as i32 + 2);
-        if !blocked(x, y) && !launch(x, y) && !targets.contains(&[x, y]) {
-            targets.push([x, y]);
-        }
-        i += 1;
-    }
-    let mut s = table1("swarm-200", 200, 2000, 800, targets, obstacles, Vec::new());
-    s.uavs = uavs;
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1003,8 +551,14 @@ mod tests {
         assert!(e.contains("sideways") || e.contains("leader"), "{e}");
         let e = err("base = \"nav-100\"\nrho = 5.0\n");
         assert!(e.contains("rho"), "{e}");
-        // detection scenarios ignore the navigation keys
+        // a detection scenario checks every key's range, but not how the navigation keys fit
+        // the map and the sensor, which it does not use
         assert!(Scenario::from_toml("base = \"paper-50\"\nv_max = 30.0\n", "t").is_ok());
+        for bad in ["rho = nan", "sensor_ld = inf", "flock_h = -1.0", "c2 = nan", "nav_e = 1.5", "comm_r = 0.0"] {
+            let e = err(&format!("base = \"paper-50\"\n{bad}\n"));
+            let key = bad.split(' ').next().unwrap();
+            assert!(e.contains(key), "{bad}: {e}");
+        }
     }
 
     #[test]
