@@ -37,10 +37,19 @@ fn values(dirs: &[PathBuf], f: impl Fn(&serde_json::Value) -> Option<f64>) -> Ve
     dirs.iter().filter_map(|d| f(&summary(d))).collect()
 }
 
-#[test]
-fn the_report_shows_the_numbers_of_the_runs() {
-    let root = std::env::temp_dir().join(format!("swarm-report-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+/// The runs a report is made from, under `root`: three paper-50 seeds, one exhaustive, two
+/// and one with UAVs lost, two navigation seeds per leader, and the Fig. 7 run.
+struct Runs {
+    pher: Vec<PathBuf>,
+    exh: PathBuf,
+    lost: Vec<PathBuf>,
+    lost_x: PathBuf,
+    nav: Vec<Vec<PathBuf>>,
+    /// The step seed 1 finds every target, where Fig. 7 shows it.
+    all_found: u64,
+}
+
+fn make_runs(root: &Path) -> Runs {
     // short paper-50 runs with a short revisit period, so that they have revisits
     let short = ["--scenario", "paper-50", "--steps", "300", "--param", "period=60"];
     let pher: Vec<PathBuf> = (1..=3).map(|s| root.join(format!("paper-50/pheromone/seed-{s}"))).collect();
@@ -70,6 +79,26 @@ fn the_report_shows_the_numbers_of_the_runs() {
     assert!(dumps.starts_with(&format!("{all_found},")), "fig7-steps printed {dumps}");
     run(&[&short[..], &["--seed", "1", "--dump-fields", &dumps]].concat(), &root.join("fig7"));
 
+    Runs { pher, exh, lost, lost_x, nav, all_found }
+}
+
+/// Every figure is in `figures/` as PNG and SVG, and REPORT.md shows the SVG and links the PNG.
+fn assert_figures_shown(root: &Path, md: &str) {
+    for f in ["fig4_paper-50", "fig5_paper-50", "fig6_paper-50", "fig7", "fig9", "fig10", "robustness"] {
+        let b = std::fs::read(root.join("figures").join(format!("{f}.png"))).unwrap_or_else(|_| panic!("no figures/{f}.png"));
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
+        let svg = std::fs::read_to_string(root.join("figures").join(format!("{f}.svg"))).unwrap_or_else(|_| panic!("no figures/{f}.svg"));
+        assert!(svg.starts_with("<svg") && svg.contains("<text"), "figures/{f}.svg");
+        assert!(md.contains(&format!("](figures/{f}.svg)")), "REPORT.md does not show {f}.svg");
+        assert!(md.contains(&format!("](figures/{f}.png)")), "REPORT.md does not link {f}.png");
+    }
+}
+
+#[test]
+fn the_report_shows_the_numbers_of_the_runs() {
+    let root = std::env::temp_dir().join(format!("swarm-report-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let Runs { pher, exh, lost, lost_x, nav, all_found } = make_runs(&root);
     let o = orchestrator().arg("report").arg(&root).output().unwrap();
     assert!(o.status.success(), "report failed: {}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(root.join("REPORT.md")).unwrap();
@@ -138,14 +167,7 @@ fn the_report_shows_the_numbers_of_the_runs() {
     assert!(row(&md, &["(a), (b)"])[1] == format!("step {all_found}"));
     assert!(md.contains("**Not run**: no `paper-100/pheromone/` runs."), "{md}");
     assert!(md.contains("**Not run**: no `nav-study/study.csv`"), "{md}");
-    for f in ["fig4_paper-50", "fig5_paper-50", "fig6_paper-50", "fig7", "fig9", "fig10", "robustness"] {
-        let b = std::fs::read(root.join("figures").join(format!("{f}.png"))).unwrap_or_else(|_| panic!("no figures/{f}.png"));
-        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
-        let svg = std::fs::read_to_string(root.join("figures").join(format!("{f}.svg"))).unwrap_or_else(|_| panic!("no figures/{f}.svg"));
-        assert!(svg.starts_with("<svg") && svg.contains("<text"), "figures/{f}.svg");
-        assert!(md.contains(&format!("](figures/{f}.svg)")), "REPORT.md does not show {f}.svg");
-        assert!(md.contains(&format!("](figures/{f}.png)")), "REPORT.md does not link {f}.png");
-    }
+    assert_figures_shown(&root, &md);
 
     // a run in the wrong folder is bad input: exit 2, naming it
     let wrong = root.join("paper-50/pheromone/seed-9");

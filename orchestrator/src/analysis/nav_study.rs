@@ -292,7 +292,7 @@ pub fn figure(rows: &[StudyRow], title: &str) -> Canvas {
             }
             ch.add(Series::points(format!("{m} pheromones"), col, pts, 5.0));
         }
-        ch.draw(&mut c, Rect::new(pi as i32 * 540, 30, 540, 400));
+        c.chart(Rect::new(pi as i32 * 540, 30, 540, 400), &ch);
     }
     c
 }

@@ -162,7 +162,7 @@ pub const CHART: (u32, u32) = (640, 400);
 fn chart_canvas(ch: &Chart) -> Canvas {
     let mut c = Canvas::new(CHART.0, CHART.1);
     let r = c.rect();
-    ch.draw(&mut c, r);
+    c.chart(r, ch);
     c
 }
 
@@ -195,7 +195,7 @@ pub fn paths_canvas(layer: &MapLayer, traj: &Trajectories, step: u32, heading: &
 
 fn uav_colour(traj: &Trajectories, k: usize) -> crate::analysis::plot::Rgb {
     if traj.ever(k, "leader") {
-        crate::analysis::plot::canvas::BLACK
+        crate::analysis::plot::style::BLACK
     } else {
         colour::series(k)
     }

@@ -385,7 +385,7 @@ pub fn plot(plan: &Plan, rows: &[Row], title: &str) -> Canvas {
         if m == 1 && !empty {
             ch.y.range = Some((0.0, 1.0));
         }
-        ch.draw(&mut c, Rect::new(m as i32 * 440, 30, 440, 400));
+        c.chart(Rect::new(m as i32 * 440, 30, 440, 400), &ch);
     }
     c
 }

@@ -10,60 +10,13 @@
 
 use super::chart::Chart;
 use super::font;
+use super::style::{colour, text_style, Align, Rect, Rgb};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
-
-/// A colour, 8 bits a channel.
-pub type Rgb = [u8; 3];
-
-pub const WHITE: Rgb = [255, 255, 255];
-pub const BLACK: Rgb = [0, 0, 0];
 
 /// The PNG has this many pixels per logical pixel on each axis (the SVG has one).
 pub const PNG_SCALE: u32 = 2;
-
-/// A rectangle of logical pixels `[x, x+w) x [y, y+h)`, `y` growing downwards.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Rect {
-    pub x: i32,
-    pub y: i32,
-    pub w: i32,
-    pub h: i32,
-}
-
-impl Rect {
-    pub const fn new(x: i32, y: i32, w: i32, h: i32) -> Rect {
-        Rect { x, y, w, h }
-    }
-    pub fn right(&self) -> i32 {
-        self.x + self.w
-    }
-    pub fn bottom(&self) -> i32 {
-        self.y + self.h
-    }
-    /// The rectangle shrunk by `left, top, right, bottom` pixels (never below zero size).
-    pub fn inset(&self, left: i32, top: i32, right: i32, bottom: i32) -> Rect {
-        Rect::new(self.x + left, self.y + top, (self.w - left - right).max(0), (self.h - top - bottom).max(0))
-    }
-}
-
-/// Where a text is anchored horizontally.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Align {
-    Left,
-    Centre,
-    Right,
-}
-
-/// Text sizes in logical pixels: figures are laid out so that these stay readable when a
-/// figure is scaled to a column width.
-pub mod size {
-    pub const TITLE: f64 = 17.0;
-    pub const LABEL: f64 = 14.0;
-    pub const TICK: f64 = 12.5;
-}
 
 #[derive(Debug, Clone, PartialEq)]
 enum Op {
@@ -101,26 +54,6 @@ impl Raster {
             let i = (py as usize * self.w as usize + px as usize) * 3;
             [self.px[i], self.px[i + 1], self.px[i + 2]]
         })
-    }
-}
-
-pub(crate) fn colour(c: Rgb, alpha: f64) -> RGBAColor {
-    RGBColor(c[0], c[1], c[2]).mix(alpha.clamp(0.0, 1.0))
-}
-
-pub(crate) fn text_style(size: f64, c: Rgb, h: Align, middle: bool, up: bool, s: f64) -> TextStyle<'static> {
-    let hp = match h {
-        Align::Left => HPos::Left,
-        Align::Centre => HPos::Center,
-        Align::Right => HPos::Right,
-    };
-    let mut t = TextStyle::from((font::FAMILY, size * s).into_font());
-    t.color = RGBColor(c[0], c[1], c[2]).to_backend_color();
-    let t = t.pos(Pos::new(hp, if middle { VPos::Center } else { VPos::Top }));
-    if up {
-        t.transform(FontTransform::Rotate270)
-    } else {
-        t
     }
 }
 
@@ -302,6 +235,8 @@ impl SaveError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::plot::chart::{Axis, Legend, Series};
+    use crate::analysis::plot::style::{size, BLACK, WHITE};
 
     fn decode(bytes: &[u8]) -> (png::OutputInfo, Vec<u8>) {
         let mut r = png::Decoder::new(bytes).read_info().unwrap();
@@ -364,5 +299,46 @@ mod tests {
         };
         assert_eq!(draw().encode_png().unwrap(), draw().encode_png().unwrap());
         assert_eq!(draw().encode_svg().unwrap(), draw().encode_svg().unwrap());
+    }
+
+    /// Rows of the rendered chart with at least `min` pixels of colour `want` (within 60).
+    fn rows_with(c: &Canvas, want: Rgb, min: usize) -> Vec<i32> {
+        let r = c.raster().unwrap();
+        (0..c.height() as i32)
+            .filter(|&y| {
+                (0..c.width() as i32)
+                    .filter(|&x| r.get(x, y).is_some_and(|p| (0..3).all(|k| (p[k] as i32 - want[k] as i32).abs() < 60)))
+                    .count()
+                    >= min
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_chart_draws_its_series_inside_the_plot() {
+        let mut c = Canvas::new(400, 300);
+        let mut ch = Chart::new("t", Axis::new("x"), Axis::new("y").range(0.0, 1.0));
+        ch.add(Series::line("a", [255, 0, 0], vec![(0.0, 0.5), (10.0, 0.5)]));
+        c.chart(Rect::new(0, 0, 400, 300), &ch);
+        // the series is a red horizontal line across most of the width, about half-way down
+        let rows = rows_with(&c, [255, 0, 0], 250);
+        assert!(!rows.is_empty(), "no red line");
+        assert!(rows.iter().all(|&y| y > 100 && y < 200), "{rows:?}");
+        // the legend shows the name next to a short red sample; nothing red in the title band
+        assert!(rows_with(&c, [255, 0, 0], 1).iter().all(|&y| y > 20), "red above the plot");
+    }
+
+    #[test]
+    fn a_band_fills_between_its_edges() {
+        let mut c = Canvas::new(300, 200);
+        let mut ch = Chart::new("", Axis::new("").range(0.0, 10.0), Axis::new("").range(0.0, 10.0));
+        ch.legend = Legend::Hidden;
+        ch.add(Series::band("", [0, 0, 255], &[0.0, 10.0], &[2.0, 2.0], &[8.0, 8.0]).with_alpha(1.0));
+        c.chart(Rect::new(0, 0, 300, 200), &ch);
+        let rows = rows_with(&c, [0, 0, 255], 150);
+        assert!(rows.len() > 60, "{} blue rows", rows.len());
+        // filled between 2 and 8 of 0..10: not up to the top or bottom of the plot
+        let (top, bottom) = (rows[0], rows[rows.len() - 1]);
+        assert!(top > 25 && bottom < 160, "{top}..{bottom}");
     }
 }

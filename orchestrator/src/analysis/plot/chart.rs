@@ -2,9 +2,9 @@
 //! spread), dashed reference lines and a legend, in a rectangle of a [`Canvas`]. The tick
 //! helpers ([`nice_step`] ...) are also used by the colour bars of [`super::map`].
 
-use super::canvas::{self, size, Align, Canvas, Rect, Rgb};
 use super::colour;
 use super::font;
+use super::style::{self, size, Align, Rect, Rgb};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -226,7 +226,7 @@ pub fn short_number(v: f64) -> String {
 }
 
 fn style(c: Rgb, alpha: f64, width: f64, s: f64) -> ShapeStyle {
-    ShapeStyle { color: canvas::colour(c, alpha), filled: false, stroke_width: ((width * s).round() as u32).max(1) }
+    ShapeStyle { color: style::colour(c, alpha), filled: false, stroke_width: ((width * s).round() as u32).max(1) }
 }
 
 impl Chart {
@@ -237,11 +237,6 @@ impl Chart {
     pub fn add(&mut self, s: Series) -> &mut Chart {
         self.series.push(s);
         self
-    }
-
-    /// Draw into `area` of `c` (rendered by plotters when the canvas is encoded).
-    pub fn draw(&self, c: &mut Canvas, area: Rect) {
-        c.chart(area, self);
     }
 
     /// The x and y ranges the chart shows.
@@ -345,13 +340,13 @@ impl Chart {
         for (v, l) in self.x.ticks.iter().flatten().filter(|(v, _)| *v >= xr.0 && *v <= xr.1) {
             let (x, y) = to_area(ch.backend_coord(&(*v, yr.0)));
             area.draw(&PathElement::new(vec![(x, y), (x, y + px(4.0))], axis)).map_err(e)?;
-            let st = canvas::text_style(size::TICK, colour::TEXT, Align::Centre, false, false, s);
+            let st = style::text_style(size::TICK, colour::TEXT, Align::Centre, false, false, s);
             area.draw(&Text::new(l.clone(), (x, y + px(6.0)), st)).map_err(e)?;
         }
         for (v, l) in self.y.ticks.iter().flatten().filter(|(v, _)| *v >= yr.0 && *v <= yr.1) {
             let (x, y) = to_area(ch.backend_coord(&(xr.0, *v)));
             area.draw(&PathElement::new(vec![(x - px(4.0), y), (x, y)], axis)).map_err(e)?;
-            let st = canvas::text_style(size::TICK, colour::TEXT, Align::Right, true, false, s);
+            let st = style::text_style(size::TICK, colour::TEXT, Align::Right, true, false, s);
             area.draw(&Text::new(l.clone(), (x - px(6.0), y), st)).map_err(e)?;
         }
         Ok(())
@@ -366,11 +361,11 @@ impl Chart {
             ch.draw_series(DashedLineSeries::new(vec![a, b], px(6.0), px(4.0), style(g.colour, 1.0, 1.2, s))).map_err(e)?;
             let (anchor, offset, align) =
                 if g.vertical { (a, (px(3.0), px(3.0)), Align::Left) } else { (b, (-px(3.0), -px(size::TICK + 3.0)), Align::Right) };
-            let st = canvas::text_style(size::TICK, g.colour, align, false, false, s);
+            let st = style::text_style(size::TICK, g.colour, align, false, false, s);
             ch.plotting_area().draw(&(EmptyElement::at(anchor) + Text::new(g.label.clone(), offset, st))).map_err(e)?;
         }
         if let Some(n) = &self.note {
-            let st = canvas::text_style(size::LABEL, colour::TEXT, Align::Centre, true, false, s);
+            let st = style::text_style(size::LABEL, colour::TEXT, Align::Centre, true, false, s);
             let mid = ((xr.0 + xr.1) / 2.0, (yr.0 + yr.1) / 2.0);
             ch.plotting_area().draw(&Text::new(n.clone(), mid, st)).map_err(e)?;
         }
@@ -428,7 +423,7 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(ch: &mut Chart2d<'a, DB>, series: &S
         }
         Style::Points { radius } => {
             let r = ((radius * s).round() as i32).max(1);
-            let fill = canvas::colour(series.colour, series.alpha).filled();
+            let fill = style::colour(series.colour, series.alpha).filled();
             ch.draw_series(finite.iter().map(|&p| Circle::new(p, r, fill))).map_err(e)?
         }
         Style::Band { upper } => {
@@ -441,7 +436,7 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(ch: &mut Chart2d<'a, DB>, series: &S
                 }
             }
             poly.extend(back.into_iter().rev());
-            let fill = canvas::colour(series.colour, series.alpha).filled();
+            let fill = style::colour(series.colour, series.alpha).filled();
             ch.draw_series(std::iter::once(Polygon::new(poly, fill))).map_err(e)?
         }
     };
@@ -449,9 +444,9 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(ch: &mut Chart2d<'a, DB>, series: &S
         let (c, a, kind) = (series.colour, series.alpha, series.style.clone());
         anno.label(series.name.as_str()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
             match kind {
-                Style::Points { .. } => Circle::new((x + px(9.0), y), px(3.5), canvas::colour(c, 1.0).filled()).into_dyn(),
+                Style::Points { .. } => Circle::new((x + px(9.0), y), px(3.5), style::colour(c, 1.0).filled()).into_dyn(),
                 Style::Band { .. } => {
-                    Rectangle::new([(x, y - px(5.0)), (x + px(18.0), y + px(5.0))], canvas::colour(c, a.max(0.3)).filled()).into_dyn()
+                    Rectangle::new([(x, y - px(5.0)), (x + px(18.0), y + px(5.0))], style::colour(c, a.max(0.3)).filled()).into_dyn()
                 }
                 _ => PathElement::new(vec![(x, y), (x + px(18.0), y)], style(c, 1.0, 2.0, s)).into_dyn(),
             }
@@ -494,47 +489,6 @@ mod tests {
         assert_eq!(nice_range(3.0, 97.0, 5), ((0.0, 100.0), 20.0));
         assert_eq!(nice_range(5.0, 5.0, 4), ((4.5, 5.5), 0.5));
         assert_eq!(nice_range(f64::INFINITY, f64::NEG_INFINITY, 5), ((0.0, 1.0), 0.2));
-    }
-
-    /// Rows of the rendered chart with at least `min` pixels of colour `want` (within 60).
-    fn rows_with(c: &Canvas, want: Rgb, min: usize) -> Vec<i32> {
-        let r = c.raster().unwrap();
-        (0..c.height() as i32)
-            .filter(|&y| {
-                (0..c.width() as i32)
-                    .filter(|&x| r.get(x, y).is_some_and(|p| (0..3).all(|k| (p[k] as i32 - want[k] as i32).abs() < 60)))
-                    .count()
-                    >= min
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_chart_draws_its_series_inside_the_plot() {
-        let mut c = Canvas::new(400, 300);
-        let mut ch = Chart::new("t", Axis::new("x"), Axis::new("y").range(0.0, 1.0));
-        ch.add(Series::line("a", [255, 0, 0], vec![(0.0, 0.5), (10.0, 0.5)]));
-        ch.draw(&mut c, Rect::new(0, 0, 400, 300));
-        // the series is a red horizontal line across most of the width, about half-way down
-        let rows = rows_with(&c, [255, 0, 0], 250);
-        assert!(!rows.is_empty(), "no red line");
-        assert!(rows.iter().all(|&y| y > 100 && y < 200), "{rows:?}");
-        // the legend shows the name next to a short red sample; nothing red in the title band
-        assert!(rows_with(&c, [255, 0, 0], 1).iter().all(|&y| y > 20), "red above the plot");
-    }
-
-    #[test]
-    fn a_band_fills_between_its_edges() {
-        let mut c = Canvas::new(300, 200);
-        let mut ch = Chart::new("", Axis::new("").range(0.0, 10.0), Axis::new("").range(0.0, 10.0));
-        ch.legend = Legend::Hidden;
-        ch.add(Series::band("", [0, 0, 255], &[0.0, 10.0], &[2.0, 2.0], &[8.0, 8.0]).with_alpha(1.0));
-        ch.draw(&mut c, Rect::new(0, 0, 300, 200));
-        let rows = rows_with(&c, [0, 0, 255], 150);
-        assert!(rows.len() > 60, "{} blue rows", rows.len());
-        // filled between 2 and 8 of 0..10: not up to the top or bottom of the plot
-        let (top, bottom) = (rows[0], rows[rows.len() - 1]);
-        assert!(top > 25 && bottom < 160, "{top}..{bottom}");
     }
 
     #[test]

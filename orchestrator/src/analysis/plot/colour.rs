@@ -1,6 +1,6 @@
 //! Colours: a categorical palette for series and UAVs, and the viridis colour map for fields.
 
-use super::canvas::Rgb;
+use super::style::Rgb;
 
 /// Ten well-separated colours (the "tab10" palette), then six darker ones.
 pub const PALETTE: [Rgb; 16] = [

@@ -1,10 +1,11 @@
 //! Map pictures: a grid map with its obstacles, targets and target region, UAV paths over
 //! it, and heatmaps of a field with a colour bar. Map `y` grows to the north (up).
 
-use super::canvas::{size, Align, Canvas, Rect, Rgb, WHITE};
+use super::canvas::Canvas;
 use super::chart::{decimals, nice_step, tick_values};
 use super::colour;
 use super::font;
+use super::style::{size, Align, Rect, Rgb, WHITE};
 
 /// Where a `width x height` map sits on the canvas: cell `(x, y)` is the square of `cell`
 /// pixels whose top-left corner is `(left + x*cell, top + (height-1-y)*cell)`.
