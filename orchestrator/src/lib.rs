@@ -4,8 +4,9 @@
 //! Two module trees with one-way imports, composed only here and in [`experiments`]:
 //! * [`runtime`]: running a scenario. [`runtime::config`] (options, checked before anything
 //!   is written), [`runtime::world`] (the in-process reference run), [`runtime::record`]
-//!   (merging step reports, writing the run folder), [`runtime::multi`] (the multi-process
-//!   supervisor), [`runtime::run`]. It never draws and never reads a run folder back.
+//!   (merging step reports, writing the run folder), [`runtime::multi`] and
+//!   [`runtime::supervisor`] (the multi-process run), [`runtime::run`]. It never draws and
+//!   never reads a run folder back.
 //! * [`analysis`]: a finished run folder in, pictures and text out. [`analysis::folder`]
 //!   (reading a folder back), [`analysis::plot`] and [`analysis::run_plots`] (its pictures),
 //!   [`analysis::report`] (the paper's experiments, into `REPORT.md`). It never runs a model.
@@ -35,7 +36,7 @@ use anyhow::{Context, Result};
 /// `orchestrator run`: a run (in-process or multi-process) and then its `plots/` and
 /// `view.html`, drawn from the finished folder's files; `complete.json` last.
 pub fn run(o: &RunOptions) -> Result<schema::Summary> {
-    let done = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::run::run_multi_process(o)? };
+    let done = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::multi::run_multi_process(o)? };
     let incomplete = || format!("the run folder {} is recorded, but", o.out.display());
     analysis::run_plots::write_run_plots(&o.out).with_context(|| format!("{} drawing its plots failed", incomplete()))?;
     analysis::view::write_view(&o.out).with_context(|| format!("{} writing its view.html failed", incomplete()))?;

@@ -100,7 +100,7 @@ pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
     for i in 0..runs {
         let out = dir.join(format!("multi-{i}"));
         let name = format!("bench{}_{}_{i}", std::process::id(), c.scenario.replace(|ch: char| !ch.is_ascii_alphanumeric(), ""));
-        let s = crate::runtime::run::run_multi_process(&options(c, &out, false, Some(name))?)
+        let s = crate::runtime::multi::run_multi_process(&options(c, &out, false, Some(name))?)
             .with_context(|| format!("multi-process run {} of {} {}", i + 1, c.scenario, c.tiles))?;
         let s = serde_json::to_value(&s.summary)?;
         diffs.push(differences(&ref_dir, &out)?);
@@ -126,7 +126,7 @@ pub fn measure_policies(c: &Case, policies: &[SchedArg], runs: usize, dir: &Path
             let policy = crate::runtime::config::sched_name(m.case.sched);
             let run_dir = dir.join(format!("{policy}-{i}"));
             let name = format!("benchp{}_{policy}_{i}", std::process::id());
-            let s = crate::runtime::run::run_multi_process(&options(&m.case, &run_dir, false, Some(name))?)
+            let s = crate::runtime::multi::run_multi_process(&options(&m.case, &run_dir, false, Some(name))?)
                 .with_context(|| format!("multi-process run {} of {} {} with --sched {policy}", i + 1, c.scenario, c.tiles))?;
             m.multi.push(serde_json::to_value(&s.summary)?);
             m.diffs.push(differences(&ref_dir, &run_dir)?);

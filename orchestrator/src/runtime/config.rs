@@ -1,6 +1,7 @@
-//! What a run is asked to do, checked before anything is written.
+//! What a run is asked to do, checked before anything is written: the one clap definition
+//! of every run option ([`RawRunOptions`]), and the checked options every part of a run
+//! takes ([`RunOptions`], with its [`MultiOptions`] and [`RunNamespace`]).
 
-use crate::runtime::multi::MultiOptions;
 use msgs::scenario::LeaderMode;
 use msgs::{Scenario, Strategy, Tiling};
 use std::path::PathBuf;
@@ -130,8 +131,8 @@ pub struct RunOptions {
     pub in_process: bool,
     pub force: bool,
     pub lookahead: u32,
-    /// The run's name: its iceoryx2 prefix and the run id in every message.
-    pub run_name: String,
+    /// The run's name (the run id in every message) and its iceoryx2 namespace.
+    pub namespace: RunNamespace,
     /// Where the agent binaries are (multi-process).
     pub bin_dir: Option<PathBuf>,
     pub progress: bool,
@@ -140,6 +141,116 @@ pub struct RunOptions {
     /// A planned failure: the UAVs `lose_uavs` are lost after step `lose_at` (0: none).
     pub lose_at: u32,
     pub lose_uavs: Vec<u16>,
+}
+
+/// Options only the multi-process run has.
+#[derive(Debug, Clone)]
+pub struct MultiOptions {
+    /// Start the agents here (false: a launch script starts them).
+    pub spawn: bool,
+    /// How long the start-up may go without any agent saying hello or ready (a live agent
+    /// that is merely slow keeps it going; a dead one is noticed by its pid).
+    pub handshake_timeout: std::time::Duration,
+    /// How long a step may make no progress before the run is aborted.
+    pub stall_timeout: std::time::Duration,
+    /// Restart a UAV that dies (at its last cell and heading; the run stays identical);
+    /// otherwise the swarm carries on without it and the run records when it was lost.
+    pub respawn_uavs: bool,
+    /// Keep a copy of every place agent's state and restart one that dies (the run rolls
+    /// back to the last recorded step and stays identical).
+    pub restart_places: bool,
+    /// Fault injection: SIGKILL one agent (place or UAV, chosen by `chaos_seed`) every
+    /// `chaos_every` recorded steps (0 = never).
+    pub chaos_every: u32,
+    pub chaos_seed: u64,
+    /// The scheduling policy of every process of the run (`--sched`).
+    pub sched: msgs::Sched,
+    /// Where the agents live (`--hosts`).
+    pub hosts: HostOptions,
+}
+
+/// `--hosts`, `--host-netns`, `--router-addr`, `--router-port`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct HostOptions {
+    pub hosts: u16,
+    /// Host h's processes start in network namespace `<netns><h>`.
+    pub netns: Option<String>,
+    pub router_addr: std::net::IpAddr,
+    pub router_port: u16,
+}
+
+impl Default for HostOptions {
+    fn default() -> Self {
+        HostOptions { hosts: 1, netns: None, router_addr: std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), router_port: 0 }
+    }
+}
+
+impl Default for MultiOptions {
+    fn default() -> Self {
+        MultiOptions {
+            spawn: true,
+            handshake_timeout: std::time::Duration::from_secs(20),
+            stall_timeout: std::time::Duration::from_secs(30),
+            respawn_uavs: true,
+            restart_places: true,
+            chaos_every: 0,
+            chaos_seed: 1,
+            sched: msgs::Sched::default(),
+            hosts: HostOptions::default(),
+        }
+    }
+}
+
+/// The iceoryx2 namespace of a run: its name, made into each host's prefix and root path by
+/// `msgs::ipc`, for as many hosts as the run has. Computed once, when the options are
+/// checked; every file, lock and node of the run is found through it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunNamespace {
+    name: String,
+    hosts: u16,
+}
+
+impl RunNamespace {
+    /// The namespace of run `name` over `hosts` hosts (checked: at least 1).
+    pub fn new(name: String, hosts: u16) -> RunNamespace {
+        RunNamespace { name, hosts: hosts.max(1) }
+    }
+
+    /// The run's name: `--run` of its agents, the run id in every message.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The iceoryx2 configuration of every host of the run (one that cannot be made is left
+    /// out: its host has nothing to clean).
+    pub fn host_configs(&self) -> Vec<msgs::ipc::iceoryx2::config::Config> {
+        (0..self.hosts).filter_map(|h| msgs::ipc::run_config_on(&self.name, h).ok()).collect()
+    }
+
+    /// The node `node` of this process on host 0, the orchestrator's.
+    pub fn node(&self, node: &str) -> Result<msgs::ipc::Bus, msgs::ipc::IpcError> {
+        msgs::ipc::Bus::new_on(&self.name, node, 0)
+    }
+
+    /// The exclusive right to run under this name (a live run of it: `IpcError::RunInUse`).
+    pub fn lock(&self) -> Result<msgs::ipc::RunLock, msgs::ipc::IpcError> {
+        msgs::ipc::RunLock::acquire(&self.name)
+    }
+
+    /// Remove the run's files (no process of it may be alive); how many.
+    pub fn remove_files(&self) -> usize {
+        msgs::ipc::remove_run_files(&self.name)
+    }
+
+    /// The run's files in `/dev/shm`: how many, their memory, their mapped size.
+    pub fn shm_usage(&self) -> (usize, u64, u64) {
+        msgs::ipc::shm_usage(&self.name)
+    }
+
+    /// The run's iceoryx2 services, ports and connections now.
+    pub fn census(&self) -> msgs::ipc::Census {
+        msgs::ipc::census(&self.name)
+    }
 }
 
 /// The options of `orchestrator run` (and `orchestrator plan-agents`), as parsed from the
@@ -389,6 +500,7 @@ impl RawRunOptions {
         };
         crate::runtime::budget::check(&shape, self.max_memory_mib)?;
         let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
+        let namespace = RunNamespace::new(run_name, self.hosts);
         let out = self.out.unwrap_or_else(|| {
             let stem = std::path::Path::new(&self.scenario).file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
             self.runs_dir.join(format!("{stem}-seed{}", scenario.seed))
@@ -401,12 +513,7 @@ impl RawRunOptions {
             stall_timeout: std::time::Duration::from_secs(self.stall_timeout_s.into()),
             chaos_seed: self.chaos_seed,
             sched: self.sched.into(),
-            hosts: crate::runtime::multi::HostOptions {
-                hosts: self.hosts,
-                netns: self.host_netns.clone(),
-                router_addr,
-                router_port: self.router_port,
-            },
+            hosts: HostOptions { hosts: self.hosts, netns: self.host_netns.clone(), router_addr, router_port: self.router_port },
             ..Default::default()
         };
         Ok(RunOptions {
@@ -419,7 +526,7 @@ impl RawRunOptions {
             in_process: self.in_process,
             force: self.force,
             lookahead: self.lookahead,
-            run_name,
+            namespace,
             bin_dir: self.bin_dir,
             progress: !self.quiet,
             multi,
@@ -491,6 +598,17 @@ mod tests {
         assert_eq!(o.multi.hosts.netns.as_deref(), Some("ns"));
         assert_eq!(o.multi.hosts.router_addr.to_string(), "10.1.2.1");
         assert_eq!(o.multi.hosts.router_port, 7000);
+    }
+
+    #[test]
+    fn the_run_namespace_is_its_name_over_every_host() {
+        let o = Cli::parse_from(["run", "--run-name", "p1", "--tiles", "2x1", "--hosts", "2"]).raw.check().unwrap();
+        assert_eq!(o.namespace, RunNamespace::new("p1".into(), 2));
+        assert_eq!(o.namespace.name(), "p1");
+        assert_eq!(o.namespace.host_configs().len(), 2, "one configuration a host");
+        let o = Cli::parse_from(["run", "--seed", "3"]).raw.check().unwrap();
+        assert_eq!(o.namespace.name(), format!("r{}_3", std::process::id()), "by default the pid and the seed");
+        assert_eq!(o.namespace.host_configs().len(), 1);
     }
 
     #[test]

@@ -6,6 +6,7 @@ pub mod children;
 pub mod cleanup;
 pub mod config;
 pub mod multi;
+pub mod progress;
 pub mod record;
 pub mod run;
 pub mod supervisor;

@@ -1,8 +1,10 @@
-//! The in-process reference run and (in [`crate::runtime::multi`]) the multi-process run,
-//! both recording through [`crate::runtime::record`]. Neither draws anything: pictures are
+//! The in-process reference run, what a finished run hands back ([`Finished`], the
+//! multi-process run's too: [`crate::runtime::multi`]), and what is printed about a run. Both
+//! runs record through [`crate::runtime::record`]; neither draws anything: pictures are
 //! [`crate::analysis`]'s, and [`crate::run`] composes the two.
 
 use crate::runtime::config::RunOptions;
+use crate::runtime::progress::progress_bar;
 use crate::runtime::record::{claim_dir, merge, Claim, Recorder};
 use crate::runtime::world::{start_states, World};
 use crate::schema;
@@ -15,22 +17,6 @@ use std::time::Instant;
 pub struct Finished {
     pub summary: schema::Summary,
     pub claim: Claim,
-}
-
-/// A progress bar on a terminal, nothing otherwise.
-pub fn progress_bar(enabled: bool, steps: u32) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if enabled && std::io::stderr().is_terminal() {
-        let pb = indicatif::ProgressBar::new(steps as u64);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        pb
-    } else {
-        indicatif::ProgressBar::hidden()
-    }
 }
 
 /// Run every step in this process and write the run folder.
@@ -96,7 +82,7 @@ pub fn short_summary(s: &schema::Summary, out: &std::path::Path) -> String {
 pub fn agent_plan(o: &RunOptions) -> String {
     use std::fmt::Write;
     let out = std::path::absolute(&o.out).unwrap_or_else(|_| o.out.clone());
-    let mut s = format!("run_name {}\nout {}\n", o.run_name, out.display());
+    let mut s = format!("run_name {}\nout {}\n", o.namespace.name(), out.display());
     for t in o.tiling.tiles() {
         let _ = writeln!(s, "place {},{}", t.tx, t.ty);
     }
@@ -104,9 +90,4 @@ pub fn agent_plan(o: &RunOptions) -> String {
         let _ = writeln!(s, "uav {k}");
     }
     s
-}
-
-/// The multi-process run: every place agent and UAV its own process.
-pub fn run_multi_process(o: &RunOptions) -> Result<Finished> {
-    crate::runtime::multi::run_multi_process(o, &o.multi)
 }
