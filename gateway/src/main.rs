@@ -36,7 +36,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("gateway: error: {e:#}");
-            ExitCode::from(1)
+            ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
     }
 }

@@ -7,6 +7,7 @@
 #[cfg(feature = "ipc")]
 pub mod board;
 pub mod bounds;
+pub mod exit;
 pub mod grid;
 pub mod hosts;
 #[cfg(feature = "ipc")]

@@ -1,8 +1,8 @@
 //! `orchestrator`: parse the command line, set up tracing, call the library.
 
 use clap::{Parser, Subcommand};
+use msgs::exit::BadInput;
 use orchestrator::runtime::config::RawRunOptions;
-use orchestrator::UsageError;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -120,41 +120,7 @@ enum Cmd {
     },
     /// Multi-process against in-process: steps/s (median of --runs), wake-ups, messages,
     /// memory, healed wake-ups, and whether the folders are identical (exit 1 if not).
-    Bench {
-        /// Preset or TOML file (ignored with --suite).
-        #[arg(long, default_value = "paper-100")]
-        scenario: String,
-        #[arg(long, default_value = "4x4")]
-        tiles: String,
-        #[arg(long, default_value_t = 2000)]
-        steps: u32,
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Multi-process runs per case.
-        #[arg(long, default_value_t = 3)]
-        runs: usize,
-        /// The three cases with targets: paper-100 4x4, paper-50 2x2, nav-100 4x4.
-        #[arg(long)]
-        suite: bool,
-        /// The scale case, swarm-200 over 1000 steps on 2x2, 4x4 and 8x8 tiles (target: 200
-        /// steps/s on 8x8), with a table of how the run grows.
-        #[arg(long, conflicts_with = "suite")]
-        scale: bool,
-        /// The case on one host and on N hosts (a gateway each, Zenoh over loopback), side by
-        /// side: steps/s, what crosses hosts per step, the latency of a hop.
-        #[arg(long, default_value_t = 1, conflicts_with_all = ["suite", "scale"])]
-        hosts: u16,
-        /// Keep the run folders here (otherwise a temporary folder, removed).
-        #[arg(long)]
-        keep: Option<PathBuf>,
-        /// The scheduling policy of the multi-process runs (see `run --help`).
-        #[arg(long, value_enum, default_value_t = orchestrator::runtime::config::SchedArg::Batch)]
-        sched: orchestrator::runtime::config::SchedArg,
-        /// The case under every scheduling policy, side by side (other, batch, and fifo where
-        /// this process may use it): --runs rounds, the policies alternating in each.
-        #[arg(long, conflicts_with_all = ["suite", "scale", "hosts", "sched"])]
-        compare_sched: bool,
-    },
+    Bench(BenchArgs),
     /// Serve the live view of a running multi-process run on 127.0.0.1 (the replay page,
     /// streamed step by step); exits when the run ends.
     Watch {
@@ -172,6 +138,43 @@ enum Cmd {
         /// The run folder.
         run_dir: PathBuf,
     },
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Preset or TOML file (ignored with --suite).
+    #[arg(long, default_value = "paper-100")]
+    scenario: String,
+    #[arg(long, default_value = "4x4")]
+    tiles: String,
+    #[arg(long, default_value_t = 2000)]
+    steps: u32,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Multi-process runs per case.
+    #[arg(long, default_value_t = 3)]
+    runs: usize,
+    /// The three cases with targets: paper-100 4x4, paper-50 2x2, nav-100 4x4.
+    #[arg(long)]
+    suite: bool,
+    /// The scale case, swarm-200 over 1000 steps on 2x2, 4x4 and 8x8 tiles (target: 200
+    /// steps/s on 8x8), with a table of how the run grows.
+    #[arg(long, conflicts_with = "suite")]
+    scale: bool,
+    /// The case on one host and on N hosts (a gateway each, Zenoh over loopback), side by
+    /// side: steps/s, what crosses hosts per step, the latency of a hop.
+    #[arg(long, default_value_t = 1, conflicts_with_all = ["suite", "scale"])]
+    hosts: u16,
+    /// Keep the run folders here (otherwise a temporary folder, removed).
+    #[arg(long)]
+    keep: Option<PathBuf>,
+    /// The scheduling policy of the multi-process runs (see `run --help`).
+    #[arg(long, value_enum, default_value_t = orchestrator::runtime::config::SchedArg::Batch)]
+    sched: orchestrator::runtime::config::SchedArg,
+    /// The case under every scheduling policy, side by side (other, batch, and fifo where
+    /// this process may use it): --runs rounds, the policies alternating in each.
+    #[arg(long, conflicts_with_all = ["suite", "scale", "hosts", "sched"])]
+    compare_sched: bool,
 }
 
 #[derive(clap::Args)]
@@ -213,117 +216,79 @@ static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();
-    match cli.cmd {
-        Cmd::Scenario { name } => match msgs::Scenario::load(&name) {
-            Ok(s) => {
-                print!("{}", s.to_toml());
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(2)
-            }
-        },
-        Cmd::Plot { run_dir } => plot(&run_dir),
-        Cmd::Bench { scenario, tiles, steps, seed, runs, suite, scale, hosts, keep, sched, compare_sched } => {
-            let case = |hosts| orchestrator::experiments::bench::Case {
-                scenario: scenario.clone(),
-                tiles: tiles.clone(),
-                steps,
-                seed,
-                hosts,
-                sched,
-            };
-            let with_sched = |cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>| {
-                cases.into_iter().map(|(c, t)| (orchestrator::experiments::bench::Case { sched, ..c }, t)).collect::<Vec<_>>()
-            };
-            if compare_sched {
-                return bench_policies(&case(1), runs, keep);
-            }
-            let cases = if suite {
-                with_sched(orchestrator::experiments::bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect())
-            } else if scale {
-                with_sched(orchestrator::experiments::bench::scale())
-            } else if hosts > 1 {
-                vec![(case(1), None), (case(hosts), None)]
-            } else {
-                vec![(case(1), None)]
-            };
-            let table = if scale {
-                Table::Growth
-            } else if hosts > 1 {
-                Table::Hosts
-            } else {
-                Table::None
-            };
-            bench(cases, runs, table, keep)
+    match command(cli.cmd) {
+        Ok(verdict) => verdict,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
-        Cmd::View { run_dir } => view(&run_dir),
-        Cmd::Watch { run_name, port, wait_s } => {
-            let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
-            match orchestrator::watch::watch(&o) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e @ orchestrator::watch::WatchError::BadName(_)) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(2)
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
-            }
+    }
+}
+
+/// How a command ended: its verdict (success, or 1 where it says a run folder differs), or
+/// the error that stopped it, whose type says the exit code (`msgs::exit`: 2 for bad input,
+/// 1 otherwise).
+type Outcome = anyhow::Result<ExitCode>;
+
+fn command(cmd: Cmd) -> Outcome {
+    match cmd {
+        Cmd::Run(raw) => run(*raw),
+        Cmd::PlanAgents(raw) => {
+            let o = (*raw).check().map_err(BadInput::new)?;
+            print!("{}", orchestrator::runtime::run::agent_plan(&o));
+            Ok(ExitCode::SUCCESS)
         }
+        Cmd::PaperPlan { seeds, steps_100, lose_at } => paper_plan(seeds, steps_100, lose_at),
+        Cmd::Scenario { name } => {
+            print!("{}", msgs::Scenario::load(&name)?.to_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Summary { run_dir, pids } => summary(&run_dir, &pids),
+        Cmd::ChaosReport { chaos, reference } => chaos_report(&chaos, &reference),
+        Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => nav_compare(scenario, seeds, first_seed, params, jobs),
+        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => nav_study(kinds, seeds, steps, out, jobs),
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
-        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => nav_study(kinds, seeds, steps, out, jobs),
-        Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => nav_compare(scenario, seeds, first_seed, params, jobs),
-        Cmd::PlanAgents(raw) => match (*raw).check() {
-            Ok(o) => {
-                print!("{}", orchestrator::runtime::run::agent_plan(&o));
-                ExitCode::SUCCESS
-            }
-            Err(e) => usage(e),
-        },
-        Cmd::Summary { run_dir, pids } => summary(&run_dir, &pids),
-        Cmd::ChaosReport { chaos, reference } => chaos_report(&chaos, &reference),
-        Cmd::PaperPlan { seeds, steps_100, lose_at } => {
-            if let Some((flag, v)) =
-                [("--seeds", seeds), ("--steps-100", steps_100), ("--lose-at", lose_at)].into_iter().find(|(_, v)| *v == 0)
-            {
-                eprintln!("error: {flag} {v}: must be at least 1");
-                return ExitCode::from(2);
-            }
-            let o = orchestrator::paper::PlanOptions { seeds, steps_100, lose_at };
-            print!("{}", orchestrator::paper::render(&orchestrator::paper::plan(o)));
-            ExitCode::SUCCESS
-        }
-        Cmd::Run(raw) => {
-            let opts = match (*raw).check() {
-                Ok(o) => o,
-                Err(e) => return usage(e),
-            };
-            match orchestrator::run(&opts) {
-                Ok(summary) => {
-                    println!("{}", orchestrator::runtime::run::short_summary(&summary, &opts.out));
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e:#}");
-                    // a run name or folder in use, or a folder it may not write: bad input
-                    let refused = e.chain().any(|c| {
-                        matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::RunInUse { .. }))
-                            || c.downcast_ref::<orchestrator::runtime::record::FolderRefused>().is_some()
-                    });
-                    ExitCode::from(if refused { 2 } else { 1 })
-                }
+        Cmd::Plot { run_dir } => redraw(&run_dir, true),
+        Cmd::View { run_dir } => redraw(&run_dir, false),
+        Cmd::Bench(a) => bench_command(a),
+        Cmd::Watch { run_name, port, wait_s } => {
+            let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
+            match orchestrator::watch::watch(&o) {
+                Ok(()) => Ok(ExitCode::SUCCESS),
+                Err(e @ orchestrator::watch::WatchError::BadName(_)) => Err(BadInput::new(e).into()),
+                Err(e) => Err(failure(e)),
             }
         }
     }
 }
 
+/// A failure whose message names its cause, told as that one line (exit 1).
+fn failure(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+/// `orchestrator run`: bad options exit 2 before anything is written; so does a run name or
+/// folder in use, or a folder it may not write.
+fn run(raw: RawRunOptions) -> Outcome {
+    let opts = raw.check().map_err(BadInput::new)?;
+    let summary = orchestrator::run(&opts)?;
+    println!("{}", orchestrator::runtime::run::short_summary(&summary, &opts.out));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn paper_plan(seeds: u32, steps_100: u32, lose_at: u32) -> Outcome {
+    if let Some((flag, v)) = [("--seeds", seeds), ("--steps-100", steps_100), ("--lose-at", lose_at)].into_iter().find(|(_, v)| *v == 0) {
+        return Err(BadInput::new(format!("{flag} {v}: must be at least 1")).into());
+    }
+    let o = orchestrator::paper::PlanOptions { seeds, steps_100, lose_at };
+    print!("{}", orchestrator::paper::render(&orchestrator::paper::plan(o)));
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `orchestrator sweep`: exit 2 for bad input (nothing written), 1 if a run fails.
-fn sweep(a: SweepArgs) -> ExitCode {
+fn sweep(a: SweepArgs) -> Outcome {
     use orchestrator::experiments::sweep;
     let keys: Vec<&str> = a.params.iter().map(|p| p.split('=').next().unwrap_or("").trim()).collect();
     let base = std::path::Path::new(&a.scenario).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -337,13 +302,7 @@ fn sweep(a: SweepArgs) -> ExitCode {
         strategy: a.strategy,
         force: a.force,
     };
-    let plan = match sweep::plan(&req) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let plan = sweep::plan(&req).map_err(BadInput::new)?;
     let started = std::time::Instant::now();
     let n = plan.points.len();
     let count = std::sync::atomic::AtomicUsize::new(0);
@@ -355,118 +314,68 @@ fn sweep(a: SweepArgs) -> ExitCode {
             eprintln!("[{k}/{n}] {}: all found {all}, coverage {:.3}", r.folder, r.final_coverage);
         }
     };
-    let result = sweep::prepare_out(&plan.out, req.force).and_then(|_| {
-        let rows = sweep::run_all(&plan, &done)?;
-        let title = format!("sweep of {}: {} runs", base, rows.len());
-        sweep::write_outputs(&plan, &rows, &title)
-    });
-    match result {
-        Ok((csv, png)) => {
-            println!(
-                "{n} runs in {:.1} s on {} threads -> {} and {}",
-                started.elapsed().as_secs_f64(),
-                plan.jobs.min(n),
-                csv.display(),
-                png.display()
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    sweep::prepare_out(&plan.out, req.force)?;
+    let rows = sweep::run_all(&plan, &done)?;
+    let title = format!("sweep of {}: {} runs", base, rows.len());
+    let (csv, png) = sweep::write_outputs(&plan, &rows, &title)?;
+    let secs = started.elapsed().as_secs_f64();
+    println!("{n} runs in {secs:.1} s on {} threads -> {} and {}", plan.jobs.min(n), csv.display(), png.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Print what a report command made; exit 2 for bad input, 1 if writing failed.
-fn report_result(r: Result<String, orchestrator::analysis::report::ReportError>) -> ExitCode {
+fn report_result(r: Result<String, orchestrator::analysis::report::ReportError>) -> Outcome {
     match r {
         Ok(s) => {
             println!("{s}");
-            ExitCode::SUCCESS
+            Ok(ExitCode::SUCCESS)
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(if e.is_input() { 2 } else { 1 })
-        }
+        Err(e) if e.is_input() => Err(BadInput::new(e).into()),
+        Err(e) => Err(failure(e)),
     }
 }
 
-/// `orchestrator plot RUN_DIR`: exit 2 for a missing, incomplete or malformed run folder, 1
-/// if the pictures cannot be written.
-fn plot(dir: &std::path::Path) -> ExitCode {
-    redraw(dir, true)
-}
-
-/// `orchestrator view RUN_DIR`: as `plot`, for `view.html` alone.
-fn view(dir: &std::path::Path) -> ExitCode {
-    redraw(dir, false)
-}
-
-/// Rewrite a complete run folder's pictures: `complete.json` is removed first and written
+/// Rewrite a complete run folder's pictures (`orchestrator plot`: `plots/` and `view.html`;
+/// `orchestrator view`: `view.html` alone): `complete.json` is removed first and written
 /// again last, so a redraw that fails while writing leaves the folder marked incomplete. A
-/// bad input file is found before anything is written: the folder stays as it was.
-fn redraw(dir: &std::path::Path, plots: bool) -> ExitCode {
+/// missing, incomplete or malformed run folder is bad input, found before anything is
+/// written: the folder stays as it was. Exit 1 if the pictures cannot be written.
+fn redraw(dir: &std::path::Path, plots: bool) -> Outcome {
     use orchestrator::analysis::{folder, run_plots, view};
     use orchestrator::schema::mark_complete;
     if !dir.is_dir() {
-        eprintln!("error: {} is not a folder", dir.display());
-        return ExitCode::from(2);
+        return Err(BadInput::new(format!("{} is not a folder", dir.display())).into());
     }
-    if let Err(e) = folder::check_complete(dir) {
-        eprintln!("error: {e}");
-        return ExitCode::from(2);
-    }
+    folder::check_complete(dir).map_err(BadInput::new)?;
     let marker = dir.join(orchestrator::schema::COMPLETE);
-    if let Err(e) = std::fs::remove_file(&marker) {
-        eprintln!("error: removing {}: {e}", marker.display());
-        return ExitCode::from(1);
-    }
+    std::fs::remove_file(&marker).map_err(|e| anyhow::anyhow!("removing {}: {e}", marker.display()))?;
     // bad input: nothing was written, so the folder is as complete as it was
-    let input_error = |e: &dyn std::fmt::Display| {
-        eprintln!("error: {e}");
-        if let Err(e) = mark_complete(dir) {
-            eprintln!("error: {e}");
+    let unchanged = |e: BadInput| -> anyhow::Error {
+        if let Err(m) = mark_complete(dir) {
+            eprintln!("error: {m}");
         }
-        ExitCode::from(2)
+        e.into()
     };
     if plots {
         match run_plots::write_run_plots(dir) {
             Ok(files) => println!("{} plots in {}", files.len(), dir.join("plots").display()),
-            Err(e @ run_plots::PlotError::Folder(_)) => return input_error(&e),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(1);
-            }
+            Err(e @ run_plots::PlotError::Folder(_)) => return Err(unchanged(BadInput::new(e))),
+            Err(e) => return Err(failure(e)),
         }
     }
     match view::write_view(dir) {
         Ok(p) => println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0)),
-        Err(e @ view::ViewError::Write { .. }) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
-        }
-        Err(e) => return input_error(&e),
+        Err(e @ view::ViewError::Write { .. }) => return Err(failure(e)),
+        Err(e) => return Err(unchanged(BadInput::new(e))),
     }
-    match mark_complete(dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
-    }
+    mark_complete(dir).map_err(failure)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `orchestrator summary RUN_DIR [--pids P,...]` (the end of run.sh).
-fn summary(dir: &std::path::Path, pids: &[u32]) -> ExitCode {
+fn summary(dir: &std::path::Path, pids: &[u32]) -> Outcome {
     use orchestrator::analysis::folder;
-    let s = match folder::read_summary(dir) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let s = folder::read_summary(dir).map_err(BadInput::new)?;
     println!("{}", s.one_line());
     if !folder::is_complete(dir) {
         eprintln!("warning: {} is an incomplete run folder (no complete.json)", dir.display());
@@ -484,21 +393,15 @@ fn summary(dir: &std::path::Path, pids: &[u32]) -> ExitCode {
             }
         }
     }
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }
 
-fn chaos_report(chaos: &std::path::Path, reference: &std::path::Path) -> ExitCode {
+/// `orchestrator chaos-report`: exit 1 if the folders differ, 2 if one cannot be read.
+fn chaos_report(chaos: &std::path::Path, reference: &std::path::Path) -> Outcome {
     use orchestrator::analysis::{equal, folder};
-    let s = match folder::read_summary(chaos) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let s = folder::read_summary(chaos).map_err(BadInput::new)?;
     let Some(orchestrator::schema::Runtime::MultiProcess(rt)) = s.runtime else {
-        eprintln!("error: {}: no multi-process runtime figures in summary.json", chaos.display());
-        return ExitCode::from(2);
+        return Err(BadInput::new(format!("{}: no multi-process runtime figures in summary.json", chaos.display())).into());
     };
     let med = |v: &[f64]| orchestrator::stats::median(v).unwrap_or(f64::NAN);
     let worst = |v: &[f64]| v.iter().cloned().fold(f64::NAN, f64::max);
@@ -514,25 +417,16 @@ fn chaos_report(chaos: &std::path::Path, reference: &std::path::Path) -> ExitCod
     match (equal::differences(reference, chaos), equal::compared(reference)) {
         (Ok(d), Ok(n)) if d.is_empty() => {
             println!("run folders identical  yes ({n} files compared)");
-            ExitCode::SUCCESS
+            Ok(ExitCode::SUCCESS)
         }
         (Ok(d), Ok(n)) => {
             println!("run folders identical  NO: {} ({n} files compared)", d.join(", "));
-            ExitCode::from(1)
+            Ok(ExitCode::from(1))
         }
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
+        (Err(e), _) | (_, Err(e)) => Err(BadInput::new(e).into()),
     }
 }
 
-fn usage(e: UsageError) -> ExitCode {
-    eprintln!("error: {e}");
-    ExitCode::from(2)
-}
-
-/// `orchestrator bench`: exit 2 for bad input, 1 if a run fails or a folder differs.
 /// The summary table `bench` prints after its cases.
 enum Table {
     None,
@@ -540,65 +434,61 @@ enum Table {
     Hosts,
 }
 
+/// `orchestrator bench`: exit 2 for bad input, 1 if a run fails or a folder differs.
+fn bench_command(a: BenchArgs) -> Outcome {
+    use orchestrator::experiments::bench::{self, Case};
+    if a.runs == 0 {
+        return Err(BadInput::new(format!("--runs must be at least 1, not {}", a.runs)).into());
+    }
+    let (sched, hosts) = (a.sched, a.hosts);
+    let case = |hosts| Case { scenario: a.scenario.clone(), tiles: a.tiles.clone(), steps: a.steps, seed: a.seed, hosts, sched };
+    let with_sched = |cases: Vec<(Case, Option<f64>)>| cases.into_iter().map(|(c, t)| (Case { sched, ..c }, t)).collect::<Vec<_>>();
+    if a.compare_sched {
+        return bench_policies(&case(1), a.runs, a.keep);
+    }
+    let (cases, table) = if a.suite {
+        (with_sched(bench::suite().into_iter().map(|(c, t)| (c, Some(t))).collect()), Table::None)
+    } else if a.scale {
+        (with_sched(bench::scale()), Table::Growth)
+    } else if hosts > 1 {
+        (vec![(case(1), None), (case(hosts), None)], Table::Hosts)
+    } else {
+        (vec![(case(1), None)], Table::None)
+    };
+    bench(cases, a.runs, table, a.keep)
+}
+
 /// `bench --compare-sched`: one case under each policy this process may use.
-fn bench_policies(case: &orchestrator::experiments::bench::Case, runs: usize, keep: Option<PathBuf>) -> ExitCode {
+fn bench_policies(case: &orchestrator::experiments::bench::Case, runs: usize, keep: Option<PathBuf>) -> Outcome {
     use orchestrator::experiments::bench;
     use orchestrator::runtime::config::SchedArg;
-    if runs == 0 {
-        eprintln!("error: --runs must be at least 1, not 0");
-        return ExitCode::from(2);
-    }
     let mut policies = vec![SchedArg::Other, SchedArg::Batch];
     if msgs::ipc::may_use(msgs::Sched::Fifo) {
         policies.push(SchedArg::Fifo);
     } else {
         println!("(fifo left out: this process may not use real-time scheduling; see `ulimit -r`)");
     }
-    let (dir, remove) = match bench::work_dir(keep.as_deref()) {
-        Ok(d) => d,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(1);
-        }
-    };
+    let (dir, remove) = bench::work_dir(keep.as_deref())?;
     let result = bench::measure_policies(case, &policies, runs, &dir);
     if remove {
         let _ = std::fs::remove_dir_all(&dir);
     }
-    match result {
-        Ok(ms) => {
-            for m in &ms {
-                println!("{}", bench::render(m, None));
-            }
-            println!("{}", bench::policies_table(&ms));
-            if ms.iter().all(|m| m.diffs.iter().all(|d| d.is_empty())) {
-                ExitCode::SUCCESS
-            } else {
-                eprintln!("error: a multi-process run folder differs from the in-process one");
-                ExitCode::from(1)
-            }
-        }
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            let bad_input = e.chain().any(|c| c.to_string().contains("scenario") || c.downcast_ref::<UsageError>().is_some());
-            ExitCode::from(if bad_input { 2 } else { 1 })
-        }
+    let ms = result?;
+    for m in &ms {
+        println!("{}", bench::render(m, None));
+    }
+    println!("{}", bench::policies_table(&ms));
+    if ms.iter().all(|m| m.diffs.iter().all(|d| d.is_empty())) {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("error: a multi-process run folder differs from the in-process one");
+        Ok(ExitCode::from(1))
     }
 }
 
-fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, table: Table, keep: Option<PathBuf>) -> ExitCode {
+fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, table: Table, keep: Option<PathBuf>) -> Outcome {
     use orchestrator::experiments::bench;
-    if runs == 0 {
-        eprintln!("error: --runs must be at least 1, not 0");
-        return ExitCode::from(2);
-    }
-    let (dir, remove) = match bench::work_dir(keep.as_deref()) {
-        Ok(d) => d,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(1);
-        }
-    };
+    let (dir, remove) = bench::work_dir(keep.as_deref())?;
     let mut ok = true;
     let mut measured = Vec::new();
     for (i, (case, target)) in cases.iter().enumerate() {
@@ -609,12 +499,10 @@ fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs
                 measured.push(m);
             }
             Err(e) => {
-                eprintln!("error: {e:#}");
-                let bad_input = e.chain().any(|c| c.to_string().contains("scenario") || c.downcast_ref::<UsageError>().is_some());
                 if remove {
                     let _ = std::fs::remove_dir_all(&dir);
                 }
-                return ExitCode::from(if bad_input { 2 } else { 1 });
+                return Err(e);
             }
         }
     }
@@ -628,62 +516,37 @@ fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs
     } else {
         println!("run folders kept in {}", dir.display());
     }
-    if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 /// `orchestrator nav-study`: exit 2 for bad input, 1 if a run or a file fails.
-fn nav_study(kinds: Option<String>, seeds: u64, steps: u32, out: PathBuf, jobs: Option<usize>) -> ExitCode {
+fn nav_study(kinds: Option<String>, seeds: u64, steps: u32, out: PathBuf, jobs: Option<usize>) -> Outcome {
     use orchestrator::experiments::nav_study;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let req = nav_study::StudyRequest { kinds, seeds, steps, jobs };
-    let kinds = match req.check() {
-        Ok(k) => k,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let rows = match nav_study::study(&kinds, seeds, steps, jobs) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
-        }
-    };
+    let kinds = req.check().map_err(BadInput::new)?;
+    let rows = nav_study::study(&kinds, seeds, steps, jobs).map_err(anyhow::Error::msg)?;
     print!("{}", nav_study::render(&rows));
     let title = format!("Navigation study: {} map kinds x {seeds} seeds, step limit {steps}", kinds.len());
-    match nav_study::write(&out, &rows, &title) {
-        Ok(p) => {
-            println!("-> {}", p.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    let p = nav_study::write(&out, &rows, &title)?;
+    println!("-> {}", p.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `orchestrator nav-compare`: exit 2 for bad input.
-fn nav_compare(scenario: String, seeds: u64, first_seed: u64, params: Vec<String>, jobs: Option<usize>) -> ExitCode {
-    let s = match msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params)) {
-        Ok(s) => s,
-        Err(e) => return usage(e.into()),
-    };
+fn nav_compare(scenario: String, seeds: u64, first_seed: u64, params: Vec<String>, jobs: Option<usize>) -> Outcome {
+    let s = msgs::Scenario::load(&scenario).and_then(|s| orchestrator::runtime::config::apply_params(s, &params))?;
     if !s.navigates() {
-        eprintln!("error: scenario `{}` does not navigate (mission = detect)", s.name);
-        return ExitCode::from(2);
+        return Err(BadInput::new(format!("scenario `{}` does not navigate (mission = detect)", s.name)).into());
     }
     if seeds < 1 || first_seed.checked_add(seeds - 1).is_none_or(|last| last > msgs::scenario::MAX_SEED) {
-        eprintln!("error: --seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {}", msgs::scenario::MAX_SEED);
-        return ExitCode::from(2);
+        let max = msgs::scenario::MAX_SEED;
+        return Err(
+            BadInput::new(format!("--seeds {seeds} from --first-seed {first_seed}: at least 1 seed, the last at most {max}")).into()
+        );
     }
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let rows = orchestrator::experiments::compare::compare(&s, first_seed, seeds, jobs);
     print!("{}", orchestrator::experiments::compare::render(&s, &rows));
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }

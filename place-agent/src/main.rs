@@ -46,11 +46,7 @@ fn main() -> ExitCode {
             if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
                 msgs::ipc::tidy_after_no_orchestrator(&run);
             }
-            if e.chain().any(|c| c.downcast_ref::<msgs::grid::TilingError>().is_some()) {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
     }
 }

@@ -43,7 +43,7 @@ fn main() -> ExitCode {
             if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
                 msgs::ipc::tidy_after_no_orchestrator(&run);
             }
-            ExitCode::from(1)
+            ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
     }
 }

@@ -87,7 +87,7 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
         ..Default::default()
     }
     .check()
-    .map_err(|e| anyhow::anyhow!("{e}"))
+    .map_err(|e| msgs::exit::BadInput::new(e).into())
 }
 
 /// Run one case: in-process once, then multi-process `runs` times, into `dir`.

@@ -79,7 +79,8 @@ pub struct Recorder {
     tally: Tally,
 }
 
-/// Why a run may not write into its `--out` folder: bad input, exit 2, nothing touched.
+/// Why a run may not write into its `--out` folder: bad input (it comes as a
+/// [`msgs::exit::BadInput`], exit 2), nothing touched.
 #[derive(Debug, thiserror::Error)]
 pub enum FolderRefused {
     #[error("output {0} exists and is not a folder")]
@@ -107,11 +108,16 @@ pub struct Claim {
     _lock: File,
 }
 
+/// A refusal as the bad input it is.
+fn refuse(why: FolderRefused) -> anyhow::Error {
+    msgs::exit::BadInput::new(why).into()
+}
+
 /// Claim `dir` for a run: create it, or refuse a non-empty one unless `force`, and with
 /// `force` refuse one that is not a run folder (no `world.json`) rather than delete in it.
 pub fn claim_dir(dir: &Path, force: bool) -> Result<Claim> {
     if dir.exists() && !dir.is_dir() {
-        return Err(FolderRefused::NotAFolder(dir.to_path_buf()).into());
+        return Err(refuse(FolderRefused::NotAFolder(dir.to_path_buf())));
     }
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let lock_path = dir.join(schema::LOCK);
@@ -123,7 +129,7 @@ pub fn claim_dir(dir: &Path, force: bool) -> Result<Claim> {
         .with_context(|| format!("creating {}", lock_path.display()))?;
     match lock.try_lock() {
         Ok(()) => {}
-        Err(std::fs::TryLockError::WouldBlock) => return Err(FolderRefused::InUse(dir.to_path_buf(), schema::LOCK.into()).into()),
+        Err(std::fs::TryLockError::WouldBlock) => return Err(refuse(FolderRefused::InUse(dir.to_path_buf(), schema::LOCK.into()))),
         Err(std::fs::TryLockError::Error(e)) => return Err(e).with_context(|| format!("locking {}", lock_path.display())),
     }
     let claim = Claim { dir: dir.to_path_buf(), _lock: lock };
@@ -131,10 +137,10 @@ pub fn claim_dir(dir: &Path, force: bool) -> Result<Claim> {
     let non_empty = others.any(|e| e.map(|e| e.file_name() != schema::LOCK).unwrap_or(true));
     if non_empty {
         if !force {
-            return Err(FolderRefused::NotEmpty(dir.to_path_buf()).into());
+            return Err(refuse(FolderRefused::NotEmpty(dir.to_path_buf())));
         }
         if !dir.join("world.json").is_file() {
-            return Err(FolderRefused::NotARunFolder(dir.to_path_buf()).into());
+            return Err(refuse(FolderRefused::NotARunFolder(dir.to_path_buf())));
         }
         // the marker first: from here on the folder is incomplete
         for name in std::iter::once(schema::COMPLETE).chain(RUN_FILES) {
@@ -374,7 +380,8 @@ mod tests {
     }
 
     fn refused(e: &anyhow::Error) -> Option<&FolderRefused> {
-        e.downcast_ref::<FolderRefused>()
+        assert_eq!(msgs::exit::exit_code(e.as_ref()), msgs::exit::BAD_INPUT, "{e}");
+        e.downcast_ref::<msgs::exit::BadInput>()?.get_ref().downcast_ref::<FolderRefused>()
     }
 
     /// Issue 11, item 7: the folder is claimed before it is checked; a second claim while the
