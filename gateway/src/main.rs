@@ -26,13 +26,23 @@ struct Cli {
 fn main() -> ExitCode {
     msgs::ipc::process_setup();
     let cli = Cli::parse();
+    // a member of the run while its node lives: the last process out removes the run's files
+    let member = match msgs::ipc::Member::join(&cli.run) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("gateway: error: {e}");
+            return ExitCode::from(msgs::exit::FAILURE);
+        }
+    };
     let args = gateway::GatewayArgs {
         run: cli.run,
         host: cli.host,
         router: cli.router,
         connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
     };
-    match gateway::run(args) {
+    let result = gateway::run(args);
+    drop(member);
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("gateway: error: {e:#}");

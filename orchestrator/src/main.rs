@@ -133,6 +133,17 @@ enum Cmd {
         #[arg(long, default_value_t = 60)]
         wait_s: u64,
     },
+    /// Print the pid of one process of a running multi-process run (from RUN_DIR/agents.json),
+    /// if it still runs that role's binary: ROLE is place TX,TY, uav K, gateway H or
+    /// orchestrator (launch-scripts/kill-agent.sh uses it).
+    Pid {
+        /// The run folder.
+        run_dir: PathBuf,
+        /// place, uav, gateway or orchestrator.
+        role: String,
+        /// TX,TY for a place agent, the id of a UAV, the host of a gateway.
+        which: Option<String>,
+    },
     /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's files.
     View {
         /// The run folder.
@@ -209,7 +220,8 @@ struct SweepArgs {
     quiet: bool,
 }
 
-/// glibc's allocator was a tenth of a place agent's CPU (small vectors of every message).
+/// mimalloc: glibc's allocator costs about a tenth of a place agent's CPU (many small message
+/// vectors; docs/PERFORMANCE.md, "What was tried").
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
@@ -252,6 +264,18 @@ fn command(cmd: Cmd) -> Outcome {
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
         Cmd::Plot { run_dir } => redraw(&run_dir, true),
         Cmd::View { run_dir } => redraw(&run_dir, false),
+        Cmd::Pid { run_dir, role, which } => {
+            use orchestrator::analysis::agents;
+            let found = agents::Who::parse(&role, which.as_deref()).and_then(|who| agents::live_pid_of(&run_dir, &who));
+            match found {
+                Ok(pid) => {
+                    println!("{pid}");
+                    Ok(ExitCode::SUCCESS)
+                }
+                Err(e) if e.is_bad_input() => Err(BadInput::new(e).into()),
+                Err(e) => Err(failure(e)),
+            }
+        }
         Cmd::Bench(a) => bench_command(a),
         Cmd::Watch { run_name, port, wait_s } => {
             let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };

@@ -2,9 +2,9 @@
 //! recorder ([`crate::runtime`]) writes these and the readers ([`crate::analysis`]) read
 //! them, so a key renamed on one side fails to compile on the other.
 //!
-//! **The bytes.** The files were first written from `serde_json::json!` maps, which sort
-//! their keys; to keep every file byte for byte what it was, each struct here that is a JSON
-//! object declares its fields in alphabetical order (`tests::keys_are_sorted` checks it). The
+//! **The bytes.** Each struct here that is a JSON object declares its fields in
+//! alphabetical order, the order `serde_json::json!` maps give, so that the bytes do not
+//! depend on the order of declaration (`tests::keys_are_sorted` checks it). The
 //! event lines of `events.jsonl` are the exception: a model event starts with `step` and
 //! `event`, then its fields in the order declared ([`EventLine`]); a fault event is sorted
 //! ([`FaultLine`]).

@@ -26,7 +26,8 @@ fn parse_tile(s: &str) -> Result<msgs::TileId, String> {
     Ok(msgs::TileId::new(a, b))
 }
 
-/// glibc's allocator was a tenth of a place agent's CPU (small vectors of every message).
+/// mimalloc: glibc's allocator costs about a tenth of a place agent's CPU (many small message
+/// vectors; docs/PERFORMANCE.md, "What was tried").
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
@@ -39,13 +40,20 @@ fn main() -> ExitCode {
         tile: cli.tile,
         connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
     };
-    match place_agent::agent::run(args) {
+    // a member of the run while its node lives: the last process out removes the run's files
+    let member = match msgs::ipc::Member::join(&run) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("place-agent: error: {e}");
+            return ExitCode::from(msgs::exit::FAILURE);
+        }
+    };
+    let result = place_agent::agent::run(args);
+    drop(member);
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("place-agent: error: {e:#}");
-            if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
-                msgs::ipc::tidy_after_no_orchestrator(&run);
-            }
             ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
     }

@@ -51,7 +51,11 @@ fn whole_lines(dir: &Path) {
             continue;
         }
         let bytes = std::fs::read(e.path()).unwrap();
-        assert!(bytes.is_empty() || bytes.ends_with(b"\n"), "{name} ends mid-line: {:?}", String::from_utf8_lossy(&bytes[bytes.len().saturating_sub(80)..]));
+        assert!(
+            bytes.is_empty() || bytes.ends_with(b"\n"),
+            "{name} ends mid-line: {:?}",
+            String::from_utf8_lossy(&bytes[bytes.len().saturating_sub(80)..])
+        );
     }
 }
 
@@ -160,11 +164,17 @@ fn a_scenario_name_or_an_event_cannot_break_the_page() {
     let base = Command::new(exe("orchestrator")).args(["scenario", "paper-50"]).output().unwrap();
     assert!(base.status.success());
     let toml = String::from_utf8(base.stdout).unwrap();
-    let toml: String =
-        toml.lines().map(|l| if l.starts_with("name") { "name = \"<!--<script>\u{2028}&\"".to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n");
+    let toml: String = toml
+        .lines()
+        .map(|l| if l.starts_with("name") { "name = \"<!--<script>\u{2028}&\"".to_string() } else { l.to_string() })
+        .collect::<Vec<_>>()
+        .join("\n");
     std::fs::write(&scenario, toml + "\n").unwrap();
     let out = d.join("run");
-    let o = run_to_end(orchestrator(&["--in-process", "--scenario", scenario.to_str().unwrap(), "--steps", "60", "--out", out.to_str().unwrap()]), Duration::from_secs(120));
+    let o = run_to_end(
+        orchestrator(&["--in-process", "--scenario", scenario.to_str().unwrap(), "--steps", "60", "--out", out.to_str().unwrap()]),
+        Duration::from_secs(120),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_scripts_intact(&out.join("view.html"));
     // a crafted event line in the folder: the page is written from it as it stands
@@ -197,7 +207,10 @@ fn longest_name_runs(test: &str, extra: &[&str]) {
     let d = tmp_dir(test);
     let probe = d.join("probe");
     let stem = format!("t{}_", std::process::id());
-    let len = (stem.len()..=80).take_while(|&n| accepts(&format!("{stem}{}", "e".repeat(n - stem.len())), extra, &probe)).last().expect("a short name is accepted");
+    let len = (stem.len()..=80)
+        .take_while(|&n| accepts(&format!("{stem}{}", "e".repeat(n - stem.len())), extra, &probe))
+        .last()
+        .expect("a short name is accepted");
     assert!(len >= 24, "only names up to {len} characters are accepted");
     let longest = format!("{stem}{}", "e".repeat(len - stem.len()));
     let out = d.join("longest");
@@ -388,13 +401,35 @@ fn a_second_user_can_run_after_root() {
     let d = tmp_dir("second_user");
     let rooted = run_name("rooted");
     let o = run_to_end(
-        orchestrator(&["--scenario", "paper-50", "--steps", "10", "--tiles", "2x1", "--run-name", &rooted, "--out", d.join("root").to_str().unwrap()]),
+        orchestrator(&[
+            "--scenario",
+            "paper-50",
+            "--steps",
+            "10",
+            "--tiles",
+            "2x1",
+            "--run-name",
+            &rooted,
+            "--out",
+            d.join("root").to_str().unwrap(),
+        ]),
         Duration::from_secs(120),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mine = nobodys_dir("second_user");
     let run = run_name("nobody");
-    let mut c = orchestrator(&["--scenario", "paper-50", "--steps", "30", "--tiles", "2x1", "--run-name", &run, "--out", mine.join("run").to_str().unwrap()]);
+    let mut c = orchestrator(&[
+        "--scenario",
+        "paper-50",
+        "--steps",
+        "30",
+        "--tiles",
+        "2x1",
+        "--run-name",
+        &run,
+        "--out",
+        mine.join("run").to_str().unwrap(),
+    ]);
     c.uid(NOBODY).gid(NOBODY).env("HOME", &mine).env_remove("RUST_LOG");
     let o = run_to_end(c, Duration::from_secs(120));
     assert!(o.status.success(), "nobody's run failed: {}", String::from_utf8_lossy(&o.stderr));
@@ -410,7 +445,9 @@ fn a_second_user_can_run_after_root() {
 /// does: an exit code (no death by the signal), whole lines, no file left.
 #[test]
 fn hangup_and_timer_signals_stop_a_multi_process_run_cleanly() {
-    for (sig, name) in [(libc::SIGHUP, "hup"), (libc::SIGALRM, "alrm"), (libc::SIGXCPU, "xcpu"), (libc::SIGVTALRM, "vtalrm"), (libc::SIGPROF, "prof")] {
+    for (sig, name) in
+        [(libc::SIGHUP, "hup"), (libc::SIGALRM, "alrm"), (libc::SIGXCPU, "xcpu"), (libc::SIGVTALRM, "vtalrm"), (libc::SIGPROF, "prof")]
+    {
         let test = format!("sig_{name}");
         let run = run_name(&test);
         let d = tmp_dir(&test);
@@ -467,7 +504,19 @@ fn navigation_keys_are_checked_in_a_detection_scenario() {
             let param = format!("{key}={bad}");
             let out = d.join(format!("{key}-{bad}"));
             let o = Command::new(exe("orchestrator"))
-                .args(["run", "--in-process", "--scenario", "paper-50", "--steps", "5", "--quiet", "--param", &param, "--out", out.to_str().unwrap()])
+                .args([
+                    "run",
+                    "--in-process",
+                    "--scenario",
+                    "paper-50",
+                    "--steps",
+                    "5",
+                    "--quiet",
+                    "--param",
+                    &param,
+                    "--out",
+                    out.to_str().unwrap(),
+                ])
                 .output()
                 .unwrap();
             let err = String::from_utf8_lossy(&o.stderr);

@@ -12,7 +12,7 @@ fn run_args<'a>(scenario: &'a str, steps: &'a str, dumps: &'a str, out: &'a Path
 }
 
 /// A real-time run (`--sched fifo`) has the machine to itself: while it runs, the other runs of
-/// this binary would get almost no CPU (and one of them once took minutes), so they share this
+/// this binary would get almost no CPU (a run can then take minutes), so they share this
 /// lock and the real-time one takes it alone.
 static REALTIME: std::sync::RwLock<()> = std::sync::RwLock::new(());
 

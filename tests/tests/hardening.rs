@@ -1,7 +1,6 @@
-//! Faults and input that once broke a run (issue "Faults and bad input that break a run
-//! today"): a reused run name, signals other than SIGINT/SIGTERM, a place agent killed
-//! during the handshake, a UAV and a place agent dying together. Each run must end well and
-//! write the in-process folder.
+//! Faults and input a run must survive: a reused run name, signals other than SIGINT and
+//! SIGTERM, a place agent killed during the handshake, a UAV and a place agent dying
+//! together. Each run must end well and write the in-process folder.
 
 mod common;
 use common::*;

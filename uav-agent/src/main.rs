@@ -22,7 +22,8 @@ struct Cli {
     request_timeout_ms: u64,
 }
 
-/// glibc's allocator was a tenth of a place agent's CPU (small vectors of every message).
+/// mimalloc: glibc's allocator costs about a tenth of a place agent's CPU (many small message
+/// vectors; docs/PERFORMANCE.md, "What was tried").
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
@@ -36,13 +37,20 @@ fn main() -> ExitCode {
         connect_timeout: Duration::from_millis(cli.connect_timeout_ms),
         request_timeout: Duration::from_millis(cli.request_timeout_ms),
     };
-    match uav_agent::agent::run(args) {
+    // a member of the run while its node lives: the last process out removes the run's files
+    let member = match msgs::ipc::Member::join(&run) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("uav-agent: error: {e}");
+            return ExitCode::from(msgs::exit::FAILURE);
+        }
+    };
+    let result = uav_agent::agent::run(args);
+    drop(member);
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("uav-agent: error: {e:#}");
-            if e.chain().any(|c| matches!(c.downcast_ref::<msgs::ipc::IpcError>(), Some(msgs::ipc::IpcError::NoOrchestrator { .. }))) {
-                msgs::ipc::tidy_after_no_orchestrator(&run);
-            }
             ExitCode::from(msgs::exit::exit_code(e.as_ref()))
         }
     }

@@ -125,7 +125,11 @@ impl Member {
         let t = std::time::Instant::now();
         while !super::os::try_lock_shared(&file) {
             if t.elapsed() > std::time::Duration::from_secs(5) {
-                return Err(IpcError::Port { what: "members lock", name: path.display().to_string(), detail: "held exclusively for 5 s".into() });
+                return Err(IpcError::Port {
+                    what: "members lock",
+                    name: path.display().to_string(),
+                    detail: "held exclusively for 5 s".into(),
+                });
             }
             std::thread::sleep(std::time::Duration::from_millis(5));
         }

@@ -22,8 +22,8 @@ pub use crate::service::Kind;
 pub use iceoryx2;
 
 pub use files::{
-    census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files, shm_usage,
-    tidy_after_no_orchestrator, user_dir, Census, Member, RunLock,
+    census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files,
+    shm_usage, tidy_after_no_orchestrator, user_dir, Census, Member, RunLock,
 };
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
@@ -31,9 +31,12 @@ pub use os::{
 };
 pub use ports::{
     drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener, Notifier,
-    Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, PROXY_SPARE, SPARE, VIEW_BUFFER, VIEW_WATCHERS,
+    Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, PROXY_SPARE, SPARE, VIEW_BUFFER,
+    VIEW_WATCHERS,
 };
-pub use wait::{termination_pipe, termination_requested, Doorbell, Flow, WaitStats, Waiter, Wake, AGENT_TICK, IDLE_TICK, TERMINATION_SIGNALS};
+pub use wait::{
+    termination_pipe, termination_requested, Doorbell, Flow, WaitStats, Waiter, Wake, AGENT_TICK, IDLE_TICK, TERMINATION_SIGNALS,
+};
 
 use crate::WireError;
 use std::time::Duration;

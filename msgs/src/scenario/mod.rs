@@ -10,8 +10,8 @@ mod presets;
 mod validate;
 
 pub use presets::{nav_100, paper_100, paper_50, swarm_200};
-pub use validate::ScenarioError;
 use validate::invalid;
+pub use validate::ScenarioError;
 
 use crate::grid::{Cell, Heading, Rect};
 use serde::{Deserialize, Serialize};

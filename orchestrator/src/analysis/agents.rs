@@ -28,7 +28,11 @@ impl Who {
             "gateway" => number("a host number").map(Who::Gateway),
             "orchestrator" if which.is_none() => Ok(Who::Orchestrator),
             "orchestrator" => Err(bad("nothing after orchestrator")),
-            _ => Err(AgentsError::BadWho { role: role.to_string(), which: which.unwrap_or("").to_string(), expected: "place, uav, gateway or orchestrator" }),
+            _ => Err(AgentsError::BadWho {
+                role: role.to_string(),
+                which: which.unwrap_or("").to_string(),
+                expected: "place, uav, gateway or orchestrator",
+            }),
         }
     }
 
@@ -98,7 +102,10 @@ pub fn pid_of(dir: &Path, who: &Who) -> Result<u32, AgentsError> {
 
 fn find(a: &Agents, who: &Who) -> Option<u32> {
     let hit = |kind: AgentKind, tile: Option<&str>, id: Option<u16>| {
-        a.agents.iter().find(|x| x.kind == kind && (tile.is_none() || x.tile.as_deref() == tile) && (id.is_none() || x.id == id)).map(|x| x.pid)
+        a.agents
+            .iter()
+            .find(|x| x.kind == kind && (tile.is_none() || x.tile.as_deref() == tile) && (id.is_none() || x.id == id))
+            .map(|x| x.pid)
     };
     match who {
         Who::Orchestrator => Some(a.orchestrator),
@@ -144,7 +151,14 @@ mod tests {
         assert_eq!(Who::parse("place", Some("1,2")).unwrap(), Who::Place("1,2".into()));
         assert_eq!(Who::parse("uav", Some("3")).unwrap(), Who::Uav(3));
         assert_eq!(Who::parse("orchestrator", None).unwrap(), Who::Orchestrator);
-        for (r, w) in [("place", Some("1")), ("place", None), ("uav", Some("x")), ("gateway", Some("-1")), ("tile", Some("1,1")), ("orchestrator", Some("1"))] {
+        for (r, w) in [
+            ("place", Some("1")),
+            ("place", None),
+            ("uav", Some("x")),
+            ("gateway", Some("-1")),
+            ("tile", Some("1,1")),
+            ("orchestrator", Some("1")),
+        ] {
             let e = Who::parse(r, w).unwrap_err().to_string();
             assert!(e.contains(r), "{r} {w:?}: {e}");
         }

@@ -1,6 +1,6 @@
 //! Rounds of a job the supervisor must not wait on for ever: iceoryx2's dead-node cleanup.
-//! It once hung on the zero-sized segment of a process killed while it created a connection
-//! (docs/upstream-iceoryx2-zero-size-open.md), and with forty dead UAVs on a loaded machine
+//! It can hang inside iceoryx2 (the zero-sized segment of a process killed while it created a
+//! connection, docs/upstream-iceoryx2-zero-size-open.md, patched in vendor/), and with forty dead UAVs on a loaded machine
 //! one round takes longer than the supervisor can stand still (seconds; it is milliseconds
 //! otherwise). So it runs on a thread of its own, one round at a time:
 //!

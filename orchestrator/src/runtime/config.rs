@@ -11,6 +11,8 @@ use std::path::PathBuf;
 pub enum UsageError {
     #[error(transparent)]
     Scenario(#[from] msgs::ScenarioError),
+    #[error("--run-name `{name}`: {len} characters, but this user's iceoryx2 paths allow at most {max} on a run over {hosts} host(s) (an event listener's socket path must fit in 108 bytes)")]
+    RunNameTooLong { name: String, len: usize, max: usize, hosts: u16 },
     #[error(transparent)]
     Tiling(#[from] msgs::grid::TilingError),
     #[error("--dump-fields: `{0}` is not a step number")]
@@ -113,10 +115,10 @@ impl From<SchedArg> for msgs::Sched {
 }
 
 /// How many steps place agents may run ahead of the recorder by default. It also sets how
-/// often they send checkpoints (every half lookahead): paper-100 on 4x4 tiles ran at
-/// 668-782 steps/s with 8 and at 746-807 with 16, for 5-10 % less CPU (five runs each,
-/// side by side), since a checkpoint is a copy and an encoding of the whole tile, and the
-/// orchestrator's decoding of it.
+/// often they send checkpoints (every half lookahead), each a copy and an encoding of the
+/// whole tile and the orchestrator's decoding of it: 16 costs 5-10 % less CPU than 8 on
+/// paper-100 over 4x4 tiles (re-measure: `orchestrator run --scenario paper-100 --tiles 4x4
+/// --steps 2000 --lookahead 8` against `--lookahead 16`, alternating; docs/PERFORMANCE.md).
 pub const DEFAULT_LOOKAHEAD: u32 = 16;
 
 /// A checked run request.
@@ -500,6 +502,10 @@ impl RawRunOptions {
         };
         crate::runtime::budget::check(&shape, self.max_memory_mib)?;
         let run_name = self.run_name.unwrap_or_else(|| format!("r{}_{}", std::process::id(), scenario.seed));
+        let max = msgs::ipc::max_run_name_len(self.hosts);
+        if run_name.len() > max {
+            return Err(UsageError::RunNameTooLong { len: run_name.len(), name: run_name, max, hosts: self.hosts });
+        }
         let namespace = RunNamespace::new(run_name, self.hosts);
         let out = self.out.unwrap_or_else(|| {
             let stem = std::path::Path::new(&self.scenario).file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());

@@ -21,6 +21,10 @@ use tracing::info;
 pub fn run_multi_process(o: &RunOptions) -> Result<Finished> {
     // First of all, before any file is touched: no other live run may have this name.
     let _lock = o.namespace.lock()?;
+    // No file of the namespace may be another user's (removed as root, refused otherwise),
+    // and this process is a member of the run until its files are gone (ipc::Member).
+    msgs::ipc::claim_namespace(o.namespace.name())?;
+    let _member = msgs::ipc::Member::join(o.namespace.name())?;
     // What a dead run of this name left behind is removed by iceoryx2's own dead-node
     // cleanup when our node is created; files are never deleted here, since a watcher of
     // this name may already be waiting on them.

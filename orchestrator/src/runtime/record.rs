@@ -91,6 +91,23 @@ pub enum FolderRefused {
     NotEmpty(PathBuf),
     #[error("--force: {0} is not a run folder (no world.json); refusing to delete anything in it")]
     NotARunFolder(PathBuf),
+    #[error("output folder {0}: {1}")]
+    Unwritable(PathBuf, String),
+}
+
+/// An error making or locking the output folder: the user's input (a path through a file,
+/// a read-only or foreign folder) unless the machine itself failed (a full disk, say).
+fn output_error(dir: &Path, what: &str, e: std::io::Error) -> anyhow::Error {
+    use std::io::ErrorKind as K;
+    let users = matches!(
+        e.kind(),
+        K::NotADirectory | K::PermissionDenied | K::ReadOnlyFilesystem | K::NotFound | K::AlreadyExists | K::InvalidInput
+    );
+    if users {
+        refuse(FolderRefused::Unwritable(dir.to_path_buf(), format!("cannot be {what} ({e})")))
+    } else {
+        anyhow::Error::new(e).context(format!("{what} {}", dir.display()))
+    }
 }
 
 /// The files and folders a run writes, which `--force` removes.
@@ -119,14 +136,9 @@ pub fn claim_dir(dir: &Path, force: bool) -> Result<Claim> {
     if dir.exists() && !dir.is_dir() {
         return Err(refuse(FolderRefused::NotAFolder(dir.to_path_buf())));
     }
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    fs::create_dir_all(dir).map_err(|e| output_error(dir, "made", e))?;
     let lock_path = dir.join(schema::LOCK);
-    let lock = File::options()
-        .create(true)
-        .write(true)
-        .truncate(false)
-        .open(&lock_path)
-        .with_context(|| format!("creating {}", lock_path.display()))?;
+    let lock = File::options().create(true).write(true).truncate(false).open(&lock_path).map_err(|e| output_error(dir, "written", e))?;
     match lock.try_lock() {
         Ok(()) => {}
         Err(std::fs::TryLockError::WouldBlock) => return Err(refuse(FolderRefused::InUse(dir.to_path_buf(), schema::LOCK.into()))),

@@ -8,7 +8,7 @@ use crate::runtime::progress::progress_bar;
 use crate::runtime::record::{claim_dir, merge, Claim, Recorder};
 use crate::runtime::world::{start_states, World};
 use crate::schema;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::time::Instant;
 
 /// A recorded run: its summary, and its hold on the run folder, to be completed
@@ -28,7 +28,14 @@ pub fn run_in_process(o: &RunOptions) -> Result<Finished> {
     let pb = progress_bar(o.progress, o.steps);
     let started = Instant::now();
     let mut dumps = o.dump_steps.iter().peekable();
+    // SIGINT, SIGTERM, SIGHUP and the timer signals stop it between two steps, as they stop
+    // the multi-process run: whole lines, an error naming the last recorded step
+    msgs::ipc::termination_pipe().context("installing the termination handlers")?;
     for t in 1..=o.steps {
+        if msgs::ipc::termination_requested() {
+            pb.finish_and_clear();
+            anyhow::bail!("interrupted at step {t}; the run folder holds steps 1..{}", t - 1);
+        }
         let dump = dumps.next_if(|&&d| d == t).is_some();
         let reports = world.step(t, dump);
         rec.step(&merge(t, reports, world.tiling(), &o.scenario))?;

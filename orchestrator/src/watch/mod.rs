@@ -479,7 +479,9 @@ mod tests {
         for ok in ["127.0.0.1", "127.0.0.1:8080", "localhost", "LOCALHOST:1", "[::1]", "[::1]:80"] {
             assert!(loopback_host(ok), "{ok}");
         }
-        for bad in ["", "evil.example", "127.0.0.1.evil.example", "localhost.evil:80", "[::1", "[::2]:80", "127.0.0.1:x", "127.0.0.1:99999", "::1"] {
+        for bad in
+            ["", "evil.example", "127.0.0.1.evil.example", "localhost.evil:80", "[::1", "[::2]:80", "127.0.0.1:x", "127.0.0.1:99999", "::1"]
+        {
             assert!(!loopback_host(bad), "{bad}");
         }
     }
