@@ -154,8 +154,9 @@ pub(super) struct Tile<R> {
 }
 
 impl<R> Tile<R> {
-    /// Tile `id` at the start of the run, or, for a replacement (`cfg.tile_resume`), at the
-    /// orchestrator's copy, waiting for the roll-back to it.
+    /// Tile `id` at the start of the run, or, for a replacement, at the orchestrator's copy
+    /// (`cfg.tile_resume`; the start itself when no copy was recorded yet), waiting in the
+    /// epoch before `cfg.epoch` for the roll-back to it.
     pub(super) fn new(cfg: RunConfig, id: TileId) -> Result<Tile<R>> {
         let neighbours = cfg.tiling.neighbours(id);
         let mut model = TileModel::new(&cfg.scenario, &cfg.tiling, id);
@@ -173,7 +174,10 @@ impl<R> Tile<R> {
         }
         let snapshots =
             VecDeque::from([Snapshot { step: start_step, cp: model.checkpoint(start_step, expected.values().copied().collect()) }]);
-        let resumed = cfg.tile_resume.is_some();
+        // Only a replacement gets an epoch above 0 (the orchestrator's first epoch). One started
+        // before the first checkpoint was recorded gets no copy, but it must still take part
+        // in the roll-back to step 0: its neighbours wait for its `Halo(0)`.
+        let resumed = cfg.tile_resume.is_some() || cfg.epoch > 0;
         Ok(Tile {
             id,
             model,
@@ -699,6 +703,20 @@ mod tests {
         assert_eq!(c.sort(EAST, NORTH, 1, Exchange::Step, 5), Sorted::Stray, "on another tile's port");
         let serving = Cursor { collecting: None, ..c };
         assert_eq!(serving.sort(EAST, EAST, 1, Exchange::Step, 5), Sorted::Later);
+    }
+
+    #[test]
+    fn a_replacement_before_the_first_checkpoint_starts_from_the_start_and_rolls_back_to_step_0() {
+        let fresh = tile(10);
+        let mut cfg = config(10);
+        cfg.epoch = 1;
+        let mut r = Tile::<u32>::new(cfg, ME).unwrap();
+        assert_eq!((r.step, r.epoch, r.phase.name()), (1, 0, "Done"), "it waits for the roll-back");
+        assert!(r.rollback(1, 0).unwrap());
+        assert_eq!((r.step, r.epoch, r.phase.name()), (0, 1, "Halo"));
+        assert_eq!(r.cursor().collecting, Some(Exchange::Halo), "its neighbours get its Halo(0)");
+        assert_eq!(r.expected, fresh.expected);
+        assert_eq!(r.model.checkpoint(0, vec![]), fresh.model.checkpoint(0, vec![]));
     }
 
     #[test]
