@@ -179,7 +179,7 @@ fn a_scenario_name_or_an_event_cannot_break_the_page() {
     assert_scripts_intact(&out.join("view.html"));
     // a crafted event line in the folder: the page is written from it as it stands
     let mut ev = std::fs::OpenOptions::new().append(true).open(out.join("events.jsonl")).unwrap();
-    writeln!(ev, r#"{{"step":3,"event":"agent_died","agent":"<!--<script>"}}"#).unwrap();
+    writeln!(ev, r#"{{"agent":"<!--<script>","event":"agent_died","pid":7,"status":"<script>","step":3}}"#).unwrap();
     drop(ev);
     let o = Command::new(exe("orchestrator")).args(["view", out.to_str().unwrap()]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

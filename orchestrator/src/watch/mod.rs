@@ -155,6 +155,28 @@ fn fields_json(f: &ViewFields, l: folder::Lambdas) -> String {
     .to_string()
 }
 
+/// The watcher's side of a run. Its fields drop in order, so the membership goes last, once
+/// the node is gone: the last process out of the run removes its files, this watcher too.
+struct ViewPorts {
+    frames: ipc::Subscriber<ViewFrame>,
+    fields: ipc::Subscriber<ViewFields>,
+    waiter: ipc::Waiter,
+    bus: Bus,
+    _member: ipc::Member,
+}
+
+impl ViewPorts {
+    fn open(run_name: &str) -> Result<ViewPorts, WatchError> {
+        let member = ipc::Member::join(run_name)?;
+        let bus = Bus::new(run_name, "watcher")?;
+        let frames = bus.view_subscriber(&service::view_frames_any())?;
+        let fields = bus.view_subscriber(&service::view_fields_any())?;
+        let waiter = ipc::Waiter::new(vec![bus.view_listener()?], Duration::from_millis(500))
+            .map_err(|e| WatchError::Other(format!("waitset: {e}")))?;
+        Ok(ViewPorts { frames, fields, waiter, bus, _member: member })
+    }
+}
+
 /// The subscriber loop (its own thread: iceoryx2 ports stay on it). Sends the first frame's
 /// run folder and step count through `first`, then keeps `shared` up to date until the run ends.
 fn subscribe(
@@ -166,31 +188,11 @@ fn subscribe(
     let fail = |e: WatchError| {
         let _ = first.send(Err(e));
     };
-    // A member of the run for as long as its node lives (declared first, dropped last): the
-    // last process out of the run removes its files, this watcher too.
-    let _member = match ipc::Member::join(&run_name) {
-        Ok(m) => m,
-        Err(e) => return fail(e.into()),
+    let mut view = match ViewPorts::open(&run_name) {
+        Ok(v) => v,
+        Err(e) => return fail(e),
     };
-    let bus = match Bus::new(&run_name, "watcher") {
-        Ok(b) => b,
-        Err(e) => return fail(e.into()),
-    };
-    let ports = (|| {
-        Ok::<_, ipc::IpcError>((
-            bus.view_subscriber(&service::view_frames_any())?,
-            bus.view_subscriber(&service::view_fields_any())?,
-            bus.view_listener()?,
-        ))
-    })();
-    let (frames, fields_sub, listener) = match ports {
-        Ok(p) => p,
-        Err(e) => return fail(e.into()),
-    };
-    let mut waiter = match ipc::Waiter::new(vec![listener], Duration::from_millis(500)) {
-        Ok(w) => w,
-        Err(e) => return fail(WatchError::Other(format!("waitset: {e}"))),
-    };
+    let ViewPorts { frames, fields: fields_sub, bus, waiter, .. } = &mut view;
     let mut first = Some(first);
     let mut lambdas: Option<folder::Lambdas> = None;
     let mut orchestrator: Option<u32> = None;
