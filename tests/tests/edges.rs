@@ -95,6 +95,23 @@ fn nobodys_dir(test: &str) -> PathBuf {
     d
 }
 
+/// A folder `nobody` can run the four binaries from: the build's own if `nobody` may enter
+/// it, or else copies in `dir`.
+fn bins_for_nobody(dir: &Path) -> PathBuf {
+    let own = bin_dir().to_path_buf();
+    let probe =
+        Command::new("sh").args(["-c", &format!("test -x '{}'", own.join("orchestrator").display())]).uid(NOBODY).gid(NOBODY).status();
+    if probe.is_ok_and(|s| s.success()) {
+        return own;
+    }
+    let copy = dir.join("bin");
+    std::fs::create_dir_all(&copy).unwrap();
+    for b in ["orchestrator", "place-agent", "uav-agent", "gateway"] {
+        std::fs::copy(own.join(b), copy.join(b)).unwrap();
+    }
+    copy
+}
+
 // ---- 0: a full run over two hosts ----------------------------------------------------------
 
 /// paper-100 over two hosts runs its full 10,000 steps (it once died at step 6687: the
@@ -418,7 +435,9 @@ fn a_second_user_can_run_after_root() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mine = nobodys_dir("second_user");
     let run = run_name("nobody");
-    let mut c = orchestrator(&[
+    let bins = bins_for_nobody(&mine);
+    let mut c = Command::new(bins.join("orchestrator"));
+    c.arg("run").arg("--quiet").arg("--bin-dir").arg(&bins).args([
         "--scenario",
         "paper-50",
         "--steps",
@@ -613,8 +632,10 @@ fn an_output_folder_that_cannot_be_written_is_bad_input() {
     ];
     // root writes into a mode-555 folder anyway: that case is another user's
     cases.push((ro.join("run").display().to_string(), is_root()));
+    let nobodys = nobodys_dir("bad_out");
+    let bins = if is_root() { bins_for_nobody(&nobodys) } else { bin_dir().to_path_buf() };
     for (out, as_nobody) in cases {
-        let mut c = Command::new(exe("orchestrator"));
+        let mut c = Command::new(if as_nobody { bins.join("orchestrator") } else { exe("orchestrator") });
         c.args(["run", "--in-process", "--scenario", "paper-50", "--steps", "5", "--quiet", "--out", &out]);
         if as_nobody {
             c.uid(NOBODY).gid(NOBODY);
@@ -624,5 +645,6 @@ fn an_output_folder_that_cannot_be_written_is_bad_input() {
         assert_eq!(o.status.code(), Some(2), "--out {out}: {err}");
         assert!(err.contains(&out) || err.contains(out.rsplit('/').nth(1).unwrap_or("")), "the error does not name {out}: {err}");
     }
+    let _ = std::fs::remove_dir_all(&nobodys);
     let _ = std::fs::remove_dir_all(&d);
 }
