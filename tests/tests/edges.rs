@@ -19,20 +19,9 @@ fn is_root() -> bool {
     unsafe { libc::getuid() == 0 }
 }
 
-fn in_process(args: &[&str], out: &Path) {
-    let mut a = args.to_vec();
-    a.extend(["--in-process", "--out", out.to_str().unwrap()]);
-    let o = run_to_end(orchestrator(&a), Duration::from_secs(180));
-    assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
-}
-
 fn signal(pid: i32, sig: i32) {
     // SAFETY: a pid of a process this test started.
     assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
-}
-
-fn recorded(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0)
 }
 
 fn wait_recorded(dir: &Path, at: usize) {
@@ -122,7 +111,7 @@ fn paper_100_runs_to_its_full_length_over_two_hosts() {
     let test = "full_two_hosts";
     let d = tmp_dir(test);
     let args = ["--scenario", "paper-100"];
-    in_process(&args, &d.join("in"));
+    in_process_run(&args, &d.join("in"));
     let run = run_name(test);
     let out = d.join("multi");
     let mut v = args.to_vec();
@@ -270,7 +259,7 @@ fn many_hosts(hosts: &str) {
     let tiles = format!("{hosts}x1");
     let width = format!("width={}", hosts.parse::<u32>().unwrap() * 10);
     let args = ["--scenario", "paper-50", "--steps", "40", "--param", &width];
-    in_process(&args, &d.join("in"));
+    in_process_run(&args, &d.join("in"));
     let run = run_name(&test);
     let out = d.join("multi");
     let mut v = args.to_vec();
@@ -358,7 +347,7 @@ fn a_file_planted_by_another_user_does_not_break_a_run() {
     std::fs::set_permissions(&planted, std::fs::Permissions::from_mode(0o666)).unwrap();
     std::os::unix::fs::chown(&planted, Some(NOBODY), Some(NOBODY)).unwrap();
     let args = ["--scenario", "paper-50", "--steps", "400", "--tiles", "2x2"];
-    in_process(&args, &d.join("in"));
+    in_process_run(&args, &d.join("in"));
     let out = d.join("multi");
     let mut g = start_run(&run, &args, &out);
     wait_recorded(&out, 100);

@@ -7,13 +7,6 @@ use common::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn in_process(args: &[&str], out: &Path) {
-    let mut a = args.to_vec();
-    a.extend(["--in-process", "--out", out.to_str().unwrap()]);
-    let o = run_to_end(orchestrator(&a), Duration::from_secs(120));
-    assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
-}
-
 fn kill(pid: i32, sig: i32) {
     // SAFETY: pids of our own orchestrator child and its agents, read from its run folder.
     assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
@@ -44,7 +37,7 @@ fn a_run_name_in_use_is_refused_and_the_live_run_is_unharmed() {
     assert!(!second.exists(), "the refused run created its folder");
     let st = wait_run(&mut g, &d.join("live"), Duration::from_secs(120), "the live run");
     assert!(st.success(), "the live run failed after a second run tried its name");
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &d.join("live"));
     // the name is free again once the run has ended (a SIGKILLed holder frees it too: the
     // kernel drops the lock)
@@ -87,7 +80,7 @@ fn signals_other_than_int_and_term_never_end_a_run() {
     let st = wait_run(&mut g, &out, Duration::from_secs(120), "a signalled run");
     assert!(st.success(), "the run ended with {st}: {}", stderr(&mut g));
     assert!(fault_events(&out).is_empty(), "agents died: {:?}", fault_events(&out));
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);
     let _ = std::fs::remove_dir_all(&d);
@@ -119,7 +112,7 @@ fn a_place_agent_killed_during_the_handshake_is_started_again() {
     kill(victim, libc::SIGKILL);
     let st = wait_run(&mut g, &out, Duration::from_secs(120), "a run whose place agent died in the handshake");
     assert!(st.success(), "the run failed: {}", stderr(&mut g));
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);
     let _ = std::fs::remove_dir_all(&d);
@@ -144,7 +137,7 @@ fn a_uav_and_a_place_agent_dying_together_recover_to_the_same_bits() {
     let s = summary(&out);
     let restarts = s["runtime"]["restarts"].as_u64().unwrap();
     assert!((2..=4).contains(&restarts), "{restarts} restarts (2 expected): {}", s["runtime"]);
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);
     let _ = std::fs::remove_dir_all(&d);
@@ -171,7 +164,7 @@ fn impostors_without_the_run_token_are_ignored() {
     let s = summary(&out);
     assert_eq!(s["runtime"]["restarts"], 0, "{}", s["runtime"]);
     assert!(fault_events(&out).is_empty(), "{:?}", fault_events(&out));
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);
     let _ = std::fs::remove_dir_all(&d);
@@ -277,7 +270,7 @@ fn the_leader_and_a_follower_dying_together_recover_to_the_same_bits() {
     assert!(st.success(), "the run failed: {}", stderr(&mut g));
     let restarted = fault_events(&out).iter().filter(|e| e["event"] == "agent_restarted").count();
     assert!(restarted >= 2, "{:?}", fault_events(&out));
-    in_process(&args, &d.join("ref"));
+    in_process_run(&args, &d.join("ref"));
     assert_same_run(&d.join("ref"), &out);
     drop(g);
     let _ = std::fs::remove_dir_all(&d);

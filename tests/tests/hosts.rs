@@ -24,11 +24,6 @@ fn gateway_pid(dir: &Path, h: u64) -> Option<i32> {
     v["agents"].as_array()?.iter().find(|a| a["kind"] == "gateway" && a["id"] == h).and_then(|a| a["pid"].as_u64()).map(|p| p as i32)
 }
 
-/// Steps recorded so far.
-fn recorded(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0)
-}
-
 fn hosts_figures(dir: &Path, hosts: u64) {
     let s = summary(dir);
     let h = &s["runtime"]["hosts"];

@@ -150,15 +150,6 @@ impl Drop for Member {
     }
 }
 
-/// An agent that found no orchestrator for `run_name` leaves nothing behind: if no live run
-/// holds the name (its [`RunLock`] can be taken), the files its own node made are removed.
-/// Call after the agent's [`Bus`] is dropped.
-pub fn tidy_after_no_orchestrator(run_name: &str) {
-    if let Ok(_lock) = RunLock::acquire(run_name) {
-        remove_run_files(run_name);
-    }
-}
-
 /// Files of run `run_name`'s namespace in `/dev/shm` (whose names are flat, shared by
 /// every user) that another user owns, with their owners.
 pub fn foreign_files(run_name: &str) -> Vec<(PathBuf, u32)> {

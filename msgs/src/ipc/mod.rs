@@ -23,7 +23,7 @@ pub use iceoryx2;
 
 pub use files::{
     census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files,
-    shm_usage, tidy_after_no_orchestrator, user_dir, Census, Member, RunLock,
+    shm_usage, user_dir, Census, Member, RunLock,
 };
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{

@@ -272,3 +272,16 @@ pub fn output_of(mut child: Child) -> Output {
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary.json")).unwrap()
 }
+
+/// The in-process run of `args` into `out`; panics with its stderr if it fails.
+pub fn in_process_run(args: &[&str], out: &Path) {
+    let mut a = args.to_vec();
+    a.extend(["--in-process", "--out", out.to_str().expect("utf-8 path")]);
+    let o = run_to_end(orchestrator(&a), Duration::from_secs(180));
+    assert!(o.status.success(), "in-process run failed: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Steps recorded so far in run folder `dir`.
+pub fn recorded(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("metrics.csv")).map(|m| m.lines().count().saturating_sub(1)).unwrap_or(0)
+}
