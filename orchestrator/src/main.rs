@@ -79,6 +79,10 @@ enum Cmd {
         /// u-shape, pocket, corridor).
         #[arg(long)]
         kinds: Option<String>,
+        /// Comma-separated readings of Section 5 (default: all: printed, field, sight,
+        /// follow, grounded; docs/MODEL.md, "Grounded navigation").
+        #[arg(long)]
+        models: Option<String>,
         /// Seeds 1..=N per map kind.
         #[arg(long, default_value_t = 10)]
         seeds: u64,
@@ -258,7 +262,7 @@ fn command(cmd: Cmd) -> Outcome {
         Cmd::Summary { run_dir, pids } => summary(&run_dir, &pids),
         Cmd::ChaosReport { chaos, reference } => chaos_report(&chaos, &reference),
         Cmd::NavCompare { scenario, seeds, first_seed, params, jobs } => nav_compare(scenario, seeds, first_seed, params, jobs),
-        Cmd::NavStudy { kinds, seeds, steps, out, jobs } => nav_study(kinds, seeds, steps, out, jobs),
+        Cmd::NavStudy { kinds, models, seeds, steps, out, jobs } => nav_study(kinds, models, seeds, steps, out, jobs),
         Cmd::Sweep(a) => sweep(a),
         Cmd::Report { dir } => report_result(orchestrator::analysis::report::write_report(&dir).map(|p| p.display().to_string())),
         Cmd::Fig7Steps { run_dir } => report_result(orchestrator::analysis::report::fig7_steps(&run_dir)),
@@ -544,15 +548,15 @@ fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs
 }
 
 /// `orchestrator nav-study`: exit 2 for bad input, 1 if a run or a file fails.
-fn nav_study(kinds: Option<String>, seeds: u64, steps: u32, out: PathBuf, jobs: Option<usize>) -> Outcome {
+fn nav_study(kinds: Option<String>, models: Option<String>, seeds: u64, steps: u32, out: PathBuf, jobs: Option<usize>) -> Outcome {
     use orchestrator::experiments::nav_study;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let req = nav_study::StudyRequest { kinds, seeds, steps, jobs };
-    let kinds = req.check().map_err(BadInput::new)?;
-    let rows = nav_study::study(&kinds, seeds, steps, jobs).map_err(anyhow::Error::msg)?;
+    let req = nav_study::StudyRequest { kinds, models, seeds, steps, jobs };
+    let (kinds, models) = req.check().map_err(BadInput::new)?;
+    let rows = nav_study::study(&kinds, &models, seeds, steps, jobs).map_err(anyhow::Error::msg)?;
     print!("{}", nav_study::render(&rows));
-    let title = format!("Navigation study: {} map kinds x {seeds} seeds, step limit {steps}", kinds.len());
-    let p = nav_study::write(&out, &rows, &title)?;
+    let title = format!("Navigation study: {} map kinds x {} models x {seeds} seeds, step limit {steps}", kinds.len(), models.len());
+    let p = nav_study::write(&out, &rows, &title, steps)?;
     println!("-> {}", p.display());
     Ok(ExitCode::SUCCESS)
 }

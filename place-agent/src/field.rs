@@ -68,8 +68,15 @@ pub struct Diffuser {
     map: Rect,
     keep: f64,
     scale: f64,
-    /// `G/|N(j)|` for every cell of `pre_rect`.
+    /// `G/|N(j)|` for every cell of `pre_rect` (`G/8`, or 0 for an obstacle cell, among
+    /// free cells only).
     share: Vec<f64>,
+    /// Among free cells only ([`Diffuser::free_cells`]): the share each cell of `out_rect`
+    /// keeps, `1 - G + b G/8` with `b` its directions that meet an obstacle or the edge.
+    /// Empty otherwise (every cell keeps `1 - G`).
+    keep_at: Vec<f64>,
+    /// Among free cells only: the obstacle cells of `out_rect`, which hold nothing.
+    hold_nothing: Vec<Cell>,
     /// Reused: the terms `G/|N(j)| * pre_j` over `pre_rect`, each computed once for the up to
     /// eight cells that add it.
     term: Vec<f64>,
@@ -78,7 +85,39 @@ pub struct Diffuser {
 impl Diffuser {
     pub fn new(map: &Rect, pre_rect: &Rect, out_rect: &Rect, p: Diffusion) -> Diffuser {
         let share = pre_rect.cells().map(|c| p.g / neighbour_count(map, c) as f64).collect();
-        Diffuser { pre_rect: *pre_rect, out_rect: *out_rect, map: *map, keep: 1.0 - p.g, scale: 1.0 - p.e, share, term: Vec::new() }
+        Diffuser {
+            pre_rect: *pre_rect,
+            out_rect: *out_rect,
+            map: *map,
+            keep: 1.0 - p.g,
+            scale: 1.0 - p.e,
+            share,
+            keep_at: Vec::new(),
+            hold_nothing: Vec::new(),
+            term: Vec::new(),
+        }
+    }
+
+    /// The field among free cells only (`nav_field = "free"`): an obstacle cell holds
+    /// nothing and passes nothing on; a free cell `i` gives `G/8` to each of its 8
+    /// directions and keeps the share of each direction that meets an obstacle cell or the
+    /// map's edge:
+    /// `new_i = (1-E) * ((1 - G + b_i G/8) * pre_i + sum_{j free in N(i)} G/8 * pre_j)`.
+    /// Its steady state has no local maximum away from the sources (MODEL-NOTES' hint;
+    /// docs/MODEL.md, "Grounded navigation"). `blocked` must be known over `pre_rect`.
+    pub fn free_cells(map: &Rect, pre_rect: &Rect, out_rect: &Rect, p: Diffusion, blocked: &impl Fn(Cell) -> bool) -> Diffuser {
+        let mut d = Diffuser::new(map, pre_rect, out_rect, p);
+        let g8 = p.g / 8.0;
+        d.share = pre_rect.cells().map(|c| if blocked(c) { 0.0 } else { g8 }).collect();
+        d.keep_at = out_rect
+            .cells()
+            .map(|c| {
+                let b = NEIGHBOUR_ORDER.iter().filter(|&&(dx, dy)| !map.contains(c.offset(dx, dy)) || blocked(c.offset(dx, dy))).count();
+                (1.0 - p.g) + b as f64 * g8
+            })
+            .collect();
+        d.hold_nothing = out_rect.cells().filter(|&c| blocked(c)).collect();
+        d
     }
 
     /// `out_i = (1-E) * ((1-G) * pre_i + sum_{j in N(i)} G/|N(j)| * pre_j)`, the neighbours
@@ -123,6 +162,7 @@ impl Diffuser {
             }
         }
         let term = &self.term[..];
+        let keep_at = &self.keep_at[..];
         let (px0, px1) = (part.x0, part.x0 + part.w);
         for y in part.y0..part.y0 + part.h {
             let start = or.index(Cell::new(part.x0, y));
@@ -141,16 +181,30 @@ impl Diffuser {
                     }
                     sum += term[(i as isize + dy as isize * stride as isize + dx as isize) as usize];
                 }
-                out_row[(x - px0) as usize] = scale * (keep * pre[i] + sum);
+                let kp = if keep_at.is_empty() { keep } else { keep_at[or.index(Cell::new(x, y))] };
+                out_row[(x - px0) as usize] = scale * (kp * pre[i] + sum);
             }
             if fx0 < fx1 {
                 let (i, n) = (index(fx0), (fx1 - fx0) as usize);
                 let (b, m, t) = (&term[i - stride - 1..][..n + 2], &term[i - 1..][..n + 2], &term[i + stride - 1..][..n + 2]);
                 let (pm, o) = (&pre[i..][..n], &mut out_row[(fx0 - px0) as usize..][..n]);
-                for k in 0..n {
-                    let sum = 0.0 + b[k] + b[k + 1] + b[k + 2] + m[k] + m[k + 2] + t[k] + t[k + 1] + t[k + 2];
-                    o[k] = scale * (keep * pm[k] + sum);
+                if keep_at.is_empty() {
+                    for k in 0..n {
+                        let sum = 0.0 + b[k] + b[k + 1] + b[k + 2] + m[k] + m[k + 2] + t[k] + t[k + 1] + t[k + 2];
+                        o[k] = scale * (keep * pm[k] + sum);
+                    }
+                } else {
+                    let ka = &keep_at[or.index(Cell::new(fx0, y))..][..n];
+                    for k in 0..n {
+                        let sum = 0.0 + b[k] + b[k + 1] + b[k + 2] + m[k] + m[k + 2] + t[k] + t[k + 1] + t[k + 2];
+                        o[k] = scale * (ka[k] * pm[k] + sum);
+                    }
                 }
+            }
+        }
+        for &c in &self.hold_nothing {
+            if part.contains(c) {
+                out[or.index(c)] = 0.0;
             }
         }
     }
@@ -158,13 +212,17 @@ impl Diffuser {
 
 /// The guiding field of the target region after `steps` steps of emission from zero, over
 /// the whole `map` (row-major): Eqs. (1)-(4) with the field's own `p`, every cell with
-/// `sources[i]` depositing `p.d` each step. Every place agent computes the same bits, so
-/// the warm-up needs no exchange (it is the field the region has been emitting before the
-/// mission starts).
-pub fn nav_warmup(map: &Rect, sources: &[bool], p: Diffusion, steps: u32) -> Vec<f64> {
+/// `sources[i]` depositing `p.d` each step; among free cells only when `obstacle` is given
+/// ([`Diffuser::free_cells`]). Every place agent computes the same bits, so the warm-up
+/// needs no exchange (it is the field the region has been emitting before the mission
+/// starts).
+pub fn nav_warmup(map: &Rect, sources: &[bool], obstacle: Option<&[bool]>, p: Diffusion, steps: u32) -> Vec<f64> {
     let mut field = vec![0.0; map.area()];
     let mut pre = vec![0.0; map.area()];
-    let mut d = Diffuser::new(map, map, map, p);
+    let mut d = match obstacle {
+        Some(o) => Diffuser::free_cells(map, map, map, p, &|c: Cell| o[map.index(c)]),
+        None => Diffuser::new(map, map, map, p),
+    };
     for _ in 0..steps {
         for ((q, &f), &src) in pre.iter_mut().zip(&field).zip(sources) {
             *q = deposit(f, src, p.d);
@@ -497,5 +555,96 @@ mod tests {
             }
             prop_assert_eq!(got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
         }
+
+        /// The field among free cells only, against a plain loop written from its definition
+        /// (free-cell neighbours only, `G/8` each way, the blocked ways' shares kept), to
+        /// 1e-12 after a few steps, on any map, obstacle layout and set of sources.
+        #[test]
+        fn free_cell_field_matches_a_plain_loop(w in 2i32..12, h in 2i32..12, walls in proptest::collection::vec(any::<bool>(), 144), srcs in proptest::collection::vec(any::<bool>(), 144), steps in 1u32..30, e in 0.0f64..0.5, g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let n = map.area();
+            let obstacle: Vec<bool> = (0..n).map(|i| walls[i] && i % 3 == 0).collect();
+            let sources: Vec<bool> = (0..n).map(|i| srcs[i] && !obstacle[i]).collect();
+            let p = Diffusion { e, g, d: 5.0 };
+            let got = nav_warmup(&map, &sources, Some(&obstacle), p, steps);
+            let mut want = vec![0.0f64; n];
+            for _ in 0..steps {
+                let pre: Vec<f64> = (0..n).map(|i| want[i] + if sources[i] { p.d } else { 0.0 }).collect();
+                let mut next = vec![0.0f64; n];
+                for c in map.cells() {
+                    let i = map.index(c);
+                    if obstacle[i] {
+                        continue;
+                    }
+                    let (mut kept, mut sum) = (1.0 - g, 0.0);
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            if (dx, dy) == (0, 0) {
+                                continue;
+                            }
+                            let j = c.offset(dx, dy);
+                            if map.contains(j) && !obstacle[map.index(j)] {
+                                sum += g / 8.0 * pre[map.index(j)];
+                            } else {
+                                kept += g / 8.0;
+                            }
+                        }
+                    }
+                    next[i] = (1.0 - e) * (kept * pre[i] + sum);
+                }
+                want = next;
+            }
+            for i in 0..n {
+                prop_assert!((got[i] - want[i]).abs() <= 1e-12 * want[i].abs().max(1.0), "cell {i}: {} against {}", got[i], want[i]);
+                if obstacle[i] {
+                    prop_assert_eq!(got[i], 0.0);
+                }
+            }
+        }
+
+        /// Among free cells, a source's steady field has no local maximum away from the
+        /// sources: every free cell without a source that holds any field has a free
+        /// neighbour holding more, a source counted with its deposit (MODEL-NOTES' hint, so
+        /// a climber cannot stall; next to a source a cell may hold more than the source's
+        /// own value after the step, which gives most of its deposit away).
+        #[test]
+        fn free_cell_field_has_no_maximum_away_from_its_sources(walls in proptest::collection::vec(any::<bool>(), 144), sx in 0i32..12, sy in 0i32..12) {
+            let map = Rect::new(0, 0, 12, 12);
+            let src = Cell::new(sx, sy);
+            let obstacle: Vec<bool> = map.cells().map(|c| c != src && walls[map.index(c)] && (c.x + c.y) % 4 == 0).collect();
+            let sources: Vec<bool> = map.cells().map(|c| c == src).collect();
+            let f = nav_warmup(&map, &sources, Some(&obstacle), Diffusion { e: 0.05, g: 0.9, d: 1.0 }, 3000);
+            for c in map.cells() {
+                let v = f[map.index(c)];
+                if c == src || obstacle[map.index(c)] || v == 0.0 {
+                    continue;
+                }
+                // a source holds its field plus the step's deposit when it gives to its
+                // neighbours (the argument compares with what a cell receives from)
+                let held = |j: Cell| f[map.index(j)] + if j == src { 1.0 } else { 0.0 };
+                let higher = NEIGHBOUR_ORDER.iter().map(|&(dx, dy)| c.offset(dx, dy)).any(|j| map.contains(j) && held(j) > v);
+                prop_assert!(higher, "cell {c:?} ({v}) is a local maximum");
+            }
+        }
+    }
+
+    /// The printed field passes through an obstacle; the free-cell field goes around it.
+    #[test]
+    fn free_cells_bend_the_field_around_a_wall() {
+        // a wall across x = 5 except at y = 9: the source at (2, 2), the probe at (8, 2)
+        let map = Rect::new(0, 0, 11, 10);
+        let obstacle: Vec<bool> = map.cells().map(|c| c.x == 5 && c.y < 9).collect();
+        let sources: Vec<bool> = map.cells().map(|c| c == Cell::new(2, 2)).collect();
+        let p = Diffusion { e: 0.01, g: 0.9, d: 1.0 };
+        let printed = nav_warmup(&map, &sources, None, p, 400);
+        let free = nav_warmup(&map, &sources, Some(&obstacle), p, 400);
+        let at = |f: &[f64], x, y| f[map.index(Cell::new(x, y))];
+        // printed: straight across, so (8, 2) holds more than (8, 8)
+        assert!(at(&printed, 8, 2) > at(&printed, 8, 8));
+        // free cells: around the gap at the top, so (8, 8) holds more than (8, 2), and the
+        // wall holds nothing
+        assert!(at(&free, 8, 8) > at(&free, 8, 2), "{} {}", at(&free, 8, 8), at(&free, 8, 2));
+        assert_eq!(at(&free, 5, 2), 0.0);
+        assert!(at(&printed, 5, 2) > 0.0);
     }
 }

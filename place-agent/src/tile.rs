@@ -65,6 +65,12 @@ pub struct NavTileParams {
     pub comm_r: f64,
     /// The largest distance a UAV moves in a step.
     pub max_speed: f64,
+    /// `nav_field = "free"`: the guiding field lives among free cells only.
+    pub free_cells: bool,
+    /// `nav_sight = "line"`: a follower's peers are those in its line of sight.
+    pub line_of_sight: bool,
+    /// `nav_follow = "field"`: every navigating UAV's window carries the guiding field.
+    pub followers_read_field: bool,
 }
 
 impl NavTileParams {
@@ -92,6 +98,9 @@ impl TileParams {
                 leader_window: s.leader_window(),
                 comm_r: s.comm_r,
                 max_speed: s.max_speed(),
+                free_cells: s.nav_field() == msgs::scenario::NavField::Free,
+                line_of_sight: s.nav_sight() == msgs::scenario::NavSight::Line,
+                followers_read_field: s.nav_follow() == msgs::scenario::NavFollow::Field,
             }),
         }
     }
@@ -194,7 +203,12 @@ impl TileModel {
                 assert_eq!(warm.len(), map.area(), "the warm-up covers the whole map");
                 let field: Vec<f64> = ext.cells().map(|c| warm[map.index(c)]).collect();
                 let src: Vec<bool> = ext.cells().map(|c| n.region.contains(c) && !mask[map.index(c)]).collect();
-                (field, src, Some(Diffuser::new(&map, &ext, &band, n.field)))
+                let diffuser = if n.free_cells {
+                    Diffuser::free_cells(&map, &ext, &band, n.field, &|c: Cell| mask[map.index(c)])
+                } else {
+                    Diffuser::new(&map, &ext, &band, n.field)
+                };
+                (field, src, Some(diffuser))
             }
             (Some(_), None) => panic!("a navigating tile needs the warm-up of the guiding field"),
             _ => (Vec::new(), Vec::new(), None),
@@ -302,8 +316,18 @@ impl TileModel {
         };
         if let (Some(np), Some(me), false) = (&self.p.nav, &state.nav, leading) {
             let r2 = np.comm_r * np.comm_r;
-            w.peers = self.peers.iter().filter(|p| p.uav != uav && (p.pos - me.pos).length_squared() < r2).copied().collect();
+            // in line of sight: the segment meets no obstacle cell (both ends lie within
+            // `reach` of `own`, so every cell it meets lies in `ext`)
+            let blocked = |c: Cell| self.ext.contains(c) && self.obstacle[self.ext.index(c)];
+            w.peers = self
+                .peers
+                .iter()
+                .filter(|p| p.uav != uav && (p.pos - me.pos).length_squared() < r2)
+                .filter(|p| !np.line_of_sight || msgs::sight::segment_clear(me.pos, p.pos, &blocked))
+                .copied()
+                .collect();
         }
+        let with_field = leading || self.p.nav.as_ref().is_some_and(|n| n.followers_read_field) && state.nav.is_some_and(|n| !n.arrived);
         for &(dx, dy) in offsets {
             let c = center.offset(dx, dy);
             if !self.p.map.contains(c) {
@@ -314,7 +338,7 @@ impl TileModel {
             w.eps.push(self.eps[i]);
             w.sigma.push(self.sigma[i]);
             w.obstacle.push(self.obstacle[i]);
-            if leading {
+            if with_field {
                 w.nav.push(self.nav[i]);
             }
             if let Some(t) = self.target_at[i] {
@@ -649,7 +673,8 @@ pub fn warmup(s: &Scenario) -> Vec<f64> {
     let region = s.region();
     let mask = s.obstacle_mask();
     let sources: Vec<bool> = map.cells().map(|c| region.contains(c) && !mask[map.index(c)]).collect();
-    nav_warmup(&map, &sources, Diffusion { e: s.nav_e, g: s.nav_g, d: s.nav_d }, s.nav_warmup)
+    let free = (s.nav_field() == msgs::scenario::NavField::Free).then_some(&mask[..]);
+    nav_warmup(&map, &sources, free, Diffusion { e: s.nav_e, g: s.nav_g, d: s.nav_d }, s.nav_warmup)
 }
 
 #[cfg(test)]

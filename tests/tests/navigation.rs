@@ -50,6 +50,22 @@ fn nav_100_scalar_leader_on_uneven_3x2_tiles() {
     assert_eq!(s["leader"], "scalar");
 }
 
+/// The grounded reading (`nav_model = grounded`: the guiding field among free cells only,
+/// sensors in line of sight, followers that climb the field past a wall) on uneven tiles,
+/// with agents killed: the place agents hold the free-cell field across tile borders and
+/// the folder, `fields-nav/` included, is that of the in-process run.
+#[test]
+fn grounded_nav_100_multi_process_equals_in_process_with_kills() {
+    let (s, sb) = both(
+        "navgr",
+        &["--scenario", "nav-100", "--seed", "3", "--steps", "160", "--param", "nav_model=grounded", "--dump-fields", "1,80,160"],
+        "3x2",
+        &["--chaos-every", "40", "--chaos-seed", "2"],
+    );
+    assert!(s["leader_arrival_step"].as_u64().is_some_and(|a| a < 160), "{s}");
+    assert!(sb["runtime"]["chaos_kills"].as_u64().unwrap_or(0) >= 2, "{}", sb["runtime"]);
+}
+
 /// Random place agents and UAVs (the leader included) are killed during the navigation; the
 /// replacements resume and the folder is still that of the in-process run.
 #[test]

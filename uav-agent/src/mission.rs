@@ -41,6 +41,10 @@ pub fn act(b: &Brain, route: Option<&Route>, w: &Window, state: UavState, step: 
     let Some(me) = state.nav else {
         return detect_in_region(b, region, w, state, step);
     };
+    if np.follow_field && !me.arrived && !region.area.contains(state.cell) && leader.is_none_or(|l| l.arrived) && state.uav != 0 {
+        // after the arrival (or the leader's loss): up the guiding field into the region
+        return climb_to_region(np, w, state, me, step);
+    }
     if state.uav == 0 {
         if me.arrived {
             return detect_in_region(b, region, w, state, step);
@@ -122,6 +126,38 @@ impl Grid {
     fn blocked<'a>(&'a self, w: &'a Window) -> impl Fn(Cell) -> bool + 'a {
         move |c| self.entry(c).is_none_or(|i| w.obstacle[i])
     }
+
+    /// The obstacle cells the window shows (cells beyond it are not known to be blocked).
+    fn seen_obstacle<'a>(&'a self, w: &'a Window) -> impl Fn(Cell) -> bool + 'a {
+        move |c| self.entry(c).is_some_and(|i| w.obstacle[i])
+    }
+
+    /// The sensed points within `radius` of `q` (its own cell excluded), with the leader's
+    /// three concentrations (the guiding field added to the target pheromone). In line of
+    /// sight (`nav_sight = "line"`): free cells whose segment from `q` meets no obstacle.
+    fn points(&self, np: &NavParams, w: &Window, own: Cell, q: DVec2, radius: f64) -> Vec<Point> {
+        let seen = self.seen_obstacle(w);
+        let mut points = Vec::with_capacity(w.tau.len());
+        for (dx, dy) in window_offsets(self.r) {
+            let c = self.center.offset(dx, dy);
+            let Some(i) = self.entry(c) else { continue };
+            let qc = DVec2::new(c.x as f64, c.y as f64);
+            if c == own || (qc - q).length() > radius {
+                continue;
+            }
+            if np.line_of_sight && (w.obstacle[i] || !nav::segment_clear(q, qc, &seen)) {
+                continue;
+            }
+            points.push(Point { q: qc, tau: w.nav[i] + w.tau[i], eps: w.eps[i], sigma: w.sigma[i] });
+        }
+        points
+    }
+
+    /// The concentrations at the UAV's own cell.
+    fn here(&self, w: &Window, own: Cell) -> (f64, f64, f64) {
+        let i = self.entry(own).expect("a UAV's own cell is in its window");
+        (w.nav[i] + w.tau[i], w.eps[i], w.sigma[i])
+    }
 }
 
 fn check(w: &Window, state: &UavState, step: u32) -> Result<(), WindowError> {
@@ -162,32 +198,43 @@ fn lead(np: &NavParams, w: &Window, state: UavState, me: Nav, step: u32) -> Resu
         return Ok(moved(&state, step, &me, d, Mode::Leader, arrived, arrived.then_some(np.centre)));
     }
     // 6-10: the eight sectors of the sensor disc.
-    let here = g.entry(state.cell).expect("the leader's own cell is in its window");
-    let value = |i: usize| (w.nav[i] + w.tau[i], w.eps[i], w.sigma[i]);
-    let mut points = Vec::with_capacity(w.tau.len());
-    for (dx, dy) in window_offsets(np.leader_window) {
-        let c = w.center.offset(dx, dy);
-        let Some(i) = g.entry(c) else { continue };
-        let qc = DVec2::new(c.x as f64, c.y as f64);
-        if c == state.cell || (qc - q).length() > np.sensor_ld {
-            continue;
-        }
-        let (tau, eps, sigma) = value(i);
-        points.push(Point { q: qc, tau, eps, sigma });
-    }
+    let points = g.points(np, w, state.cell, q, np.sensor_ld);
     let v = match np.leader {
-        msgs::scenario::LeaderMode::Vector => nav::vector_velocity(&nav::sector_vectors(np, q, value(here), &points), np.rho),
+        msgs::scenario::LeaderMode::Vector => nav::vector_velocity(&nav::sector_vectors(np, q, g.here(w, state.cell), &points), np.rho),
         msgs::scenario::LeaderMode::Scalar => nav::scalar_velocity(np, q, &points),
     };
     let d = nav::constrained(q, v, &blocked);
     Ok(moved(&state, step, &me, d, Mode::Leader, false, None))
 }
 
-/// Algorithm 3: a follower, by Eqs. (17)-(24).
+/// Algorithm 3: a follower, by Eqs. (17)-(24). With `nav_follow = "field"`, a follower
+/// whose window shows an obstacle cell on the straight segment to the leader climbs the
+/// guiding field instead (Algorithm 3's input includes "the local pheromone map").
 fn follow(np: &NavParams, w: &Window, state: UavState, me: Nav, step: u32, leader: &Nav) -> Result<Move, WindowError> {
     check(w, &state, step)?;
-    let g = Grid::new(np, w, np.sd, false)?;
-    let v = nav::follower_velocity(np, me.pos, me.vel, &w.peers, (leader.pos, leader.vel));
+    let g = Grid::new(np, w, np.sd, np.follow_field)?;
+    let v = if np.follow_field && !nav::segment_clear(me.pos, leader.pos, &g.seen_obstacle(w)) {
+        climb(np, &g, w, state.cell, me.pos)
+    } else {
+        nav::follower_velocity(np, me.pos, me.vel, &w.peers, (leader.pos, leader.vel))
+    };
     let d = nav::constrained(me.pos, v, &g.blocked(w));
     Ok(moved(&state, step, &me, d, Mode::Follower, false, None))
+}
+
+/// The leader's law (Eqs. 12-15, vector pheromones) over a follower's own window (radius
+/// `sd`), at the speed `min(rho, v_max)`.
+fn climb(np: &NavParams, g: &Grid, w: &Window, own: Cell, q: DVec2) -> DVec2 {
+    let points = g.points(np, w, own, q, np.sd as f64);
+    nav::vector_velocity(&nav::sector_vectors(np, q, g.here(w, own), &points), np.rho.min(np.v_max))
+}
+
+/// `nav_follow = "field"` after the arrival: a navigating UAV outside the region climbs the
+/// guiding field (mode `transit`) until its cell is in the region, where it detects.
+fn climb_to_region(np: &NavParams, w: &Window, state: UavState, me: Nav, step: u32) -> Result<Move, WindowError> {
+    check(w, &state, step)?;
+    let g = Grid::new(np, w, np.sd, true)?;
+    let v = climb(np, &g, w, state.cell, me.pos);
+    let d = nav::constrained(me.pos, v, &g.blocked(w));
+    Ok(moved(&state, step, &me, d, Mode::Transit, false, None))
 }

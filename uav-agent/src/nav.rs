@@ -5,6 +5,7 @@
 //! `(x, y)` ([`msgs::cell_of`]).
 
 use glam::DVec2;
+pub use msgs::sight::{segment_clear, segment_meets_cell};
 use msgs::{Cell, Heading, Peer, Rect, Scenario};
 
 /// What a navigating UAV needs of the scenario.
@@ -28,6 +29,11 @@ pub struct NavParams {
     pub lambda_tr: f64,
     pub leader_window: i32,
     pub sd: i32,
+    /// `nav_sight = "line"`: the sensor sees free cells in its line of sight only.
+    pub line_of_sight: bool,
+    /// `nav_follow = "field"`: a follower with a wall between it and the leader, and a
+    /// navigating UAV outside the region after the arrival, climb the guiding field.
+    pub follow_field: bool,
 }
 
 impl NavParams {
@@ -51,6 +57,8 @@ impl NavParams {
             lambda_tr: s.lambda_tr,
             leader_window: s.leader_window(),
             sd: s.sd,
+            line_of_sight: s.nav_sight() == msgs::scenario::NavSight::Line,
+            follow_field: s.nav_follow() == msgs::scenario::NavFollow::Field,
         }
     }
 }
@@ -221,52 +229,6 @@ pub fn follower_velocity(p: &NavParams, qk: DVec2, vk: DVec2, peers: &[Peer], le
     }
     v += -p.c1 * (qk - leader.0) - p.c2 * (vk - leader.1);
     clamp_speed(v, p.v_max)
-}
-
-/// Whether the segment `a -> b` meets the closed unit square of cell `c` (Liang-Barsky).
-pub fn segment_meets_cell(a: DVec2, b: DVec2, c: Cell) -> bool {
-    let d = b - a;
-    let (x0, x1) = (c.x as f64 - 0.5, c.x as f64 + 0.5);
-    let (y0, y1) = (c.y as f64 - 0.5, c.y as f64 + 0.5);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (pp, qq) in [(-d.x, a.x - x0), (d.x, x1 - a.x), (-d.y, a.y - y0), (d.y, y1 - a.y)] {
-        if pp == 0.0 {
-            if qq < 0.0 {
-                return false;
-            }
-        } else {
-            let r = qq / pp;
-            if pp < 0.0 {
-                if r > t1 {
-                    return false;
-                }
-                t0 = t0.max(r);
-            } else {
-                if r < t0 {
-                    return false;
-                }
-                t1 = t1.min(r);
-            }
-        }
-    }
-    true
-}
-
-/// Whether the segment `a -> b` meets no blocked cell.
-pub fn segment_clear(a: DVec2, b: DVec2, blocked: &impl Fn(Cell) -> bool) -> bool {
-    let lo = a.min(b);
-    let hi = a.max(b);
-    let (x0, x1) = ((lo.x - 0.5).floor() as i32, (hi.x + 0.5).ceil() as i32);
-    let (y0, y1) = ((lo.y - 0.5).floor() as i32, (hi.y + 0.5).ceil() as i32);
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            let c = Cell::new(x, y);
-            if blocked(c) && segment_meets_cell(a, b, c) {
-                return false;
-            }
-        }
-    }
-    true
 }
 
 /// The displacement a UAV at `q` actually makes when it wants `v`: `v` if the way is clear;

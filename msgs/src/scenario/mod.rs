@@ -74,6 +74,76 @@ impl LeaderMode {
     }
 }
 
+/// How navigation (Section 5) reads the world: as printed, or grounded in how a physical
+/// system would work (docs/MODEL.md, "Grounded navigation"). Sets the default of each
+/// ingredient ([`NavField`], [`NavSight`], [`NavFollow`]); a key of its own overrides it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NavModel {
+    /// The guiding field over all cells, sensors through walls, followers pulled straight.
+    Printed,
+    /// Place agents only in free cells, sensors in line of sight, followers that lose sight
+    /// of the leader climb the guiding field.
+    Grounded,
+}
+
+/// Where the guiding field lives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NavField {
+    /// Eqs. (1)-(4) over every cell, obstacle cells included (MODEL-NOTES' `N(i)`).
+    All,
+    /// Only free cells hold it: each gives `G/8` toward each of its 8 directions and keeps
+    /// the share of a direction that meets a wall, an obstacle or the map's edge.
+    Free,
+}
+
+/// What a navigating UAV's sensor sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NavSight {
+    /// Every cell and peer within range, through walls.
+    Through,
+    /// Only free cells and peers whose straight segment meets no obstacle cell.
+    Line,
+}
+
+/// How a follower moves when a wall stands between it and the leader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NavFollow {
+    /// Eq. (19) pulls it straight toward the leader; after the arrival it takes the
+    /// neighbour nearest the region.
+    Leader,
+    /// It climbs the guiding field as the leader does (Eqs. 12-15 over its own window), and
+    /// so does a navigating UAV outside the region after the arrival.
+    Field,
+}
+
+macro_rules! text_enum {
+    ($t:ty { $($v:ident = $s:literal),+ }) => {
+        impl $t {
+            /// The values the scenario key takes.
+            pub const NAMES: &'static [&'static str] = &[$($s),+];
+            pub fn parse(s: &str) -> Option<$t> {
+                match s {
+                    $($s => Some(<$t>::$v),)+
+                    _ => None,
+                }
+            }
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(<$t>::$v => $s,)+
+                }
+            }
+        }
+    };
+}
+text_enum!(NavModel { Printed = "printed", Grounded = "grounded" });
+text_enum!(NavField { All = "all", Free = "free" });
+text_enum!(NavSight { Through = "through", Line = "line" });
+text_enum!(NavFollow { Leader = "leader", Field = "field" });
+
 /// A rectangular obstacle area `[x, x+w) x [y, y+h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -203,7 +273,22 @@ pub struct Scenario {
     pub nav_d: f64,
     #[serde(default = "default_nav_warmup")]
     pub nav_warmup: u32,
+    /// The reading of Section 5 ([`NavModel`]); absent means `printed`. TOML leaves a
+    /// `None` out, so a printed scenario's `scenario.toml` carries none of the four (postcard,
+    /// on the wire, writes every field).
+    #[serde(default)]
+    pub nav_model: Option<NavModel>,
+    #[serde(default)]
+    pub nav_field: Option<NavField>,
+    #[serde(default)]
+    pub nav_sight: Option<NavSight>,
+    #[serde(default)]
+    pub nav_follow: Option<NavFollow>,
 }
+
+/// The scenario keys that may be absent from a scenario's table and still be set by
+/// `--param` (all take text values).
+pub const OPTIONAL_TEXT_KEYS: [&str; 4] = ["nav_model", "nav_field", "nav_sight", "nav_follow"];
 
 fn default_name() -> String {
     "custom".to_string()
@@ -366,7 +451,12 @@ impl Scenario {
             return Err(invalid("seed", self.seed, format!("must lie in 0..={MAX_SEED} (TOML integers are signed 64-bit)")));
         }
         let mut t = self.to_table();
-        let old = t.get(key).ok_or_else(|| invalid(key, value, "no such scenario key"))?;
+        let text = toml::Value::String(String::new());
+        let old = match t.get(key) {
+            Some(v) => v,
+            None if OPTIONAL_TEXT_KEYS.contains(&key) => &text,
+            None => return Err(invalid(key, value, "no such scenario key")),
+        };
         let new = match old {
             toml::Value::Integer(_) => {
                 value.parse::<i64>().map(toml::Value::Integer).map_err(|_| invalid(key, value, "expected an integer"))?
@@ -382,6 +472,35 @@ impl Scenario {
     /// Whether this is the whole mission of Section 5.
     pub fn navigates(&self) -> bool {
         self.mission == Mission::Navigate
+    }
+
+    /// The reading of Section 5 (`printed` unless the scenario says otherwise).
+    pub fn nav_model(&self) -> NavModel {
+        self.nav_model.unwrap_or(NavModel::Printed)
+    }
+
+    /// Where the guiding field lives: the key, else what the model says.
+    pub fn nav_field(&self) -> NavField {
+        self.nav_field.unwrap_or(match self.nav_model() {
+            NavModel::Printed => NavField::All,
+            NavModel::Grounded => NavField::Free,
+        })
+    }
+
+    /// What navigating sensors see: the key, else what the model says.
+    pub fn nav_sight(&self) -> NavSight {
+        self.nav_sight.unwrap_or(match self.nav_model() {
+            NavModel::Printed => NavSight::Through,
+            NavModel::Grounded => NavSight::Line,
+        })
+    }
+
+    /// How a follower gets past a wall: the key, else what the model says.
+    pub fn nav_follow(&self) -> NavFollow {
+        self.nav_follow.unwrap_or(match self.nav_model() {
+            NavModel::Printed => NavFollow::Leader,
+            NavModel::Grounded => NavFollow::Field,
+        })
     }
 
     /// The target region (navigation).

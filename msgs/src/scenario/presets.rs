@@ -62,6 +62,10 @@ fn table1(
         nav_g: default_nav_g(),
         nav_d: default_nav_d(),
         nav_warmup: default_nav_warmup(),
+        nav_model: None,
+        nav_field: None,
+        nav_sight: None,
+        nav_follow: None,
     }
 }
 

@@ -11,8 +11,10 @@ pub use crate::analysis::report::PAPER_ARRIVAL;
 /// The step at which the leader of `s` reaches the centre of the target region, if it does
 /// within `s.steps`.
 pub fn leader_arrival(s: &Scenario) -> Option<u32> {
-    leader_flight(s).arrival
+    leader_flight(s, false).arrival
 }
+
+pub use crate::analysis::nav_study::FOLLOW_UP;
 
 /// A leader's flight: when it arrived (None: trapped, no arrival within `s.steps`), the
 /// length of its path until then (or until the last step) and the straight line from its
@@ -22,10 +24,14 @@ pub struct Flight {
     pub arrival: Option<u32>,
     pub path: f64,
     pub straight: f64,
+    /// The share of followers whose cell is in the target region [`FOLLOW_UP`] steps after
+    /// the leader's arrival (None: not measured, or no arrival).
+    pub followers_in: Option<f64>,
 }
 
-/// Run `s` in-process until its leader arrives (or for `s.steps` steps).
-pub fn leader_flight(s: &Scenario) -> Flight {
+/// Run `s` in-process until its leader arrives (or for `s.steps` steps); with `follow_up`,
+/// [`FOLLOW_UP`] steps more to see where the followers are.
+pub fn leader_flight(s: &Scenario, follow_up: bool) -> Flight {
     let mut w = World::new(s, &Tiling::single(s.width, s.height));
     let pos = |w: &World| w.uavs()[0].nav.map(|n| n.pos);
     let start = s.uavs.first().map_or((0.0, 0.0), |u| (u.x as f64, u.y as f64));
@@ -41,10 +47,18 @@ pub fn leader_flight(s: &Scenario) -> Flight {
         }
         last = now.or(last);
         if arrived {
-            return Flight { arrival: Some(t), path, straight };
+            let followers_in = follow_up.then(|| {
+                for u in t + 1..=t + FOLLOW_UP {
+                    w.step(u, false);
+                }
+                let region = s.region();
+                let followers = &w.uavs()[1..];
+                followers.iter().filter(|u| region.contains(u.cell)).count() as f64 / followers.len().max(1) as f64
+            });
+            return Flight { arrival: Some(t), path, straight, followers_in };
         }
     }
-    Flight { arrival: None, path, straight }
+    Flight { arrival: None, path, straight, followers_in: None }
 }
 
 /// `f` over `items` on up to `jobs` threads, results in the order of `items`.

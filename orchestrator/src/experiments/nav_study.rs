@@ -4,12 +4,13 @@
 //! Every map is nav-100 (100x100, Table 2, the same leader, followers and guiding field)
 //! with its walls and random areas replaced by those of the map kind, and its 20x20 target
 //! region moved so that its centre lies 70 cells from the leader's start at the kind's angle.
-//! Maps are plain scenarios (fixed `obstacles`, `random_obstacles`, `region_*`, `targets`):
-//! no new scenario key, and each one can be re-run with `orchestrator run`.
+//! Maps are plain scenarios (fixed `obstacles`, `random_obstacles`, `region_*`, `targets`),
+//! flown under each reading of Section 5 of [`MODELS`] (the `nav_*` keys), and each one can
+//! be re-run with `orchestrator run`.
 
 use super::compare::{leader_flight, parallel};
-use crate::analysis::nav_study::{StudyRow, HEADER};
-use msgs::scenario::{nav_100, LeaderMode, ObstacleArea};
+use crate::analysis::nav_study::{Example, ExampleFlight, StudyRow, HEADER};
+use msgs::scenario::{nav_100, LeaderMode, NavField, NavFollow, NavModel, NavSight, ObstacleArea};
 use msgs::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -24,6 +25,30 @@ pub const KINDS: [(&str, &str); 8] = [
     ("pocket", "an L-shaped corner (concave toward the start) across the diagonal, region at 45 degrees, 4 random areas"),
     ("corridor", "a wall across the whole map with a 6-cell corridor 12 cells long off the straight line, region due east"),
 ];
+
+/// The readings of Section 5 the study flies, in report order: the printed one, each
+/// grounded ingredient alone, and all of them (docs/MODEL.md, "Grounded navigation").
+pub const MODELS: [(&str, &str); 5] = [
+    ("printed", "the field over all cells, sensors through walls, followers pulled straight (nav_model = printed)"),
+    ("field", "only the field among free cells (nav_field = free)"),
+    ("sight", "only sensors in line of sight (nav_sight = line)"),
+    ("follow", "only followers that climb the field past a wall (nav_follow = field)"),
+    ("grounded", "all three (nav_model = grounded)"),
+];
+
+/// `s` under study model `model` (one of [`MODELS`]).
+pub fn with_model(s: &Scenario, model: &str) -> Scenario {
+    let mut s = s.clone();
+    (s.nav_model, s.nav_field, s.nav_sight, s.nav_follow) = (None, None, None, None);
+    match model {
+        "field" => s.nav_field = Some(NavField::Free),
+        "sight" => s.nav_sight = Some(NavSight::Line),
+        "follow" => s.nav_follow = Some(NavFollow::Field),
+        "grounded" => s.nav_model = Some(NavModel::Grounded),
+        _ => {}
+    }
+    s
+}
 
 /// Distance from the leader's start to the region's centre (cells).
 pub const DISTANCE: f64 = 70.0;
@@ -110,42 +135,120 @@ pub fn map(kind: &str, seed: u64, steps: u32) -> Result<(Scenario, f64), String>
     Ok((s, angle))
 }
 
-/// Every flight of the study: each kind, seeds `1..=seeds`, both modes, on `jobs` threads;
-/// in the order kind, seed, mode.
-pub fn study(kinds: &[String], seeds: u64, steps: u32, jobs: usize) -> Result<Vec<StudyRow>, String> {
+/// Every flight of the study: each kind, seeds `1..=seeds`, each model, both modes, on
+/// `jobs` threads; in the order kind, seed, model, mode.
+pub fn study(kinds: &[String], models: &[String], seeds: u64, steps: u32, jobs: usize) -> Result<Vec<StudyRow>, String> {
     let mut maps = Vec::new();
     for k in kinds {
         for seed in 1..=seeds {
             let (s, angle) = map(k, seed, steps)?;
-            for (m, mode) in [("vector", LeaderMode::Vector), ("scalar", LeaderMode::Scalar)] {
-                let mut s = s.clone();
-                s.leader = mode;
-                maps.push((k.clone(), seed, angle, m, s));
+            for model in models {
+                for (m, mode) in [("vector", LeaderMode::Vector), ("scalar", LeaderMode::Scalar)] {
+                    let mut s = with_model(&s, model);
+                    s.leader = mode;
+                    maps.push((k.clone(), seed, angle, model.clone(), m, s));
+                }
             }
         }
     }
-    Ok(parallel(&maps, jobs, |(k, seed, angle, m, s)| {
-        let f = leader_flight(s);
+    Ok(parallel(&maps, jobs, |(k, seed, angle, model, m, s)| {
+        let f = leader_flight(s, true);
         StudyRow {
             kind: k.clone(),
             seed: *seed,
             angle: *angle,
+            model: model.clone(),
             leader: m.to_string(),
             arrival: f.arrival,
             path: f.path,
             straight: f.straight,
+            followers_in: f.followers_in,
         }
     }))
 }
 
-/// Write `out/study.csv`, `out/nav-study.png` and `out/nav-study.svg`; returns the CSV's path.
-pub fn write(out: &Path, rows: &[StudyRow], title: &str) -> anyhow::Result<PathBuf> {
+/// The map of the example figure: the first of `u-shape`, `corridor`, `pocket` the rows
+/// hold, on the first seed where the printed vector leader is trapped and the grounded one
+/// arrives (else the kind's first seed). None if the rows hold none of those kinds, or not
+/// both models.
+pub fn example_choice(rows: &[StudyRow]) -> Option<(String, u64)> {
+    let has = |m: &str| rows.iter().any(|r| r.model == m);
+    if !has("printed") || !has("grounded") {
+        return None;
+    }
+    let kind = ["u-shape", "corridor", "pocket"].into_iter().find(|k| rows.iter().any(|r| r.kind == *k))?;
+    let flight = |seed: u64, m: &str| rows.iter().find(|r| r.kind == kind && r.seed == seed && r.model == m && r.leader == "vector");
+    let mut seeds: Vec<u64> = rows.iter().filter(|r| r.kind == kind).map(|r| r.seed).collect();
+    seeds.dedup();
+    let seed = seeds
+        .iter()
+        .copied()
+        .find(|&x| flight(x, "printed").is_some_and(|r| r.arrival.is_none()) && flight(x, "grounded").is_some_and(|r| r.arrival.is_some()))
+        .or(seeds.first().copied())?;
+    Some((kind.to_string(), seed))
+}
+
+/// Fly map `kind`, `seed` with the vector leader under the printed and the grounded reading,
+/// keeping the guiding field at the start and every UAV's path until the arrival.
+pub fn example(kind: &str, seed: u64, steps: u32) -> Result<Example, String> {
+    use crate::runtime::world::World;
+    let (base, _) = map(kind, seed, steps)?;
+    let mask = base.obstacle_mask();
+    let obstacles = base.bounds().cells().filter(|&c| mask[base.bounds().index(c)]).map(|c| [c.x, c.y]).collect();
+    let flights = ["printed", "grounded"]
+        .iter()
+        .map(|m| {
+            let s = with_model(&base, m);
+            let field = place_agent::tile::warmup(&s);
+            let mut w = World::new(&s, &msgs::Tiling::single(s.width, s.height));
+            let at = |u: &msgs::UavState| u.nav.map_or([u.cell.x as f64, u.cell.y as f64], |n| [n.pos.x, n.pos.y]);
+            let mut paths: Vec<Vec<[f64; 2]>> = w.uavs().iter().map(|u| vec![at(u)]).collect();
+            let mut arrival = None;
+            for t in 1..=s.steps {
+                let arrived = w.step(t, false).iter().any(|r| r.events.iter().any(|e| matches!(e, msgs::Event::LeaderArrived { .. })));
+                for (p, u) in paths.iter_mut().zip(w.uavs()) {
+                    p.push(at(u));
+                }
+                if arrived {
+                    arrival = Some(t);
+                    break;
+                }
+            }
+            let leader = paths.remove(0);
+            ExampleFlight { model: m.to_string(), arrival, field, leader, followers: paths }
+        })
+        .collect();
+    let r = base.region();
+    let c = base.region_centre();
+    Ok(Example {
+        kind: kind.into(),
+        seed,
+        width: base.width,
+        height: base.height,
+        obstacles,
+        region: [r.x0, r.y0, r.w, r.h],
+        centre: [c.x, c.y],
+        flights,
+    })
+}
+
+/// Write `out/study.csv`, `out/nav-study.png` and `out/nav-study.svg`, and with both the
+/// printed and the grounded model, `out/example.json` and `out/example.{png,svg}`; returns
+/// the CSV's path.
+pub fn write(out: &Path, rows: &[StudyRow], title: &str, steps: u32) -> anyhow::Result<PathBuf> {
     use anyhow::Context;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let p = out.join("study.csv");
     let text: String = std::iter::once(HEADER.to_string()).chain(rows.iter().map(StudyRow::csv)).map(|l| l + "\n").collect();
     std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
     crate::analysis::nav_study::figure(rows, title).save(out, "nav-study")?;
+    if let Some((kind, seed)) = example_choice(rows) {
+        let e = example(&kind, seed, steps).map_err(anyhow::Error::msg)?;
+        let j = out.join("example.json");
+        std::fs::write(&j, serde_json::to_string(&e).context("encoding the example")?)
+            .with_context(|| format!("writing {}", j.display()))?;
+        crate::analysis::nav_study::example_figure(&e).save(out, "example")?;
+    }
     Ok(p)
 }
 
@@ -175,9 +278,18 @@ mod tests {
 
     #[test]
     fn bad_requests_name_the_option_and_value() {
-        let ok = StudyRequest { kinds: Some("open-0, corridor".into()), seeds: 2, steps: 100, jobs: 1 };
-        assert_eq!(ok.check().unwrap(), ["open-0", "corridor"]);
-        assert_eq!(StudyRequest { kinds: None, ..ok.clone() }.check().unwrap().len(), KINDS.len());
+        let ok =
+            StudyRequest { kinds: Some("open-0, corridor".into()), models: Some("printed,grounded".into()), seeds: 2, steps: 100, jobs: 1 };
+        assert_eq!(
+            ok.check().unwrap(),
+            (vec!["open-0".to_string(), "corridor".to_string()], vec!["printed".to_string(), "grounded".to_string()])
+        );
+        assert_eq!(
+            StudyRequest { kinds: None, models: None, ..ok.clone() }.check().unwrap(),
+            (KINDS.iter().map(|k| k.0.to_string()).collect(), MODELS.iter().map(|k| k.0.to_string()).collect())
+        );
+        let e = StudyRequest { models: Some("printed,magic".into()), ..ok.clone() }.check().unwrap_err();
+        assert!(e.contains("--models") && e.contains("`magic`") && e.contains("grounded"), "{e}");
         let e = StudyRequest { kinds: Some("open-0,maze".into()), ..ok.clone() }.check().unwrap_err();
         assert!(e.contains("--kinds") && e.contains("`maze`"), "{e}");
         let e = StudyRequest { seeds: 0, ..ok.clone() }.check().unwrap_err();
@@ -198,14 +310,62 @@ mod tests {
 
     #[test]
     fn a_small_study_measures_both_modes() {
-        let rows = study(&["open-45".to_string()], 1, 120, 2).unwrap();
-        assert_eq!(rows.len(), 2);
-        assert_eq!((rows[0].leader.as_str(), rows[1].leader.as_str()), ("vector", "scalar"));
+        let rows = study(&["open-45".to_string()], &["printed".to_string(), "grounded".to_string()], 1, 120, 2).unwrap();
+        assert_eq!(rows.len(), 4);
+        let order: Vec<(&str, &str)> = rows.iter().map(|r| (r.model.as_str(), r.leader.as_str())).collect();
+        assert_eq!(order, [("printed", "vector"), ("printed", "scalar"), ("grounded", "vector"), ("grounded", "scalar")]);
         for r in &rows {
             let a = r.arrival.expect("on an open map both leaders arrive");
             // at rho = 2 the leader needs at least straight / 2 steps, and flies no shorter than the line
             assert!(a as f64 >= r.straight / 2.0 - 1.0, "{r:?}");
             assert!(r.path >= r.straight - 6.0, "{r:?}");
+            let share = r.followers_in.expect("measured after an arrival");
+            assert!((0.0..=1.0).contains(&share), "{r:?}");
+        }
+    }
+
+    /// Each model sets exactly its keys, and the printed one none (so its `scenario.toml`
+    /// is the one of before the keys existed).
+    #[test]
+    fn models_set_their_keys() {
+        let (s, _) = map("corridor", 2, 300).unwrap();
+        let p = with_model(&s, "printed");
+        assert_eq!((p.nav_model, p.nav_field, p.nav_sight, p.nav_follow), (None, None, None, None));
+        assert!(!p.to_toml().contains("nav_model"));
+        let f = with_model(&s, "field");
+        assert_eq!((f.nav_field(), f.nav_sight(), f.nav_follow()), (NavField::Free, NavSight::Through, NavFollow::Leader));
+        let l = with_model(&s, "sight");
+        assert_eq!((l.nav_field(), l.nav_sight(), l.nav_follow()), (NavField::All, NavSight::Line, NavFollow::Leader));
+        let w = with_model(&s, "follow");
+        assert_eq!((w.nav_field(), w.nav_sight(), w.nav_follow()), (NavField::All, NavSight::Through, NavFollow::Field));
+        let g = with_model(&s, "grounded");
+        assert_eq!((g.nav_field(), g.nav_sight(), g.nav_follow()), (NavField::Free, NavSight::Line, NavFollow::Field));
+        assert!(g.to_toml().contains("nav_model = \"grounded\""));
+    }
+
+    /// Under the grounded model no UAV ever stands in or passes through an obstacle cell,
+    /// on the maps that trap (every step of a u-shape, pocket and corridor flight).
+    #[test]
+    fn grounded_uavs_never_enter_or_cross_an_obstacle() {
+        use crate::runtime::world::World;
+        for kind in ["u-shape", "pocket", "corridor"] {
+            let (s, _) = map(kind, 3, 160).unwrap();
+            let s = with_model(&s, "grounded");
+            let mask = s.obstacle_mask();
+            let map_rect = s.bounds();
+            let blocked = |c: msgs::Cell| !map_rect.contains(c) || mask[map_rect.index(c)];
+            let mut w = World::new(&s, &msgs::Tiling::single(s.width, s.height));
+            let mut before: Vec<Option<msgs::DVec2>> = w.uavs().iter().map(|u| u.nav.map(|n| n.pos)).collect();
+            for t in 1..=s.steps {
+                w.step(t, false);
+                for (k, u) in w.uavs().iter().enumerate() {
+                    assert!(!blocked(u.cell), "{kind}: uav {k} in obstacle cell {:?} at step {t}", u.cell);
+                    if let (Some(a), Some(b)) = (before[k], u.nav.map(|n| n.pos)) {
+                        assert!(msgs::sight::segment_clear(a, b, &blocked), "{kind}: uav {k} crossed an obstacle at step {t}: {a} -> {b}");
+                    }
+                    before[k] = u.nav.map(|n| n.pos);
+                }
+            }
         }
     }
 }
@@ -215,14 +375,16 @@ mod tests {
 pub struct StudyRequest {
     /// Comma-separated map kinds; None: all of [`KINDS`].
     pub kinds: Option<String>,
+    /// Comma-separated models; None: all of [`MODELS`].
+    pub models: Option<String>,
     pub seeds: u64,
     pub steps: u32,
     pub jobs: usize,
 }
 
 impl StudyRequest {
-    /// The kinds to run, or an error naming the bad option and value (exit 2).
-    pub fn check(&self) -> Result<Vec<String>, String> {
+    /// The kinds and models to run, or an error naming the bad option and value (exit 2).
+    pub fn check(&self) -> Result<(Vec<String>, Vec<String>), String> {
         if self.seeds < 1 {
             return Err(format!("--seeds {}: must be at least 1", self.seeds));
         }
@@ -238,16 +400,30 @@ impl StudyRequest {
                 return Err(format!("--kinds: map kind `{k}` is not one of {}", KINDS.iter().map(|k| k.0).collect::<Vec<_>>().join(", ")));
             }
         }
-        Ok(kinds)
+        let models: Vec<String> = match &self.models {
+            None => MODELS.iter().map(|k| k.0.to_string()).collect(),
+            Some(list) => list.split(',').map(|k| k.trim().to_string()).collect(),
+        };
+        for m in &models {
+            if !MODELS.iter().any(|x| x.0 == m) {
+                return Err(format!("--models: model `{m}` is not one of {}", MODELS.iter().map(|k| k.0).collect::<Vec<_>>().join(", ")));
+            }
+        }
+        Ok((kinds, models))
     }
 }
 
 /// The study as text for the terminal: the summary table and the verdict.
 pub fn render(rows: &[StudyRow]) -> String {
-    let sums = crate::analysis::nav_study::summarise(rows);
-    let mut s = crate::analysis::nav_study::table(&sums);
-    s += "\n";
-    s += &crate::analysis::nav_study::verdict(&sums, super::compare::PAPER_ARRIVAL);
-    s += "\n";
+    use crate::analysis::nav_study as ns;
+    let sums = ns::summarise(rows);
+    let mut s = ns::table(&sums);
+    for (m, _) in MODELS {
+        let one = ns::of_model(&sums, m);
+        if !one.is_empty() {
+            s += &format!("\n{m}: {}\n", ns::verdict(&one, super::compare::PAPER_ARRIVAL));
+        }
+    }
+    s += &format!("\n{}\n", ns::ingredients(&sums));
     s
 }

@@ -228,8 +228,9 @@ mod tests {
         }
     }
 
-    /// A small navigation map with a communication radius and a cut drawn at random.
-    fn small_nav(seed: u64, comm_r: f64) -> Scenario {
+    /// A small navigation map with a communication radius and a cut drawn at random, under a
+    /// reading of Section 5 (`None`: the printed one, no key set).
+    fn small_nav_model(seed: u64, comm_r: f64, model: Option<msgs::scenario::NavModel>) -> Scenario {
         let mut s = msgs::scenario::nav_100();
         s.width = 40;
         s.height = 36;
@@ -244,6 +245,7 @@ mod tests {
         s.nav_warmup = 300;
         s.comm_r = comm_r;
         s.period = 20;
+        s.nav_model = model;
         s.validate().unwrap();
         s
     }
@@ -253,8 +255,8 @@ mod tests {
         /// Followers' peers, the leader's wide window and the guiding field cross any cut of
         /// the map unchanged, whatever the communication radius.
         #[test]
-        fn navigation_on_random_cuts_and_radii(seed in 1u64..500, r in 1.0f64..7.0, xs in proptest::collection::vec(any::<i32>(), 0..3), ys in proptest::collection::vec(any::<i32>(), 0..3)) {
-            let s = small_nav(seed, r);
+        fn navigation_on_random_cuts_and_radii(seed in 1u64..500, r in 1.0f64..7.0, grounded in any::<bool>(), xs in proptest::collection::vec(any::<i32>(), 0..3), ys in proptest::collection::vec(any::<i32>(), 0..3)) {
+            let s = small_nav_model(seed, r, grounded.then_some(msgs::scenario::NavModel::Grounded));
             let tiling = Tiling { xs: cuts(s.width, &xs), ys: cuts(s.height, &ys) };
             let whole = records(&s, &Tiling::single(s.width, s.height), 70);
             let tiled = records(&s, &tiling, 70);
@@ -270,8 +272,20 @@ mod tests {
     /// guiding field, the switch to detection) gives the same bits on any cut of the map.
     #[test]
     fn navigation_tiled_equals_untiled() {
+        navigation_tiled_equals_untiled_under(None);
+    }
+
+    /// The same with every grounded ingredient on (free-cell field, line of sight, followers
+    /// that climb the field).
+    #[test]
+    fn grounded_navigation_tiled_equals_untiled() {
+        navigation_tiled_equals_untiled_under(Some(msgs::scenario::NavModel::Grounded));
+    }
+
+    fn navigation_tiled_equals_untiled_under(model: Option<msgs::scenario::NavModel>) {
         let mut s = msgs::scenario::nav_100();
         s.seed = 5;
+        s.nav_model = model;
         let whole = records(&s, &Tiling::single(100, 100), 90);
         assert!(whole.iter().flat_map(|r| &r.events).any(|e| matches!(e, msgs::Event::LeaderArrived { .. })), "the leader never arrived");
         for tiling in [Tiling { xs: vec![0, 33, 71, 100], ys: vec![0, 50, 100] }, Tiling { xs: vec![0, 100], ys: vec![0, 12, 55, 61, 100] }]

@@ -268,6 +268,8 @@ pub struct Experiments {
     pub nav_pictures: Vec<NavPicture>,
     /// `nav-study/study.csv` (`orchestrator nav-study --out DIR/nav-study`), if there is one.
     pub nav_study: Option<Vec<crate::analysis::nav_study::StudyRow>>,
+    /// `nav-study/example.json`, if there is one.
+    pub nav_example: Option<crate::analysis::nav_study::Example>,
 }
 
 /// Read every experiment under `root`.
@@ -313,7 +315,9 @@ pub fn load(root: &Path) -> Result<Experiments, ReportError> {
     let nav_pictures = nav_pictures(&nav)?;
     let study = root.join(NAV_STUDY).join("study.csv");
     let nav_study = if study.exists() { Some(crate::analysis::nav_study::read_study(&study)?) } else { None };
-    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures, nav_study };
+    let example = root.join(NAV_STUDY).join("example.json");
+    let nav_example = if example.exists() { Some(crate::analysis::nav_study::read_example(&example)?) } else { None };
+    let e = Experiments { root: root.to_path_buf(), maps, fig7, losses, nav, nav_pictures, nav_study, nav_example };
     let any = e.maps.iter().flatten().any(Option::is_some)
         || e.fig7.is_some()
         || !e.losses.is_empty()

@@ -134,24 +134,80 @@ pub(super) fn nav_study(e: &Experiments, figs: &mut Figures) -> String {
     };
     let sums = ns::summarise(rows);
     let seeds = sums.iter().map(|k| k.modes[0].runs).max().unwrap_or(0);
+    let kinds = sums.iter().map(|k| k.kind.as_str()).collect::<std::collections::BTreeSet<_>>().len();
+    let models: Vec<&str> = ns::MODELS.iter().copied().filter(|m| sums.iter().any(|k| k.model == *m)).collect();
     let _ = writeln!(
         s,
-        "`orchestrator nav-study`: nav-100's leader, followers and guiding field on {} map kinds drawn from each seed ({} seeds each, \
-         in-process), the region's centre 70 cells from the start; the kinds are described in docs/MODEL.md section 5. \
-         Trapped = no arrival within the step limit; path / line = the leader's path length over the straight line from its \
-         start to the region's centre, over the runs that arrived.\n",
-        sums.len(),
-        seeds
+        "`orchestrator nav-study`: nav-100's leader, followers and guiding field on {kinds} map kinds drawn from each seed ({seeds} seeds each, \
+         in-process), the region's centre 70 cells from the start, under {} reading(s) of Section 5 ({}; docs/MODEL.md, \"Grounded \
+         navigation\"). Arrived = the leader reached the region's centre within the step limit; path / line = its path length over the \
+         straight line from its start to the centre; followers in = the share of followers in the region {} steps after the arrival \
+         (median, and the runs where it reached {:.0} %), over the runs that arrived.\n",
+        models.len(),
+        models.join(", "),
+        ns::FOLLOW_UP,
+        100.0 * ns::FLOCK_TARGET
     );
-    figs.push(("nav_study".into(), ns::figure(rows, "Navigation study: vector against scalar pheromones")));
+    figs.push(("nav_study".into(), ns::figure(rows, "Navigation study: vector against scalar pheromones, printed and grounded")));
     let _ = writeln!(s, "{}", figure_md("Navigation study", "nav_study"));
     s += &ns::table(&sums);
-    let _ = writeln!(s, "\n{}\n", ns::verdict(&sums, PAPER_ARRIVAL));
-    s += "Why: the guiding field (docs/MODEL.md section 5) obeys Eqs. 1-4 over every cell, obstacle cells included, so it \
-          is a smooth hill around the region that walls do not bend; both leaders climb the same hill. On open ground the \
-          vector leader's sector sum of largest norm and the scalar leader's best-sector centroid point into the same \
-          sector, so their paths coincide; where a concave obstacle (a U, a corner, a wall with a corridor) lies across the \
-          straight line, the hill leads both into it, and what pulls a leader out is only the obstacle pheromone of the \
-          cells it has sensed (`lambda_Th = -0.3`); the trapped counts above say how often that sufficed.\n\n";
+    for m in &models {
+        let _ = writeln!(s, "\n**{m}.** {}", ns::verdict(&ns::of_model(&sums, m), PAPER_ARRIVAL));
+    }
+    let _ = writeln!(s, "\n{}\n", ns::ingredients(&sums));
+    if let Some(ex) = &e.nav_example {
+        figs.push(("nav_example".into(), ns::example_figure(ex)));
+        let _ = writeln!(
+            s,
+            "{}\n\nThe example: `{}` seed {}, the vector leader under each reading, over the log10 of the guiding field at the start.\n",
+            figure_md("The example map under both readings", "nav_example"),
+            ex.kind,
+            ex.seed
+        );
+    }
+    s += &why(&sums);
+    s
+}
+
+/// Why, in numbers: what the printed field does on the maps that trap, and what the grounded
+/// reading changes there.
+fn why(sums: &[crate::analysis::nav_study::KindSummary]) -> String {
+    use crate::analysis::nav_study as ns;
+    let traps = ["u-shape", "pocket", "corridor"];
+    let arrivals = |m: &str| {
+        let ks: Vec<_> = ns::of_model(sums, m).into_iter().filter(|k| traps.contains(&k.kind.as_str())).collect();
+        let (a, n) = ks.iter().flat_map(|k| k.modes.iter()).fold((0, 0), |(a, n), x| (a + x.arrived, n + x.runs));
+        (a, n, ks)
+    };
+    let (pa, pn, _) = arrivals("printed");
+    let (ga, gn, gk) = arrivals("grounded");
+    let mut s = String::from("Why: ");
+    if pn > 0 {
+        let _ = write!(
+            s,
+            "the printed guiding field obeys Eqs. 1-4 over every cell, obstacle cells included, so it is a hill around the region that \
+             walls do not bend; both leaders climb the same hill into whatever lies across the straight line (on u-shape, pocket and \
+             corridor maps {pa} of {pn} flights arrived). "
+        );
+    }
+    if gn > 0 {
+        let _ = write!(
+            s,
+            "Among free cells only the field flows around walls, and a field built that way has no local maximum away from the region \
+             (MODEL-NOTES), so climbing it leads out of a pocket: on the same maps {ga} of {gn} grounded flights arrived. "
+        );
+        let gains: Vec<String> =
+            gk.iter().filter_map(|k| k.median_gain.map(|g| format!("{} {:+.1} steps ({} seeds)", k.kind, g, k.both))).collect();
+        if !gains.is_empty() {
+            let _ = write!(
+                s,
+                "Where both grounded leaders arrive, scalar minus vector arrival steps (median): {}. The vector leader follows Eq. 12's \
+                 differences, which point along the field's gradient, and the scalar leader the best sector's centroid; their gap is \
+                 what the table shows, not the paper's 35 steps unless it says so. ",
+                gains.join(", ")
+            );
+        }
+    }
+    s.push_str("\n\n");
     s
 }
