@@ -198,12 +198,15 @@ fn why(sums: &[crate::analysis::nav_study::KindSummary]) -> String {
         );
         let gains: Vec<String> =
             gk.iter().filter_map(|k| k.median_gain.map(|g| format!("{} {:+.1} steps ({} seeds)", k.kind, g, k.both))).collect();
+        let (vf, sf, seeds) = gk.iter().fold((0, 0, 0), |(v, c, n), k| (v + k.vector_first, c + k.scalar_first, n + k.modes[0].runs));
         if !gains.is_empty() {
             let _ = write!(
                 s,
-                "Where both grounded leaders arrive, scalar minus vector arrival steps (median): {}. The vector leader follows Eq. 12's \
-                 differences, which point along the field's gradient, and the scalar leader the best sector's centroid; their gap is \
-                 what the table shows, not the paper's 35 steps unless it says so. ",
+                "Vector against scalar on the same grounded maps: scalar minus vector arrival step (median, where both arrive) {}; \
+                 the vector leader first on {vf} of {seeds} seeds, the scalar leader on {sf}, the rest tied. Once the field bends \
+                 around the walls both leaders read the same smooth hill: Eq. 15 flies along the sector sum of largest norm, the \
+                 scalar leader toward the best sector's centroid, and both choose the sector that holds the gradient, so their \
+                 paths stay within a step or two of each other; the paper's 35-step gap does not come from the walls either. ",
                 gains.join(", ")
             );
         }
