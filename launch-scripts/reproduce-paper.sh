@@ -22,7 +22,7 @@ starts is ended when it finishes, fails or this script is interrupted.
   robustness/<s>-lose-K/       paper-50, the last K = 1, 2, 3 UAVs lost after step
                                --lose-at, swarm (seeds 1..S) and baseline      Section 4.3.3
   nav-100/{vector,scalar}/     navigation with either leader, seeds 1..S      Figs. 9, 10
-  nav-study/                   'orchestrator nav-study', 8 map kinds x 2S seeds,
+  nav-study/                   'orchestrator nav-study', 8 map kinds x 5 models x 2S seeds,
                                in-process: where vector pheromones beat scalar
 
 Options:
@@ -158,7 +158,7 @@ while IFS=$'\t' read -r label folder argline; do
     run_one "$label" "$folder" "${a[@]}"
 done <<<"$plan"
 
-echo "nav-study: 8 map kinds x $((2 * seeds)) seeds, both leaders, in-process" >&2
+echo "nav-study: 8 map kinds x 5 models x $((2 * seeds)) seeds, both leaders, in-process" >&2
 "$BIN/orchestrator" nav-study --seeds "$((2 * seeds))" --out "$out/nav-study" >"$out/logs/nav-study.log" 2>&1 ||
     die "orchestrator nav-study failed (see $out/logs/nav-study.log)"
 
