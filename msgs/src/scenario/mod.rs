@@ -286,6 +286,44 @@ pub struct Scenario {
     pub nav_follow: Option<NavFollow>,
 }
 
+/// The keys whose value is one of a few names, with those names.
+const NAMED_KEYS: [(&str, &[&str]); 7] = [
+    ("strategy", &["pheromone", "exhaustive"]),
+    ("mission", &["detect", "navigate"]),
+    ("leader", &["vector", "scalar"]),
+    ("nav_model", NavModel::NAMES),
+    ("nav_field", NavField::NAMES),
+    ("nav_sight", NavSight::NAMES),
+    ("nav_follow", NavFollow::NAMES),
+];
+
+/// A value of a named key (and every UAV's `heading`) that is not one of its names is an
+/// error naming the key, the value and the names, before serde would say only "unknown
+/// variant" or "invalid type" without the key.
+fn check_names(t: &toml::Table) -> Result<(), ScenarioError> {
+    fn one_of(key: &str, v: &toml::Value, names: &[&str]) -> Result<(), ScenarioError> {
+        if v.as_str().is_some_and(|s| names.contains(&s)) {
+            return Ok(());
+        }
+        let list = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+        Err(invalid(key, v, format!("must be one of {list}")))
+    }
+    for (key, names) in NAMED_KEYS {
+        if let Some(v) = t.get(key) {
+            one_of(key, v, names)?;
+        }
+    }
+    if let Some(toml::Value::Array(uavs)) = t.get("uavs") {
+        let names: Vec<&str> = Heading::ALL.iter().map(|h| h.name()).collect();
+        for (i, u) in uavs.iter().enumerate() {
+            if let Some(h) = u.get("heading") {
+                one_of(&format!("uavs[{i}].heading"), h, &names)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The scenario keys that may be absent from a scenario's table and still be set by
 /// `--param` (all take text values).
 pub const OPTIONAL_TEXT_KEYS: [&str; 4] = ["nav_model", "nav_field", "nav_sight", "nav_follow"];
@@ -428,6 +466,7 @@ impl Scenario {
             Some(other) => return Err(invalid("base", other, "must be a preset name in quotes")),
             None => table,
         };
+        check_names(&merged)?;
         let s: Scenario = toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
             source_name: source_name.to_string(),
             message: e.message().to_string(),
@@ -699,6 +738,21 @@ mod tests {
             let r = Rect::new(o.x, o.y, o.w, o.h);
             assert!(r.cells().all(|c| region.dist2_to(c) > 36), "{o:?} is too near the region");
         }
+    }
+
+    #[test]
+    fn a_bad_name_names_the_key_the_value_and_the_names() {
+        let e = err("base = \"nav-100\"\nleader = \"sideways\"\n");
+        assert!(e.contains("`leader` = \"sideways\"") && e.contains("\"vector\", \"scalar\""), "{e}");
+        let e = err("base = \"nav-100\"\nnav_model = 3\n");
+        assert!(e.contains("`nav_model` = 3") && e.contains("\"printed\", \"grounded\""), "{e}");
+        let e = err("base = \"paper-50\"\nstrategy = \"random\"\n");
+        assert!(e.contains("`strategy`") && e.contains("\"pheromone\", \"exhaustive\""), "{e}");
+        let e = err("base = \"paper-50\"\nuavs = [{ x = 1, y = 1, heading = 0.0 }]\n");
+        assert!(e.contains("`uavs[0].heading` = 0.0") && e.contains("\"NE\"") && e.contains("\"SE\""), "{e}");
+        let e = paper_50().with_param("nav_sight", "x-ray").unwrap_err().to_string();
+        assert!(e.contains("`nav_sight` = \"x-ray\"") && e.contains("\"through\", \"line\""), "{e}");
+        assert_eq!(nav_100().with_param("nav_model", "grounded").unwrap().nav_field(), NavField::Free);
     }
 
     #[test]

@@ -62,22 +62,27 @@ pub fn run_in_process(o: &RunOptions) -> Result<Finished> {
 
 /// A few lines for the terminal after a run.
 pub fn short_summary(s: &schema::Summary, out: &std::path::Path) -> String {
+    // words where summary.json has null
     let nav = match &s.leader {
-        Some(l) => format!("; {l} leader arrived at step {}", s.leader_arrival().map_or("never".to_string(), |t| t.to_string())),
+        Some(l) => match s.leader_arrival() {
+            Some(t) => format!("; {l} leader arrived at step {t}"),
+            None => format!("; {l} leader did not arrive"),
+        },
         None => String::new(),
     };
-    let opt = |v: Option<u32>| v.map_or("null".to_string(), |v| v.to_string());
-    let median = s.revisit_response.median.map_or("null".to_string(), |m| serde_json::Value::from(m).to_string());
+    let all = s.first_all_found_step.map_or("not all found".to_string(), |t| format!("all by step {t}"));
+    let revisits = match s.revisit_response.median {
+        Some(m) => format!("{} revisits (median response {})", s.revisits, serde_json::Value::from(m)),
+        None => "no revisits".to_string(),
+    };
     format!(
-        "{} seed {}: {} steps{nav}, targets found {}/{} (all by step {}), coverage {:.3}, {} revisits (median response {median}); {} at {:.0} steps/s -> {}",
+        "{} seed {}: {} steps{nav}, targets found {}/{} ({all}), coverage {:.3}, {revisits}; {} at {:.0} steps/s -> {}",
         s.scenario,
         s.seed,
         s.steps,
         s.targets_found,
         s.targets,
-        opt(s.first_all_found_step),
         s.coverage,
-        s.revisits,
         s.runtime.as_ref().map_or("?", |r| r.mode()),
         s.runtime.as_ref().map_or(0.0, |r| r.steps_per_s()),
         out.display()
@@ -97,4 +102,57 @@ pub fn agent_plan(o: &RunOptions) -> String {
         let _ = writeln!(s, "uav {k}");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::schema::{InProcessRuntime, Responses, Runtime, Summary};
+
+    fn summary(all: Option<u32>, median: Option<f64>, arrival: Option<Option<u32>>) -> Summary {
+        Summary {
+            coverage: 0.5,
+            first_all_found_step: all,
+            first_found_step: vec![Some(3), None],
+            free_cells: 10,
+            leader: arrival.map(|_| "vector".into()),
+            leader_arrival_step: arrival,
+            lost: None,
+            mission: None,
+            obstacles_marked: 0,
+            revisit_response: Responses { all: median.map_or(vec![], |_| vec![4]), max: None, mean: median, median, min: None },
+            revisit_signals: 0,
+            revisits: u32::from(median.is_some()),
+            runtime: Some(Runtime::InProcess(InProcessRuntime {
+                dropped_messages: 0,
+                mode: "in-process".into(),
+                steps_per_s: 10.0,
+                tiles: "1x1".into(),
+                wall_clock_s: 1.0,
+            })),
+            scenario: "paper-50".into(),
+            seed: 1,
+            steps: 10,
+            strategy: "pheromone".into(),
+            targets: 5,
+            targets_found: 1,
+            uavs: 8,
+        }
+    }
+
+    /// The line a person reads says what a `null` of summary.json means, never "null".
+    #[test]
+    fn the_short_summary_has_words_not_nulls() {
+        let out = std::path::Path::new("runs/x");
+        let none = short_summary(&summary(None, None, Some(None)), out);
+        assert!(!none.contains("null") && !none.contains("never"), "{none}");
+        assert!(
+            none.contains("(not all found)") && none.contains("no revisits") && none.contains("vector leader did not arrive"),
+            "{none}"
+        );
+        let some = short_summary(&summary(Some(105), Some(13.0), Some(Some(42))), out);
+        assert!(some.contains("(all by step 105)") && some.contains("1 revisits (median response 13.0)"), "{some}");
+        assert!(some.contains("vector leader arrived at step 42"), "{some}");
+        assert!(!short_summary(&summary(None, None, None), out).contains("leader"));
+    }
 }
