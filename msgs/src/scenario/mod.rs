@@ -17,6 +17,27 @@ use crate::grid::{Cell, Heading, Rect};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// `NAMES`, `parse` and `name` of a scenario key whose values are names (the serde names).
+macro_rules! text_enum {
+    ($t:ty { $($v:ident = $s:literal),+ }) => {
+        impl $t {
+            /// The values the scenario key takes.
+            pub const NAMES: &'static [&'static str] = &[$($s),+];
+            pub fn parse(s: &str) -> Option<$t> {
+                match s {
+                    $($s => Some(<$t>::$v),)+
+                    _ => None,
+                }
+            }
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(<$t>::$v => $s,)+
+                }
+            }
+        }
+    };
+}
+
 /// How the UAVs choose their moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -25,16 +46,6 @@ pub enum Strategy {
     Pheromone,
     /// The exhaustive-search baseline: a fixed boustrophedon route per UAV.
     Exhaustive,
-}
-
-impl Strategy {
-    pub fn parse(s: &str) -> Option<Strategy> {
-        match s {
-            "pheromone" => Some(Strategy::Pheromone),
-            "exhaustive" => Some(Strategy::Exhaustive),
-            _ => None,
-        }
-    }
 }
 
 /// What the swarm does: the detection-and-revisit of Section 4 over the whole map, or the
@@ -56,22 +67,6 @@ pub enum LeaderMode {
     /// The same eight sectors with the weighted mean concentration; move toward the best
     /// sector's centre.
     Scalar,
-}
-
-impl LeaderMode {
-    pub fn parse(s: &str) -> Option<LeaderMode> {
-        match s {
-            "vector" => Some(LeaderMode::Vector),
-            "scalar" => Some(LeaderMode::Scalar),
-            _ => None,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            LeaderMode::Vector => "vector",
-            LeaderMode::Scalar => "scalar",
-        }
-    }
 }
 
 /// How navigation (Section 5) reads the world: as printed, or grounded in how a physical
@@ -120,25 +115,9 @@ pub enum NavFollow {
     Field,
 }
 
-macro_rules! text_enum {
-    ($t:ty { $($v:ident = $s:literal),+ }) => {
-        impl $t {
-            /// The values the scenario key takes.
-            pub const NAMES: &'static [&'static str] = &[$($s),+];
-            pub fn parse(s: &str) -> Option<$t> {
-                match s {
-                    $($s => Some(<$t>::$v),)+
-                    _ => None,
-                }
-            }
-            pub fn name(self) -> &'static str {
-                match self {
-                    $(<$t>::$v => $s,)+
-                }
-            }
-        }
-    };
-}
+text_enum!(Strategy { Pheromone = "pheromone", Exhaustive = "exhaustive" });
+text_enum!(Mission { Detect = "detect", Navigate = "navigate" });
+text_enum!(LeaderMode { Vector = "vector", Scalar = "scalar" });
 text_enum!(NavModel { Printed = "printed", Grounded = "grounded" });
 text_enum!(NavField { All = "all", Free = "free" });
 text_enum!(NavSight { Through = "through", Line = "line" });
@@ -288,9 +267,9 @@ pub struct Scenario {
 
 /// The keys whose value is one of a few names, with those names.
 const NAMED_KEYS: [(&str, &[&str]); 7] = [
-    ("strategy", &["pheromone", "exhaustive"]),
-    ("mission", &["detect", "navigate"]),
-    ("leader", &["vector", "scalar"]),
+    ("strategy", Strategy::NAMES),
+    ("mission", Mission::NAMES),
+    ("leader", LeaderMode::NAMES),
     ("nav_model", NavModel::NAMES),
     ("nav_field", NavField::NAMES),
     ("nav_sight", NavSight::NAMES),

@@ -275,6 +275,13 @@ pub fn of_model(sums: &[KindSummary], model: &str) -> Vec<KindSummary> {
     sums.iter().filter(|k| k.model == model).cloned().collect()
 }
 
+/// The summaries of `model` on `kinds`, and both leaders' arrivals and runs over them.
+pub fn on_kinds(sums: &[KindSummary], model: &str, kinds: &[&str]) -> (Vec<KindSummary>, usize, usize) {
+    let ks: Vec<KindSummary> = of_model(sums, model).into_iter().filter(|k| kinds.contains(&k.kind.as_str())).collect();
+    let (a, n) = ks.iter().flat_map(|k| k.modes.iter()).fold((0, 0), |(a, n), m| (a + m.arrived, n + m.runs));
+    (ks, a, n)
+}
+
 /// Which ingredient matters: for each model, the arrivals of both leaders on the kinds that
 /// trap the printed reading (where it arrives on at most half the runs), against printed.
 pub fn ingredients(sums: &[KindSummary]) -> String {
@@ -287,11 +294,10 @@ pub fn ingredients(sums: &[KindSummary]) -> String {
     let parts: Vec<String> = MODELS
         .iter()
         .filter_map(|m| {
-            let ks: Vec<KindSummary> = of_model(sums, m).into_iter().filter(|k| traps.contains(&k.kind.as_str())).collect();
+            let (ks, a, n) = on_kinds(sums, m, &traps);
             if ks.is_empty() {
                 return None;
             }
-            let (a, n) = ks.iter().flat_map(|k| k.modes.iter()).fold((0, 0), |(a, n), m| (a + m.arrived, n + m.runs));
             let f: Vec<f64> = ks.iter().filter_map(|k| k.modes[0].median_followers).collect();
             let flock = median(f).map_or(String::new(), |f| format!(", vector followers in {:.0} %", 100.0 * f));
             Some(format!("{m} {a} of {n}{flock}"))

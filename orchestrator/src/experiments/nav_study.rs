@@ -26,15 +26,11 @@ pub const KINDS: [(&str, &str); 8] = [
     ("corridor", "a wall across the whole map with a 6-cell corridor 12 cells long off the straight line, region due east"),
 ];
 
-/// The readings of Section 5 the study flies, in report order: the printed one, each
-/// grounded ingredient alone, and all of them (docs/MODEL.md, "Grounded navigation").
-pub const MODELS: [(&str, &str); 5] = [
-    ("printed", "the field over all cells, sensors through walls, followers pulled straight (nav_model = printed)"),
-    ("field", "only the field among free cells (nav_field = free)"),
-    ("sight", "only sensors in line of sight (nav_sight = line)"),
-    ("follow", "only followers that climb the field past a wall (nav_follow = field)"),
-    ("grounded", "all three (nav_model = grounded)"),
-];
+/// The readings of Section 5 the study flies, in report order: `printed` (the field over all
+/// cells, sensors through walls, followers pulled straight), each grounded ingredient alone
+/// (`field`: nav_field = free; `sight`: nav_sight = line; `follow`: nav_follow = field) and
+/// `grounded` (all three; docs/MODEL.md, "Grounded navigation").
+pub use crate::analysis::nav_study::MODELS;
 
 /// `s` under study model `model` (one of [`MODELS`]).
 pub fn with_model(s: &Scenario, model: &str) -> Scenario {
@@ -286,7 +282,7 @@ mod tests {
         );
         assert_eq!(
             StudyRequest { kinds: None, models: None, ..ok.clone() }.check().unwrap(),
-            (KINDS.iter().map(|k| k.0.to_string()).collect(), MODELS.iter().map(|k| k.0.to_string()).collect())
+            (KINDS.iter().map(|k| k.0.to_string()).collect(), MODELS.iter().map(|k| k.to_string()).collect())
         );
         let e = StudyRequest { models: Some("printed,magic".into()), ..ok.clone() }.check().unwrap_err();
         assert!(e.contains("--models") && e.contains("`magic`") && e.contains("grounded"), "{e}");
@@ -391,25 +387,21 @@ impl StudyRequest {
         if self.steps < 1 {
             return Err(format!("--steps {}: must be at least 1", self.steps));
         }
-        let kinds: Vec<String> = match &self.kinds {
-            None => KINDS.iter().map(|k| k.0.to_string()).collect(),
-            Some(list) => list.split(',').map(|k| k.trim().to_string()).collect(),
-        };
-        for k in &kinds {
-            if !KINDS.iter().any(|x| x.0 == k) {
-                return Err(format!("--kinds: map kind `{k}` is not one of {}", KINDS.iter().map(|k| k.0).collect::<Vec<_>>().join(", ")));
-            }
-        }
-        let models: Vec<String> = match &self.models {
-            None => MODELS.iter().map(|k| k.0.to_string()).collect(),
-            Some(list) => list.split(',').map(|k| k.trim().to_string()).collect(),
-        };
-        for m in &models {
-            if !MODELS.iter().any(|x| x.0 == m) {
-                return Err(format!("--models: model `{m}` is not one of {}", MODELS.iter().map(|k| k.0).collect::<Vec<_>>().join(", ")));
-            }
-        }
+        let names: Vec<&str> = KINDS.iter().map(|k| k.0).collect();
+        let kinds = pick("--kinds", "map kind", self.kinds.as_deref(), &names)?;
+        let models = pick("--models", "model", self.models.as_deref(), &MODELS)?;
         Ok((kinds, models))
+    }
+}
+
+/// The comma-separated `list` of option `option` (None: every one of `known`), or an error
+/// naming the option, the bad entry and the known ones.
+fn pick(option: &str, what: &str, list: Option<&str>, known: &[&str]) -> Result<Vec<String>, String> {
+    let Some(list) = list else { return Ok(known.iter().map(|k| k.to_string()).collect()) };
+    let picked: Vec<String> = list.split(',').map(|k| k.trim().to_string()).collect();
+    match picked.iter().find(|k| !known.contains(&k.as_str())) {
+        Some(bad) => Err(format!("{option}: {what} `{bad}` is not one of {}", known.join(", "))),
+        None => Ok(picked),
     }
 }
 
@@ -418,7 +410,7 @@ pub fn render(rows: &[StudyRow]) -> String {
     use crate::analysis::nav_study as ns;
     let sums = ns::summarise(rows);
     let mut s = ns::table(&sums);
-    for (m, _) in MODELS {
+    for m in MODELS {
         let one = ns::of_model(&sums, m);
         if !one.is_empty() {
             s += &format!("\n{m}: {}\n", ns::verdict(&one, super::compare::PAPER_ARRIVAL));

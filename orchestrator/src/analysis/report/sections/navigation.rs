@@ -174,13 +174,8 @@ pub(super) fn nav_study(e: &Experiments, figs: &mut Figures) -> String {
 fn why(sums: &[crate::analysis::nav_study::KindSummary]) -> String {
     use crate::analysis::nav_study as ns;
     let traps = ["u-shape", "pocket", "corridor"];
-    let arrivals = |m: &str| {
-        let ks: Vec<_> = ns::of_model(sums, m).into_iter().filter(|k| traps.contains(&k.kind.as_str())).collect();
-        let (a, n) = ks.iter().flat_map(|k| k.modes.iter()).fold((0, 0), |(a, n), x| (a + x.arrived, n + x.runs));
-        (a, n, ks)
-    };
-    let (pa, pn, _) = arrivals("printed");
-    let (ga, gn, gk) = arrivals("grounded");
+    let (_, pa, pn) = ns::on_kinds(sums, "printed", &traps);
+    let (gk, ga, gn) = ns::on_kinds(sums, "grounded", &traps);
     let mut s = String::from("Why: ");
     if pn > 0 {
         let _ = write!(
