@@ -29,17 +29,22 @@ abs_path() {
 # Build the release binaries if one is missing or older than any source or manifest
 # (`ensure_built gateway`: the gateway too, which the default build leaves out).
 ensure_built() {
-    local b stale=0 bins=(orchestrator place-agent uav-agent "$@") cargo_args=(--release -q)
+    local b why="" bins=(orchestrator place-agent uav-agent "$@") cargo_args=(--release)
     [[ -n "${SWARM_BIN:-}" ]] && return 0
     (($#)) && cargo_args+=(--workspace)
     for b in "${bins[@]}"; do
-        if [[ ! -x "$BIN/$b" ]] || [[ -n "$(find msgs place-agent uav-agent orchestrator gateway vendor Cargo.toml Cargo.lock -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.html' -o -name '*.js' -o -name '*.ttf' -o -name Cargo.lock \) -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
-            stale=1
+        if [[ ! -x "$BIN/$b" ]]; then
+            why="no $BIN/$b yet (a first build takes minutes)"
+            break
+        fi
+        if [[ -n "$(find msgs place-agent uav-agent orchestrator gateway vendor Cargo.toml Cargo.lock -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.html' -o -name '*.js' -o -name '*.ttf' -o -name Cargo.lock \) -newer "$BIN/$b" -print -quit 2>/dev/null)" ]]; then
+            why="sources newer than the binaries"
             break
         fi
     done
-    if ((stale)); then
-        echo "${0##*/}: sources newer than the binaries: cargo build ${cargo_args[*]}" >&2
+    if [[ -n "$why" ]]; then
+        echo "${0##*/}: $why: cargo build ${cargo_args[*]}" >&2
+        # cargo's own progress (on a terminal, its progress bar) goes to stderr
         cargo build "${cargo_args[@]}" || die "cargo build ${cargo_args[*]} failed"
         # cargo relinks only what changed (a test file changes no binary): mark them current
         for b in "${bins[@]}"; do touch "$BIN/$b"; done

@@ -146,27 +146,40 @@ done
 echo "${0##*/}: run $run_name: orchestrator pid $ORCH_PID, ${#tiles[@]} place agents, ${#uavs[@]} UAVs -> $out" >&2
 
 rc=0
-wait "$ORCH_PID" || rc=$?
+# bash tells of a background job that a signal ended ("line N: PID Killed ...") when it
+# reaps it, which happens in here: an agent killed on purpose (kill-agent.sh, chaos) is
+# replaced by the orchestrator, which says so itself in one line
+{ wait "$ORCH_PID"; } 2>/dev/null || rc=$?
 
 # The orchestrator told the agents to stop; give them a moment, then kill the rest.
 agents=()
 for p in "${PIDS[@]}"; do
     [[ "$p" == "$ORCH_PID" || "$p" == "$WATCH_PID" ]] || agents+=("$p")
 done
-for _ in $(seq 60); do
-    any=0
-    for p in "${agents[@]}"; do
-        if alive_child "$p"; then any=1; break; fi
+{
+    for _ in $(seq 60); do
+        any=0
+        for p in "${agents[@]}"; do
+            if alive_child "$p"; then any=1; break; fi
+        done
+        ((any)) || break
+        sleep 0.05
     done
-    ((any)) || break
-    sleep 0.05
-done
-killed=0 failed=0
+} 2>/dev/null
+killed=0 failed=0 signalled=0
 for p in "${agents[@]}"; do
     if alive_child "$p"; then
         killed=$((killed + 1))
     else
-        wait "$p" || failed=$((failed + 1)) # exited by itself: its status
+        # exited by itself: its status (bash's own "Killed" notice of a job is not wanted:
+        # an agent killed on purpose was replaced, and the orchestrator said so)
+        st=0
+        { wait "$p"; } 2>/dev/null || st=$?
+        if ((st > 128)); then
+            signalled=$((signalled + 1))
+        elif ((st)); then
+            failed=$((failed + 1))
+        fi
     fi
 done
 kill_reap "${agents[@]}" 2>/dev/null
@@ -176,6 +189,8 @@ remove_run_files "$run_name"
 CLEANED=1
 ((killed)) && echo "${0##*/}: killed $killed agent(s) that had not exited" >&2
 ((failed)) && echo "${0##*/}: $failed agent(s) exited with an error" >&2
+# killed agents are replaced by the orchestrator; only a failed run makes them news
+((signalled && rc)) && echo "${0##*/}: $signalled agent(s) were killed by a signal" >&2
 left="$(count_run_files "$run_name")"
 ((left)) && echo "${0##*/}: warning: $left iceoryx2 file(s) of run $run_name remain" >&2
 

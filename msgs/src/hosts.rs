@@ -85,6 +85,12 @@ pub fn check(hosts: u16, tiling: &Tiling) -> Result<(), HostsError> {
     Ok(())
 }
 
+/// The host of tile `t` in a cut `nx` tiles wide over `hosts` hosts: hosts own bands of
+/// whole tile columns, west to east.
+pub fn tile_host(hosts: u16, nx: usize, t: TileId) -> u16 {
+    ((t.tx as usize * hosts.max(1) as usize) / nx.max(1)) as u16
+}
+
 impl Plan {
     /// The plan of a run (`hosts` checked by [`check`]; 1 is one host and no gateway).
     pub fn new(hosts: u16, scenario: &Scenario, tiling: &Tiling) -> Plan {
@@ -103,7 +109,7 @@ impl Plan {
     }
 
     pub fn tile_host(&self, t: TileId) -> u16 {
-        ((t.tx as usize * self.hosts as usize) / self.nx.max(1)) as u16
+        tile_host(self.hosts, self.nx, t)
     }
 
     pub fn uav_host(&self, k: u16) -> u16 {

@@ -27,7 +27,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 11;
+pub const PROTOCOL_VERSION: u16 = 12;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -115,11 +115,11 @@ mod tests {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 11, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 12, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x0b, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x0c, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         // a report with the next query: variant 2, step 4, uav 1, from (0, 0), to (1, 0) =
         // zigzag 02 00, heading NW = 3, mode Info = 1, route 0, nav None
@@ -133,13 +133,13 @@ mod tests {
             route: 0,
             nav: None,
         };
-        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0b, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
+        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0c, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x0b, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x0c, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x0b, 0x07, 0x09, 0x01];
+        let mut want = vec![0x0c, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }
@@ -160,9 +160,9 @@ mod tests {
                 Frame::Notify(EventRoute::Orchestrator),
             ],
         };
-        // version 11, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
+        // version 12, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
         // 2 bytes aa bb; Notify (4) Orchestrator (2)
-        assert_eq!(encode(7, &b), vec![0x0b, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
+        assert_eq!(encode(7, &b), vec![0x0c, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
     }
 
     #[test]
@@ -178,10 +178,10 @@ mod tests {
                 strips: vec![(TileId::new(0, 2), &strip)],
             },
         };
-        // version 11, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
+        // version 12, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
         // (0, 2), 3 bytes aa bb cc (written at once, the same bytes as a sequence of u8)
         let bytes = encode(7, &m);
-        assert_eq!(bytes, vec![0x0b, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
+        assert_eq!(bytes, vec![0x0c, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
         assert_eq!(decode::<Stamped<ToNeighbours>>(7, &bytes), Ok(m));
     }
 

@@ -59,12 +59,22 @@ impl AgentState {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AgentHealth {
     pub role: Role,
     pub state: AgentState,
     /// Replacements started for this role so far.
     pub restarts: u32,
+    /// Its process now (0 before its hello).
+    pub pid: u32,
+    /// The host it lives on (0 on a run over one host).
+    pub host: u16,
+    /// A place agent's wake-ups and messages per second over the last second or so (0 for
+    /// the others, which do not report them).
+    pub wakeups_per_s: f32,
+    pub messages_per_s: f32,
+    /// Its resident memory (KiB) as `/proc/PID/statm` had it lately (0: not read).
+    pub rss_kib: u32,
 }
 
 /// Every agent's state, and the run's pace.
@@ -112,7 +122,16 @@ pub fn frame_bound(uavs: usize, events: usize, agents: usize, dir_len: usize) ->
         step: u32::MAX,
         steps_per_s: f64::MAX,
         agents: vec![
-            AgentHealth { role: Role::Place(TileId::new(u16::MAX, u16::MAX)), state: AgentState::Restarting, restarts: u32::MAX };
+            AgentHealth {
+                role: Role::Place(TileId::new(u16::MAX, u16::MAX)),
+                state: AgentState::Restarting,
+                restarts: u32::MAX,
+                pid: u32::MAX,
+                host: u16::MAX,
+                wakeups_per_s: f32::MAX,
+                messages_per_s: f32::MAX,
+                rss_kib: u32::MAX,
+            };
             agents
         ],
     };
@@ -185,7 +204,16 @@ mod tests {
                 health: Health {
                     step: 3,
                     steps_per_s: 812.5,
-                    agents: vec![AgentHealth { role: Role::Place(TileId::new(1, 0)), state: AgentState::Restarting, restarts: 2 }],
+                    agents: vec![AgentHealth {
+                        role: Role::Place(TileId::new(1, 0)),
+                        state: AgentState::Restarting,
+                        restarts: 2,
+                        pid: 77,
+                        host: 1,
+                        wakeups_per_s: 900.5,
+                        messages_per_s: 3100.0,
+                        rss_kib: 14_000,
+                    }],
                 },
             }),
         }

@@ -16,13 +16,14 @@
 //! * [`watch`]: `orchestrator watch`, the live view of a running run: the runtime's view
 //!   frames (over iceoryx2) served as the analysis's page.
 //!
-//! * [`schema`] (the run folder's JSON files as types), [`stats`] (the median) and [`paper`]
+//! * [`schema`] (the run folder's JSON files as types), [`frames`] (the page's field frames), [`stats`] (the median) and [`paper`]
 //!   (the plan of the paper's experiments): used by both trees and the launch scripts.
 //!
 //! `tests/layout.rs` checks that `runtime` and `analysis` never import each other.
 
 pub mod analysis;
 pub mod experiments;
+pub mod frames;
 pub mod paper;
 pub mod runtime;
 pub mod schema;

@@ -148,10 +148,35 @@ enum Cmd {
         /// TX,TY for a place agent, the id of a UAV, the host of a gateway.
         which: Option<String>,
     },
-    /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's files.
+    /// Write the replay page RUN_DIR/view.html (one self-contained file) from the folder's
+    /// files; also of an interrupted run's folder, and then the page says it is incomplete.
     View {
         /// The run folder.
         run_dir: PathBuf,
+    },
+    /// List this user's live multi-process runs: name, orchestrator pid, scenario, step,
+    /// steps/s, tiles and run folder.
+    Ps,
+    /// Stop the live run NAME cleanly, as Ctrl-C would (its folder keeps every recorded step).
+    Stop {
+        /// The run's name (as `orchestrator ps` lists it).
+        name: String,
+        /// Seconds to wait for the run to end.
+        #[arg(long, default_value_t = 30)]
+        wait_s: u64,
+    },
+    /// Print the iceoryx2 configuration of run RUN_NAME (its prefix and root path), so that
+    /// iceoryx2's own tools see it: `iox2 service list` reads `config/iceoryx2.toml` of the
+    /// folder it runs in.
+    Iox2Config {
+        /// The run's name (`--run-name`, `orchestrator ps`).
+        run_name: String,
+        /// Which host of a run over several (0: the orchestrator's).
+        #[arg(long, default_value_t = 0)]
+        host: u16,
+        /// Write DIR/config/iceoryx2.toml instead of printing it.
+        #[arg(long)]
+        write: Option<PathBuf>,
     },
 }
 
@@ -281,6 +306,27 @@ fn command(cmd: Cmd) -> Outcome {
             }
         }
         Cmd::Bench(a) => bench_command(a),
+        Cmd::Ps => {
+            let runs = orchestrator::runtime::status::live_runs().map_err(failure)?;
+            if runs.is_empty() {
+                println!("no live runs");
+            } else {
+                print!("{}", orchestrator::runtime::status::table(&runs));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Stop { name, wait_s } => match orchestrator::runtime::status::stop(&name, std::time::Duration::from_secs(wait_s)) {
+            Ok(s) => {
+                println!(
+                    "stopped run {} (orchestrator pid {}) near step {} of {}; its folder {} holds every recorded step",
+                    s.run, s.pid, s.step, s.steps, s.out
+                );
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(e) if e.is_bad_input() => Err(BadInput::new(e).into()),
+            Err(e) => Err(failure(e)),
+        },
+        Cmd::Iox2Config { run_name, host, write } => iox2_config(&run_name, host, write.as_deref()),
         Cmd::Watch { run_name, port, wait_s } => {
             let o = orchestrator::watch::WatchOptions { run_name, port, wait: std::time::Duration::from_secs(wait_s) };
             match orchestrator::watch::watch(&o) {
@@ -290,6 +336,29 @@ fn command(cmd: Cmd) -> Outcome {
             }
         }
     }
+}
+
+/// `orchestrator iox2-config RUN_NAME [--host H] [--write DIR]`.
+fn iox2_config(run_name: &str, host: u16, write: Option<&std::path::Path>) -> Outcome {
+    msgs::service::check_run_name(run_name).map_err(BadInput::new)?;
+    if host >= msgs::hosts::MAX_HOSTS {
+        return Err(BadInput::new(format!("--host {host}: a host is a number from 0 to {}", msgs::hosts::MAX_HOSTS - 1)).into());
+    }
+    let cfg = msgs::ipc::run_config_on(run_name, host).map_err(failure)?;
+    let text = format!(
+        "# iceoryx2 configuration of swarm run `{run_name}`, host {host} (orchestrator iox2-config)\n{}",
+        toml::to_string(&cfg).map_err(|e| failure(format!("writing the configuration as TOML: {e}")))?
+    );
+    match write {
+        None => print!("{text}"),
+        Some(dir) => {
+            let p = dir.join("config").join("iceoryx2.toml");
+            std::fs::create_dir_all(p.parent().expect("a parent")).map_err(|e| BadInput::new(format!("{}: {e}", dir.display())))?;
+            std::fs::write(&p, text).map_err(|e| BadInput::new(format!("writing {}: {e}", p.display())))?;
+            println!("{} (run iox2 in {} to see run `{run_name}`: cd {} && iox2 service list)", p.display(), dir.display(), dir.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// A failure whose message names its cause, told as that one line (exit 1).
@@ -364,7 +433,8 @@ fn report_result(r: Result<String, orchestrator::analysis::report::ReportError>)
 }
 
 /// Rewrite a complete run folder's pictures (`orchestrator plot`: `plots/` and `view.html`;
-/// `orchestrator view`: `view.html` alone): `complete.json` is removed first and written
+/// `orchestrator view`: `view.html` alone, also of an incomplete folder, which stays
+/// unmarked and whose page says so): `complete.json` is removed first and written
 /// again last, so a redraw that fails while writing leaves the folder marked incomplete. A
 /// missing, incomplete or malformed run folder is bad input, found before anything is
 /// written: the folder stays as it was. Exit 1 if the pictures cannot be written.
@@ -373,6 +443,22 @@ fn redraw(dir: &std::path::Path, plots: bool) -> Outcome {
     use orchestrator::schema::mark_complete;
     if !dir.is_dir() {
         return Err(BadInput::new(format!("{} is not a folder", dir.display())).into());
+    }
+    if !plots && !folder::is_complete(dir) {
+        // an interrupted run (Ctrl-C, a failure) can be looked at: the page says it is
+        // incomplete, and the folder stays unmarked
+        return match view::write_view(dir) {
+            Ok(p) => {
+                println!(
+                    "{} ({} bytes; an incomplete run folder, and the page says so)",
+                    p.display(),
+                    std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0)
+                );
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(e @ view::ViewError::Write { .. }) => Err(failure(e)),
+            Err(e) => Err(BadInput::new(e).into()),
+        };
     }
     folder::check_complete(dir).map_err(BadInput::new)?;
     let marker = dir.join(orchestrator::schema::COMPLETE);
@@ -412,7 +498,12 @@ fn summary(dir: &std::path::Path, pids: &[u32]) -> Outcome {
         if let Ok(a) = folder::read_agents(dir) {
             let theirs: std::collections::BTreeSet<u32> = a.agents.iter().map(|x| x.pid).collect();
             let ours: std::collections::BTreeSet<u32> = pids.iter().copied().collect();
-            if theirs != ours {
+            // pids started by the orchestrator are the replacements of agents that died
+            let restarts = match &s.runtime {
+                Some(orchestrator::schema::Runtime::MultiProcess(m)) => m.restarts as usize,
+                _ => 0,
+            };
+            if theirs.difference(&ours).count() > restarts || theirs.intersection(&ours).count() + restarts < ours.len() {
                 eprintln!(
                     "  warning: agents.json pids differ from the ones started here ({} foreign, {} missing)",
                     theirs.difference(&ours).count(),

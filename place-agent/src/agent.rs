@@ -29,7 +29,7 @@ use msgs::{
     hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator,
     UavRequest, Window,
 };
-use protocol::{drop_msg, Held, PendingReport, Phase, Received, Sorted, Tile};
+use protocol::{drop_msg, drop_old, Held, PendingReport, Phase, Received, Sorted, Tile};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -287,7 +287,8 @@ impl Agent {
                 };
                 let key = (e, m.exchange, m.step, *from);
                 match at.sort(*from, m.from, e, m.exchange, m.step) {
-                    Sorted::Old => drop_msg(dropped, "exchange", format!("of epoch {e} (now {epoch})")),
+                    // sent before a roll-back: expected while a neighbour recovers, counted only
+                    Sorted::Old => drop_old(dropped, "exchange", format!("of epoch {e} (now {epoch})")),
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
                         for s in m.strip_refs_for(me) {

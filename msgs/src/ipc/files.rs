@@ -79,6 +79,26 @@ fn lock_file(run_name: &str, what: &str) -> Result<(std::fs::File, PathBuf), Ipc
     Ok((file, path))
 }
 
+/// Where a live run says how it is (`locks/<run>.status`, written by its orchestrator; see
+/// `orchestrator ps`).
+pub fn status_path(run_name: &str) -> Result<PathBuf, IpcError> {
+    let prefix = service::iox_prefix(run_name);
+    let name = prefix.strip_prefix("iox2_").and_then(|p| p.strip_suffix('_')).unwrap_or(&prefix);
+    Ok(locks_dir()?.join(format!("{name}.status")))
+}
+
+/// Every run status file of this user (live runs, and any a killed orchestrator left).
+pub fn status_paths() -> Result<Vec<PathBuf>, IpcError> {
+    let dir = locks_dir()?;
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| IpcError::Port { what: "run locks", name: dir.display().to_string(), detail: e.to_string() })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "status"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
 /// The longest run name whose iceoryx2 paths fit on every host of a run over `hosts` hosts,
 /// for this user. The tightest is an event listener's Unix socket,
 /// `ROOT/PREFIX<listener id>.event`, whose path must fit `sun_path` (108 bytes with its

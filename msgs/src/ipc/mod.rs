@@ -23,11 +23,12 @@ pub use iceoryx2;
 
 pub use files::{
     census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files,
-    shm_usage, user_dir, Census, Member, RunLock,
+    shm_usage, status_path, status_paths, user_dir, Census, Member, RunLock,
 };
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
-    ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of, set_sched, ProcessWatch,
+    exe_name, ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of, set_sched, terminate,
+    ProcessWatch,
 };
 pub use ports::{
     drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener, Notifier,

@@ -125,6 +125,26 @@ pub fn kill_self() -> ! {
     std::process::abort()
 }
 
+/// Ask process `pid` to stop (SIGTERM), as Ctrl-C would: a run ends cleanly between two
+/// steps. An error names why not (no such process, another user's).
+pub fn terminate(pid: u32) -> std::io::Result<()> {
+    // pid 0 and what would be negative (a process group) are no process
+    if pid == 0 || pid > i32::MAX as u32 {
+        return Err(std::io::Error::from(std::io::ErrorKind::InvalidInput));
+    }
+    // SAFETY: kill has no memory preconditions.
+    if unsafe { libc::kill(pid as i32, libc::SIGTERM) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// The file name of the executable of process `pid` (`/proc/PID/exe`), if it can be read.
+pub fn exe_name(pid: u32) -> Option<String> {
+    let p = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
+    Some(p.file_name()?.to_string_lossy().trim_end_matches(" (deleted)").to_string())
+}
+
 /// Whether process `pid` is alive: it exists (signal 0 probes without sending anything)
 /// and is not a zombie. A killed process its parent has not reaped yet still answers
 /// signal 0; its agents must see it as gone, or they outlive it for as long as its parent

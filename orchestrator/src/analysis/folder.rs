@@ -334,13 +334,15 @@ pub enum LoggedEvent {
 }
 
 /// A fault event of `events.jsonl` (`agent_died`, `agent_restarted`, `agent_lost`, ...).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FaultEvent {
     pub step: u32,
     /// The event name, e.g. `agent_died`.
     pub event: String,
     /// e.g. `uav 3` or `place 1_0`.
     pub agent: String,
+    /// `agent_restarted`: death to resumed run (ms), as the orchestrator measured it.
+    pub recovery_ms: Option<f64>,
 }
 
 pub fn read_event_log(dir: &Path) -> Result<EventLog, FolderError> {
@@ -354,7 +356,13 @@ pub fn read_event_log(dir: &Path) -> Result<EventLog, FolderError> {
                 ModelEvent::ObstacleMarked { x, y, uav } => LoggedEvent::ObstacleMarked { step, x, y, uav },
                 ModelEvent::LeaderArrived { uav } => LoggedEvent::LeaderArrived { step, uav },
             }),
-            Line::Fault(f) => log.faults.push(FaultEvent { step: f.step(), event: f.name().to_string(), agent: f.agent }),
+            Line::Fault(f) => {
+                let recovery_ms = match f.event {
+                    schema::Fault::AgentRestarted { recovery_ms, .. } => Some(recovery_ms),
+                    _ => None,
+                };
+                log.faults.push(FaultEvent { step: f.step(), event: f.name().to_string(), agent: f.agent, recovery_ms })
+            }
         }
     }
     Ok(log)
@@ -638,7 +646,7 @@ mod tests {
                 LoggedEvent::Revisited { step: 12, target: 1, uav: 3, response: 3 }
             ]
         );
-        assert_eq!(e.faults, vec![FaultEvent { step: 4, event: "agent_died".into(), agent: "uav 2".into() }]);
+        assert_eq!(e.faults, vec![FaultEvent { step: 4, event: "agent_died".into(), agent: "uav 2".into(), recovery_ms: None }]);
         let d = dir_with(&[("events.jsonl", "{\"step\":1,\"event\":\"obstacle_marked\",\"x\":4}\n")]);
         let err = read_event_log(&d).unwrap_err().to_string();
         assert!(err.contains("events.jsonl:1") && err.contains("`y`"), "{err}");

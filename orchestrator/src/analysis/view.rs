@@ -1,18 +1,26 @@
 //! The replay page of a run folder: `view.html`, one self-contained file (no network, the
 //! script and the data inline) that shows the map, the UAVs and their trails, the targets,
-//! the pheromone layers at every dumped step, targets found and coverage against step, and
-//! the events near a time slider.
+//! the pheromone layers through the run (the display copy of `field-frames.bin`, and the
+//! exact fields of every dumped step), the tiles and their faults, targets found and
+//! coverage against step, and the events near a time slider.
 //!
 //! Everything on the page is read from the folder's model files through
 //! [`crate::analysis::folder`] (`world.json`, `scenario.toml`, `trajectories.csv`,
-//! `metrics.csv`, `events.jsonl`, `fields/`, `fields-nav/`), so equivalent runs get the same
-//! bytes; the only exception are the fault events of `events.jsonl` (`agent_*`, step, name
-//! and agent only), which sit alone on the page's line `<script id="fault-events" ...>`.
+//! `metrics.csv`, `events.jsonl`, `fields/`, `fields-nav/`, `field-frames.bin`), so
+//! equivalent runs get the same bytes; the only exception is how the run was executed: its
+//! fault events (`agent_*` of `events.jsonl`) and its tiles and hosts (`summary.json`,
+//! `agents.json`), which sit alone on the page's line `<script id="fault-events" ...>`.
+//!
+//! The page stays within a size budget for any run length: past [`TRACK_BUDGET`] bytes of
+//! positions it keeps every k-th step, past [`EVENTS_MAX`] events every k-th revisit
+//! cycle of each target, and the frames keep within [`crate::frames::FRAME_BUDGET`]; the
+//! page says what it thinned.
 //!
 //! The same page, with `"live": true` and no recorded steps, is what `orchestrator watch`
 //! serves; its script then appends the frames it receives (see `crate::watch`).
 
 use crate::analysis::folder::{self, FolderError, LoggedEvent};
+use crate::frames;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -21,6 +29,11 @@ const SCRIPT: &str = include_str!("view/view.js");
 
 /// The file name of the replay page in a run folder.
 pub const FILE: &str = "view.html";
+/// The most bytes of per-step data (positions, headings, modes, found, coverage) a page
+/// carries before it keeps every k-th step only.
+pub const TRACK_BUDGET: usize = 8 << 20;
+/// The most model events a page lists before it keeps every k-th revisit cycle.
+pub const EVENTS_MAX: usize = 100_000;
 
 /// Why the page could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -31,6 +44,8 @@ pub enum ViewError {
     Inconsistent { path: PathBuf, reason: String },
     #[error("writing {}: {source}", path.display())]
     Write { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Frames(#[from] frames::FramesError),
 }
 
 /// Standard base64 with padding (the page decodes it with `atob`).
@@ -86,6 +101,9 @@ pub fn world_data(dir: &Path) -> Result<Value, ViewError> {
         "pos": "", "head": "", "mode": "", "found": "", "coverage": "",
         "events": [],
         "fields": [],
+        "stride": 1,
+        "notes": [],
+        "incomplete": false,
     }))
 }
 
@@ -126,9 +144,17 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     let tpath = dir.join("trajectories.csv");
     let n = traj.paths.len().max(w.uavs.len());
     let last = traj.last_step().max(metrics.last().map_or(0, |m| m.step)) as usize;
+    let mut notes: Vec<String> = Vec::new();
+    // every k-th step past the budget (positions as i16 or f32, heading, mode; found, coverage)
+    let per_step = n * 6 + 6;
+    let stride = ((last + 1) * per_step).div_ceil(TRACK_BUDGET).max(1);
+    let rows = last / stride + 1;
+    if stride > 1 {
+        notes.push(format!("every {stride}th step of {last} is shown (a page of a long run keeps within its size budget)"));
+    }
     let cells = traj.paths.iter().flatten().all(|p| p.x.fract() == 0.0 && p.y.fract() == 0.0 && p.x.abs() < 32000.0 && p.y.abs() < 32000.0);
     // Dense (step, uav) arrays; an absent UAV (lost, or never listed) is NaN / i16::MIN / 255.
-    let slots = (last + 1) * n;
+    let slots = rows * n;
     let mut xy = vec![f64::NAN; 2 * slots];
     let mut head = vec![255u8; slots];
     let mut mode = vec![255u8; slots];
@@ -141,7 +167,10 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
             });
         }
         for (p, h) in path.iter().zip(hk) {
-            let i = p.step as usize * n + k;
+            if !(p.step as usize).is_multiple_of(stride) {
+                continue;
+            }
+            let i = p.step as usize / stride * n + k;
             xy[2 * i] = p.x;
             xy[2 * i + 1] = p.y;
             head[i] = *h;
@@ -154,12 +183,12 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     } else {
         f32s(xy.iter().copied())
     };
-    let mut found = vec![0u16; last + 1];
-    let mut coverage = vec![f64::NAN; last + 1];
+    let mut found = vec![0u16; rows];
+    let mut coverage = vec![f64::NAN; rows];
     coverage[0] = 0.0;
-    for m in &metrics {
-        found[m.step as usize] = m.targets_found.min(u16::MAX as u32) as u16;
-        coverage[m.step as usize] = m.coverage;
+    for m in metrics.iter().filter(|m| (m.step as usize).is_multiple_of(stride)) {
+        found[m.step as usize / stride] = m.targets_found.min(u16::MAX as u32) as u16;
+        coverage[m.step as usize / stride] = m.coverage;
     }
     let found_b: Vec<u8> = found.iter().flat_map(|v| v.to_le_bytes()).collect();
     let mut fields = Vec::new();
@@ -167,6 +196,14 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
         let f = folder::read_fields(dir, s, w.width, w.height)?;
         let nav = folder::read_nav_field(dir, s, w.width, w.height)?;
         fields.push(field_layers(s, &f, lambdas, nav.as_deref()));
+    }
+    let frames = frames::read(dir, w.width, w.height)?;
+    if frames.as_ref().is_some_and(|f| f.partial) {
+        notes.push("the last field frame was cut short (an interrupted run) and is left out".into());
+    }
+    let model = thin_events(&log.model, EVENTS_MAX);
+    if model.len() < log.model.len() {
+        notes.push(format!("{} of {} events are listed (every k-th revisit cycle of each target)", model.len(), log.model.len()));
     }
     d["last"] = json!(last);
     d["uavs"] = json!(n);
@@ -177,10 +214,105 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     d["mode"] = json!(base64(&mode));
     d["found"] = json!(base64(&found_b));
     d["coverage"] = json!(f32s(coverage));
-    d["events"] = json!(log.model.iter().map(event_row).collect::<Vec<_>>());
+    d["events"] = json!(model.iter().map(event_row).collect::<Vec<_>>());
     d["fields"] = json!(fields);
-    let faults = json!(log.faults.iter().map(|f| json!([f.step, f.event, f.agent])).collect::<Vec<_>>());
-    Ok((d, faults))
+    d["stride"] = json!(stride);
+    let incomplete = !dir.join("summary.json").is_file();
+    if incomplete {
+        notes.push(format!("incomplete: the run stopped after step {last} (no summary.json: interrupted or failed)"));
+    }
+    d["incomplete"] = json!(incomplete);
+    d["notes"] = json!(notes);
+    d["frames"] = frames_data(frames.as_ref());
+    let faults: Vec<Value> = log.faults.iter().map(|f| json!([f.step, f.event, f.agent, f.recovery_ms])).collect();
+    let execution = json!({"faults": faults, "network": network(dir, &w)});
+    Ok((d, execution))
+}
+
+/// The field frames as the page reads them: their steps, layer names, map size and bytes
+/// (base64), for the page's block `<script id="field-frames">`.
+pub fn frames_data(f: Option<&frames::Frames>) -> Value {
+    match f {
+        None => json!({"steps": [], "layers": [], "width": 0, "height": 0, "data": ""}),
+        Some(f) => json!({
+            "steps": f.steps,
+            "layers": &frames::LAYERS[..f.layers],
+            "width": f.width,
+            "height": f.height,
+            "data": base64(&f.bytes),
+        }),
+    }
+}
+
+/// At most `max` events: when there are more, every k-th revisit cycle (signal and revisit)
+/// of each target is kept, and every other event.
+pub fn thin_events(events: &[LoggedEvent], max: usize) -> Vec<LoggedEvent> {
+    let cycles = events.iter().filter(|e| matches!(e, LoggedEvent::Signal { .. } | LoggedEvent::Revisited { .. })).count();
+    if events.len() <= max || cycles == 0 {
+        return events.to_vec();
+    }
+    let others = events.len() - cycles;
+    let room = max.saturating_sub(others).max(2);
+    let k = cycles.div_ceil(room).max(1);
+    // a target's cycle number: its signals so far
+    let mut signals: std::collections::HashMap<u32, usize> = Default::default();
+    events
+        .iter()
+        .filter(|e| match **e {
+            LoggedEvent::Signal { target, .. } => {
+                let c = signals.entry(target).or_insert(0);
+                *c += 1;
+                (*c - 1).is_multiple_of(k)
+            }
+            LoggedEvent::Revisited { target, .. } => signals.get(&target).is_some_and(|c| (c - 1).is_multiple_of(k)),
+            _ => true,
+        })
+        .copied()
+        .collect()
+}
+
+/// The tiles and hosts of the run, as far as the folder says: `summary.json`'s tiling (or,
+/// in a folder without one, `agents.json`'s place agents) and host count.
+pub fn network(dir: &Path, w: &folder::World) -> Value {
+    let summary = folder::read_summary(dir).ok();
+    let runtime = summary.as_ref().and_then(|s| s.runtime.as_ref());
+    let spec = runtime.and_then(|r| {
+        let (a, b) = r.tiles().split_once('x')?;
+        Some((a.parse::<i32>().ok()?, b.parse::<i32>().ok()?))
+    });
+    let spec = spec.or_else(|| {
+        let a = folder::read_agents(dir).ok()?;
+        let ids: Vec<(i32, i32)> = a
+            .agents
+            .iter()
+            .filter_map(|e| e.tile.as_ref()?.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
+            .collect();
+        Some((ids.iter().map(|t| t.0).max()? + 1, ids.iter().map(|t| t.1).max()? + 1))
+    });
+    let multi = matches!(runtime, Some(crate::schema::Runtime::MultiProcess(_))) || folder::read_agents(dir).is_ok();
+    let hosts = match runtime {
+        Some(crate::schema::Runtime::MultiProcess(m)) => m.hosts.as_ref().map_or(1, |h| h.hosts),
+        _ => 1,
+    };
+    network_of(w.width, w.height, spec, hosts, multi)
+}
+
+/// The page's `network`: the tiles `[tx, ty, x0, y0, w, h, host]` of an `nx` x `ny` cut
+/// and the host count (`tiles` empty when the cut is unknown or not a valid one).
+pub fn network_of(width: i32, height: i32, spec: Option<(i32, i32)>, hosts: u16, multi: bool) -> Value {
+    let tiles: Vec<Value> = spec
+        .and_then(|(nx, ny)| msgs::Tiling::even(width, height, nx, ny, 1).ok())
+        .map(|t| {
+            t.tiles()
+                .map(|id| {
+                    let r = t.rect(id);
+                    let host = msgs::hosts::tile_host(hosts, t.nx(), id);
+                    json!([id.tx, id.ty, r.x0, r.y0, r.w, r.h, host])
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    json!({"tiles": tiles, "hosts": hosts, "processes": multi})
 }
 
 /// JSON that is safe inside an inline `<script>`, whatever its strings hold: `<`, `>` and `&`
@@ -211,6 +343,10 @@ pub fn page(data: &Value, faults: &Value) -> String {
         data["seed"].as_u64().map_or("?".to_string(), |s| s.to_string())
     );
     let title: String = title.chars().filter(|c| !matches!(c, '<' | '>' | '&')).collect();
+    // the frames go in a block of their own
+    let mut data = data.clone();
+    let frames = data.as_object_mut().and_then(|o| o.remove("frames")).unwrap_or_else(|| frames_data(None));
+    let data = &data;
     // Fill the template's markers in order, never searching what was already inserted.
     let mut out = String::with_capacity(TEMPLATE.len() + SCRIPT.len() + 1024);
     let mut rest = TEMPLATE;
@@ -219,6 +355,7 @@ pub fn page(data: &Value, faults: &Value) -> String {
         ("__TITLE__", title),
         ("__DATA__", script_json(data)),
         ("__FAULTS__", script_json(faults)),
+        ("__FRAMES__", script_json(&frames)),
         ("__SCRIPT__", SCRIPT.to_string()),
     ] {
         let i = rest.find(marker).expect("the template holds every marker");
@@ -265,7 +402,7 @@ mod tests {
     #[test]
     fn the_page_is_one_file_with_no_network_and_no_closing_script_in_data() {
         let data = json!({"scenario": "a</script><b", "seed": 3});
-        let p = page(&data, &json!([[4, "agent_died", "uav 1"]]));
+        let p = page(&data, &json!({"faults": [[4, "agent_died", "uav 1", null]], "network": network_of(4, 4, Some((2, 1)), 1, true)}));
         assert!(!p.contains("a</script>"));
         assert!(p.contains("a\\u003c/script\\u003e\\u003cb"));
         for bad in ["http://", "https://", "src=\"", "<link", "@import", "fetch("] {

@@ -66,6 +66,8 @@ pub struct Shape<'a> {
     pub tiling: &'a Tiling,
     pub steps: u32,
     pub dump_steps: usize,
+    /// Field frames for the page ([`crate::frames`]).
+    pub frames: usize,
     pub in_process: bool,
     pub lookahead: u32,
 }
@@ -103,7 +105,7 @@ pub fn estimate(sh: &Shape) -> Estimate {
     let per_process_map = cells + if nav { cells * 24 } else { 0 };
     let tiles = sh.tiling.tiles().count() as u64;
     // the recorder: a dump step's reports and the merged map of fields (32 bytes a cell)
-    let dump = if sh.dump_steps > 0 { cells * 32 + reports } else { 0 };
+    let dump = if sh.dump_steps + sh.frames > 0 { cells * 32 + reports } else { 0 };
     let route = if s.strategy == Strategy::Exhaustive { cells * 5 + 2 * cells * 8 / uavs.max(1) } else { 0 };
     let uav_each = PROCESS_BASE + cells + route + 4 * window_bytes(halo as u64, uavs, nav);
     let mut parts = Vec::new();
@@ -120,7 +122,7 @@ pub fn estimate(sh: &Shape) -> Estimate {
     // pictures: every trajectory row read back (step, uav, x, y, heading, mode as numbers
     // and as the page's text), every dumped field read back and written into the page
     let rows = (u64::from(sh.steps) + 1) * uavs;
-    parts.push(("pictures", PICTURES_BASE + rows * 96 + sh.dump_steps as u64 * cells * 96 + cells * 8));
+    parts.push(("pictures", PICTURES_BASE + rows * 96 + sh.dump_steps as u64 * cells * 96 + cells * 8 + sh.frames as u64 * cells * 12));
     Estimate { parts }
 }
 
@@ -162,7 +164,7 @@ mod tests {
     use super::*;
 
     fn shape<'a>(s: &'a Scenario, t: &'a Tiling, dumps: usize, in_process: bool) -> Shape<'a> {
-        Shape { scenario: s, tiling: t, steps: s.steps, dump_steps: dumps, in_process, lookahead: 8 }
+        Shape { scenario: s, tiling: t, steps: s.steps, dump_steps: dumps, frames: 0, in_process, lookahead: 8 }
     }
 
     #[test]

@@ -19,6 +19,8 @@ pub enum UsageError {
     DumpSyntax(String),
     #[error("--dump-fields: step {step} is outside 1..={steps}")]
     DumpRange { step: u32, steps: u32 },
+    #[error("--field-frames `{0}`: expected auto, off or a number of steps (at least 1)")]
+    FieldFrames(String),
     #[error("--steps {0}: must be at least 1")]
     Steps(u32),
     #[error("--strategy `{0}`: expected pheromone or exhaustive")]
@@ -128,6 +130,8 @@ pub struct RunOptions {
     pub steps: u32,
     pub out: PathBuf,
     pub dump_steps: Vec<u32>,
+    /// The steps of the page's field frames (`field-frames.bin`, [`crate::frames`]).
+    pub frame_steps: Vec<u32>,
     pub tiling: Tiling,
     pub tiles_spec: (i32, i32),
     pub in_process: bool,
@@ -143,6 +147,16 @@ pub struct RunOptions {
     /// A planned failure: the UAVs `lose_uavs` are lost after step `lose_at` (0: none).
     pub lose_at: u32,
     pub lose_uavs: Vec<u16>,
+}
+
+impl RunOptions {
+    /// Every step whose whole fields the place agents report: the dumps and the frames.
+    pub fn field_steps(&self) -> Vec<u32> {
+        let mut v: Vec<u32> = self.dump_steps.iter().chain(&self.frame_steps).copied().collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
 }
 
 /// Options only the multi-process run has.
@@ -277,6 +291,10 @@ pub struct RawRunOptions {
     /// Steps whose fields to dump, e.g. 1,50,185.
     #[arg(long)]
     pub dump_fields: Option<String>,
+    /// How often the replay page's display copy of the fields is recorded: auto (every 50
+    /// steps, rarer for long runs or big maps: at most 4 MiB), off, or every N steps.
+    #[arg(long, default_value = "auto")]
+    pub field_frames: String,
     /// Run every agent in this process (the reference run).
     #[arg(long)]
     pub in_process: bool,
@@ -368,6 +386,7 @@ impl Default for RawRunOptions {
             out: None,
             runs_dir: "runs".into(),
             dump_fields: None,
+            field_frames: "auto".into(),
             in_process: false,
             tiles: None,
             strategy: None,
@@ -466,6 +485,12 @@ impl RawRunOptions {
             Some(s) => parse_dump_steps(s, steps)?,
             None => Vec::new(),
         };
+        let frame_every = match self.field_frames.trim() {
+            "auto" => crate::frames::auto_every(steps, scenario.bounds().area(), scenario.navigates()),
+            "off" => 0,
+            n => n.parse::<u32>().ok().filter(|&n| n >= 1).ok_or_else(|| UsageError::FieldFrames(self.field_frames.clone()))?,
+        };
+        let frame_steps = crate::frames::frame_steps(steps, frame_every);
         let tiles_spec = match &self.tiles {
             Some(t) => Tiling::parse_spec(t)?,
             None if self.in_process => (1, 1),
@@ -497,6 +522,7 @@ impl RawRunOptions {
             tiling: &tiling,
             steps,
             dump_steps: dump_steps.len(),
+            frames: frame_steps.len(),
             in_process: self.in_process,
             lookahead: self.lookahead,
         };
@@ -527,6 +553,7 @@ impl RawRunOptions {
             steps,
             out,
             dump_steps,
+            frame_steps,
             tiling,
             tiles_spec,
             in_process: self.in_process,

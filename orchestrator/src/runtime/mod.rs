@@ -9,6 +9,7 @@ pub mod multi;
 pub mod progress;
 pub mod record;
 pub mod run;
+pub mod status;
 pub mod supervisor;
 pub mod view;
 pub mod world;

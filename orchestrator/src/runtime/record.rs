@@ -77,6 +77,9 @@ pub struct Recorder {
     events: BufWriter<File>,
     metrics: BufWriter<File>,
     tally: Tally,
+    /// `None`: every step that comes with fields is a dump ([`Recorder::plan_fields`]).
+    csv_steps: Option<Vec<u32>>,
+    frames: Option<(Vec<u32>, crate::frames::FrameWriter)>,
 }
 
 /// Why a run may not write into its `--out` folder: bad input (it comes as a
@@ -111,8 +114,17 @@ fn output_error(dir: &Path, what: &str, e: std::io::Error) -> anyhow::Error {
 }
 
 /// The files and folders a run writes, which `--force` removes.
-const RUN_FILES: [&str; 8] =
-    ["world.json", "trajectories.csv", "events.jsonl", "metrics.csv", "summary.json", "agents.json", "scenario.toml", "view.html"];
+const RUN_FILES: [&str; 9] = [
+    "world.json",
+    "trajectories.csv",
+    "events.jsonl",
+    "metrics.csv",
+    "summary.json",
+    "agents.json",
+    "scenario.toml",
+    "view.html",
+    crate::frames::FILE,
+];
 const RUN_DIRS: [&str; 3] = ["fields", "fields-nav", "plots"];
 
 /// A run's hold on its `--out` folder, from before the folder is checked until its last file
@@ -248,6 +260,8 @@ impl Recorder {
             events,
             metrics,
             tally: Tally { found_at: vec![None; scenario.targets.len()], ..Default::default() },
+            csv_steps: None,
+            frames: None,
         })
     }
 
@@ -285,7 +299,14 @@ impl Recorder {
         self.tally.steps_done = t;
         self.tally.dropped = self.tally.dropped.max(r.dropped);
         if let Some(f) = &r.fields {
-            self.write_fields(t, f)?;
+            if self.csv_steps.as_ref().is_none_or(|d| d.binary_search(&t).is_ok()) {
+                self.write_fields(t, f)?;
+            }
+            let what = self.writing(crate::frames::FILE);
+            if let Some((steps, w)) = self.frames.as_mut().filter(|(s, _)| s.binary_search(&t).is_ok()) {
+                debug_assert!(steps.contains(&t));
+                w.push(t, f).with_context(|| what)?;
+            }
         }
         Ok(())
     }
@@ -293,6 +314,18 @@ impl Recorder {
     /// "writing DIR/NAME", for an error.
     fn writing(&self, name: &str) -> String {
         format!("writing {}", self.dir.join(name).display())
+    }
+
+    /// Which steps that come with fields are written as `fields/` CSV files (`dumps`) and
+    /// which as the page's frames (`frames`, into [`crate::frames::FILE`]); a step may be both.
+    pub fn plan_fields(&mut self, dumps: &[u32], frames: &[u32]) -> Result<()> {
+        self.csv_steps = Some(dumps.to_vec());
+        if !frames.is_empty() {
+            let (w, h, nav) = (self.scenario.width, self.scenario.height, self.scenario.navigates());
+            let writer = crate::frames::FrameWriter::create(&self.dir, w, h, nav).with_context(|| self.writing(crate::frames::FILE))?;
+            self.frames = Some((frames.to_vec(), writer));
+        }
+        Ok(())
     }
 
     /// A planned failure: `uavs` are lost after step `step` (recorded in `summary.json`).
@@ -332,6 +365,9 @@ impl Recorder {
     pub fn finish(mut self, runtime: schema::Runtime) -> Result<schema::Summary> {
         for (w, name) in [(&mut self.traj, "trajectories.csv"), (&mut self.events, "events.jsonl"), (&mut self.metrics, "metrics.csv")] {
             w.flush().with_context(|| format!("writing {}", self.dir.join(name).display()))?;
+        }
+        if let Some((_, w)) = self.frames.take() {
+            w.finish().with_context(|| self.writing(crate::frames::FILE))?;
         }
         let tl = &self.tally;
         let (sorted, n) = (&mut tl.responses.clone(), tl.responses.len());

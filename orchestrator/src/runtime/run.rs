@@ -25,9 +25,11 @@ pub fn run_in_process(o: &RunOptions) -> Result<Finished> {
     let mut world = World::new(&o.scenario, &o.tiling);
     let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
     rec.plan_loss(o.lose_at, &o.lose_uavs);
+    rec.plan_fields(&o.dump_steps, &o.frame_steps)?;
     let pb = progress_bar(o.progress, o.steps);
     let started = Instant::now();
-    let mut dumps = o.dump_steps.iter().peekable();
+    let field_steps = o.field_steps();
+    let mut dumps = field_steps.iter().peekable();
     // SIGINT, SIGTERM, SIGHUP and the timer signals stop it between two steps, as they stop
     // the multi-process run: whole lines, an error naming the last recorded step
     msgs::ipc::termination_pipe().context("installing the termination handlers")?;

@@ -45,6 +45,34 @@ pub struct ViewPublisher {
     pace: std::collections::VecDeque<(Instant, u32)>,
     last_fields: Option<Instant>,
     watchers: usize,
+    plan: msgs::hosts::Plan,
+    /// Each tile's counters (cumulative) as of its last merged report.
+    counters: HashMap<TileId, (u64, u64)>,
+    /// Each tile's rate base (when, messages, wake-ups) and its last rates.
+    rates: HashMap<TileId, Rate>,
+    /// Resident memory by pid (KiB), and when it was read.
+    rss: HashMap<u32, u32>,
+    rss_at: Option<Instant>,
+}
+
+/// A tile's messages and wake-ups per second, from counters at least [`RATE_SPAN`] apart.
+#[derive(Debug, Clone, Copy)]
+struct Rate {
+    at: Instant,
+    messages: u64,
+    wakeups: u64,
+    per_s: (f32, f32),
+}
+
+/// The least time over which a rate is taken, and between two reads of the agents' memory.
+const RATE_SPAN: Duration = Duration::from_secs(1);
+
+/// Resident memory of `pid` in KiB (`VmRSS` of `/proc/PID/status`).
+fn rss_kib(pid: u32) -> Option<u32> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib.min(u64::from(u32::MAX)) as u32)
 }
 
 impl ViewPublisher {
@@ -79,6 +107,41 @@ impl ViewPublisher {
             pace: Default::default(),
             last_fields: None,
             watchers: 0,
+            plan: msgs::hosts::Plan::new(o.multi.hosts.hosts, &o.scenario, &o.tiling),
+            counters: HashMap::new(),
+            rates: HashMap::new(),
+            rss: HashMap::new(),
+            rss_at: None,
+        }
+    }
+
+    /// The tiles' counters of a merged step (before [`ViewPublisher::publish_step`]).
+    pub fn note_reports(&mut self, v: &[msgs::StepReport]) {
+        for r in v {
+            self.counters.insert(r.tile, (r.messages, r.wakeups));
+        }
+    }
+
+    /// Bring the rates and the memory figures up to date (only while someone watches).
+    fn refresh(&mut self, now: Instant, hello: &BTreeMap<Role, u32>) {
+        for (&t, &(messages, wakeups)) in &self.counters {
+            match self.rates.get_mut(&t) {
+                // a replacement starts its counters again
+                Some(r) if messages < r.messages || wakeups < r.wakeups => *r = Rate { at: now, messages, wakeups, per_s: (0.0, 0.0) },
+                Some(r) if now.duration_since(r.at) >= RATE_SPAN => {
+                    let dt = now.duration_since(r.at).as_secs_f64();
+                    r.per_s = (((wakeups - r.wakeups) as f64 / dt) as f32, ((messages - r.messages) as f64 / dt) as f32);
+                    (r.at, r.messages, r.wakeups) = (now, messages, wakeups);
+                }
+                Some(_) => {}
+                None => {
+                    self.rates.insert(t, Rate { at: now, messages, wakeups, per_s: (0.0, 0.0) });
+                }
+            }
+        }
+        if self.rss_at.is_none_or(|a| now.duration_since(a) >= RATE_SPAN) {
+            self.rss_at = Some(now);
+            self.rss = hello.values().filter_map(|&p| Some((p, rss_kib(p)?))).collect();
         }
     }
 
@@ -97,17 +160,36 @@ impl ViewPublisher {
             (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) as f64 / b.0.duration_since(a.0).as_secs_f64(),
             _ => 0.0,
         };
+        if self.watchers > 0 {
+            self.refresh(now, hello);
+        }
         let agents = self
             .roles
             .iter()
-            .map(|r| AgentHealth {
-                role: *r,
-                state: match r {
-                    Role::Uav(k) if lost.contains(k) => AgentState::Lost,
-                    _ if busy.contains(r) => AgentState::Restarting,
-                    _ => AgentState::Alive,
-                },
-                restarts: self.pids.get(r).map_or(0, |p| p.len().saturating_sub(1) as u32),
+            .map(|r| {
+                let pid = hello.get(r).copied().unwrap_or(0);
+                let (wakeups_per_s, messages_per_s) = match r {
+                    Role::Place(t) => self.rates.get(t).map_or((0.0, 0.0), |x| x.per_s),
+                    _ => (0.0, 0.0),
+                };
+                AgentHealth {
+                    role: *r,
+                    state: match r {
+                        Role::Uav(k) if lost.contains(k) => AgentState::Lost,
+                        _ if busy.contains(r) => AgentState::Restarting,
+                        _ => AgentState::Alive,
+                    },
+                    restarts: self.pids.get(r).map_or(0, |p| p.len().saturating_sub(1) as u32),
+                    pid,
+                    host: match r {
+                        Role::Place(t) => self.plan.tile_host(*t),
+                        Role::Uav(k) => self.plan.uav_host(*k),
+                        Role::Gateway(h) => *h,
+                    },
+                    wakeups_per_s,
+                    messages_per_s,
+                    rss_kib: self.rss.get(&pid).copied().unwrap_or(0),
+                }
             })
             .collect();
         Health { step, steps_per_s, agents }

@@ -140,7 +140,12 @@ pub fn step_json(s: &ViewStep) -> String {
 }
 
 fn health_json(h: &Health, steps: u32, faults: &[serde_json::Value]) -> String {
-    let agents: Vec<serde_json::Value> = h.agents.iter().map(|a| json!([role_name(a.role), a.state.name(), a.restarts])).collect();
+    // [name, state, restarts, pid, host, wake-ups/s, messages/s, RSS KiB] (view.js, "network")
+    let agents: Vec<serde_json::Value> = h
+        .agents
+        .iter()
+        .map(|a| json!([role_name(a.role), a.state.name(), a.restarts, a.pid, a.host, a.wakeups_per_s, a.messages_per_s, a.rss_kib]))
+        .collect();
     let restarts: u32 = h.agents.iter().map(|a| a.restarts).sum();
     json!({"step": h.step, "steps": steps, "steps_per_s": h.steps_per_s, "restarts": restarts, "agents": agents, "faults": faults})
         .to_string()
@@ -432,7 +437,9 @@ pub fn watch(o: &WatchOptions) -> Result<(), WatchError> {
 fn serve(o: &WatchOptions, dir: &std::path::Path, shared: &SharedRef) -> Result<(), WatchError> {
     let mut data = page::world_data(dir).map_err(|e| WatchError::Folder { dir: dir.to_path_buf(), source: e })?;
     data["live"] = json!(true);
-    let html = page::page(&data, &json!([]));
+    // the tiles: agents.json is written before the first step (and so before the first frame)
+    let network = folder::read_world(dir).map(|w| page::network(dir, &w)).unwrap_or_else(|_| page::network_of(0, 0, None, 1, true));
+    let html = page::page(&data, &json!({"faults": [], "network": network}));
     let app = Arc::new(App { page: html, shared: shared.clone() });
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| WatchError::Other(e.to_string()))?;
     rt.block_on(async {

@@ -447,6 +447,14 @@ pub(super) fn drop_msg(counter: &mut u32, what: &str, why: impl std::fmt::Displa
     warn!(what, %why, "dropped a message");
 }
 
+/// A message of an epoch before the current one (sent before a roll-back): dropped and
+/// counted like any other, but expected while a run recovers from a death, so only a debug
+/// line.
+pub(super) fn drop_old(counter: &mut u32, what: &str, why: impl std::fmt::Display) {
+    *counter += 1;
+    tracing::debug!(what, %why, "dropped a message of an old epoch");
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,10 +1,17 @@
 "use strict";
 // The swarm's replay page (and, with D.live, the live page of `orchestrator watch`).
 // Data: the JSON of the script element `run-data` (see orchestrator/src/analysis/view.rs).
-// Hash options: #step=N&layer=none|target|obstacle|path|sum|nav&trail=N&speed=N&play=1&bench=1
+// Hash options: #step=N&layer=none|target|obstacle|path|sum|nav&net=0|1&trail=N&speed=N&play=1&bench=1
 (function () {
   const D = JSON.parse(document.getElementById("run-data").textContent);
-  const FAULTS = JSON.parse(document.getElementById("fault-events").textContent);
+  // how the run was executed (the one part that differs between equivalent runs): its faults
+  // [step, event, agent, recovery_ms] and its tiles [tx, ty, x0, y0, w, h, host]
+  const EXEC = JSON.parse(document.getElementById("fault-events").textContent);
+  const FAULTS = Array.isArray(EXEC) ? EXEC : EXEC.faults || [];
+  const NET = (!Array.isArray(EXEC) && EXEC.network) || { tiles: [], hosts: 1, processes: false };
+  const FR = JSON.parse(document.getElementById("field-frames").textContent);
+  const K = D.stride || 1; // the page holds every K-th step
+  const I = (s) => Math.floor(s / K);
   const W = D.width, H = D.height, N = D.uavs;
   // Pixels per cell: cell (x, y) is the square [x*S, (x+1)*S) x [(H-1-y)*S, (H-y)*S) (y grows north).
   const S = Math.max(2, Math.min(16, Math.floor(640 / Math.max(W, H))));
@@ -28,7 +35,7 @@
   const modes = D.modes.slice();
   const modeIndex = (name) => { let i = modes.indexOf(name); if (i < 0) { modes.push(name); i = modes.length - 1; } return i; };
   let last = D.last;
-  let cap = Math.max(last + 1, 16);
+  let cap = Math.max(I(last) + 1, 16);
   let pos = new Float32Array(2 * N * cap).fill(NaN);
   let head = new Uint8Array(N * cap).fill(255);
   let mode = new Uint8Array(N * cap).fill(255);
@@ -62,7 +69,7 @@
 
   // ---- events: [step, kind, a, b, c]; kind 0 found, 1 revisited, 2 signal, 3 obstacle, 4 leader, 5 fault ----
   const events = D.events.slice();
-  for (const f of FAULTS) events.push([f[0], 5, f[1], f[2], 0]);
+  for (const f of FAULTS) events.push([f[0], 5, f[1], f[2], f[3] == null ? 0 : f[3]]);
   events.sort((a, b) => a[0] - b[0]);
   const targetIds = D.targets.map((t) => t[0]);
   const bg = document.createElement("canvas"); bg.width = W * S; bg.height = H * S;
@@ -70,7 +77,10 @@
   let targetState = null; // per target: {found, signals: [[on, off]]}
   let obstacleMarked = null; // cell index -> step marked
   let markedSteps = []; // the steps of first marks, ascending
+  let faultsByAgent = new Map(); // agent name -> its fault events, in step order
   function deriveEvents() {
+    faultsByAgent = new Map();
+    for (const e of events) if (e[1] === 5) { if (!faultsByAgent.has(e[3])) faultsByAgent.set(e[3], []); faultsByAgent.get(e[3]).push(e); }
     targetState = new Map(targetIds.map((id) => [id, { found: Infinity, signals: [] }]));
     obstacleMarked = new Map();
     for (const e of events) {
@@ -91,28 +101,63 @@
       case 2: return `target ${e[2]}: revisit signal on`;
       case 3: return `obstacle (${e[2]}, ${e[3]}) marked by uav ${e[4]}`;
       case 4: return `leader ${e[2]} arrived at the target region`;
-      default: return `${e[3]}: ${String(e[2]).replace("agent_", "")}`;
+      default: return `${e[3]}: ${String(e[2]).replace("agent_", "")}` + (e[2] === "agent_restarted" && e[4] ? ` (recovered in ${Math.round(e[4])} ms)` : "");
     }
   }
 
   // ---- fields: per dumped step, layers as Float32Arrays (row-major, y outer) ----
   const LAYERS = [["none", "none"], ["target", "target pheromone"], ["obstacle", "obstacle pheromone"], ["path", "path pheromone"], ["sum", "Eq. 9 sum"]];
-  const fields = []; // sorted by step: {step, layers: {name: Float32Array}}
+  // Two kinds: exact (a --dump-fields step, or a live frame) with its layers decoded, and
+  // the display copy of field-frames.bin (one byte a cell per layer), decoded when drawn.
+  const fields = []; // sorted by step (an exact one before a frame of its step): {step, exact, layers | frame}
+  function insertField(g) {
+    let i = 0;
+    while (i < fields.length && (fields[i].step < g.step || (fields[i].step === g.step && fields[i].exact && !g.exact))) i++;
+    if (i < fields.length && fields[i].step === g.step && fields[i].exact === g.exact) fields[i] = g;
+    else fields.splice(i, 0, g);
+  }
+  function addNavLayer() { if (!LAYERS.some((l) => l[0] === "nav")) { LAYERS.push(["nav", "guiding field (log)"]); fillLayerMenu(); } }
   function addField(f) {
     const layers = {};
     for (const k of ["target", "obstacle", "path", "sum", "nav"]) if (f[k]) layers[k] = f32(f[k]);
-    const i = fields.findIndex((g) => g.step >= f.step);
-    if (i >= 0 && fields[i].step === f.step) fields[i] = { step: f.step, layers };
-    else if (i < 0) fields.push({ step: f.step, layers });
-    else fields.splice(i, 0, { step: f.step, layers });
-    if (layers.nav && !LAYERS.some((l) => l[0] === "nav")) { LAYERS.push(["nav", "guiding field (log)"]); fillLayerMenu(); }
+    insertField({ step: f.step, exact: true, layers });
+    if (layers.nav) addNavLayer();
     const dl = $("dumps"); dl.textContent = "";
-    for (const g of fields) { const o = document.createElement("option"); o.value = g.step; dl.appendChild(o); }
+    for (const g of fields) if (g.exact) { const o = document.createElement("option"); o.value = g.step; dl.appendChild(o); }
   }
-  function fieldAt(t) { // the latest dump at or before t, else the first
+  const frameBytes = b64(FR.data), frameCells = FR.width * FR.height;
+  const frameLen = 4 + FR.layers.length * (8 + frameCells);
+  function decodeFrame(k) {
+    const dv = new DataView(frameBytes.buffer), layers = {};
+    FR.layers.forEach((name, l) => {
+      const at = k * frameLen + 4 + l * (8 + frameCells);
+      const lo = dv.getFloat32(at, true), hi = dv.getFloat32(at + 4, true), span = hi - lo;
+      const v = new Float32Array(frameCells);
+      for (let i = 0; i < frameCells; i++) {
+        const c = frameBytes[at + 8 + i];
+        v[i] = name === "nav" ? (c === 0 ? 0 : Math.pow(10, lo + ((c - 1) / 254) * span)) : lo + (c / 255) * span;
+      }
+      layers[name] = v;
+    });
+    const [a, b, c] = D.lambdas, sum = new Float32Array(frameCells);
+    for (let i = 0; i < frameCells; i++) sum[i] = a * layers.target[i] + b * layers.obstacle[i] + c * layers.path[i];
+    layers.sum = sum;
+    return layers;
+  }
+  let decoded = []; // the frames decoded last (a few: playing walks through them)
+  function layersOf(f) {
+    if (f.layers) return f.layers;
+    const hit = decoded.find((d) => d.f === f);
+    if (hit) return hit.layers;
+    const layers = decodeFrame(f.frame);
+    decoded.unshift({ f, layers }); decoded = decoded.slice(0, 4);
+    return layers;
+  }
+  FR.steps.forEach((step, k) => insertField({ step, exact: false, frame: k }));
+  function fieldAt(t) { // the latest field at or before t (the exact one of a step first), else none
     let best = null;
-    for (const f of fields) if (f.step <= t) best = f;
-    return best || fields[0] || null;
+    for (const f of fields) { if (f.step > t) break; if (!best || best.step < f.step) best = f; }
+    return best;
   }
 
   // ---- colours ----
@@ -131,11 +176,12 @@
   const px = (x) => (x + 0.5) * S, py = (y) => (H - 1 - y + 0.5) * S;
   const obstacles = [];
   for (let i = 0; i < D.obstacles.length; i += 2) obstacles.push([D.obstacles[i], D.obstacles[i + 1]]);
-  const heatCache = new Map(); // "step/layer" -> {canvas, lo, hi, log}
+  const heatCache = new Map(); // "x|q step/layer" -> {canvas, lo, hi, log}
   function heat(f, name) {
-    const key = f.step + "/" + name;
+    const key = (f.exact ? "x" : "q") + f.step + "/" + name;
     if (heatCache.has(key)) return heatCache.get(key);
-    const v = f.layers[name];
+    if (heatCache.size > 64) heatCache.clear();
+    const v = layersOf(f)[name];
     const log = name === "nav";
     const val = (x) => (log ? Math.log10(Math.max(x, 1e-300)) : x);
     let lo = Infinity, hi = -Infinity;
@@ -159,14 +205,14 @@
   function drawMap() {
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.imageSmoothingEnabled = false;
-    const f = layer !== "none" ? fieldAt(t) : null;
-    const h = f && f.layers[layer] ? heat(f, layer) : null;
-    $("field-label").textContent = layer === "none" ? "" : h ? `fields of step ${f.step}` : "no fields dumped";
+    const f = layer !== "none" && layer !== "network" ? fieldAt(t) : null;
+    const h = f && layersOf(f)[layer] ? heat(f, layer) : null;
+    $("field-label").textContent = layer === "none" ? "" : h ? `fields of step ${f.step}` + (f.exact ? (D.live ? " (live)" : " (exact dump)") : " (display copy)") : fields.length ? "no fields yet at this step" : "no fields recorded";
     drawLegend(h);
     // the background (layer, obstacles: marked by step t dark, not yet marked light), cached
     let marked = 0;
     { let lo = 0, hi = markedSteps.length; while (lo < hi) { const m = (lo + hi) >> 1; if (markedSteps[m] <= t) lo = m + 1; else hi = m; } marked = lo; }
-    const key = (h ? f.step + "/" + layer : "none") + "/" + marked;
+    const key = (h ? (f.exact ? "x" : "q") + f.step + "/" + layer : "none") + "/" + marked;
     if (bgKey !== key) {
       const g = bg.getContext("2d");
       g.imageSmoothingEnabled = false;
@@ -192,13 +238,13 @@
     for (let k = 0; k < N; k++) {
       ctx.beginPath();
       let pen = false;
-      for (let s = Math.max(0, t - trail); s <= t; s++) {
-        const i = 2 * (s * N + k), x = pos[i], y = pos[i + 1];
+      for (let j = I(Math.max(0, t - trail)); j <= I(t); j++) {
+        const i = 2 * (j * N + k), x = pos[i], y = pos[i + 1];
         if (Number.isNaN(x)) { pen = false; continue; }
         if (pen) ctx.lineTo(px(x), py(y)); else ctx.moveTo(px(x), py(y));
         pen = true;
       }
-      const m = mode[t * N + k];
+      const m = mode[I(t) * N + k];
       ctx.strokeStyle = (m === 255 ? "#888888" : colourOf(m)) + "80";
       ctx.stroke();
     }
@@ -211,10 +257,12 @@
       if (st.found > t) { ctx.strokeStyle = "#d62728"; ctx.strokeRect(x0, y0, q, q); }
       else { ctx.fillStyle = pending ? "#ff9f1c" : "#2ca02c"; ctx.fillRect(x0, y0, q, q); ctx.strokeStyle = "#000"; ctx.lineWidth = 1; ctx.strokeRect(x0, y0, q, q); }
     }
-    // UAVs: a disc in the colour of the mode chosen at step t, a tick for the heading
+    if (net) drawNetwork();
+    // UAVs: a disc in the colour of the mode chosen at step t, a tick for the heading; a
+    // dashed red ring for a UAV whose process is down (live) or died lately (replay)
     const r = Math.max(2.5, S * 0.42);
     for (let k = 0; k < N; k++) {
-      const i = t * N + k, x = pos[2 * i], y = pos[2 * i + 1];
+      const i = I(t) * N + k, x = pos[2 * i], y = pos[2 * i + 1];
       if (Number.isNaN(x)) continue;
       const cx = px(x), cy = py(y), d = HEAD[head[i] & 7];
       const len = Math.hypot(d[0], d[1]);
@@ -232,7 +280,91 @@
         ctx.strokeStyle = "#000"; ctx.lineWidth = 1.5;
         ctx.beginPath(); ctx.arc(cx, cy, r + 3, 0, 2 * Math.PI); ctx.stroke();
       }
+      const st = net ? processState("uav " + k) : null;
+      if (st && st.state !== "alive") {
+        ctx.strokeStyle = st.state === "lost" ? "#555" : "#d00000"; ctx.lineWidth = 2; ctx.setLineDash([3, 2]);
+        ctx.beginPath(); ctx.arc(cx, cy, r + 4, 0, 2 * Math.PI); ctx.stroke(); ctx.setLineDash([]);
+      }
     }
+  }
+
+  // ---- the network: tiles as the processes they are ----
+  // An agent's state at the cursor: live, what the orchestrator says now; in a replay, a
+  // death within FAULT_SPAN steps before t (a restart resumes the same step, so a replay
+  // shows the fault for a while), and lost from its step on.
+  const FAULT_SPAN = Math.max(20, Math.round(Math.max(last, D.planned_steps || 0) / 150));
+  const HOST_COLOUR = ["#2b4c7e", "#b35806", "#1b7837", "#762a83", "#8c510a", "#01665e", "#c51b7d", "#4d4d4d"];
+  const STATE_FILL = { restarting: "rgba(220,0,0,0.30)", lost: "rgba(90,90,90,0.45)" };
+  let healthByName = new Map();
+  function faultsOf(name) { return faultsByAgent.get(name) || []; }
+  function processState(name) {
+    if (D.live) { const a = healthByName.get(name); return a ? { state: a[1], agent: a } : null; }
+    let state = null;
+    for (const e of faultsOf(name)) {
+      if (e[0] > t) break;
+      if (e[2] === "agent_lost") state = { state: "lost", step: e[0] };
+      else if (e[2] === "agent_died" && t - e[0] <= FAULT_SPAN) state = { state: "restarting", step: e[0] };
+      else if (e[2] === "agent_restarted" && state && state.state === "restarting") state.recovery = e[4];
+    }
+    return state;
+  }
+  function drawNetwork() {
+    const fs = Math.max(9, Math.min(12, S * 2));
+    ctx.font = `${fs}px sans-serif`; ctx.textAlign = "left"; ctx.textBaseline = "top";
+    for (const tl of NET.tiles) {
+      const [tx, ty, x0, y0, w, h, host] = tl;
+      const X = x0 * S, Y = (H - y0 - h) * S, name = `place ${tx}_${ty}`;
+      const st = processState(name);
+      if (st && STATE_FILL[st.state]) { ctx.fillStyle = STATE_FILL[st.state]; ctx.fillRect(X, Y, w * S, h * S); }
+      const colour = NET.hosts > 1 ? HOST_COLOUR[host % HOST_COLOUR.length] : "#333";
+      ctx.strokeStyle = st && st.state === "restarting" ? "#d00000" : colour;
+      ctx.lineWidth = st && st.state === "restarting" ? 3 : 1;
+      ctx.strokeRect(X + 0.5, Y + 0.5, w * S - 1, h * S - 1);
+      let label = `${tx}_${ty}` + (NET.hosts > 1 ? ` h${host}` : "");
+      if (st && st.state === "restarting" && !D.live) label += ` killed at ${st.step}` + (st.recovery ? `, back in ${Math.round(st.recovery)} ms` : "");
+      else if (st && st.state !== "alive" && D.live) label += ` ${st.state}`;
+      const tw = ctx.measureText(label).width;
+      ctx.fillStyle = "rgba(255,255,255,0.75)"; ctx.fillRect(X + 2, Y + 2, tw + 4, fs + 2);
+      ctx.fillStyle = st && st.state === "restarting" ? "#b00000" : colour; ctx.fillText(label, X + 4, Y + 3);
+    }
+    ctx.textBaseline = "alphabetic";
+  }
+  // hover: the UAV or tile under the pointer, and its process
+  const tip = $("tip");
+  map.addEventListener("mousemove", (ev) => {
+    const cx = ev.offsetX / S, cy = H - ev.offsetY / S; // in cells
+    let text = null;
+    for (let k = 0; k < N && !text; k++) {
+      const i = I(t) * N + k, x = pos[2 * i], y = pos[2 * i + 1];
+      if (!Number.isNaN(x) && Math.hypot(x + 0.5 - cx, y + 0.5 - cy) < 0.9) text = describeAgent("uav " + k, `uav ${k} at (${+x.toFixed(2)}, ${+y.toFixed(2)})`);
+    }
+    for (const tl of NET.tiles) {
+      if (text) break;
+      const [tx, ty, x0, y0, w, h, host] = tl;
+      if (cx >= x0 && cx < x0 + w && cy >= y0 && cy < y0 + h) text = describeAgent(`place ${tx}_${ty}`, `place ${tx}_${ty}: cells x ${x0}..${x0 + w - 1}, y ${y0}..${y0 + h - 1}` + (NET.hosts > 1 ? `, host ${host}` : ""));
+    }
+    if (!text) { tip.hidden = true; return; }
+    tip.textContent = text; tip.hidden = false;
+    tip.style.left = ev.pageX + 12 + "px"; tip.style.top = ev.pageY + 12 + "px";
+  });
+  map.addEventListener("mouseleave", () => { tip.hidden = true; });
+  function describeAgent(name, head) {
+    const parts = [head];
+    if (D.live) {
+      const a = healthByName.get(name);
+      if (a) {
+        const [, state, restarts, pid, host, wps, mps, rss] = a;
+        parts.push(`${state}, pid ${pid}` + (NET.hosts > 1 ? `, host ${host}` : ""));
+        parts.push(`${restarts} restart${restarts === 1 ? "" : "s"}`);
+        if (wps != null && name.startsWith("place")) parts.push(`${Math.round(wps)} wake-ups/s, ${Math.round(mps)} messages/s`);
+        if (rss) parts.push(`RSS ${(rss / 1024).toFixed(1)} MiB`);
+      }
+    } else {
+      const f = faultsOf(name);
+      if (!f.length) parts.push(NET.processes ? "no faults" : "");
+      for (const e of f) parts.push(`step ${e[0]}: ${String(e[2]).replace("agent_", "")}` + (e[2] === "agent_restarted" && e[4] ? ` (recovered in ${Math.round(e[4])} ms)` : ""));
+    }
+    return parts.filter((p) => p).join("\n");
   }
 
   const legend = $("legend"), lctx = legend.getContext("2d");
@@ -267,15 +399,22 @@
     g.fillStyle = "#222"; g.textAlign = "center"; g.fillText("step", CL + w / 2, c.height - 4);
     g.textAlign = "left"; g.fillText("0", CL, c.height - 10); g.textAlign = "right"; g.fillText(String(chartSpan), CL + w, c.height - 10);
     const X = (s) => CL + (s / chartSpan) * w;
-    const stride = Math.max(1, Math.floor(last / (2 * w)));
+    const rows = I(last), every = Math.max(1, Math.floor(rows / (2 * w)));
     g.strokeStyle = "#1f77b4"; g.lineWidth = 1.5; g.beginPath();
     let pen = false;
-    for (let s = 0; s <= last; s += stride) { const v = cov[s]; if (Number.isNaN(v)) continue; const y = CT + h - v * h; if (pen) g.lineTo(X(s), y); else g.moveTo(X(s), y); pen = true; }
+    for (let j = 0; j <= rows; j += every) { const v = cov[j]; if (Number.isNaN(v)) continue; const y = CT + h - v * h; if (pen) g.lineTo(X(j * K), y); else g.moveTo(X(j * K), y); pen = true; }
     g.stroke();
     g.strokeStyle = "#d62728"; g.beginPath();
     let prev = 0; g.moveTo(X(0), CT + h);
-    for (let s = 1; s <= last; s++) { if (found[s] !== prev) { const y0 = CT + h - (prev / nt) * h, y1 = CT + h - (found[s] / nt) * h; g.lineTo(X(s), y0); g.lineTo(X(s), y1); prev = found[s]; } }
+    for (let j = 1; j <= rows; j++) { if (found[j] !== prev) { const y0 = CT + h - (prev / nt) * h, y1 = CT + h - (found[j] / nt) * h; g.lineTo(X(j * K), y0); g.lineTo(X(j * K), y1); prev = found[j]; } }
     g.lineTo(X(last), CT + h - (prev / nt) * h); g.stroke();
+    // the faults on the timeline: a red tick for a death, grey for a loss, green for a restart
+    const faults = events.filter((e) => e[1] === 5).sort((a, b) => (a[2] === "agent_restarted") - (b[2] === "agent_restarted")).reverse();
+    for (const e of faults) {
+      g.fillStyle = e[2] === "agent_restarted" ? "#2ca02c" : e[2] === "agent_lost" ? "#666" : "#d00000";
+      const x = X(e[0]);
+      g.beginPath(); g.moveTo(x - 3.5, CT); g.lineTo(x + 3.5, CT); g.lineTo(x, CT + 7); g.closePath(); g.fill();
+    }
     chartImage = c;
   }
   function drawChart() {
@@ -309,13 +448,16 @@
     if (!D.live) return;
     const el = $("health");
     if (!health) { el.textContent = ended ? "run ended" : "waiting for the run…"; return; }
-    const rows = health.agents.map(([name, state, restarts]) => `<tr><td>${name}</td><td class="${state}">${state}</td><td>${restarts ? restarts + " restart" + (restarts > 1 ? "s" : "") : ""}</td></tr>`);
-    el.innerHTML = `<div>${ended ? "run ended" : "running"} · step ${health.step} of ${health.steps} · ${health.steps_per_s.toFixed(0)} steps/s · ${health.restarts} restarts</div><table>${rows.join("")}</table>`;
+    // one line for the run; a row only for an agent that is not alive (the map shows the rest)
+    const count = { alive: 0, restarting: 0, lost: 0 };
+    for (const a of health.agents) count[a[1]] = (count[a[1]] || 0) + 1;
+    const rows = health.agents.filter((a) => a[1] !== "alive").map(([name, state, restarts]) => `<tr><td>${name}</td><td class="${state}">${state}</td><td>${restarts ? restarts + " restart" + (restarts > 1 ? "s" : "") : ""}</td></tr>`);
+    el.innerHTML = `<div>${ended ? "run ended" : "running"} · step ${health.step} of ${health.steps} · ${health.steps_per_s.toFixed(0)} steps/s · ${health.agents.length} agents: ${count.alive} alive, ${count.restarting} restarting, ${count.lost} lost · ${health.restarts} restarts</div><table>${rows.join("")}</table>`;
   }
 
   // ---- controls ----
   const slider = $("slider");
-  function setLast(l) { last = l; slider.max = String(l); }
+  function setLast(l) { last = l; slider.max = String(l); slider.step = String(K); }
   setLast(last);
   function fillLayerMenu() {
     const sel = $("layer"), cur = sel.value || layer;
@@ -324,7 +466,16 @@
     sel.value = LAYERS.some((l) => l[0] === cur) ? cur : "none";
   }
   for (const f of D.fields) addField(f);
+  if (FR.layers.includes("nav")) addNavLayer();
   fillLayerMenu();
+  let net = NET.tiles.length > 1 || (D.live && NET.tiles.length > 0);
+  $("net").checked = net;
+  $("net-box").hidden = NET.tiles.length <= 1 && !NET.processes;
+  $("net").addEventListener("change", () => { net = $("net").checked; draw(); });
+  const notes = (D.notes || []).slice();
+  $("notes").textContent = notes.join("\n");
+  $("notes").hidden = notes.length === 0;
+  if (D.incomplete) $("title").textContent += " (incomplete)";
   const keys = $("mode-keys");
   const shown = D.live ? ["info", "random", "target", "escape", "stay", "sweep"].concat(D.leader != null ? ["leader", "follower", "transit"] : []) : modes;
   for (const m of Object.keys(MODE_COLOUR)) {
@@ -338,16 +489,17 @@
   let playing = false, acc = 0, prevT = 0;
   function draw() {
     drawMap(); drawChart(); drawEvents(); drawHealth();
-    $("step-label").textContent = `step ${t} / ${last}` + (Number.isNaN(cov[t]) ? "" : ` · found ${found[t]} · coverage ${(100 * cov[t]).toFixed(1)} %`);
+    const j = I(t);
+    $("step-label").textContent = `step ${t} / ${last}` + (Number.isNaN(cov[j]) ? "" : ` · found ${found[j]} · coverage ${(100 * cov[j]).toFixed(1)} %`);
   }
-  function seek(s) { t = Math.max(0, Math.min(last, s | 0)); slider.value = String(t); draw(); }
+  function seek(s) { t = Math.max(0, Math.min(last, s | 0)); t -= t % K; slider.value = String(t); draw(); }
   slider.addEventListener("input", () => { $("follow").checked = false; seek(+slider.value); });
   $("layer").addEventListener("change", () => { layer = $("layer").value; draw(); });
   $("trail").addEventListener("change", () => { trail = Math.max(0, +$("trail").value | 0); draw(); });
   function frame(now) {
     if (!playing) return;
     acc += ((now - prevT) / 1000) * +speedSel.value; prevT = now;
-    if (acc >= 1) { const k = Math.floor(acc); acc -= k; seek(t + k); }
+    if (acc >= K) { const k = Math.floor(acc / K) * K; acc -= k; seek(t + k); }
     if (t >= last && !D.live) { playing = false; $("play").textContent = "play"; return; }
     requestAnimationFrame(frame);
   }
@@ -375,8 +527,9 @@
     });
     src.addEventListener("health", (ev) => {
       health = JSON.parse(ev.data);
+      healthByName = new Map(health.agents.map((a) => [a[0], a]));
       for (const [step, name, agent] of health.faults || []) events.push([step, 5, name, agent, 0]);
-      if ((health.faults || []).length) events.sort((a, b) => a[0] - b[0]);
+      if ((health.faults || []).length) { events.sort((a, b) => a[0] - b[0]); deriveEvents(); chartImage = null; }
     });
     src.addEventListener("fields", (ev) => { addField(JSON.parse(ev.data)); heatCache.clear(); bgKey = null; });
     src.addEventListener("end", () => { ended = true; src.close(); draw(); });
@@ -386,6 +539,7 @@
 
   // ---- start ----
   if (hash.has("layer")) { layer = hash.get("layer"); $("layer").value = layer; }
+  if (hash.has("net")) { net = hash.get("net") === "1"; $("net").checked = net; }
   if (hash.has("trail")) { trail = Math.max(0, +hash.get("trail") | 0); $("trail").value = trail; }
   seek(hash.has("step") ? +hash.get("step") : 0);
   const opened = performance.now();

@@ -115,6 +115,10 @@ pub struct Supervisor<'a> {
     pb: indicatif::ProgressBar,
     /// Frames for `orchestrator watch` (never blocks, never changes the run).
     view: ViewPublisher,
+    /// `locks/<run>.status`, for `orchestrator ps`.
+    status: crate::runtime::status::StatusFile,
+    /// The deaths being recovered from (pid, status, step), for the one line that tells it.
+    deaths: HashMap<Role, (u32, String, u32)>,
     begin: Instant,
 }
 
@@ -155,7 +159,7 @@ fn run_config(o: &RunOptions) -> RunConfig {
         scenario: o.scenario.clone(),
         tiling: o.tiling.clone(),
         steps: o.steps,
-        dump_steps: o.dump_steps.clone(),
+        dump_steps: o.field_steps(),
         lookahead: o.lookahead,
         resume: None,
         orchestrator_pid: std::process::id(),
@@ -214,6 +218,7 @@ impl<'a> Supervisor<'a> {
         }
         let mut rec = Recorder::create(&o.out, &o.scenario, &start_states(&o.scenario))?;
         rec.plan_loss(o.lose_at, &o.lose_uavs);
+        rec.plan_fields(&o.dump_steps, &o.frame_steps)?;
         let view = ViewPublisher::new(&bus, o, &roles);
         let now = Instant::now();
         let policy = Policy { respawn_uavs: m.respawn_uavs, restart_places: m.restart_places, lose_uavs: o.lose_uavs.clone() };
@@ -234,6 +239,8 @@ impl<'a> Supervisor<'a> {
             tally: Tally::default(),
             stats: WaitStats::default(),
             pb: progress_bar(o.progress, o.steps),
+            status: crate::runtime::status::StatusFile::new(o),
+            deaths: HashMap::new(),
             o,
             children,
         };
@@ -451,10 +458,12 @@ impl<'a> Supervisor<'a> {
         while let Some((step, mut v)) = self.clock.take_complete(Instant::now()) {
             self.recovery.keep_checkpoints(&mut v);
             self.tally.on_step(&v);
+            self.view.note_reports(&v);
             let record = merge(step, v, &self.o.tiling, &self.o.scenario);
             self.rec.step(&record)?;
             let (agents, busy, lost) = (self.handshake.agents(), self.recovery.busy(), self.recovery.lost());
             self.view.publish_step(&record, self.recovery.checkpoints(), agents, &busy, lost);
+            self.status.update(step);
             self.chaos_kill(step);
             if self.clock.next().is_multiple_of(64) {
                 self.pb.set_position(self.clock.next() as u64);
@@ -487,6 +496,7 @@ impl<'a> Supervisor<'a> {
             let event = Fault::AgentRestarted { pid: Some(r.pid), recovery_ms: ms, resume_step, step: self.clock.next() };
             self.rec.note_event(&FaultLine { agent: role_label(Role::Uav(r.uav)), epoch: None, event })?;
             info!(uav = r.uav, resume_step, ms, "uav restarted");
+            self.tell_recovery(Role::Uav(r.uav), r.pid, ms);
         }
         Ok(())
     }
@@ -511,6 +521,7 @@ impl<'a> Supervisor<'a> {
             };
             self.rec.note_event(&FaultLine { agent: role_label(role), epoch: Some(done.epoch), event })?;
             info!(agent = %role_name(role), epoch = done.epoch, step = done.frozen, ms, "replaced; rolled back");
+            self.tell_recovery(role, self.handshake.pid(role).unwrap_or(0), ms);
         }
         self.clock.progress(Instant::now());
         Ok(true)
@@ -571,6 +582,7 @@ impl<'a> Supervisor<'a> {
         }
         let (agents, busy, lost) = (self.handshake.agents(), self.recovery.busy(), self.recovery.lost());
         self.view.publish_health(self.clock.next() - 1, agents, &busy, lost);
+        self.status.update(self.clock.next() - 1);
         Ok(())
     }
 
@@ -653,6 +665,17 @@ impl<'a> Supervisor<'a> {
         }
     }
 
+    /// The one line a recovered death gets on the terminal: what died, when and how, its
+    /// replacement and the recovery time (a kill the user asked for reads as this alone).
+    fn tell_recovery(&mut self, role: Role, new_pid: u32, ms: f64) {
+        let Some((pid, status, step)) = self.deaths.remove(&role) else { return };
+        let line = format!(
+            "{} (pid {pid}) died at step {step} ({status}); replaced by pid {new_pid}, the run resumed after {ms:.0} ms",
+            role_name(role)
+        );
+        self.pb.suspend(|| eprintln!("{line}"));
+    }
+
     /// Replace (or, for good, lose) an agent that died, once what it left is gone, as
     /// [`Recovery::replace`] says.
     fn replace(&mut self, death: Death) -> Result<()> {
@@ -669,7 +692,8 @@ impl<'a> Supervisor<'a> {
                 Ok(())
             }
             Replacement::RestartUav(k) => {
-                warn!(uav = k, pid, %status, "uav died; restarting it");
+                died_quietly(&status, || format!("uav {k} (pid {pid}) died ({status}); restarting it"));
+                self.deaths.insert(role, (pid, status.clone(), step));
                 self.rec.note_event(&died(status))?;
                 // a hello of a replacement that died too is answered by nobody
                 self.waiting.remove(&k);
@@ -683,7 +707,8 @@ impl<'a> Supervisor<'a> {
                 self.broadcast(Control::Lost(k), Audience::Tiles)
             }
             Replacement::Replace { roll_back, .. } => {
-                warn!(agent = %role_name(role), pid, %status, "died; replacing it");
+                died_quietly(&status, || format!("{} (pid {pid}) died ({status}); replacing it", role_name(role)));
+                self.deaths.insert(role, (pid, status.clone(), step));
                 self.rec.note_event(&died(status))?;
                 if roll_back {
                     self.clock.roll_back();
@@ -772,6 +797,16 @@ fn router_endpoint(h: &HostOptions) -> Result<String> {
         std::net::IpAddr::V6(a) => format!("tcp/[{a}]:{port}"),
         a => format!("tcp/{a}:{port}"),
     })
+}
+
+/// A death by a signal (a kill) or of an agent that is simply gone is told once it is
+/// recovered from ([`Supervisor::tell_recovery`]); any other exit (a crash) is a warning now.
+fn died_quietly(status: &str, what: impl FnOnce() -> String) {
+    if status.contains("signal") || status == "gone" {
+        tracing::debug!("{}", what());
+    } else {
+        warn!("{}", what());
+    }
 }
 
 fn write_agents(dir: &Path, hello: &BTreeMap<Role, u32>) -> Result<()> {
