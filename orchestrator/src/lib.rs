@@ -40,7 +40,7 @@ pub fn run(o: &RunOptions) -> Result<schema::Summary> {
     let done = if o.in_process { runtime::run::run_in_process(o)? } else { runtime::multi::run_multi_process(o)? };
     let incomplete = || format!("the run folder {} is recorded, but", o.out.display());
     analysis::run_plots::write_run_plots(&o.out).with_context(|| format!("{} drawing its plots failed", incomplete()))?;
-    analysis::view::write_view(&o.out).with_context(|| format!("{} writing its view.html failed", incomplete()))?;
+    analysis::view::write_view(&o.out, false).with_context(|| format!("{} writing its view.html failed", incomplete()))?;
     done.claim.complete().with_context(|| format!("{} marking it complete failed", incomplete()))?;
     Ok(done.summary)
 }

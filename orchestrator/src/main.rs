@@ -447,7 +447,7 @@ fn redraw(dir: &std::path::Path, plots: bool) -> Outcome {
     if !plots && !folder::is_complete(dir) {
         // an interrupted run (Ctrl-C, a failure) can be looked at: the page says it is
         // incomplete, and the folder stays unmarked
-        return match view::write_view(dir) {
+        return match view::write_view(dir, true) {
             Ok(p) => {
                 println!(
                     "{} ({} bytes; an incomplete run folder, and the page says so)",
@@ -477,7 +477,7 @@ fn redraw(dir: &std::path::Path, plots: bool) -> Outcome {
             Err(e) => return Err(failure(e)),
         }
     }
-    match view::write_view(dir) {
+    match view::write_view(dir, false) {
         Ok(p) => println!("{} ({} bytes)", p.display(), std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0)),
         Err(e @ view::ViewError::Write { .. }) => return Err(failure(e)),
         Err(e) => return Err(unchanged(BadInput::new(e))),

@@ -119,12 +119,48 @@ fn readers_refuse_an_incomplete_folder() {
     run_small(&d);
     assert!(d.join("complete.json").exists());
     std::fs::remove_file(d.join("complete.json")).unwrap();
-    for cmd in ["plot", "view", "fig7-steps"] {
+    for cmd in ["plot", "fig7-steps"] {
         let o = orchestrator().arg(cmd).arg(&d).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
         assert!(err.contains("incomplete run folder") && err.contains("complete.json"), "{cmd}: {err}");
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 34: `view` of an interrupted run's folder (no summary.json, no complete.json, the
+/// last line of trajectories.csv cut short, half a field frame) writes a page that says it is
+/// incomplete and shows what was recorded; the folder stays unmarked.
+#[test]
+fn view_of_an_interrupted_folder_marks_the_page_incomplete() {
+    let d = tmp("interrupted");
+    run_small(&d);
+    for f in ["complete.json", "summary.json", "view.html"] {
+        std::fs::remove_file(d.join(f)).unwrap();
+    }
+    // an interrupted run writes whole lines: drop the steps after 90
+    let keep = |name: &str, col: usize| {
+        let text = std::fs::read_to_string(d.join(name)).unwrap();
+        let kept: Vec<&str> =
+            text.lines().filter(|l| l.split(',').nth(col).and_then(|s| s.parse::<u32>().ok()).is_none_or(|s| s <= 90)).collect();
+        std::fs::write(d.join(name), kept.join("\n") + "\n").unwrap();
+    };
+    keep("trajectories.csv", 0);
+    keep("metrics.csv", 0);
+    let mut frames = std::fs::read(d.join("field-frames.bin")).unwrap();
+    frames.truncate(frames.len() - 100);
+    std::fs::write(d.join("field-frames.bin"), &frames).unwrap();
+    let o = orchestrator().arg("view").arg(&d).output().unwrap();
+    assert!(o.status.success(), "view of an interrupted folder failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("incomplete"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(!d.join("complete.json").exists(), "view marked an interrupted folder complete");
+    let html = std::fs::read_to_string(d.join("view.html")).unwrap();
+    let data = html.lines().find(|l| l.starts_with("<script id=\"run-data\"")).unwrap();
+    let data: serde_json::Value = serde_json::from_str(data.split_once('>').unwrap().1.trim_end_matches("</script>")).unwrap();
+    assert_eq!(data["incomplete"], true);
+    assert_eq!(data["last"], 90);
+    let notes = data["notes"].to_string();
+    assert!(notes.contains("stopped after step 90") && notes.contains("cut short"), "{notes}");
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -144,6 +180,27 @@ fn plot_rejects_impossible_values() {
         assert_eq!(o.status.code(), Some(2), "{row}: {err}");
         assert!(err.contains("trajectories.csv:5") && err.contains(want), "{row}: {err}");
         assert!(d.join("complete.json").exists(), "a rejected plot leaves the folder as it was");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 34: the page's field frame of a dumped step is the exact dump quantized: every cell
+/// of every layer within half a code of its `fields/` value.
+#[test]
+fn a_field_frame_is_the_exact_fields_to_half_a_code() {
+    let d = tmp("frames");
+    run_small(&d);
+    let f = orchestrator::frames::read(&d, 50, 50).unwrap().expect("a default run records frames");
+    assert_eq!(f.steps, vec![50, 100, 120]);
+    let k = f.steps.iter().position(|&s| s == 120).unwrap();
+    let exact = orchestrator::analysis::folder::read_fields(&d, 120, 50, 50).unwrap();
+    for (l, values) in [&exact.target, &exact.obstacle, &exact.path].into_iter().enumerate() {
+        let (lo, hi, codes) = f.layer(k, l);
+        let half = (f64::from(hi) - f64::from(lo)) / 255.0 * 0.5 + 1e-6 * f64::from(hi).abs().max(1e-300);
+        for (i, (v, c)) in values.iter().zip(codes).enumerate() {
+            let back = orchestrator::frames::dequantize_linear(lo, hi, *c);
+            assert!((back - v).abs() <= half, "layer {l} cell {i}: {v} came back as {back} (code {c}, range {lo}..{hi})");
+        }
     }
     let _ = std::fs::remove_dir_all(&d);
 }

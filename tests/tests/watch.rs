@@ -175,3 +175,97 @@ fn killing_the_watcher_mid_run_leaves_the_run_folder_identical_to_the_in_process
     drop(g);
     assert!(leftover_shm(&run).is_empty(), "iceoryx2 files left: {:?}", leftover_shm(&run));
 }
+
+/// `orchestrator CMD ARGS` (not `run`), its output.
+fn orch(args: &[&str]) -> std::process::Output {
+    Command::new(exe("orchestrator")).args(args).output().expect("running the orchestrator")
+}
+
+/// Issue 34: `orchestrator ps` lists a live run (name, pid, scenario, step, out folder), and
+/// `orchestrator stop NAME` ends it cleanly: the run exits as after Ctrl-C, its folder holds
+/// whole steps, `ps` no longer lists it and nothing of it is left in /dev/shm. A name that is
+/// no live run is bad input.
+#[test]
+fn ps_lists_a_live_run_and_stop_ends_it() {
+    let run = run_name("psstop");
+    let out = tmp_dir("psstop");
+    let mut g = start_run(&run, &["--scenario", "paper-50", "--tiles", "2x2", "--steps", "200000"], &out);
+    let listed = || {
+        let o = orch(&["ps"]);
+        assert!(o.status.success(), "ps failed: {}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).lines().find(|l| l.split_whitespace().next() == Some(run.as_str())).map(str::to_string)
+    };
+    let t = std::time::Instant::now();
+    let line = loop {
+        if let Some(l) = listed() {
+            if recorded(&out) > 0 {
+                break l;
+            }
+        }
+        assert!(t.elapsed() < Duration::from_secs(30), "ps never listed run {run}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let pid = g.children[0].id().to_string();
+    assert!(line.split_whitespace().nth(1) == Some(pid.as_str()), "ps: `{line}` does not name pid {pid}");
+    assert!(line.contains("paper-50") && line.contains("/200000") && line.contains(out.to_str().unwrap()), "ps: `{line}`");
+
+    let o = orch(&["stop", &run]);
+    assert!(o.status.success(), "stop failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&run), "{}", String::from_utf8_lossy(&o.stdout));
+    let st = g.wait(0, Duration::from_secs(30)).expect("the run ended after stop");
+    assert!(!st.success(), "a stopped run is not a finished one: {st}");
+    assert!(listed().is_none(), "ps still lists the stopped run");
+    assert!(!out.join("complete.json").exists());
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert!(metrics.ends_with('\n') && metrics.lines().count() > 1, "metrics.csv of a stopped run holds whole steps");
+    drop(g);
+    assert!(leftover_shm(&run).is_empty(), "{:?}", leftover_shm(&run));
+
+    let o = orch(&["stop", &run]);
+    assert_eq!(o.status.code(), Some(2), "stop of no live run: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&run));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The real iceoryx2 CLI (`cargo install iceoryx2-cli`), if it is on the PATH: its
+/// `iox2-service` and `iox2-node` binaries.
+fn iox2_cli() -> Option<(std::path::PathBuf, std::path::PathBuf)> {
+    let find = |name: &str| std::env::split_paths(&std::env::var_os("PATH")?).map(|d| d.join(name)).find(|p| p.is_file());
+    Some((find("iox2-service")?, find("iox2-node")?))
+}
+
+/// Issue 34: `orchestrator iox2-config RUN --write DIR` lets iceoryx2's own tools see a live
+/// run: `iox2 service list` run in DIR lists the run's services, `iox2 node list` its
+/// orchestrator. Where the CLI is not installed the test says so and checks the
+/// configuration's prefix and root path only (`.ci/run` installs the CLI).
+#[test]
+fn the_iceoryx2_cli_sees_a_live_run_through_iox2_config() {
+    let run = run_name("iox2cli");
+    let out = tmp_dir("iox2cli");
+    let cfg_dir = out.join("iox2");
+    let o = orch(&["iox2-config", &run, "--write", cfg_dir.to_str().unwrap()]);
+    assert!(o.status.success(), "iox2-config failed: {}", String::from_utf8_lossy(&o.stderr));
+    let toml = std::fs::read_to_string(cfg_dir.join("config/iceoryx2.toml")).unwrap();
+    let (prefix, root) = msgs::ipc::namespace(&run, 0);
+    assert!(toml.contains(&format!("prefix = \"{prefix}\"")) && toml.contains(&format!("root-path = \"{root}\"")), "{toml}");
+    let o = orch(&["iox2-config", "bad name!"]);
+    assert_eq!(o.status.code(), Some(2));
+    let Some((service, node)) = iox2_cli() else {
+        eprintln!("iceoryx2-cli is not installed (no iox2-service on the PATH): only the configuration was checked");
+        return;
+    };
+    let g = start_run(&run, &["--scenario", "paper-50", "--tiles", "2x2", "--steps", "200000"], &out.join("run"));
+    while recorded(&out.join("run")) == 0 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let list = Command::new(&service).arg("list").current_dir(&cfg_dir).output().unwrap();
+    let list = String::from_utf8_lossy(&list.stdout).into_owned();
+    for s in ["swarm/view", "swarm/reports", "swarm/tile/1_1/neighbours", "swarm/uav/7"] {
+        assert!(list.contains(&format!("(\"{s}\")")), "iox2 service list does not show {s}:\n{list}");
+    }
+    let nodes = Command::new(&node).arg("list").current_dir(&cfg_dir).output().unwrap();
+    let nodes = String::from_utf8_lossy(&nodes.stdout).into_owned();
+    assert!(nodes.contains("\"orchestrator\"") && nodes.contains("\"place-1_0\"") && nodes.contains("Alive"), "iox2 node list:\n{nodes}");
+    drop(g);
+    let _ = std::fs::remove_dir_all(&out);
+}

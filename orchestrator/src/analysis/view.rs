@@ -133,7 +133,8 @@ pub fn field_layers(step: u32, f: &folder::Fields, l: folder::Lambdas, nav: Opti
 }
 
 /// The whole replay data of a run folder, and its fault events (kept apart).
-pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
+/// `incomplete`: the folder is not a complete run folder (the page says so).
+pub fn replay_data(dir: &Path, incomplete: bool) -> Result<(Value, Value), ViewError> {
     let mut d = world_data(dir)?;
     let w = folder::read_world(dir)?;
     let traj = folder::read_trajectories(dir, &w)?;
@@ -145,9 +146,7 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     let n = traj.paths.len().max(w.uavs.len());
     let last = traj.last_step().max(metrics.last().map_or(0, |m| m.step)) as usize;
     let mut notes: Vec<String> = Vec::new();
-    // every k-th step past the budget (positions as i16 or f32, heading, mode; found, coverage)
-    let per_step = n * 6 + 6;
-    let stride = ((last + 1) * per_step).div_ceil(TRACK_BUDGET).max(1);
+    let stride = stride_for(last, n);
     let rows = last / stride + 1;
     if stride > 1 {
         notes.push(format!("every {stride}th step of {last} is shown (a page of a long run keeps within its size budget)"));
@@ -217,9 +216,12 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     d["events"] = json!(model.iter().map(event_row).collect::<Vec<_>>());
     d["fields"] = json!(fields);
     d["stride"] = json!(stride);
-    let incomplete = !dir.join("summary.json").is_file();
     if incomplete {
-        notes.push(format!("incomplete: the run stopped after step {last} (no summary.json: interrupted or failed)"));
+        notes.push(if dir.join("summary.json").is_file() {
+            "incomplete: the folder has no complete.json (its pictures were not all written)".to_string()
+        } else {
+            format!("incomplete: the run stopped after step {last} (interrupted or failed: no summary.json)")
+        });
     }
     d["incomplete"] = json!(incomplete);
     d["notes"] = json!(notes);
@@ -227,6 +229,14 @@ pub fn replay_data(dir: &Path) -> Result<(Value, Value), ViewError> {
     let faults: Vec<Value> = log.faults.iter().map(|f| json!([f.step, f.event, f.agent, f.recovery_ms])).collect();
     let execution = json!({"faults": faults, "network": network(dir, &w)});
     Ok((d, execution))
+}
+
+/// The page keeps every k-th step of a run of `last` steps and `uavs` UAVs: 1 within
+/// [`TRACK_BUDGET`] (a step is `uavs` positions of 4 bytes at most, headings and modes, and
+/// found and coverage).
+pub fn stride_for(last: usize, uavs: usize) -> usize {
+    let per_step = uavs * 6 + 6;
+    ((last + 1) * per_step).div_ceil(TRACK_BUDGET).max(1)
 }
 
 /// The field frames as the page reads them: their steps, layer names, map size and bytes
@@ -367,9 +377,10 @@ pub fn page(data: &Value, faults: &Value) -> String {
     out
 }
 
-/// Write `dir/view.html` from the folder's files; returns its path.
-pub fn write_view(dir: &Path) -> Result<PathBuf, ViewError> {
-    let (data, faults) = replay_data(dir)?;
+/// Write `dir/view.html` from the folder's files; returns its path. `incomplete`: the folder
+/// is not a complete run folder, and the page says so.
+pub fn write_view(dir: &Path, incomplete: bool) -> Result<PathBuf, ViewError> {
+    let (data, faults) = replay_data(dir, incomplete)?;
     let p = dir.join(FILE);
     std::fs::write(&p, page(&data, &faults)).map_err(|e| ViewError::Write { path: p.clone(), source: e })?;
     Ok(p)
@@ -387,6 +398,69 @@ mod tests {
             assert!(!s.contains(bad), "{bad:?} in {s}");
         }
         assert_eq!(serde_json::from_str::<Value>(&s).unwrap(), v);
+    }
+
+    #[test]
+    fn a_long_run_is_thinned_to_the_budget_and_a_short_one_is_not() {
+        assert_eq!(stride_for(10_000, 16), 1);
+        assert_eq!(stride_for(3_000, 100), 1);
+        for (last, uavs) in [(1_000_000, 16), (1_000_000, 100), (10_000_000, 8)] {
+            let k = stride_for(last, uavs);
+            let bytes = (last / k + 1) * (uavs * 6 + 6);
+            assert!(k > 1 && bytes <= TRACK_BUDGET + uavs * 6 + 6, "{last} steps, {uavs} uavs: every {k}th, {bytes} bytes");
+            // and not thinner than it must be
+            assert!((last / (k - 1) + 1) * (uavs * 6 + 6) > TRACK_BUDGET, "{last} steps, {uavs} uavs: every {k}th is too thin");
+        }
+    }
+
+    #[test]
+    fn thinned_events_keep_whole_revisit_cycles_and_every_other_event() {
+        let mut ev = vec![LoggedEvent::Found { step: 1, target: 0, uav: 0 }, LoggedEvent::Found { step: 2, target: 1, uav: 0 }];
+        for c in 0..1000u32 {
+            for target in 0..2 {
+                ev.push(LoggedEvent::Signal { step: 10 + 10 * c, target });
+                ev.push(LoggedEvent::Revisited { step: 15 + 10 * c, target, uav: 1, response: 5 });
+            }
+        }
+        ev.push(LoggedEvent::ObstacleMarked { step: 3, x: 1, y: 2, uav: 0 });
+        assert_eq!(thin_events(&ev, ev.len()), ev);
+        let t = thin_events(&ev, 500);
+        assert!(t.len() <= 500 && t.len() > 250, "{} events", t.len());
+        // the others stay, and every kept signal has its revisit
+        assert_eq!(t.iter().filter(|e| !matches!(e, LoggedEvent::Signal { .. } | LoggedEvent::Revisited { .. })).count(), 3);
+        for target in 0..2 {
+            let sig: Vec<u32> = t
+                .iter()
+                .filter_map(|e| match e {
+                    LoggedEvent::Signal { step, target: x } if *x == target => Some(*step),
+                    _ => None,
+                })
+                .collect();
+            let rev: Vec<u32> = t
+                .iter()
+                .filter_map(|e| match e {
+                    LoggedEvent::Revisited { step, target: x, .. } if *x == target => Some(*step - 5),
+                    _ => None,
+                })
+                .collect();
+            assert_eq!(sig, rev, "target {target}: signals and revisits of the kept cycles");
+        }
+    }
+
+    #[test]
+    fn the_network_covers_the_map_with_its_tiles_and_hosts() {
+        let n = network_of(50, 30, Some((4, 2)), 2, true);
+        let tiles = n["tiles"].as_array().unwrap();
+        assert_eq!(tiles.len(), 8);
+        let area: i64 = tiles.iter().map(|t| t[4].as_i64().unwrap() * t[5].as_i64().unwrap()).sum();
+        assert_eq!(area, 50 * 30);
+        // two hosts: the western two columns on host 0, the eastern on host 1
+        for t in tiles {
+            assert_eq!(t[6].as_u64().unwrap(), u64::from(t[0].as_u64().unwrap() >= 2), "{t}");
+        }
+        // an impossible cut gives no tiles rather than an error
+        assert!(network_of(5, 5, Some((9, 9)), 1, true)["tiles"].as_array().unwrap().is_empty());
+        assert!(network_of(5, 5, None, 1, false)["tiles"].as_array().unwrap().is_empty());
     }
 
     #[test]

@@ -1,15 +1,19 @@
 //! The replay page `view.html` in a real browser: headless Chromium (Debian's `chromium`;
-//! `.ci/run` installs it) takes screenshots of a small run's page at a chosen step and layer
-//! (`#step=N&layer=L`), and the test reads the canvas pixels: every UAV's marker is where its
-//! cell maps to, in the colour of its mode, and switching the layer changes the picture.
-//! Without Chromium this test fails, saying so: it never skips.
+//! `.ci/run` installs it) takes screenshots of a run's page at a chosen step and layer
+//! (`#step=N&layer=L&net=0|1`), and the tests read the canvas pixels: every UAV's marker is
+//! where its cell maps to, in the colour of its mode, and switching the layer changes the
+//! picture; a default run (no `--dump-fields`) shows its pheromones through time; a tile
+//! killed by `kill-agent.sh` is marked on the map. Without Chromium these tests fail,
+//! saying so: they never skip.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn orchestrator() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_orchestrator"))
+    Command::new(common::exe("orchestrator"))
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -225,5 +229,127 @@ fn the_page_shows_the_uavs_where_their_cells_are_and_a_layer_changes_the_picture
     };
     let (wa, wb) = (white(&a), white(&b));
     assert!(wa > w * s * h * s / 2 && wb < w * s * h * s / 20, "white map pixels: {wa} without a layer, {wb} with the path layer");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The page's colour scale (view.js, `VIRIDIS`), sampled finely.
+fn viridis() -> Vec<[u8; 3]> {
+    const V: [[f64; 3]; 10] = [
+        [68., 1., 84.],
+        [72., 40., 120.],
+        [62., 73., 137.],
+        [49., 104., 142.],
+        [38., 130., 142.],
+        [31., 158., 137.],
+        [53., 183., 121.],
+        [109., 205., 89.],
+        [180., 222., 44.],
+        [253., 231., 37.],
+    ];
+    (0..=900)
+        .map(|i| {
+            let u = i as f64 / 100.0;
+            let (k, f) = ((u.floor() as usize).min(8), u - u.floor().min(8.0));
+            let c = |j: usize| V[k][j] + f * (V[k + 1][j] - V[k][j]);
+            [c(0) as u8, c(1) as u8, c(2) as u8]
+        })
+        .collect()
+}
+
+/// How many of the map's pixels (`w` x `h` cells of `s` pixels) are of the colour scale.
+fn scale_pixels(img: &[[u8; 3]], iw: usize, w: usize, h: usize, s: usize) -> usize {
+    let scale = viridis();
+    let near = |p: [u8; 3]| scale.iter().any(|c| c.iter().zip(p).all(|(a, b)| (*a as i32 - b as i32).abs() <= 6));
+    (0..h * s).flat_map(|y| (0..w * s).map(move |x| (x, y))).filter(|&(x, y)| near(img[y * iw + x])).count()
+}
+
+/// Issue 34: a default run, without --dump-fields, records the page's field frames (every
+/// 50 steps of paper-50's 3,000, listed in the page's `field-frames` block), and the layer
+/// draws the frame at or before the slider's step: pixels of the colour scale on the map,
+/// none before the first frame, and another picture later in the run.
+#[test]
+fn a_default_run_shows_its_pheromones_through_time() {
+    let d = tmp("frames");
+    let o = orchestrator().args(["run", "--in-process", "--quiet", "--scenario", "paper-50", "--out"]).arg(&d).output().unwrap();
+    assert!(o.status.success(), "run failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d.join("fields").read_dir().unwrap().any(|_| true), "a default run dumps no exact fields");
+    let page = d.join("view.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    let block = html.lines().find(|l| l.starts_with("<script id=\"field-frames\"")).expect("a field-frames block");
+    let json = block.split_once('>').unwrap().1.trim_end_matches("</script>");
+    let frames: serde_json::Value = serde_json::from_str(json).unwrap();
+    let steps: Vec<u64> = frames["steps"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(steps, (1..=60).map(|k| 50 * k).collect::<Vec<u64>>());
+    assert!(std::fs::metadata(&page).unwrap().len() < 8 << 20);
+
+    let (w, h, s) = (50usize, 50usize, 12usize);
+    let shot = |step: u32, layer: &str| {
+        let p = d.join(format!("{layer}-{step}.png"));
+        screenshot(&format!("file://{}#step={step}&layer={layer}&trail=0", page.display()), &p);
+        decode(&p)
+    };
+    let (iw, _, early) = shot(40, "target");
+    let (_, _, mid) = shot(1234, "target");
+    let (_, _, path_a) = shot(60, "path");
+    let (_, _, path_b) = shot(2990, "path");
+    let map = w * s * h * s;
+    let (n_early, n_mid) = (scale_pixels(&early, iw, w, h, s), scale_pixels(&mid, iw, w, h, s));
+    assert!(n_early < map / 100, "step 40 is before the first frame, yet {n_early} map pixels are of the colour scale");
+    assert!(n_mid > map * 3 / 5, "step 1234 shows the frame of step 1200, yet only {n_mid} of {map} map pixels are of the colour scale");
+    let changed =
+        (0..h * s).flat_map(|y| (0..w * s).map(move |x| (x, y))).filter(|&(x, y)| path_a[y * iw + x] != path_b[y * iw + x]).count();
+    assert!(changed > map / 10, "the path layer at steps 60 and 2990 differs in only {changed} of {map} pixels");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 34: the network layer marks a tile that `launch-scripts/kill-agent.sh` killed: at a
+/// step just after its death the tile is tinted red on the map, before it and elsewhere not.
+#[test]
+fn the_network_layer_marks_a_tile_killed_by_kill_agent() {
+    let d = tmp("netkill");
+    let run = common::run_name("netkill");
+    let mut g = common::start_run(&run, &["--scenario", "paper-50", "--tiles", "2x2", "--steps", "6000"], &d);
+    let t = Instant::now();
+    while common::recorded(&d) < 500 {
+        assert!(t.elapsed() < Duration::from_secs(60), "the run recorded no 500 steps in 60 s");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch-scripts/kill-agent.sh");
+    let k = Command::new("bash").arg(&script).arg(&d).args(["place", "1,0"]).env("SWARM_BIN", common::bin_dir()).output().unwrap();
+    assert!(k.status.success(), "kill-agent.sh failed: {}", String::from_utf8_lossy(&k.stderr));
+    let st = common::wait_run(&mut g, &d, Duration::from_secs(300), "the run with a killed tile");
+    assert!(st.success(), "the run did not recover from the kill: {st}");
+    let died = common::fault_events(&d)
+        .iter()
+        .find(|e| e["event"] == "agent_died" && e["agent"] == "place 1_0")
+        .and_then(|e| e["step"].as_u64())
+        .expect("an agent_died event of place 1_0");
+    let page = d.join("view.html");
+    let (w, h, s) = (50usize, 50usize, 12usize);
+    let shot = |step: u64| {
+        let p = d.join(format!("net-{step}.png"));
+        screenshot(&format!("file://{}#step={step}&layer=none&net=1&trail=0", page.display()), &p);
+        decode(&p)
+    };
+    // tile 1_0 holds cells x 25..50, y 0..25: the lower right quarter of the map
+    let reddish = |img: &[[u8; 3]], iw: usize, (x0, y0): (usize, usize)| {
+        let px = (0..25 * s).flat_map(|y| (0..25 * s).map(move |x| (x0 + x, y0 + y)));
+        px.filter(|&(x, y)| {
+            let [r, g, b] = img[y * iw + x];
+            r as i32 > g as i32 + 40 && r as i32 > b as i32 + 40
+        })
+        .count()
+    };
+    let quarter = 25 * s * 25 * s;
+    let (iw, ih, after) = shot(died + 2);
+    assert!(iw >= w * s && ih >= h * s);
+    let (_, _, before) = shot(died.saturating_sub(60).max(1));
+    let killed = (25 * s, 25 * s);
+    let (n_after, n_before, n_other) = (reddish(&after, iw, killed), reddish(&before, iw, killed), reddish(&after, iw, (0, 25 * s)));
+    assert!(n_after > quarter * 3 / 5, "after the kill at step {died}, only {n_after} of {quarter} pixels of tile 1_0 are red");
+    assert!(n_before < quarter / 20, "before the kill at step {died}, {n_before} pixels of tile 1_0 are red");
+    assert!(n_other < quarter / 20, "tile 0_0 has {n_other} red pixels after another tile's kill");
+    drop(g);
+    assert!(common::leftover_shm(&run).is_empty(), "iceoryx2 files left: {:?}", common::leftover_shm(&run));
     let _ = std::fs::remove_dir_all(&d);
 }
