@@ -24,7 +24,7 @@ case " $* " in
         # The same processes and wake-ups per step with no model: the fastest any run of
         # these sizes can be on this machine (msgs/examples/wake_ceiling.rs); `ports` also
         # sends a step's data over the run's own iceoryx2 services, at swarm-200's sizes.
-        cargo build --release -q -p msgs --features ipc --example wake_ceiling || die "building the wake_ceiling example failed"
+        cargo build --release -p msgs --features ipc --example wake_ceiling || die "building the wake_ceiling example failed"
         echo
         echo "wake-up ceiling (no model; 100 UAVs, 2000 steps), without payloads, then with ports:"
         for t in 2x2 4x4 8x8; do

@@ -59,7 +59,8 @@ impl Drop for Browser {
 /// A full-window screenshot of `url` (1200x800 CSS pixels at scale 1).
 fn screenshot(url: &str, out: &Path) {
     let profile = out.with_extension("profile");
-    let mut cmd = Command::new(chromium());
+    let browser = chromium();
+    let mut cmd = Command::new(&browser);
     cmd.args([
         "--headless",
         "--no-sandbox",
@@ -80,7 +81,8 @@ fn screenshot(url: &str, out: &Path) {
     .stdout(Stdio::null())
     .stderr(Stdio::piped());
     let _ = std::fs::remove_file(out);
-    let mut b = Browser { child: Some(cmd.spawn().expect("starting chromium")), profile };
+    let child = cmd.spawn().unwrap_or_else(|e| panic!("starting chromium {} (from $CHROMIUM or the PATH): {e}", browser.display()));
+    let mut b = Browser { child: Some(child), profile };
     let end = Instant::now() + Duration::from_secs(90);
     let st = loop {
         if let Some(st) = b.child.as_mut().unwrap().try_wait().unwrap() {

@@ -35,8 +35,34 @@ pub struct StatusFile {
     path: Option<PathBuf>,
     status: RunStatus,
     written: Option<Instant>,
-    /// (when, step) about a second ago, for steps/s.
-    pace: std::collections::VecDeque<(Instant, u32)>,
+    pace: Pace,
+}
+
+/// Recorded steps per second over about the last second: from the newest step recorded at
+/// least [`Pace::SPAN`] ago to now, so that a burst of steps merged at once reads as the
+/// run's pace and a stall reads as a falling one.
+#[derive(Debug, Default, Clone)]
+pub struct Pace {
+    seen: std::collections::VecDeque<(Instant, u32)>,
+}
+
+impl Pace {
+    pub const SPAN: Duration = Duration::from_secs(1);
+
+    /// Step `step` is the last recorded at `now`; the pace.
+    pub fn at(&mut self, now: Instant, step: u32) -> f64 {
+        if self.seen.back().is_none_or(|b| b.1 != step) {
+            self.seen.push_back((now, step));
+        }
+        // keep one entry at least SPAN old: the base
+        while self.seen.len() > 1 && now.duration_since(self.seen[1].0) >= Self::SPAN {
+            self.seen.pop_front();
+        }
+        match (self.seen.front(), self.seen.back()) {
+            (Some(a), Some(b)) if now > a.0 && b.1 > a.1 => f64::from(b.1 - a.1) / now.duration_since(a.0).as_secs_f64(),
+            _ => 0.0,
+        }
+    }
 }
 
 impl StatusFile {
@@ -57,7 +83,7 @@ impl StatusFile {
             steps_per_s: 0.0,
         };
         let path = msgs::ipc::status_path(o.namespace.name()).ok();
-        let mut f = StatusFile { path, status, written: None, pace: Default::default() };
+        let mut f = StatusFile { path, status, written: None, pace: Pace::default() };
         f.write();
         f
     }
@@ -65,20 +91,12 @@ impl StatusFile {
     /// The run has recorded `step`: rewrite the file if it is due.
     pub fn update(&mut self, step: u32) {
         let now = Instant::now();
-        if self.pace.back().is_none_or(|b| b.1 != step) {
-            self.pace.push_back((now, step));
-        }
-        while self.pace.len() > 2 && now.duration_since(self.pace[0].0) > Duration::from_secs(1) {
-            self.pace.pop_front();
-        }
+        let pace = self.pace.at(now, step);
         if self.written.is_some_and(|w| now.duration_since(w) < WRITE_EVERY) {
             return;
         }
         self.status.step = step;
-        self.status.steps_per_s = match (self.pace.front(), self.pace.back()) {
-            (Some(a), Some(b)) if b.0 > a.0 => f64::from(b.1 - a.1) / b.0.duration_since(a.0).as_secs_f64(),
-            _ => 0.0,
-        };
+        self.status.steps_per_s = pace;
         self.write();
     }
 
@@ -198,6 +216,26 @@ mod tests {
             steps: 3000,
             steps_per_s: 812.4,
         }
+    }
+
+    #[test]
+    fn the_pace_is_over_the_last_second_and_a_stall_lowers_it() {
+        let t0 = Instant::now();
+        let at = |ms: u64| t0 + Duration::from_millis(ms);
+        let mut p = Pace::default();
+        assert_eq!(p.at(at(0), 0), 0.0);
+        // 100 steps every 100 ms: 1,000 steps/s
+        for k in 1..=30u32 {
+            let v = p.at(at(u64::from(k) * 100), k * 100);
+            if k >= 10 {
+                assert!((v - 1000.0).abs() < 1.0, "{k}: {v}");
+            }
+        }
+        // stalled for 2 s, then 500 steps merged at once: about 500 over the last second
+        // (not 500 steps in no time)
+        assert!(p.at(at(5000), 3000) < 1.0);
+        let v = p.at(at(5001), 3500);
+        assert!(v > 100.0 && v < 600.0, "{v}");
     }
 
     #[test]

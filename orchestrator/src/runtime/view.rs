@@ -42,7 +42,7 @@ pub struct ViewPublisher {
     scenario: msgs::Scenario,
     tiling: msgs::Tiling,
     /// (when, step) of recent steps, for steps/s.
-    pace: std::collections::VecDeque<(Instant, u32)>,
+    pace: crate::runtime::status::Pace,
     last_fields: Option<Instant>,
     watchers: usize,
     plan: msgs::hosts::Plan,
@@ -104,7 +104,7 @@ impl ViewPublisher {
             free_total,
             scenario: o.scenario.clone(),
             tiling: o.tiling.clone(),
-            pace: Default::default(),
+            pace: crate::runtime::status::Pace::default(),
             last_fields: None,
             watchers: 0,
             plan: msgs::hosts::Plan::new(o.multi.hosts.hosts, &o.scenario, &o.tiling),
@@ -150,16 +150,7 @@ impl ViewPublisher {
             self.pids.entry(*r).or_default().insert(*p);
         }
         let now = Instant::now();
-        if self.pace.back().is_none_or(|b| b.1 != step) {
-            self.pace.push_back((now, step));
-        }
-        while self.pace.len() > 2 && now.duration_since(self.pace[0].0) > Duration::from_secs(1) {
-            self.pace.pop_front();
-        }
-        let steps_per_s = match (self.pace.front(), self.pace.back()) {
-            (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) as f64 / b.0.duration_since(a.0).as_secs_f64(),
-            _ => 0.0,
-        };
+        let steps_per_s = self.pace.at(now, step);
         if self.watchers > 0 {
             self.refresh(now, hello);
         }

@@ -139,7 +139,17 @@ pub fn step_json(s: &ViewStep) -> String {
     json!({"step": t, "moves": moves, "events": events, "found": s.found, "coverage": s.coverage}).to_string()
 }
 
-fn health_json(h: &Health, steps: u32, faults: &[serde_json::Value]) -> String {
+/// The page's `network` (tiles and hosts) from the agents a health message lists, for a map
+/// of `width` x `height` (`analysis::view::network_of`).
+fn network_json(h: &Health, width: i32, height: i32) -> serde_json::Value {
+    let tiles: Vec<(u16, u16)> =
+        h.agents.iter().filter_map(|a| if let Role::Place(t) = a.role { Some((t.tx, t.ty)) } else { None }).collect();
+    let spec = tiles.iter().map(|t| t.0).max().zip(tiles.iter().map(|t| t.1).max()).map(|(x, y)| (i32::from(x) + 1, i32::from(y) + 1));
+    let hosts = h.agents.iter().map(|a| a.host).max().map_or(1, |m| m + 1);
+    page::network_of(width, height, spec, hosts, true)
+}
+
+fn health_json(h: &Health, steps: u32, faults: &[serde_json::Value], network: &serde_json::Value) -> String {
     // [name, state, restarts, pid, host, wake-ups/s, messages/s, RSS KiB] (view.js, "network")
     let agents: Vec<serde_json::Value> = h
         .agents
@@ -147,8 +157,9 @@ fn health_json(h: &Health, steps: u32, faults: &[serde_json::Value]) -> String {
         .map(|a| json!([role_name(a.role), a.state.name(), a.restarts, a.pid, a.host, a.wakeups_per_s, a.messages_per_s, a.rss_kib]))
         .collect();
     let restarts: u32 = h.agents.iter().map(|a| a.restarts).sum();
-    json!({"step": h.step, "steps": steps, "steps_per_s": h.steps_per_s, "restarts": restarts, "agents": agents, "faults": faults})
-        .to_string()
+    json!({"step": h.step, "steps": steps, "steps_per_s": h.steps_per_s, "restarts": restarts, "agents": agents, "faults": faults,
+           "network": network})
+    .to_string()
 }
 
 fn fields_json(f: &ViewFields, l: folder::Lambdas) -> String {
@@ -200,6 +211,8 @@ fn subscribe(
     let ViewPorts { frames, fields: fields_sub, bus, waiter, .. } = &mut view;
     let mut first = Some(first);
     let mut lambdas: Option<folder::Lambdas> = None;
+    let mut map_size = (0, 0);
+    let mut network = serde_json::Value::Null;
     let mut orchestrator: Option<u32> = None;
     let mut steps = 0u32;
     let mut last_step = 0u32;
@@ -224,6 +237,7 @@ fn subscribe(
             if let Some(tx) = first.take() {
                 let dir = PathBuf::from(&f.run_dir);
                 lambdas = folder::read_lambdas(&dir).ok();
+                map_size = folder::read_world(&dir).map_or((0, 0), |w| (w.width, w.height));
                 let _ = tx.send(Ok((dir, f.steps)));
             }
             let health = match f.body {
@@ -258,11 +272,14 @@ fn subscribe(
             newest_health = Some(health);
         }
         if let Some(h) = &newest_health {
+            if network.is_null() {
+                network = network_json(h, map_size.0, map_size.1);
+            }
             if last_health.elapsed() >= HEALTH_EVERY || !pending_faults.is_empty() || end {
                 let mut sh = shared.lock().expect("shared");
                 sh.faults.extend(pending_faults.iter().cloned());
-                let j: Arc<str> = health_json(h, steps, &pending_faults).into();
-                sh.health = Some(health_json(h, steps, &sh.faults).into());
+                let j: Arc<str> = health_json(h, steps, &pending_faults, &network).into();
+                sh.health = Some(health_json(h, steps, &sh.faults, &network).into());
                 sh.send(Msg::Health(j));
                 pending_faults.clear();
                 last_health = Instant::now();

@@ -8,7 +8,7 @@
   // [step, event, agent, recovery_ms] and its tiles [tx, ty, x0, y0, w, h, host]
   const EXEC = JSON.parse(document.getElementById("fault-events").textContent);
   const FAULTS = Array.isArray(EXEC) ? EXEC : EXEC.faults || [];
-  const NET = (!Array.isArray(EXEC) && EXEC.network) || { tiles: [], hosts: 1, processes: false };
+  let NET = (!Array.isArray(EXEC) && EXEC.network) || { tiles: [], hosts: 1, processes: false };
   const FR = JSON.parse(document.getElementById("field-frames").textContent);
   const K = D.stride || 1; // the page holds every K-th step
   const I = (s) => Math.floor(s / K);
@@ -528,6 +528,11 @@
     src.addEventListener("health", (ev) => {
       health = JSON.parse(ev.data);
       healthByName = new Map(health.agents.map((a) => [a[0], a]));
+      if (health.network && health.network.tiles && health.network.tiles.length && (NET.tiles.length !== health.network.tiles.length || NET.hosts !== health.network.hosts)) {
+        // the tiles as the agents are (the page may have been made before agents.json)
+        NET = health.network; $("net-box").hidden = false;
+        if (!net) { net = true; $("net").checked = true; }
+      }
       for (const [step, name, agent] of health.faults || []) events.push([step, 5, name, agent, 0]);
       if ((health.faults || []).length) { events.sort((a, b) => a[0] - b[0]); deriveEvents(); chartImage = null; }
     });
