@@ -243,8 +243,9 @@ mod tests {
         assert_eq!(decode::<Control>(7, &bytes), Ok(Control::Shutdown));
         assert!(matches!(decode::<Control>(8, &bytes), Err(WireError::OtherRun { .. })));
         let mut v = bytes.clone();
-        v[0] = 12;
-        assert!(matches!(decode::<Control>(7, &v), Err(WireError::Version { got: 12, .. })));
+        let other = PROTOCOL_VERSION + 1;
+        v[0] = other as u8;
+        assert!(matches!(decode::<Control>(7, &v), Err(WireError::Version { got, .. }) if got == other));
         let mut t = bytes.clone();
         t.push(0);
         assert_eq!(decode::<Control>(7, &t), Err(WireError::Trailing(1)));
