@@ -6,7 +6,7 @@
 //! killed by `kill-agent.sh` is marked on the map. Without Chromium these tests fail,
 //! saying so: they never skip.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

@@ -2,8 +2,7 @@
 //! other than INT and TERM, odd names and what a killed orchestrator or a watcher with no
 //! run leave behind. Each test is a real run, as a user would start it.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::io::{Read, Write};
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::os::unix::process::CommandExt;

@@ -1,8 +1,7 @@
 //! The acceptance test of the multi-process system: for the same scenario and seed it
 //! writes exactly the run folder of `orchestrator run --in-process`, whatever the tiling.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use std::time::Duration;
 

@@ -1,8 +1,7 @@
 //! Bad input and failing agents: clear errors, non-zero exits, nothing half-written, no hang,
 //! no process or shared-memory file left behind.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 

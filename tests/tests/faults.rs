@@ -1,8 +1,7 @@
 //! Fault injection by SIGKILL: a UAV that dies is restarted at its last cell and heading and
 //! the run folder stays identical to an uninterrupted run, apart from the fault events.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::PathBuf;
 use std::process::Stdio;
 use std::time::{Duration, Instant};

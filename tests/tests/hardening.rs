@@ -2,8 +2,7 @@
 //! SIGTERM, a place agent killed during the handshake, a UAV and a place agent dying
 //! together. Each run must end well and write the in-process folder.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
 

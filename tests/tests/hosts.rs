@@ -2,8 +2,7 @@
 //! gateway per host. The run folder is the in-process one (the equivalence rule), also with
 //! gateways killed mid-run, and also in real network namespaces (`run-hosts.sh`).
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

@@ -2,8 +2,7 @@
 //! exit 2 and an error naming the key and the value; none panics (exit 101), hangs or eats
 //! the machine's memory. Each case is a reproduction from the issue or its neighbour.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::time::Duration;
 
 fn stderr_of(o: &std::process::Output) -> String {

@@ -3,8 +3,7 @@
 //! the in-process run, also when agents are killed and restarted; planned UAV losses are
 //! deterministic; followers never end a step in an obstacle.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::collections::HashSet;
 use std::path::Path;
 use std::time::Duration;

@@ -2,9 +2,7 @@
 //! recorded steps in order, answers bad requests with clear errors, ends with the run; and a
 //! watcher killed mid-run leaves the run folder identical to the in-process run.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::Path;
