@@ -310,7 +310,7 @@ fn a_default_run_shows_its_pheromones_through_time() {
 fn the_network_layer_marks_a_tile_killed_by_kill_agent() {
     let d = tmp("netkill");
     let run = common::run_name("netkill");
-    let mut g = common::start_run(&run, &["--scenario", "paper-50", "--tiles", "2x2", "--steps", "6000"], &d);
+    let mut g = common::start_run(&run, &["--scenario", "paper-50", "--tiles", "2x2", "--steps", "20000"], &d);
     let t = Instant::now();
     while common::recorded(&d) < 500 {
         assert!(t.elapsed() < Duration::from_secs(60), "the run recorded no 500 steps in 60 s");
