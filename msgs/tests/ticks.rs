@@ -46,6 +46,30 @@ fn idle_ticks_back_off_and_ticks_that_find_work_stay_short() {
     assert_eq!(busy[0], 20 * MS);
     assert!(busy[1..].iter().all(|&i| i == 10 * MS), "ticks that find work stay at the base tick: {busy:?}");
     assert_eq!(waiter.stats().healed, 5, "each tick on which work was found (the first call is no tick)");
+
+    // A tick that comes just before a notification: the work it finds was announced (the
+    // notification is pending once the work is done), so nothing was lost and nothing healed.
+    let notifier = bus.notifier("ticks/test").unwrap();
+    let (healed, early) = (waiter.stats().healed, waiter.stats().early_ticks);
+    let mut wakes = Vec::new();
+    waiter
+        .run(|wake, _| {
+            wakes.push(wake);
+            Ok::<_, msgs::ipc::IpcError>(match wakes.len() {
+                1 => Flow::Continue,
+                // the first tick: the sender published and is about to notify
+                2 => {
+                    msgs::ipc::notify(&notifier);
+                    Flow::Progressed
+                }
+                _ => Flow::Stop,
+            })
+        })
+        .unwrap();
+    assert_eq!(wakes[1], Wake::Tick);
+    assert_eq!(wakes[2], Wake::Activity, "the notification wakes the waiter next: {wakes:?}");
+    assert_eq!((waiter.stats().healed, waiter.stats().early_ticks), (healed, early + 1), "a tick ahead of its notification is no heal");
+    drop(notifier);
     drop(waiter);
     drop(bus);
     msgs::ipc::remove_run_files(&run);

@@ -41,6 +41,9 @@ pub struct WaitStats {
     /// with the patched `iceoryx2-cal` of this workspace), and ticks without any notification
     /// on which the process found work ([`Flow::Progressed`]).
     pub healed: u64,
+    /// Ticks that found work whose notification was on its way (pending once the work was
+    /// done): the tick only came first, so nothing was lost; not in `healed`.
+    pub early_ticks: u64,
     /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
     /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
     /// it, so a paused run resumes rather than fails.
@@ -148,12 +151,23 @@ impl Waiter {
             match on_wake(wake, &self.stats, &fired)? {
                 Flow::Stop => return Ok(Wake::Activity),
                 Flow::Progressed if bare_tick => {
-                    // work that no notification announced: keep the tick short while it
-                    // is what moves this process on
-                    self.stats.healed += 1;
-                    active = true;
-                    interval = self.tick;
-                    next_tick = next_tick.min(Instant::now() + interval);
+                    // Work on a tick that no notification came with. If a notification is on
+                    // its way now, the tick only came first (the sender notifies right after
+                    // it publishes): that work was announced. Otherwise it is work no event
+                    // announced: counted, and the tick stays short while it is what moves
+                    // this process on.
+                    let mut probe: Vec<libc::pollfd> = fds[..self.listeners.len()].iter().map(|p| pollfd(p.fd)).collect();
+                    // SAFETY: valid pollfds of descriptors this waiter holds; timeout 0.
+                    let pending = unsafe { libc::poll(probe.as_mut_ptr(), probe.len() as libc::nfds_t, 0) } > 0;
+                    if pending {
+                        self.stats.early_ticks += 1;
+                    } else {
+                        self.stats.healed += 1;
+                        tracing::debug!(healed = self.stats.healed, "healed: a tick found work that no notification announced");
+                        active = true;
+                        interval = self.tick;
+                        next_tick = next_tick.min(Instant::now() + interval);
+                    }
                 }
                 Flow::Progressed | Flow::Continue => {}
             }
@@ -198,6 +212,7 @@ impl Waiter {
                     drain_events(l);
                 } else if ticked && drain_stuck(l) {
                     self.stats.healed += 1;
+                    tracing::debug!(healed = self.stats.healed, "healed: a listener held notifications its descriptor did not show");
                     *f = true;
                 }
             }
