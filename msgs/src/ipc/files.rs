@@ -221,6 +221,11 @@ pub fn remove_run_files(run_name: &str) -> usize {
         }
     };
     rm_prefixed(Path::new("/dev/shm"));
+    // the status a SIGKILLed orchestrator left (`orchestrator ps` drops such a file too);
+    // not counted: it is no iceoryx2 file
+    if let Ok(p) = status_path(run_name) {
+        let _ = std::fs::remove_file(p);
+    }
     // host 0's root, and every other host's (`namespace`): their files carry the run's
     // prefix too
     let mut roots = vec![std::path::PathBuf::from(user_dir())];
