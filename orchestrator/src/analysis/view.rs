@@ -134,7 +134,7 @@ pub fn field_layers(step: u32, f: &folder::Fields, l: folder::Lambdas, nav: Opti
 
 /// The whole replay data of a run folder, and its fault events (kept apart).
 /// `incomplete`: the folder is not a complete run folder (the page says so).
-pub fn replay_data(dir: &Path, incomplete: bool) -> Result<(Value, Value), ViewError> {
+pub fn replay_data(dir: &Path, incomplete: bool) -> Result<(Value, Value, Value), ViewError> {
     let mut d = world_data(dir)?;
     let w = folder::read_world(dir)?;
     let traj = folder::read_trajectories(dir, &w)?;
@@ -225,10 +225,9 @@ pub fn replay_data(dir: &Path, incomplete: bool) -> Result<(Value, Value), ViewE
     }
     d["incomplete"] = json!(incomplete);
     d["notes"] = json!(notes);
-    d["frames"] = frames_data(frames.as_ref());
     let faults: Vec<Value> = log.faults.iter().map(|f| json!([f.step, f.event, f.agent, f.recovery_ms])).collect();
     let execution = json!({"faults": faults, "network": network(dir, &w)});
-    Ok((d, execution))
+    Ok((d, execution, frames_data(frames.as_ref())))
 }
 
 /// The page keeps every k-th step of a run of `last` steps and `uavs` UAVs: 1 within
@@ -286,25 +285,28 @@ pub fn thin_events(events: &[LoggedEvent], max: usize) -> Vec<LoggedEvent> {
 pub fn network(dir: &Path, w: &folder::World) -> Value {
     let summary = folder::read_summary(dir).ok();
     let runtime = summary.as_ref().and_then(|s| s.runtime.as_ref());
-    let spec = runtime.and_then(|r| {
-        let (a, b) = r.tiles().split_once('x')?;
-        Some((a.parse::<i32>().ok()?, b.parse::<i32>().ok()?))
+    let agents = folder::read_agents(dir).ok();
+    let spec = runtime.and_then(|r| msgs::Tiling::parse_spec(r.tiles()).ok()).or_else(|| {
+        let tiles = agents.as_ref()?.agents.iter().filter_map(|e| {
+            let (x, y) = e.tile.as_ref()?.split_once(',')?;
+            Some((x.parse().ok()?, y.parse().ok()?))
+        });
+        cut_of(tiles)
     });
-    let spec = spec.or_else(|| {
-        let a = folder::read_agents(dir).ok()?;
-        let ids: Vec<(i32, i32)> = a
-            .agents
-            .iter()
-            .filter_map(|e| e.tile.as_ref()?.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
-            .collect();
-        Some((ids.iter().map(|t| t.0).max()? + 1, ids.iter().map(|t| t.1).max()? + 1))
-    });
-    let multi = matches!(runtime, Some(crate::schema::Runtime::MultiProcess(_))) || folder::read_agents(dir).is_ok();
+    let multi = matches!(runtime, Some(crate::schema::Runtime::MultiProcess(_))) || agents.is_some();
     let hosts = match runtime {
         Some(crate::schema::Runtime::MultiProcess(m)) => m.hosts.as_ref().map_or(1, |h| h.hosts),
         _ => 1,
     };
     network_of(w.width, w.height, spec, hosts, multi)
+}
+
+/// The cut `(nx, ny)` that tiles `(tx, ty)` come from: the largest ids plus one.
+pub fn cut_of(tiles: impl Iterator<Item = (u16, u16)>) -> Option<(i32, i32)> {
+    tiles.fold(None, |c, (x, y)| {
+        let (nx, ny) = c.unwrap_or((0, 0));
+        Some((nx.max(i32::from(x) + 1), ny.max(i32::from(y) + 1)))
+    })
 }
 
 /// The page's `network`: the tiles `[tx, ty, x0, y0, w, h, host]` of an `nx` x `ny` cut
@@ -345,18 +347,15 @@ pub fn script_json(v: &Value) -> String {
     out
 }
 
-/// The page for `data` (see [`replay_data`], [`world_data`]) and `faults`.
-pub fn page(data: &Value, faults: &Value) -> String {
+/// The page for `data` (see [`replay_data`], [`world_data`]), `faults` (how the run was
+/// executed) and `frames` ([`frames_data`]), each in its own block.
+pub fn page(data: &Value, faults: &Value, frames: &Value) -> String {
     let title = format!(
         "swarm: {} seed {}",
         data["scenario"].as_str().unwrap_or("run"),
         data["seed"].as_u64().map_or("?".to_string(), |s| s.to_string())
     );
     let title: String = title.chars().filter(|c| !matches!(c, '<' | '>' | '&')).collect();
-    // the frames go in a block of their own
-    let mut data = data.clone();
-    let frames = data.as_object_mut().and_then(|o| o.remove("frames")).unwrap_or_else(|| frames_data(None));
-    let data = &data;
     // Fill the template's markers in order, never searching what was already inserted.
     let mut out = String::with_capacity(TEMPLATE.len() + SCRIPT.len() + 1024);
     let mut rest = TEMPLATE;
@@ -365,7 +364,7 @@ pub fn page(data: &Value, faults: &Value) -> String {
         ("__TITLE__", title),
         ("__DATA__", script_json(data)),
         ("__FAULTS__", script_json(faults)),
-        ("__FRAMES__", script_json(&frames)),
+        ("__FRAMES__", script_json(frames)),
         ("__SCRIPT__", SCRIPT.to_string()),
     ] {
         let i = rest.find(marker).expect("the template holds every marker");
@@ -380,9 +379,9 @@ pub fn page(data: &Value, faults: &Value) -> String {
 /// Write `dir/view.html` from the folder's files; returns its path. `incomplete`: the folder
 /// is not a complete run folder, and the page says so.
 pub fn write_view(dir: &Path, incomplete: bool) -> Result<PathBuf, ViewError> {
-    let (data, faults) = replay_data(dir, incomplete)?;
+    let (data, faults, frames) = replay_data(dir, incomplete)?;
     let p = dir.join(FILE);
-    std::fs::write(&p, page(&data, &faults)).map_err(|e| ViewError::Write { path: p.clone(), source: e })?;
+    std::fs::write(&p, page(&data, &faults, &frames)).map_err(|e| ViewError::Write { path: p.clone(), source: e })?;
     Ok(p)
 }
 
@@ -476,7 +475,11 @@ mod tests {
     #[test]
     fn the_page_is_one_file_with_no_network_and_no_closing_script_in_data() {
         let data = json!({"scenario": "a</script><b", "seed": 3});
-        let p = page(&data, &json!({"faults": [[4, "agent_died", "uav 1", null]], "network": network_of(4, 4, Some((2, 1)), 1, true)}));
+        let p = page(
+            &data,
+            &json!({"faults": [[4, "agent_died", "uav 1", null]], "network": network_of(4, 4, Some((2, 1)), 1, true)}),
+            &frames_data(None),
+        );
         assert!(!p.contains("a</script>"));
         assert!(p.contains("a\\u003c/script\\u003e\\u003cb"));
         for bad in ["http://", "https://", "src=\"", "<link", "@import", "fetch("] {

@@ -302,10 +302,9 @@ impl Recorder {
             if self.csv_steps.as_ref().is_none_or(|d| d.binary_search(&t).is_ok()) {
                 self.write_fields(t, f)?;
             }
-            let what = self.writing(crate::frames::FILE);
-            if let Some((steps, w)) = self.frames.as_mut().filter(|(s, _)| s.binary_search(&t).is_ok()) {
-                debug_assert!(steps.contains(&t));
-                w.push(t, f).with_context(|| what)?;
+            if let Some((_, w)) = self.frames.as_mut().filter(|(s, _)| s.binary_search(&t).is_ok()) {
+                let pushed = w.push(t, f);
+                pushed.with_context(|| format!("writing {}", self.dir.join(crate::frames::FILE).display()))?;
             }
         }
         Ok(())

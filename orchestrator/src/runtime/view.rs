@@ -117,6 +117,11 @@ impl ViewPublisher {
 
     /// The tiles' counters of a merged step (before [`ViewPublisher::publish_step`]).
     pub fn note_reports(&mut self, v: &[msgs::StepReport]) {
+        // only while someone watches: the counters are cumulative, so a rate taken after a
+        // pause starts from the first step seen again
+        if self.watchers == 0 {
+            return;
+        }
         for r in v {
             self.counters.insert(r.tile, (r.messages, r.wakeups));
         }

@@ -142,9 +142,7 @@ pub fn step_json(s: &ViewStep) -> String {
 /// The page's `network` (tiles and hosts) from the agents a health message lists, for a map
 /// of `width` x `height` (`analysis::view::network_of`).
 fn network_json(h: &Health, width: i32, height: i32) -> serde_json::Value {
-    let tiles: Vec<(u16, u16)> =
-        h.agents.iter().filter_map(|a| if let Role::Place(t) = a.role { Some((t.tx, t.ty)) } else { None }).collect();
-    let spec = tiles.iter().map(|t| t.0).max().zip(tiles.iter().map(|t| t.1).max()).map(|(x, y)| (i32::from(x) + 1, i32::from(y) + 1));
+    let spec = page::cut_of(h.agents.iter().filter_map(|a| if let Role::Place(t) = a.role { Some((t.tx, t.ty)) } else { None }));
     let hosts = h.agents.iter().map(|a| a.host).max().map_or(1, |m| m + 1);
     page::network_of(width, height, spec, hosts, true)
 }
@@ -456,7 +454,7 @@ fn serve(o: &WatchOptions, dir: &std::path::Path, shared: &SharedRef) -> Result<
     data["live"] = json!(true);
     // the tiles: agents.json is written before the first step (and so before the first frame)
     let network = folder::read_world(dir).map(|w| page::network(dir, &w)).unwrap_or_else(|_| page::network_of(0, 0, None, 1, true));
-    let html = page::page(&data, &json!({"faults": [], "network": network}));
+    let html = page::page(&data, &json!({"faults": [], "network": network}), &page::frames_data(None));
     let app = Arc::new(App { page: html, shared: shared.clone() });
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| WatchError::Other(e.to_string()))?;
     rt.block_on(async {

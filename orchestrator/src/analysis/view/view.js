@@ -205,7 +205,7 @@
   function drawMap() {
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.imageSmoothingEnabled = false;
-    const f = layer !== "none" && layer !== "network" ? fieldAt(t) : null;
+    const f = layer !== "none" ? fieldAt(t) : null;
     const h = f && layersOf(f)[layer] ? heat(f, layer) : null;
     $("field-label").textContent = layer === "none" ? "" : h ? `fields of step ${f.step}` + (f.exact ? (D.live ? " (live)" : " (exact dump)") : " (display copy)") : fields.length ? "no fields yet at this step" : "no fields recorded";
     drawLegend(h);
