@@ -44,7 +44,18 @@ unsafe impl Sync for ProgressBoard {}
 impl ProgressBoard {
     /// Open (or create) the board of the namespace `prefix` with `slots` slots.
     pub fn open(prefix: &str, slots: usize) -> Result<ProgressBoard, IpcError> {
-        let name = crate::service::progress_board(prefix);
+        Self::open_named(crate::service::progress_board(prefix), slots)
+    }
+
+    /// Open (or create) the heal board of the namespace `prefix`: one slot per UAV, in which
+    /// each UAV adds the lost wake-ups its ticks healed (`ipc::WaitStats::healed`), so that
+    /// the orchestrator counts the UAVs' with the place agents' (which their step reports
+    /// carry). A UAV has no message to the orchestrator of its own.
+    pub fn open_heals(prefix: &str, uavs: usize) -> Result<ProgressBoard, IpcError> {
+        Self::open_named(crate::service::heal_board(prefix), uavs)
+    }
+
+    fn open_named(name: String, slots: usize) -> Result<ProgressBoard, IpcError> {
         let err = |what: &str| IpcError::Port {
             what: "progress board",
             name: format!("/dev/shm/{name}"),
@@ -70,7 +81,7 @@ impl ProgressBoard {
                     IpcError::Port {
                         what: "progress board",
                         name: format!("/dev/shm/{name}"),
-                        detail: format!("it holds {} bytes, this run needs {len} ({slots} tiles)", st.st_size),
+                        detail: format!("it holds {} bytes, this run needs {len} ({slots} slots)", st.st_size),
                     }
                 } else {
                     err("sizing")
@@ -97,6 +108,16 @@ impl ProgressBoard {
     /// Raise slot `i` to at least `v`.
     pub fn raise(&self, i: usize, v: u64) {
         self.slot(i).fetch_max(v, Ordering::SeqCst);
+    }
+
+    /// Add `v` to slot `i` (a counter: the heal board).
+    pub fn add(&self, i: usize, v: u64) {
+        self.slot(i).fetch_add(v, Ordering::SeqCst);
+    }
+
+    /// The sum of every slot.
+    pub fn sum(&self) -> u64 {
+        (0..self.slots).map(|i| self.read(i)).sum()
     }
 
     /// The value of slot `i`.
@@ -139,6 +160,22 @@ mod tests {
         assert_eq!(a.read(3), 0, "other slots untouched");
         drop((a, b));
         remove(&p);
+    }
+
+    #[test]
+    fn the_heal_board_adds_up_what_each_uav_adds() {
+        let p = prefix("heals");
+        let a = ProgressBoard::open_heals(&p, 3).unwrap();
+        let b = ProgressBoard::open_heals(&p, 3).unwrap();
+        a.add(0, 2);
+        b.add(0, 1);
+        b.add(2, 4);
+        assert_eq!((a.read(0), a.read(1), a.read(2), a.sum()), (3, 0, 4, 7), "slots are counters, summed");
+        let progress = ProgressBoard::open(&p, 3).unwrap();
+        assert_eq!(progress.sum(), 0, "the progress board is another segment");
+        drop((a, b, progress));
+        remove(&p);
+        let _ = std::fs::remove_file(format!("/dev/shm/{}", crate::service::heal_board(&p)));
     }
 
     #[test]

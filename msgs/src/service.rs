@@ -185,6 +185,11 @@ pub fn progress_board(prefix: &str) -> String {
     format!("{prefix}progress.board")
 }
 
+/// The heal board of a namespace (`msgs::board::ProgressBoard::open_heals`), in `/dev/shm`.
+pub fn heal_board(prefix: &str) -> String {
+    format!("{prefix}heals.board")
+}
+
 /// Publish-subscribe: how far the place agent of tile `t` has published ([`crate::progress`]),
 /// for the tiles two away on other hosts (on its own host, the board: `progress_board`).
 pub fn tile_progress(t: TileId) -> Topic<u64> {

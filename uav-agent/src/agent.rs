@@ -91,6 +91,8 @@ struct Uav {
     control: Subscriber<Control>,
     dropped: u32,
     stats: WaitStats,
+    /// Where this UAV's healed wake-ups reach the orchestrator, and how many it has added.
+    heals: (msgs::board::ProgressBoard, u64),
     started: Instant,
     /// When the last clock message (`RunUntil`) came, on [`Uav::clock`]: a query's timeout
     /// counts from it too. The orchestrator repeats the clock while it replaces agents, so a
@@ -130,7 +132,8 @@ pub fn run(args: AgentArgs) -> Result<()> {
         }
     };
     let sched = cfg.sched;
-    let mut uav = Uav::new(&args, cfg, bus.run, control, radio);
+    let heals = msgs::board::ProgressBoard::open_heals(&bus.cfg.global.prefix.to_string(), cfg.scenario.n_uavs()).context("heal board")?;
+    let mut uav = Uav::new(&args, cfg, bus.run, control, radio, heals);
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(sched).with_context(|| format!("uav {}", args.id))?;
@@ -145,7 +148,14 @@ pub fn run(args: AgentArgs) -> Result<()> {
 }
 
 impl Uav {
-    fn new(args: &AgentArgs, cfg: RunConfig, run: u64, control: Subscriber<Control>, radio: Radio) -> Uav {
+    fn new(
+        args: &AgentArgs,
+        cfg: RunConfig,
+        run: u64,
+        control: Subscriber<Control>,
+        radio: Radio,
+        heals: msgs::board::ProgressBoard,
+    ) -> Uav {
         let starts = msgs::start_states_of(&cfg.scenario);
         let (step, state) = cfg.resume.unwrap_or((1, starts[args.id as usize]));
         let route = (cfg.scenario.strategy == Strategy::Exhaustive).then(|| Route::plan(&cfg.scenario, args.id));
@@ -172,6 +182,7 @@ impl Uav {
             control,
             dropped: 0,
             stats: WaitStats::default(),
+            heals: (heals, 0),
             started: Instant::now(),
             last_clock: Duration::ZERO,
             orchestrator: ipc::ProcessWatch::new(cfg.orchestrator_pid),
@@ -181,6 +192,10 @@ impl Uav {
 
     fn on_wake(&mut self, bus: &RunBus, wake: Wake, stats: &WaitStats) -> Result<Flow> {
         self.stats = *stats;
+        if stats.healed > self.heals.1 {
+            self.heals.0.add(self.id as usize, stats.healed - self.heals.1);
+            self.heals.1 = stats.healed;
+        }
         if wake == Wake::Tick {
             if !self.orchestrator.alive() {
                 bail!("uav {}: the orchestrator (pid {}) is gone; exiting (dropped {})", self.id, self.cfg.orchestrator_pid, self.dropped);

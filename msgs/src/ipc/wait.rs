@@ -1,7 +1,7 @@
 //! How a process sleeps: [`Waiter`], one `ppoll` over its listeners, a [`Doorbell`] and the
 //! [`termination_pipe`], with an interval tick.
 
-use super::{drain_events, port_err, IpcError, Listener};
+use super::{port_err, IpcError, Listener};
 use std::time::{Duration, Instant};
 
 /// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
@@ -35,15 +35,22 @@ pub struct WaitStats {
     pub wakeups: u64,
     /// Of which the interval fired.
     pub ticks: u64,
-    /// Lost wake-ups a tick made up for: listeners found on a tick with notifications
-    /// pending but a file descriptor that was not readable (the lost wake-up of upstream
-    /// iceoryx2, see `docs/upstream-iceoryx2-event-race.md`, healed by draining them; none
-    /// with the patched `iceoryx2-cal` of this workspace), and ticks without any notification
-    /// on which the process found work ([`Flow::Progressed`]).
+    /// Lost wake-ups a tick made up for: a tick without any notification on which the
+    /// process found work ([`Flow::Progressed`]), and whose notification never came. A
+    /// notification that arrives later and finds nothing left to do (or comes together with
+    /// another one) was the one of that work: the tick only came first (`early_ticks`).
+    /// Whether it came is known at the next wake-up; it is counted then.
     pub healed: u64,
     /// Ticks that found work whose notification was on its way (pending once the work was
-    /// done): the tick only came first, so nothing was lost; not in `healed`.
+    /// done, or arriving later with nothing left to do): the sender was between publishing
+    /// and notifying, so nothing was lost; not in `healed`.
     pub early_ticks: u64,
+    /// Listeners a tick found holding notifications although their descriptor was not
+    /// readable, drained there: the stuck state of upstream iceoryx2's lost wake-up
+    /// (`docs/upstream-iceoryx2-event-race.md`), or a notifier caught between activating its
+    /// event and sending its byte. Which one cannot be told from outside iceoryx2; a lost
+    /// wake-up shows in `healed` either way (its work is found on a tick).
+    pub drained_on_tick: u64,
     /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
     /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
     /// it, so a paused run resumes rather than fails.
@@ -61,10 +68,11 @@ pub struct WaitStats {
 /// agent's time, more of a UAV's), and its signal handling is replaced by [`termination_pipe`].
 ///
 /// Each wake drains the listeners whose descriptor fired (else the next poll would return at
-/// once). Each tick also drains every other listener and counts those that held notifications
-/// without a readable descriptor ([`WaitStats::healed`]): a listener left in that state by
-/// the upstream race would never wake the process again, so this bounds what any lost
-/// wake-up costs to one tick, whatever the iceoryx2 build.
+/// once). Each tick also drains every other listener ([`WaitStats::drained_on_tick`]): a
+/// listener left holding notifications without a readable descriptor by the upstream race
+/// would never wake the process again, so this bounds what any lost wake-up costs to one
+/// tick, whatever the iceoryx2 build; the work it held back is found on that tick and
+/// counted in [`WaitStats::healed`].
 pub struct Waiter {
     listeners: Vec<Listener>,
     /// Rung by other threads of the process (a gateway's Zenoh callbacks).
@@ -147,23 +155,41 @@ impl Waiter {
         let mut active = false;
         // the last wake-up was a tick that no notification came with
         let mut bare_tick = false;
+        // the last wake-up came with a notification, and how many it drained
+        let mut notified = false;
+        let mut drained = 0u64;
+        // a tick found work whose notification had not come yet: whether it comes is seen on
+        // the next wake-up (then `early_ticks` if it came, else `healed`)
+        let mut suspect = false;
         loop {
-            match on_wake(wake, &self.stats, &fired)? {
+            let flow = on_wake(wake, &self.stats, &fired)?;
+            if suspect && notified {
+                // The first wake-up by a notification since a tick found unannounced work. If
+                // it finds nothing to do, or it drained two notifications or more, one of them
+                // was that work's: the sender was caught between publishing and notifying.
+                // A single notification that brings new work is that work's, and the earlier
+                // one never came.
+                suspect = false;
+                if flow == Flow::Progressed && drained < 2 {
+                    self.heal();
+                } else {
+                    self.stats.early_ticks += 1;
+                }
+            }
+            match flow {
                 Flow::Stop => return Ok(Wake::Activity),
                 Flow::Progressed if bare_tick => {
-                    // Work on a tick that no notification came with. If a notification is on
-                    // its way now, the tick only came first (the sender notifies right after
-                    // it publishes): that work was announced. Otherwise it is work no event
-                    // announced: counted, and the tick stays short while it is what moves
-                    // this process on.
+                    // Work on a tick that no notification came with. If a notification is
+                    // pending now, the tick only came first (the sender notifies right after
+                    // it publishes). Otherwise the next wake-up tells. Either way the tick
+                    // stays short while it is what moves this process on.
                     let mut probe: Vec<libc::pollfd> = fds[..self.listeners.len()].iter().map(|p| pollfd(p.fd)).collect();
                     // SAFETY: valid pollfds of descriptors this waiter holds; timeout 0.
                     let pending = unsafe { libc::poll(probe.as_mut_ptr(), probe.len() as libc::nfds_t, 0) } > 0;
                     if pending {
                         self.stats.early_ticks += 1;
                     } else {
-                        self.stats.healed += 1;
-                        tracing::debug!(healed = self.stats.healed, "healed: a tick found work that no notification announced");
+                        suspect = true;
                         active = true;
                         interval = self.tick;
                         next_tick = next_tick.min(Instant::now() + interval);
@@ -207,16 +233,31 @@ impl Waiter {
                 *f = ready(i);
             }
             let ticked = now >= next_tick;
+            drained = 0;
             for (l, f) in self.listeners.iter().zip(fired.iter_mut()) {
                 if *f {
-                    drain_events(l);
-                } else if ticked && drain_stuck(l) {
-                    self.stats.healed += 1;
-                    tracing::debug!(healed = self.stats.healed, "healed: a listener held notifications its descriptor did not show");
-                    *f = true;
+                    drained += drain_count(l);
+                } else if ticked {
+                    // The tick may have come a moment before a notification's byte (the
+                    // descriptor readable by now), or find a listener stuck (see
+                    // `drain_on_tick`). Either way notifications were made (their events are
+                    // there), so what they announce is no unannounced work: this wake-up
+                    // counts as theirs.
+                    let (n, stuck) = drain_on_tick(l);
+                    if n > 0 {
+                        drained += n;
+                        *f = true;
+                    }
+                    if stuck {
+                        self.stats.drained_on_tick += 1;
+                        tracing::debug!(
+                            drained = self.stats.drained_on_tick,
+                            "a tick drained a listener whose descriptor did not show its notifications"
+                        );
+                    }
                 }
             }
-            let notified = fired.contains(&true) || bell_rang;
+            notified = fired.contains(&true) || bell_rang;
             if notified {
                 active = true;
                 if interval > self.tick {
@@ -225,6 +266,11 @@ impl Waiter {
                 }
             }
             bare_tick = ticked && !notified;
+            if bare_tick && suspect {
+                // a whole tick went by and the notification of that work never came
+                suspect = false;
+                self.heal();
+            }
             if ticked {
                 interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
                 next_tick = now + interval;
@@ -237,6 +283,18 @@ impl Waiter {
             wake = if ticked { Wake::Tick } else { Wake::Activity };
         }
     }
+}
+
+impl Waiter {
+    fn heal(&mut self) {
+        self.stats.healed += 1;
+        tracing::debug!(healed = self.stats.healed, "healed: a tick found work whose notification never came");
+    }
+}
+
+/// Drain a listener's pending notifications; how many there were.
+fn drain_count(l: &Listener) -> u64 {
+    l.try_wait(|_| {}).unwrap_or(0)
 }
 
 /// The read end of the process's termination pipe, made on first use (every process's
@@ -296,11 +354,12 @@ pub fn termination_requested() -> bool {
     TERMINATED.load(std::sync::atomic::Ordering::Relaxed)
 }
 
-/// Drain a listener that did not fire; true if it held notifications although its
-/// descriptor was not readable, and still is not a moment later (the stuck state of the
-/// upstream race). A notifier caught between setting its bit and sending its byte looks the
-/// same for a few microseconds: its byte arrives during the pause, and it is not counted.
-fn drain_stuck(l: &Listener) -> bool {
+/// Drain a listener that did not fire on a tick: how many notifications it held, and whether
+/// it held them although its descriptor was not readable, and still is not a moment later
+/// (the stuck state of the upstream race, or a notifier caught between activating its event
+/// and sending its byte for longer than the pause: preempted). A byte that arrives after the
+/// drain only wakes the process once more, to find nothing.
+fn drain_on_tick(l: &Listener) -> (u64, bool) {
     use iceoryx2::prelude::FileDescriptorBased;
     // SAFETY: the descriptor belongs to `l`, which outlives this call; poll only reads it.
     let fd = unsafe { l.file_descriptor().native_handle() };
@@ -310,13 +369,12 @@ fn drain_stuck(l: &Listener) -> bool {
         unsafe { libc::poll(&mut p, 1, 0) > 0 && p.revents & libc::POLLIN != 0 }
     };
     let was_readable = readable();
-    let mut n = 0u64;
-    let _ = l.try_wait(|_| n += 1);
+    let n = drain_count(l);
     if was_readable || n == 0 {
-        return false;
+        return (n, false);
     }
     std::thread::sleep(Duration::from_micros(200));
-    !readable()
+    (n, !readable())
 }
 
 /// A wake-up another thread of the process can ring (an `eventfd`), waited on by a

@@ -71,6 +71,8 @@ struct Ports {
     reports: Subscriber<ToOrchestrator>,
     tile_events: Vec<Notifier>,
     uav_events: Vec<Notifier>,
+    /// The UAVs' healed wake-ups (a place agent's come with its step reports).
+    heals: msgs::board::ProgressBoard,
 }
 
 impl Ports {
@@ -88,6 +90,7 @@ impl Ports {
                 .map(|k| bus.notifier(&service::uav_event(k)))
                 .collect::<Result<_, _>>()
                 .context("uav notifiers")?,
+            heals: msgs::board::ProgressBoard::open_heals(&bus.cfg.global.prefix.to_string(), o.scenario.n_uavs()).context("heal board")?,
         })
     }
 }
@@ -760,7 +763,7 @@ impl<'a> Supervisor<'a> {
             agents,
             switches: stats.values().map(|s| s.1).sum(),
             wakeups: self.stats.wakeups,
-            healed: self.stats.healed,
+            healed: self.stats.healed + self.ports.heals.sum(),
             lost: self.recovery.lost(),
             hosts: self.launcher.plan.as_ref().map(|p| p.hosts()),
             checkpoints: o.multi.restart_places,

@@ -35,7 +35,8 @@ pub struct End<'a> {
     pub agents: Vec<schema::AgentStats>,
     /// The agents' context switches, all together.
     pub switches: u64,
-    /// The orchestrator's own wake-ups, and the lost ones its ticks made up for.
+    /// The orchestrator's own wake-ups; the lost ones its and the UAVs' ticks made up for
+    /// (the UAVs' from the heal board of host 0's namespace).
     pub wakeups: u64,
     pub healed: u64,
     pub lost: &'a BTreeSet<u16>,
