@@ -8,7 +8,7 @@
 //!   `orchestrator/src/analysis/folder.rs`.
 
 use msgs::view::{ViewFields, ViewFrame};
-use msgs::{Beacon, Control, Hello, RunConfig, Scenario, Stamped, TileId, ToNeighbours, ToOrchestrator, UavRequest, Window};
+use msgs::{Beacon, Control, Hello, RunConfig, Scenario, Stamped, TileId, ToOrchestrator, UavRequest};
 use orchestrator::analysis::folder;
 use std::path::PathBuf;
 
@@ -27,15 +27,16 @@ fn every_type(bytes: &[u8]) {
     one::<Control>(bytes);
     one::<ToOrchestrator>(bytes);
     one::<Stamped<UavRequest>>(bytes);
-    one::<Stamped<Window>>(bytes);
-    // a neighbour message borrows its strips; each strip decodes on its own
-    if let Ok(m) = msgs::decode::<Stamped<ToNeighbours>>(RUN, bytes) {
-        let again = msgs::encode(RUN, &m);
-        assert!(msgs::decode::<Stamped<ToNeighbours>>(RUN, &again).is_ok(), "a decoded message re-encodes to bytes that do not decode");
-        for (to, _) in &m.body.strips {
-            let _ = m.body.strips_for(*to);
-        }
-        let _ = m.body.strips_for(TileId::new(0, 0));
+    // the field payloads (msgs::layout): what parses writes back to the same bytes
+    if let Ok(w) = msgs::layout::WindowRef::parse(RUN, bytes) {
+        assert_eq!(msgs::layout::window_bytes(RUN, w.epoch, &w.to_window()), bytes, "a parsed window writes back to other bytes");
+    }
+    if let Ok(m) = msgs::layout::ExchangeRef::parse(RUN, bytes) {
+        let strips: Vec<_> = m.strips().map(|s| s.to_strip()).collect();
+        let stamp = msgs::layout::Stamp { run: RUN, epoch: m.epoch, step: m.step };
+        let again = msgs::layout::exchange_bytes(stamp, m.exchange, m.from, &m.moves, &strips);
+        assert!(msgs::layout::ExchangeRef::parse(RUN, &again).is_ok(), "a parsed exchange writes back to bytes that do not parse");
+        let _ = m.strips_for(TileId::new(0, 0)).count();
     }
     one::<Stamped<Beacon>>(bytes);
     one::<ViewFrame>(bytes);
@@ -43,13 +44,23 @@ fn every_type(bytes: &[u8]) {
     one::<u64>(bytes); // a tile's progress (msgs/src/progress.rs)
 }
 
-/// `msgs::decode` for every message type. An odd first byte puts a valid header (version,
-/// this run) before the rest.
+/// `msgs::decode` and the layout readers for every message type. An odd first byte puts a
+/// valid postcard header (version, this run) before the rest; a first byte of 2 or 4 a valid
+/// layout header of a window or an exchange, with the right length.
 pub fn decode(data: &[u8]) {
     match data.split_first() {
         Some((b, rest)) if b % 2 == 1 => {
             let mut bytes = msgs::encode(RUN, &());
             bytes.extend_from_slice(rest);
+            every_type(&bytes);
+        }
+        Some((&b @ (2 | 4), rest)) => {
+            let mut bytes = msgs::PROTOCOL_VERSION.to_le_bytes().to_vec();
+            bytes.extend([b / 2, rest.first().map_or(0, |f| f % 2), 0, 0, 0, 0]);
+            bytes.extend(RUN.to_le_bytes());
+            bytes.extend(7u32.to_le_bytes());
+            bytes.extend(((msgs::layout::HEADER + rest.len().saturating_sub(1)) as u32).to_le_bytes());
+            bytes.extend_from_slice(rest.get(1..).unwrap_or(&[]));
             every_type(&bytes);
         }
         _ => every_type(data),

@@ -47,21 +47,7 @@ pub fn window(sd: i32, targets: usize) -> usize {
 
 fn window_sized(sd: i32, targets: usize, uavs: usize, nav: bool) -> usize {
     let n = window_offsets(sd).len();
-    len(&Stamped {
-        epoch: u32::MAX,
-        body: Window {
-            step: u32::MAX,
-            uav: u16::MAX,
-            center: FAR,
-            tau: vec![0.0; n],
-            eps: vec![0.0; n],
-            sigma: vec![0.0; n],
-            obstacle: vec![true; n],
-            targets: vec![SensedTarget { id: u16::MAX, cell: FAR }; targets.min(n)],
-            nav: if nav { vec![0.0; n] } else { vec![] },
-            peers: vec![worst_peer(); uavs],
-        },
-    })
+    crate::layout::window_len(n, nav, targets.min(n), uavs)
 }
 
 /// Any [`UavRequest`].
@@ -154,12 +140,13 @@ pub fn progress() -> usize {
     len(&u64::MAX)
 }
 
-/// The [`ToNeighbours`] message tile `t` sends its neighbours: every UAV's move (a
-/// [`Exchange::Step`] is the larger kind) and the strips within `R + 1` of each neighbour.
+/// The neighbour exchange tile `t` sends its neighbours ([`crate::layout`]): every UAV's
+/// move (a [`Exchange::Step`] is the larger kind) and the strips within `R + 1` of each
+/// neighbour.
 pub fn neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
     let own = tiling.rect(t);
     let map = s.bounds();
-    let strips = tiling
+    let strips: Vec<Strip> = tiling
         .neighbours(t)
         .into_iter()
         .map(|n| {
@@ -167,7 +154,7 @@ pub fn neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             let k = rect.area();
             Strip {
                 to: TileId::new(u16::MAX, u16::MAX),
-                rect: Rect::new(i32::MIN, i32::MIN, i32::MIN, i32::MIN),
+                rect,
                 tau: vec![0.0; k],
                 eps: vec![0.0; k],
                 sigma: vec![0.0; k],
@@ -177,16 +164,7 @@ pub fn neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> usize {
             }
         })
         .collect();
-    let border = Border { step: u32::MAX, from: TileId::new(u16::MAX, u16::MAX), strips };
-    let enc = border.encode_strips();
-    let wire = ToNeighbours {
-        exchange: Exchange::Step,
-        step: border.step,
-        from: border.from,
-        moves: vec![worst_move(); s.n_uavs()],
-        strips: enc.iter().map(|(t, b)| (*t, b.as_slice())).collect(),
-    };
-    len(&Stamped { epoch: u32::MAX, body: wire })
+    crate::layout::exchange_len(crate::layout::moves_len(&vec![worst_move(); s.n_uavs()]), &strips)
 }
 
 /// The part of `own` a neighbour with rectangle `to` needs in its halo of radius `r`.

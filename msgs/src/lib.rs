@@ -1,8 +1,11 @@
 //! The wire of the swarm: every message type, one `encode`/`decode` pair, the protocol
 //! version, and the service names, built in one place.
 //!
-//! Every message is `postcard(version: u16, run: u64, body)`. [`decode`] rejects another
-//! protocol version, another run, and trailing bytes; the caller counts and drops what fails.
+//! Every control and report message is `postcard(version: u16, run: u64, body)`. [`decode`]
+//! rejects another protocol version, another run, and trailing bytes; the caller counts and
+//! drops what fails. The field payloads (windows, neighbour exchanges) have a fixed
+//! little-endian layout with the same checks, written and read in shared memory in place
+//! ([`layout`]).
 
 #[cfg(feature = "ipc")]
 pub mod board;
@@ -12,6 +15,7 @@ pub mod grid;
 pub mod hosts;
 #[cfg(feature = "ipc")]
 pub mod ipc;
+pub mod layout;
 pub mod progress;
 pub mod scenario;
 pub mod service;
@@ -27,7 +31,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 12;
+pub const PROTOCOL_VERSION: u16 = 13;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -55,15 +59,51 @@ pub fn encode_into<T: Serialize>(run: u64, body: &T, buf: &mut Vec<u8>) {
     *buf = postcard::to_extend(&(PROTOCOL_VERSION, run, body), v).expect("postcard encoding to a Vec cannot fail");
 }
 
-/// Append the bare postcard bytes of `part` to `buf`: no header, because it is a part of a
-/// message (a strip inside [`ToNeighbours`], decoded by [`ToNeighbours::strips_for`]).
-pub fn append_part<T: Serialize>(part: &T, buf: &mut Vec<u8>) {
-    let v = std::mem::take(buf);
-    *buf = postcard::to_extend(part, v).expect("postcard encoding to a Vec cannot fail");
+/// The bytes [`encode`] gives for `body`, without encoding it.
+pub fn encoded_len<T: Serialize>(run: u64, body: &T) -> usize {
+    postcard::serialize_with_flavor(&(PROTOCOL_VERSION, run, body), postcard::ser_flavors::Size::default())
+        .expect("sizing a message cannot fail")
+}
+
+/// [`encode`] straight into `out` (a loaned shared-memory sample, uninitialised), whose
+/// length must be [`encoded_len`]: no buffer in between, every byte written once.
+pub fn encode_to_uninit<T: Serialize>(run: u64, body: &T, out: &mut [std::mem::MaybeUninit<u8>]) {
+    let len = out.len();
+    let written = postcard::serialize_with_flavor(&(PROTOCOL_VERSION, run, body), Uninit { buf: out, at: 0 })
+        .expect("a message fits the length encoded_len gave");
+    assert_eq!(written, len, "the sample has the message's exact length");
+}
+
+/// A postcard flavor over an uninitialised buffer; its output is the bytes written.
+struct Uninit<'a> {
+    buf: &'a mut [std::mem::MaybeUninit<u8>],
+    at: usize,
+}
+
+impl postcard::ser_flavors::Flavor for Uninit<'_> {
+    type Output = usize;
+
+    fn try_push(&mut self, b: u8) -> postcard::Result<()> {
+        self.buf.get_mut(self.at).ok_or(postcard::Error::SerializeBufferFull)?.write(b);
+        self.at += 1;
+        Ok(())
+    }
+
+    fn try_extend(&mut self, data: &[u8]) -> postcard::Result<()> {
+        let dst = self.buf.get_mut(self.at..self.at + data.len()).ok_or(postcard::Error::SerializeBufferFull)?;
+        // SAFETY: `MaybeUninit<u8>` has the layout of `u8`; same lengths, no overlap.
+        unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), dst.as_mut_ptr().cast::<u8>(), data.len()) };
+        self.at += data.len();
+        Ok(())
+    }
+
+    fn finalize(self) -> postcard::Result<usize> {
+        Ok(self.at)
+    }
 }
 
 /// Decode a message of run `run`: version, run and length are all checked. `T` may borrow
-/// from `bytes` (as [`ToNeighbours`] does).
+/// from `bytes` (as a [`GatewayBatch`] does).
 pub fn decode<'a, T: serde::Deserialize<'a>>(run: u64, bytes: &'a [u8]) -> Result<T, WireError> {
     let ((version, got_run), rest): ((u16, u64), &[u8]) =
         postcard::take_from_bytes(bytes).map_err(|e| WireError::Malformed(e.to_string()))?;
@@ -108,18 +148,17 @@ pub fn window_offsets(r: i32) -> Vec<(i32, i32)> {
 mod tests {
     use super::*;
     use proptest::prelude::{any, prop_assert_eq, proptest};
-    use proptest::strategy::Strategy as PStrategy;
 
     #[test]
     fn golden_bytes_pin_the_format() {
         let run = 0x0102_0304_0506_0708;
         let m =
             UavRequest::Query { step: 300, state: UavState { uav: 3, cell: Cell::new(1, -1), heading: Heading::NW, route: 0, nav: None } };
-        // version 12, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
+        // version 13, run (varint), variant 1, step 300 = ac 02, uav 3, x 1 = zigzag 02,
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x0c, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x0d, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         // a report with the next query: variant 2, step 4, uav 1, from (0, 0), to (1, 0) =
         // zigzag 02 00, heading NW = 3, mode Info = 1, route 0, nav None
@@ -133,13 +172,13 @@ mod tests {
             route: 0,
             nav: None,
         };
-        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0c, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
+        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0d, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x0c, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x0d, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x0c, 0x07, 0x09, 0x01];
+        let mut want = vec![0x0d, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }
@@ -160,29 +199,9 @@ mod tests {
                 Frame::Notify(EventRoute::Orchestrator),
             ],
         };
-        // version 12, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
+        // version 13, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
         // 2 bytes aa bb; Notify (4) Orchestrator (2)
-        assert_eq!(encode(7, &b), vec![0x0c, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
-    }
-
-    #[test]
-    fn golden_bytes_pin_the_neighbour_exchange() {
-        let strip = [0xaa, 0xbb, 0xcc];
-        let m = Stamped {
-            epoch: 2,
-            body: ToNeighbours {
-                exchange: Exchange::Step,
-                step: 5,
-                from: TileId::new(1, 2),
-                moves: vec![],
-                strips: vec![(TileId::new(0, 2), &strip)],
-            },
-        };
-        // version 12, run 7, epoch 2, Step (1), step 5, from (1, 2), no moves, one strip: to
-        // (0, 2), 3 bytes aa bb cc (written at once, the same bytes as a sequence of u8)
-        let bytes = encode(7, &m);
-        assert_eq!(bytes, vec![0x0c, 0x07, 0x02, 0x01, 0x05, 0x01, 0x02, 0x00, 0x01, 0x00, 0x02, 0x03, 0xaa, 0xbb, 0xcc]);
-        assert_eq!(decode::<Stamped<ToNeighbours>>(7, &bytes), Ok(m));
+        assert_eq!(encode(7, &b), vec![0x0d, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
     }
 
     #[test]
@@ -219,12 +238,30 @@ mod tests {
         assert_eq!(flag[k], 0x01);
         flag[k] = 0x02;
         assert!(postcard::from_bytes::<Strip>(&flag).is_err());
-        // read in place, the same bytes give the same strip, and the same two are refused
-        let r: StripRef = postcard::from_bytes(&want).unwrap();
-        assert_eq!((r.tau.len(), r.eps.len(), r.known.len(), r.tau.get(1), r.known.get(0)), (2, 0, 2, -0.25, true));
-        assert_eq!(r.to_strip(), strip);
-        assert!(postcard::from_bytes::<StripRef>(&short).is_err());
-        assert!(postcard::from_bytes::<StripRef>(&flag).is_err());
+    }
+
+    #[test]
+    fn encode_to_uninit_writes_what_encode_returns() {
+        let m = ToOrchestrator::Located {
+            uav: 3,
+            step: 77,
+            state: UavState { uav: 3, cell: Cell::new(-4, 9), heading: Heading::N, route: 2, nav: None },
+        };
+        let n = encoded_len(9, &m);
+        let mut out = vec![std::mem::MaybeUninit::new(0xaau8); n];
+        encode_to_uninit(9, &m, &mut out);
+        // SAFETY: every byte was initialised above (and overwritten).
+        let bytes: Vec<u8> = out.iter().map(|b| unsafe { b.assume_init() }).collect();
+        assert_eq!(bytes, encode(9, &m));
+        assert_eq!(decode::<ToOrchestrator>(9, &bytes), Ok(m));
+    }
+
+    #[test]
+    #[should_panic(expected = "fits the length")]
+    fn encode_to_uninit_refuses_a_sample_too_short() {
+        let m = Control::Rollback { epoch: 3, step: 400 };
+        let mut out = vec![std::mem::MaybeUninit::new(0u8); encoded_len(9, &m) - 1];
+        encode_to_uninit(9, &m, &mut out);
     }
 
     #[test]
@@ -250,7 +287,7 @@ mod tests {
         t.push(0);
         assert_eq!(decode::<Control>(7, &t), Err(WireError::Trailing(1)));
         assert!(matches!(decode::<Control>(7, &bytes[..2]), Err(WireError::Malformed(_))));
-        assert!(matches!(decode::<Window>(7, &[PROTOCOL_VERSION as u8, 7, 0xff, 0xff]), Err(WireError::Malformed(_))));
+        assert!(matches!(decode::<UavRequest>(7, &[PROTOCOL_VERSION as u8, 7, 0xff, 0xff]), Err(WireError::Malformed(_))));
     }
 
     #[test]
@@ -261,55 +298,7 @@ mod tests {
         assert!(w.contains(&(0, 0)));
     }
 
-    fn arb_cell() -> impl PStrategy<Value = Cell> {
-        (-1000i32..1000, -1000i32..1000).prop_map(|(x, y)| Cell::new(x, y))
-    }
-
-    fn arb_move() -> impl PStrategy<Value = Move> {
-        (any::<u32>(), any::<u16>(), arb_cell(), arb_cell(), 0i32..8, 0usize..7, any::<u32>()).prop_map(
-            |(step, uav, from, to, h, m, route)| Move {
-                step,
-                uav,
-                from,
-                to,
-                heading: Heading::from_index(h),
-                mode: [Mode::Start, Mode::Info, Mode::Random, Mode::Target, Mode::Escape, Mode::Stay, Mode::Sweep][m],
-                route,
-                nav: (m % 2 == 0).then(|| Nav {
-                    pos: DVec2::new(from.x as f64 * 0.37, to.y as f64 / 3.0),
-                    vel: DVec2::new(-0.5, route as f64),
-                    arrived: m == 4,
-                }),
-            },
-        )
-    }
-
     proptest! {
-        #[test]
-        fn moves_round_trip(step in any::<u32>(), moves in proptest::collection::vec(arb_move(), 0..20), run in any::<u64>()) {
-            let strip = postcard::to_stdvec(&step).unwrap();
-            let m = ToNeighbours { exchange: Exchange::Step, step, from: TileId::new(1, 2), moves, strips: vec![(TileId::new(0, 2), &strip)] };
-            let bytes = encode(run, &m);
-            prop_assert_eq!(decode::<ToNeighbours>(run, &bytes).unwrap(), m);
-        }
-
-        #[test]
-        fn windows_round_trip_bit_exact(vals in proptest::collection::vec(any::<f64>(), 0..60), run in any::<u64>()) {
-            let w = Window {
-                step: 9, uav: 2, center: Cell::new(3, 4),
-                tau: vals.clone(), eps: vals.iter().map(|v| -v).collect(), sigma: vals.clone(),
-                obstacle: vals.iter().map(|v| *v > 0.0).collect(),
-                targets: vec![SensedTarget { id: 1, cell: Cell::new(5, 5) }],
-                nav: vals.clone(),
-                peers: vec![Peer { uav: 4, pos: DVec2::new(vals.first().copied().unwrap_or(1.0), 2.0), vel: DVec2::ZERO }],
-            };
-            let back: Window = decode(run, &encode(run, &w)).unwrap();
-            for (a, b) in back.tau.iter().zip(&w.tau) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
-            for (a, b) in back.nav.iter().zip(&w.nav) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
-            prop_assert_eq!(back.peers[0].pos.x.to_bits(), w.peers[0].pos.x.to_bits());
-            prop_assert_eq!(back.obstacle, w.obstacle);
-        }
-
         #[test]
         fn gateway_batches_round_trip_with_their_bytes(payloads in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..300), 1..8), run in any::<u64>(), seq in any::<u64>()) {
             use crate::hosts::{EndpointRoute, EventRoute, TopicRoute};
@@ -343,8 +332,8 @@ mod tests {
             let _ = decode::<GatewayBatch>(7, &bytes);
             let _ = decode::<StepReport>(7, &bytes);
             let _ = decode::<UavRequest>(7, &bytes);
-            let _ = decode::<Border>(7, &bytes);
-            let _ = decode::<Stamped<ToNeighbours>>(7, &bytes);
+            let _ = layout::WindowRef::parse(7, &bytes);
+            let _ = layout::ExchangeRef::parse(7, &bytes);
             let _ = decode::<Stamped<Beacon>>(7, &bytes);
         }
     }

@@ -7,8 +7,9 @@
 
 use crate::grid::{TileId, Tiling};
 use crate::hosts::{EndpointRoute, EventRoute, TopicRoute};
+use crate::layout::{ExchangeMsg, WindowMsg};
 use crate::view::{ViewFields, ViewFrame};
-use crate::{bounds, Beacon, Control, Hello, RunConfig, Scenario, Stamped, ToNeighbours, ToOrchestrator, UavRequest, Window};
+use crate::{bounds, Beacon, Control, Hello, RunConfig, Scenario, Stamped, ToOrchestrator, UavRequest};
 use std::marker::PhantomData;
 
 /// What a publish-subscribe service is for; fixes its limits (see `ipc::Bus`).
@@ -18,7 +19,7 @@ pub enum Kind {
     Control,
     /// Place agents -> orchestrator.
     Reports,
-    /// Place agent -> its neighbours ([`crate::ToNeighbours`]: moves and strips).
+    /// Place agent -> its neighbours (moves and strips, [`crate::layout`]).
     Neighbours,
     /// The leader -> every follower: the newest samples win, and late joiners get the
     /// recent history.
@@ -163,8 +164,9 @@ pub fn orchestrator_event() -> String {
     "swarm/orchestrator".into()
 }
 
-/// Request-response: UAVs to the place agent of tile `t` ([`UavRequest`] -> [`Window`]).
-pub fn tile_requests(s: &Scenario, t: TileId) -> Endpoint<Stamped<UavRequest>, Stamped<Window>> {
+/// Request-response: UAVs to the place agent of tile `t` ([`UavRequest`] -> a
+/// [`crate::Window`] in the fixed layout of [`crate::layout`]).
+pub fn tile_requests(s: &Scenario, t: TileId) -> Endpoint<Stamped<UavRequest>, WindowMsg> {
     Endpoint {
         name: format!("swarm/tile/{t}/requests"),
         request_len: bounds::uav_request(),
@@ -173,8 +175,9 @@ pub fn tile_requests(s: &Scenario, t: TileId) -> Endpoint<Stamped<UavRequest>, S
     }
 }
 
-/// Publish-subscribe: tile `t`'s [`ToNeighbours`] (moves and strips) to its neighbours.
-pub fn tile_neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> Topic<Stamped<ToNeighbours<'static>>> {
+/// Publish-subscribe: tile `t`'s neighbour exchange (moves and strips, in the fixed layout
+/// of [`crate::layout`]) to its neighbours.
+pub fn tile_neighbours(s: &Scenario, tiling: &Tiling, t: TileId) -> Topic<ExchangeMsg> {
     Topic::new(format!("swarm/tile/{t}/neighbours"), Kind::Neighbours, bounds::neighbours(s, tiling, t)).routed(TopicRoute::Neighbours(t))
 }
 

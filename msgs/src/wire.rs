@@ -162,6 +162,22 @@ pub struct Window {
     pub peers: Vec<Peer>,
 }
 
+/// A window with no cells (a buffer to fill: [`crate::layout::WindowRef::copy_into`]).
+pub fn empty_window() -> Window {
+    Window {
+        step: 0,
+        uav: 0,
+        center: Cell::new(0, 0),
+        tau: Vec::new(),
+        eps: Vec::new(),
+        sigma: Vec::new(),
+        obstacle: Vec::new(),
+        targets: Vec::new(),
+        nav: Vec::new(),
+        peers: Vec::new(),
+    }
+}
+
 /// A target's record as a place agent keeps it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TargetRecord {
@@ -280,51 +296,6 @@ pub struct Strip {
     pub nav: Vec<f64>,
 }
 
-/// A [`Strip`] read in place from a received message: the same bytes on the wire, but the
-/// dense arrays are borrowed (checked: whole values, flags 0 or 1) instead of copied into
-/// vectors, so a place agent takes a neighbour's strip into its halo straight from shared
-/// memory.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct StripRef<'a> {
-    pub to: TileId,
-    pub rect: crate::grid::Rect,
-    #[serde(borrow)]
-    pub tau: dense::F64s<'a>,
-    #[serde(borrow)]
-    pub eps: dense::F64s<'a>,
-    #[serde(borrow)]
-    pub sigma: dense::F64s<'a>,
-    #[serde(borrow)]
-    pub known: dense::Flags<'a>,
-    pub targets: Vec<TargetRecord>,
-    #[serde(borrow)]
-    pub nav: dense::F64s<'a>,
-}
-
-impl StripRef<'_> {
-    /// The owned strip (the same values).
-    pub fn to_strip(&self) -> Strip {
-        Strip {
-            to: self.to,
-            rect: self.rect,
-            tau: self.tau.iter().collect(),
-            eps: self.eps.iter().collect(),
-            sigma: self.sigma.iter().collect(),
-            known: self.known.iter().collect(),
-            targets: self.targets.clone(),
-            nav: self.nav.iter().collect(),
-        }
-    }
-}
-
-/// A tile's strips of `S(step)` for all its neighbours (sent as [`ToNeighbours`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Border {
-    pub step: u32,
-    pub from: TileId,
-    pub strips: Vec<Strip>,
-}
-
 /// The exchange a place agent takes part in, as its neighbours wait for it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Exchange {
@@ -334,49 +305,6 @@ pub enum Exchange {
     /// Step `step`: the moves reported to the sender at that step, with its strips of
     /// `S(step - 1)`. One per tile and step.
     Step,
-}
-
-/// What a place agent sends its neighbours, on its one neighbour service. The strips are
-/// encoded one by one, so that each neighbour decodes only those addressed to it (a tile's
-/// message holds the strips of all its neighbours; decoding all of them cost each receiver
-/// eight times the work).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ToNeighbours<'a> {
-    pub exchange: Exchange,
-    pub step: u32,
-    pub from: TileId,
-    /// The moves reported to the sender at `step` (by the owner of `from`), for sensing,
-    /// visits and Eq. 7 across the border; empty for [`Exchange::Halo`].
-    pub moves: Vec<Move>,
-    /// `(to, postcard bytes of one Strip)`.
-    #[serde(borrow, serialize_with = "raw::strips")]
-    pub strips: Vec<(TileId, &'a [u8])>,
-}
-
-impl Border {
-    /// Each strip's bytes, for [`ToNeighbours`].
-    pub fn encode_strips(&self) -> Vec<(TileId, Vec<u8>)> {
-        self.strips.iter().map(|s| (s.to, postcard::to_stdvec(s).expect("postcard encoding to a Vec cannot fail"))).collect()
-    }
-}
-
-impl ToNeighbours<'_> {
-    /// The strips addressed to `me`, decoded (each must be exactly one strip: trailing bytes
-    /// or garbage are an error).
-    pub fn strips_for(&self, me: TileId) -> Result<Vec<Strip>, crate::WireError> {
-        self.strip_refs_for(me).map(|s| s.map(|s| s.to_strip())).collect()
-    }
-
-    /// The strips addressed to `me`, read in place (checked as [`Self::strips_for`] checks).
-    pub fn strip_refs_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'_>, crate::WireError>> {
-        self.strips.iter().filter(move |(to, _)| *to == me).map(|(_, b)| {
-            let (s, rest): (StripRef, &[u8]) = postcard::take_from_bytes(b).map_err(|e| crate::WireError::Malformed(e.to_string()))?;
-            if !rest.is_empty() {
-                return Err(crate::WireError::Trailing(rest.len()));
-            }
-            Ok(s)
-        })
-    }
 }
 
 /// What a UAV sends to a place agent.
@@ -643,23 +571,10 @@ pub struct GatewayStats {
 /// one call per byte (which was most of the cost of sending a neighbour exchange).
 /// Deserializing `&[u8]` takes the bytes path already.
 mod raw {
-    use super::TileId;
-    use serde::{Serialize, Serializer};
-
-    struct Raw<'a>(&'a [u8]);
-
-    impl Serialize for Raw<'_> {
-        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-            s.serialize_bytes(self.0)
-        }
-    }
+    use serde::Serializer;
 
     pub fn bytes<S: Serializer>(b: &&[u8], s: S) -> Result<S::Ok, S::Error> {
         s.serialize_bytes(b)
-    }
-
-    pub fn strips<S: Serializer>(v: &[(TileId, &[u8])], s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(v.iter().map(|(t, b)| (t, Raw(b))))
     }
 }
 
@@ -714,9 +629,16 @@ pub mod dense {
         }
     }
 
-    /// Little-endian `f64` values, borrowed from a message ([`super::StripRef`]).
+    /// Little-endian `f64` values, borrowed from a message ([`crate::layout`]).
     #[derive(Debug, Clone, Copy, PartialEq, Default)]
     pub struct F64s<'a>(&'a [u8]);
+
+    impl<'a> F64s<'a> {
+        /// The values in `b`, 8 bytes each (a trailing part of a value is never read).
+        pub fn new(b: &'a [u8]) -> F64s<'a> {
+            F64s(&b[..b.len() / 8 * 8])
+        }
+    }
 
     impl F64s<'_> {
         pub fn len(&self) -> usize {
@@ -734,19 +656,16 @@ pub mod dense {
         }
     }
 
-    impl<'de: 'a, 'a> serde::Deserialize<'de> for F64s<'a> {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            let b = <&'de [u8]>::deserialize(d)?;
-            if !b.len().is_multiple_of(8) {
-                return Err(D::Error::invalid_length(b.len(), &"a multiple of 8 bytes"));
-            }
-            Ok(F64s(b))
-        }
-    }
-
-    /// Flags 0 or 1, borrowed from a message ([`super::StripRef`]).
+    /// Flags 0 or 1, borrowed from a message ([`crate::layout`]).
     #[derive(Debug, Clone, Copy, PartialEq, Default)]
     pub struct Flags<'a>(&'a [u8]);
+
+    impl<'a> Flags<'a> {
+        /// The flags in `b`, if every byte is 0 or 1.
+        pub fn new(b: &'a [u8]) -> Option<Flags<'a>> {
+            b.iter().all(|&x| x <= 1).then_some(Flags(b))
+        }
+    }
 
     impl Flags<'_> {
         pub fn len(&self) -> usize {
@@ -760,16 +679,6 @@ pub mod dense {
         }
         pub fn iter(&self) -> impl Iterator<Item = bool> + '_ {
             self.0.iter().map(|&x| x == 1)
-        }
-    }
-
-    impl<'de: 'a, 'a> serde::Deserialize<'de> for Flags<'a> {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            let b = <&'de [u8]>::deserialize(d)?;
-            if let Some(&x) = b.iter().find(|&&x| x > 1) {
-                return Err(D::Error::invalid_value(serde::de::Unexpected::Unsigned(x.into()), &"a flag 0 or 1"));
-            }
-            Ok(Flags(b))
         }
     }
 

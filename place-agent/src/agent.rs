@@ -24,11 +24,9 @@ mod protocol;
 use anyhow::{bail, Context, Result};
 use msgs::board::ProgressBoard;
 use msgs::ipc::{self, Bus, Flow, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
+use msgs::layout::{ExchangeMsg, ExchangeRef, Stamp, WindowMsg};
 use msgs::progress::{completes, progress, Exchange};
-use msgs::{
-    hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToNeighbours, ToOrchestrator,
-    UavRequest, Window,
-};
+use msgs::{hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToOrchestrator, UavRequest};
 use protocol::{drop_msg, drop_old, Held, PendingReport, Phase, Received, Sorted, Tile};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -52,11 +50,11 @@ enum Progress {
 }
 
 struct Ports {
-    server: Server<Stamped<UavRequest>, Stamped<Window>>,
-    neighbours_pub: Publisher<Stamped<ToNeighbours<'static>>>,
+    server: Server<Stamped<UavRequest>, WindowMsg>,
+    neighbours_pub: Publisher<ExchangeMsg>,
     report_pub: Publisher<ToOrchestrator>,
     control: Subscriber<Control>,
-    neighbour_subs: Vec<(TileId, Subscriber<Stamped<ToNeighbours<'static>>>)>,
+    neighbour_subs: Vec<(TileId, Subscriber<ExchangeMsg>)>,
     neighbour_events: Vec<Notifier>,
     /// This tile's progress: its slot on its host's board, and its topic when a tile two away
     /// lives on another host (the gateways carry that; `msgs::board`).
@@ -75,15 +73,14 @@ struct Ports {
 /// One tile's process: its protocol state, and what only the ports need.
 struct Agent {
     run: u64,
-    tile: Tile<Request<Stamped<Window>>>,
+    tile: Tile<Request<WindowMsg>>,
     messages: u64,
     /// The waiter's counters, as of the last wake.
     wait_stats: WaitStats,
     /// Reused for reading progress values.
     board_buf: Vec<Result<u64, msgs::WireError>>,
-    /// Reused for encoding strips.
-    strip_scratch: Strip,
-    strip_bytes: Vec<u8>,
+    /// The strips of the next exchange, one per neighbour (reused).
+    strips: Vec<Strip>,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -102,15 +99,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let tile = Tile::new(cfg, id)?;
     let ports = open_ports(&bus, &tile.cfg, id, &tile.neighbours)?;
     let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
-    let mut agent = Agent {
-        run: bus.run,
-        tile,
-        messages: 0,
-        wait_stats: WaitStats::default(),
-        board_buf: Vec::new(),
-        strip_scratch: crate::tile::empty_strip(),
-        strip_bytes: Vec::new(),
-    };
+    let mut agent = Agent { run: bus.run, tile, messages: 0, wait_stats: WaitStats::default(), board_buf: Vec::new(), strips: Vec::new() };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
@@ -281,31 +270,28 @@ impl Agent {
             }
             sub.for_each_sample(|bytes| {
                 *messages += 1;
-                let Stamped { epoch: e, body: m } = match msgs::decode::<Stamped<ToNeighbours>>(run, bytes) {
-                    Ok(s) => s,
+                let m = match ExchangeRef::parse(run, bytes) {
+                    Ok(m) => m,
                     Err(e) => return drop_msg(dropped, "exchange", e),
                 };
+                let e = m.epoch;
                 let key = (e, m.exchange, m.step, *from);
                 match at.sort(*from, m.from, e, m.exchange, m.step) {
                     // sent before a roll-back: expected while a neighbour recovers, counted only
                     Sorted::Old => drop_old(dropped, "exchange", format!("of epoch {e} (now {epoch})")),
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
-                        for s in m.strip_refs_for(me) {
-                            match s {
-                                Ok(s) if model.apply_strip_ref(&s) => {}
-                                Ok(_) => drop_msg(dropped, "strip", format!("from {from} does not fit the halo")),
-                                Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                        for s in m.strips_for(me) {
+                            if !model.apply_strip_ref(&s) {
+                                drop_msg(dropped, "strip", format!("from {from} does not fit the halo"));
                             }
                         }
                         inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
                     }
-                    Sorted::Later => match m.strips_for(me) {
-                        Ok(strips) => {
-                            inbox.insert(key, Received { moves: m.moves, strips });
-                        }
-                        Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
-                    },
+                    Sorted::Later => {
+                        let strips = m.strips_for(me).map(|s| s.to_strip()).collect();
+                        inbox.insert(key, Received { moves: m.moves, strips });
+                    }
                     Sorted::Stray => drop_msg(
                         dropped,
                         "exchange",
@@ -322,10 +308,9 @@ impl Agent {
     fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, moves: Vec<Move>) -> Result<()> {
         // the strips of the tile as it is: S(step - 1) before a step, S(step) after a roll-back
         let t = &self.tile;
-        let ranges = t.model.encode_strips(&t.cfg.tiling, &t.neighbours, &mut self.strip_scratch, &mut self.strip_bytes);
-        let strips = t.neighbours.iter().zip(ranges).map(|(&to, r)| (to, &self.strip_bytes[r])).collect();
-        let body = ToNeighbours { exchange, step, from: t.id, moves, strips };
-        p.neighbours_pub.send_exchange(self.run, &Stamped { epoch: t.epoch, body })?;
+        t.model.strips_into(&t.cfg.tiling, &t.neighbours, &mut self.strips);
+        let stamp = Stamp { run: self.run, epoch: t.epoch, step };
+        p.neighbours_pub.send_exchange(stamp, exchange, t.id, &moves, &self.strips)?;
         self.messages += 1;
         self.announce(p, exchange, step)
     }
@@ -486,7 +471,7 @@ impl Agent {
     fn serve_queries(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         let (run, epoch, messages) = (self.run, self.tile.epoch, &mut self.messages);
         self.tile.serve_queries(|state, w, active| {
-            if let Err(e) = active.respond(run, &Stamped { epoch, body: w }) {
+            if let Err(e) = active.respond_window(run, epoch, w) {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");
             }

@@ -26,8 +26,8 @@
 
 use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
 use msgs::{
-    window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, StripRef, TargetRecord, TileCheckpoint,
-    TileId, Tiling, UavState, Window,
+    window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId, Tiling,
+    UavState, Window,
 };
 
 /// What one step of a tile produced.
@@ -291,6 +291,14 @@ impl TileModel {
     /// the leader's window with the guiding field while it leads; a navigating follower
     /// also gets its peers within `comm_r` (Eq. 17).
     pub fn window(&self, step: u32, state: &UavState) -> Window {
+        let mut w = msgs::empty_window();
+        self.window_into(step, state, &mut w);
+        w
+    }
+
+    /// [`TileModel::window`] into `w`, reusing its vectors (a place agent serves every
+    /// window from one buffer: no allocation once it has grown).
+    pub fn window_into(&self, step: u32, state: &UavState, w: &mut Window) {
         let (uav, center) = (state.uav, state.cell);
         debug_assert!(self.own.contains(center));
         let leading = self.p.nav.is_some() && state.leading();
@@ -301,31 +309,25 @@ impl TileModel {
         } else {
             &self.offsets
         };
-        let n = offsets.len();
-        let mut w = Window {
-            step,
-            uav,
-            center,
-            tau: Vec::with_capacity(n),
-            eps: Vec::with_capacity(n),
-            sigma: Vec::with_capacity(n),
-            obstacle: Vec::with_capacity(n),
-            targets: Vec::new(),
-            nav: Vec::new(),
-            peers: Vec::new(),
-        };
+        (w.step, w.uav, w.center) = (step, uav, center);
+        for v in [&mut w.tau, &mut w.eps, &mut w.sigma, &mut w.nav] {
+            v.clear();
+        }
+        w.obstacle.clear();
+        w.targets.clear();
+        w.peers.clear();
         if let (Some(np), Some(me), false) = (&self.p.nav, &state.nav, leading) {
             let r2 = np.comm_r * np.comm_r;
             // in line of sight: the segment meets no obstacle cell (both ends lie within
             // `reach` of `own`, so every cell it meets lies in `ext`)
             let blocked = |c: Cell| self.ext.contains(c) && self.obstacle[self.ext.index(c)];
-            w.peers = self
-                .peers
-                .iter()
-                .filter(|p| p.uav != uav && (p.pos - me.pos).length_squared() < r2)
-                .filter(|p| !np.line_of_sight || msgs::sight::segment_clear(me.pos, p.pos, &blocked))
-                .copied()
-                .collect();
+            w.peers.extend(
+                self.peers
+                    .iter()
+                    .filter(|p| p.uav != uav && (p.pos - me.pos).length_squared() < r2)
+                    .filter(|p| !np.line_of_sight || msgs::sight::segment_clear(me.pos, p.pos, &blocked))
+                    .copied(),
+            );
         }
         let with_field = leading || self.p.nav.as_ref().is_some_and(|n| n.followers_read_field) && state.nav.is_some_and(|n| !n.arrived);
         for &(dx, dy) in offsets {
@@ -349,7 +351,6 @@ impl TileModel {
             }
         }
         w.targets.sort_by_key(|t| t.id);
-        w
     }
 
     /// Step `t` of MODEL-NOTES, stages 3-5, for this tile. `moves` must hold every move of
@@ -495,39 +496,27 @@ impl TileModel {
         }
     }
 
-    /// Every neighbour's strip of the current state, encoded one after the other into `buf`
-    /// (cleared first): the byte range of each, in `neighbours` order. `scratch` is reused.
-    pub fn encode_strips(
-        &self,
-        tiling: &Tiling,
-        neighbours: &[TileId],
-        scratch: &mut Strip,
-        buf: &mut Vec<u8>,
-    ) -> Vec<std::ops::Range<usize>> {
-        buf.clear();
-        neighbours
-            .iter()
-            .map(|&n| {
-                self.strip_into(n, &tiling.rect(n), scratch);
-                let start = buf.len();
-                msgs::append_part(&*scratch, buf);
-                start..buf.len()
-            })
-            .collect()
+    /// Every neighbour's strip of the current state into `strips` (one per neighbour, in
+    /// `neighbours` order), reusing their vectors.
+    pub fn strips_into(&self, tiling: &Tiling, neighbours: &[TileId], strips: &mut Vec<Strip>) {
+        strips.resize_with(neighbours.len(), empty_strip);
+        for (&n, s) in neighbours.iter().zip(strips.iter_mut()) {
+            self.strip_into(n, &tiling.rect(n), s);
+        }
     }
 
     /// Take a neighbour's strip into the halo. Returns false (and changes nothing) if the
     /// strip does not fit this tile's halo.
     pub fn apply_strip(&mut self, s: &Strip) -> bool {
         let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
-        self.apply_cells(s.rect, &s.targets, lens, |k| (s.tau[k], s.eps[k], s.sigma[k], s.known[k], s.nav.get(k).copied()))
+        self.apply_cells(s.rect, s.targets.iter().copied(), lens, |k| (s.tau[k], s.eps[k], s.sigma[k], s.known[k], s.nav.get(k).copied()))
     }
 
     /// [`Self::apply_strip`] straight from a received message's bytes.
-    pub fn apply_strip_ref(&mut self, s: &StripRef) -> bool {
+    pub fn apply_strip_ref(&mut self, s: &msgs::layout::StripRef) -> bool {
         let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
         let nav = !s.nav.is_empty();
-        self.apply_cells(s.rect, &s.targets, lens, |k| {
+        self.apply_cells(s.rect, s.targets.iter(), lens, |k| {
             (s.tau.get(k), s.eps.get(k), s.sigma.get(k), s.known.get(k), nav.then(|| s.nav.get(k)))
         })
     }
@@ -537,7 +526,7 @@ impl TileModel {
     fn apply_cells(
         &mut self,
         rect: Rect,
-        targets: &[TargetRecord],
+        targets: impl Iterator<Item = TargetRecord> + Clone,
         lens: [usize; 5],
         cell: impl Fn(usize) -> (f64, f64, f64, bool, Option<f64>),
     ) -> bool {
@@ -549,7 +538,7 @@ impl TileModel {
                     && self.ext.contains(Cell::new(rect.x0 + rect.w - 1, rect.y0 + rect.h - 1))))
             && lens[..4].iter().all(|&l| l == n)
             && lens[4] == if self.p.nav.is_some() { n } else { 0 }
-            && targets.iter().all(|r| rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
+            && targets.clone().all(|r| rect.contains(r.cell) && self.target_on(r.cell).is_some_and(|ti| self.targets[ti].id == r.id));
         if !fits {
             return false;
         }
@@ -566,7 +555,7 @@ impl TileModel {
         }
         for r in targets {
             let ti = self.target_on(r.cell).expect("checked above");
-            self.targets[ti] = *r;
+            self.targets[ti] = r;
         }
         true
     }
@@ -733,19 +722,13 @@ mod tests {
     }
 
     /// The `Step` exchange of `tile` with the strips `encode_strips` wrote into `buf`.
-    fn exchange_of<'a>(
-        tile: &TileModel,
-        neighbours: &[TileId],
-        ranges: &[std::ops::Range<usize>],
-        buf: &'a [u8],
-    ) -> msgs::ToNeighbours<'a> {
-        msgs::ToNeighbours {
-            exchange: msgs::Exchange::Step,
-            step: 7,
-            from: tile.id,
-            moves: vec![],
-            strips: neighbours.iter().zip(ranges).map(|(&n, r)| (n, &buf[r.clone()])).collect(),
-        }
+    /// The tile's strips for `neighbours` as the bytes of a neighbour exchange.
+    fn exchange_of(tile: &TileModel, tiling: &Tiling, neighbours: &[TileId]) -> Vec<u8> {
+        let mut strips = vec![empty_strip(); 2];
+        tile.strips_into(tiling, neighbours, &mut strips);
+        assert_eq!(strips.len(), neighbours.len());
+        let stamp = msgs::layout::Stamp { run: 7, epoch: 0, step: 7 };
+        msgs::layout::exchange_bytes(stamp, msgs::Exchange::Step, tile.id, &[], &strips)
     }
 
     fn move_to(uav: u16, from: Cell, to: Cell) -> Move {
@@ -781,15 +764,12 @@ mod tests {
     fn encoded_strips_decode_to_the_strips() {
         let (_, tiling, tile) = busy_tile();
         let neighbours = tiling.neighbours(tile.id);
-        let mut scratch = empty_strip();
-        let mut buf = vec![7; 3];
-        let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
-        assert_eq!(ranges.len(), neighbours.len());
-        let wire = exchange_of(&tile, &neighbours, &ranges, &buf);
+        let bytes = exchange_of(&tile, &tiling, &neighbours);
+        let wire = msgs::layout::ExchangeRef::parse(7, &bytes).unwrap();
         for &n in &neighbours {
             let want = tile.strip_for(n, &tiling.rect(n));
             assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
-            assert_eq!(wire.strips_for(n).unwrap(), vec![want]);
+            assert_eq!(wire.strips_for(n).map(|s| s.to_strip()).collect::<Vec<_>>(), vec![want]);
         }
     }
 
@@ -797,13 +777,12 @@ mod tests {
     fn strips_read_in_place_go_into_the_halo_as_the_decoded_ones() {
         let (s, tiling, tile) = busy_tile();
         let neighbours = tiling.neighbours(tile.id);
-        let (mut scratch, mut buf) = (empty_strip(), Vec::new());
-        let ranges = tile.encode_strips(&tiling, &neighbours, &mut scratch, &mut buf);
-        let wire = exchange_of(&tile, &neighbours, &ranges, &buf);
+        let bytes = exchange_of(&tile, &tiling, &neighbours);
+        let wire = msgs::layout::ExchangeRef::parse(7, &bytes).unwrap();
         let mut refused = 0;
         for &n in &neighbours {
             let owned = tile.strip_for(n, &tiling.rect(n));
-            let by_ref = wire.strip_refs_for(n).next().expect("one strip").unwrap();
+            let by_ref = wire.strips_for(n).next().expect("one strip");
             let mut a = TileModel::new(&s, &tiling, n);
             let mut b = a.clone();
             assert!(a.apply_strip(&owned) && b.apply_strip_ref(&by_ref));

@@ -24,6 +24,7 @@
 use crate::{act, Brain, Route};
 use anyhow::{anyhow, bail, Context, Result};
 use msgs::ipc::{self, Bus, Client, Flow, Notifier, Publisher, Reply, RunBus, Subscriber, WaitStats, Waiter, Wake};
+use msgs::layout::{WindowMsg, WindowRef};
 use msgs::{service, Beacon, Control, Nav, Role, RunConfig, Stamped, Strategy, TileId, UavRequest, UavState, Window};
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -41,7 +42,7 @@ pub struct AgentArgs {
 
 /// The ports to one place agent, opened the first time the UAV is in its tile.
 struct Link {
-    client: Client<Stamped<UavRequest>, Stamped<Window>>,
+    client: Client<Stamped<UavRequest>, WindowMsg>,
     event: Notifier,
 }
 
@@ -52,9 +53,10 @@ enum Phase {
     /// About to ask the owner of its cell for the window of `step`.
     Ready,
     /// The query is pending at `tile`; `asked` is when, on the pause-free clock.
-    Querying { pending: Reply<Stamped<Window>>, tile: TileId, asked: Duration },
-    /// The window of `step` is here; a follower may still wait for the leader's beacon.
-    Served { window: Box<Window>, tile: TileId, since: Instant },
+    Querying { pending: Reply<WindowMsg>, tile: TileId, asked: Duration },
+    /// The window of `step` is here (in [`Uav::window`]); a follower may still wait for the
+    /// leader's beacon.
+    Served { tile: TileId, since: Instant },
     /// Every step is decided; waiting for `Shutdown`.
     Finished,
 }
@@ -90,6 +92,10 @@ struct Uav {
     radio: Radio,
     control: Subscriber<Control>,
     dropped: u32,
+    /// The window being decided, copied out of its response (the sample goes back to the
+    /// tile at once; a follower may hold the window while it waits for the beacon). Its
+    /// vectors are reused: no allocation once they have grown.
+    window: Window,
     stats: WaitStats,
     /// Where this UAV's healed wake-ups reach the orchestrator, and how many it has added.
     heals: (msgs::board::ProgressBoard, u64),
@@ -181,6 +187,7 @@ impl Uav {
             radio,
             control,
             dropped: 0,
+            window: msgs::empty_window(),
             stats: WaitStats::default(),
             heals: (heals, 0),
             started: Instant::now(),
@@ -293,7 +300,7 @@ impl Uav {
             let next = match std::mem::replace(&mut self.phase, Phase::Idle) {
                 Phase::Ready => self.query(bus)?,
                 Phase::Querying { pending, tile, asked } => self.await_window(pending, tile, asked)?,
-                Phase::Served { window, tile, since } => self.decide(bus, window, tile, since)?,
+                Phase::Served { tile, since } => self.decide(bus, tile, since)?,
                 idle_or_finished => {
                     self.phase = idle_or_finished;
                     return Ok(());
@@ -322,43 +329,49 @@ impl Uav {
         Ok((Phase::Querying { pending, tile, asked: self.clock() }, true))
     }
 
-    fn await_window(&mut self, pending: Reply<Stamped<Window>>, tile: TileId, asked: Duration) -> Result<(Phase, bool)> {
-        let mut window = None;
-        while let Some(resp) = pending.receive(self.run).map_err(|e| anyhow!("window from tile {tile}: {e}"))? {
-            match resp {
-                Ok(w) if w.epoch == self.epoch && w.body.uav == self.id && w.body.step == self.step => window = Some(w.body),
+    fn await_window(&mut self, pending: Reply<WindowMsg>, tile: TileId, asked: Duration) -> Result<(Phase, bool)> {
+        let mut served = false;
+        let (run, epoch, id, step) = (self.run, self.epoch, self.id, self.step);
+        let (window, dropped) = (&mut self.window, &mut self.dropped);
+        pending
+            .receive_bytes(|bytes| match WindowRef::parse(run, bytes) {
+                // read where it lies, copied once into the reused window
+                Ok(w) if w.epoch == epoch && w.uav == id && w.step == step => {
+                    w.copy_into(window);
+                    served = true;
+                }
                 // iceoryx2 delivers a response by connection slot: one a tile still sent to a
                 // UAV that died can reach the client that took over its slot (docs/upstream-
                 // iceoryx2-response-slot.md); it is not this UAV's window
-                Ok(w) if w.epoch == self.epoch => {
-                    self.dropped += 1;
-                    warn!(uav = w.body.uav, step = w.body.step, "dropped a window for another UAV or step");
+                Ok(w) if w.epoch == epoch => {
+                    *dropped += 1;
+                    warn!(uav = w.uav, step = w.step, "dropped a window for another UAV or step");
                 }
                 Ok(w) => {
-                    self.dropped += 1;
+                    *dropped += 1;
                     warn!(epoch = w.epoch, "dropped a window of another epoch");
                 }
                 Err(e) => {
-                    self.dropped += 1;
+                    *dropped += 1;
                     warn!(%e, "dropped a window");
                 }
-            }
-        }
-        match window {
-            Some(w) => Ok((Phase::Served { window: Box::new(w), tile, since: Instant::now() }, true)),
-            None if self.clock().saturating_sub(asked.max(self.last_clock)) > self.request_timeout => bail!(
+            })
+            .map_err(|e| anyhow!("window from tile {tile}: {e}"))?;
+        match served {
+            true => Ok((Phase::Served { tile, since: Instant::now() }, true)),
+            false if self.clock().saturating_sub(asked.max(self.last_clock)) > self.request_timeout => bail!(
                 "uav {}: place agent {tile} did not answer the query for step {} within {:?}",
                 self.id,
                 self.step,
                 self.request_timeout
             ),
-            None => Ok((Phase::Querying { pending, tile, asked }, false)),
+            false => Ok((Phase::Querying { pending, tile, asked }, false)),
         }
     }
 
     /// Decide the step once the leader's state after the step before is known (followers),
     /// report the move to the tile that served the window, and move on.
-    fn decide(&mut self, bus: &RunBus, window: Box<Window>, tile: TileId, since: Instant) -> Result<(Phase, bool)> {
+    fn decide(&mut self, bus: &RunBus, tile: TileId, since: Instant) -> Result<(Phase, bool)> {
         let step = self.step;
         let needs_beacon = matches!(self.radio, Radio::Follower { .. }) && self.state.nav.is_some();
         let leader = match self.beacons.get(&(step - 1)) {
@@ -370,11 +383,11 @@ impl Uav {
         let Some(leader) = leader else {
             if since.elapsed() > Duration::from_secs(10) {
                 warn!(step, "still waiting for the leader's state after step {}", step - 1);
-                return Ok((Phase::Served { window, tile, since: Instant::now() }, false));
+                return Ok((Phase::Served { tile, since: Instant::now() }, false));
             }
-            return Ok((Phase::Served { window, tile, since }, false));
+            return Ok((Phase::Served { tile, since }, false));
         };
-        let m = act(&self.brain, self.route.as_ref(), &window, self.state, step, leader.as_ref())
+        let m = act(&self.brain, self.route.as_ref(), &self.window, self.state, step, leader.as_ref())
             .with_context(|| format!("uav {} step {step}", self.id))?;
         let l = self.links.get(bus, &self.cfg.scenario, tile)?;
         self.state = m.state_after();

@@ -151,6 +151,11 @@ pub(super) struct Tile<R> {
     pub(super) lost: BTreeSet<u16>,
     /// Messages counted and dropped.
     pub(super) dropped: u32,
+    /// Every window is built here before it is written into its response (no allocation
+    /// once the vectors have grown).
+    window: Window,
+    /// The queries of the step being served (reused).
+    held: Vec<Held<R>>,
 }
 
 impl<R> Tile<R> {
@@ -194,6 +199,8 @@ impl<R> Tile<R> {
             snapshots,
             lost: BTreeSet::new(),
             dropped: 0,
+            window: msgs::empty_window(),
+            held: Vec::new(),
             cfg,
         })
     }
@@ -267,10 +274,12 @@ impl<R> Tile<R> {
 
     /// `Serve`: answer (through `answer`, in the order they came) the held queries for the
     /// current step that fit; keep those for later steps, drop the others.
-    pub(super) fn serve_queries(&mut self, mut answer: impl FnMut(&UavState, Window, R) -> Result<()>) -> Result<()> {
+    pub(super) fn serve_queries(&mut self, mut answer: impl FnMut(&UavState, &Window, R) -> Result<()>) -> Result<()> {
         let t = self.step;
         let Phase::Serve { served, reports, .. } = &mut self.phase else { return Ok(()) };
-        for Held { step, state, reply } in std::mem::take(&mut self.early) {
+        // the queries swap between two vectors: both keep their allocations
+        std::mem::swap(&mut self.early, &mut self.held);
+        for Held { step, state, reply } in self.held.drain(..) {
             if step > t {
                 self.early.push(Held { step, state, reply });
                 continue;
@@ -283,7 +292,8 @@ impl<R> Tile<R> {
                 drop_msg(&mut self.dropped, "query", format!("uav {} step {} at {} (tile at step {t})", state.uav, step, state.cell));
                 continue;
             }
-            answer(&state, self.model.window(t, &state), reply)?;
+            self.model.window_into(t, &state, &mut self.window);
+            answer(&state, &self.window, reply)?;
             served.insert(state.uav);
         }
         Ok(())

@@ -1,5 +1,7 @@
-//! The typed ports: publishers, subscribers, clients and servers of postcard messages
-//! (one copy into shared memory per message), and waking a listener.
+//! The typed ports: publishers, subscribers, clients and servers of postcard messages,
+//! encoded straight into the loaned shared-memory sample (sized by a first pass of the
+//! encoder), and of the field payloads of [`crate::layout`], written there in place; and
+//! waking a listener.
 
 use super::{ClientId, Listener, Notifier, PublisherId, Svc};
 use crate::ipc::{port_err, IpcError};
@@ -15,20 +17,6 @@ type RawServer = iceoryx2::port::server::Server<Svc, [u8], (), [u8], ()>;
 type RawPending = iceoryx2::pending_response::PendingResponse<Svc, [u8], (), [u8], ()>;
 type RawActive = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
 
-thread_local! {
-    /// The encoding buffer of this thread's senders (see [`crate::encode_into`]).
-    static ENCODED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// Call `f` with `body` encoded for run `run`, in this thread's reused buffer.
-fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R) -> R {
-    ENCODED.with(|b| {
-        let mut b = b.borrow_mut();
-        crate::encode_into(run, body, &mut b);
-        f(&b)
-    })
-}
-
 /// A publisher of `T` (one copy into shared memory per message).
 pub struct Publisher<T> {
     pub(super) port: RawPub,
@@ -39,8 +27,18 @@ pub struct Publisher<T> {
 }
 
 impl<T> Publisher<T> {
-    fn send_encoded<U: Serialize>(&self, run: u64, body: &U) -> Result<usize, IpcError> {
-        with_encoded(run, body, |bytes| self.send_bytes(bytes))
+    /// Loan a sample of `len` bytes, let `write` fill every byte of it, publish it; returns
+    /// the receivers.
+    fn send_in_place(&self, len: usize, write: impl FnOnce(&mut [std::mem::MaybeUninit<u8>])) -> Result<usize, IpcError> {
+        let mut s = self.port.loan_slice_uninit(len).map_err(|e| port_err("loan", &self.name, e))?;
+        write(s.payload_mut());
+        // SAFETY: every writer passed here writes all `len` bytes (`encode_to_uninit` and the
+        // layout writers assert it).
+        let n = unsafe { s.assume_init() }.send().map_err(|e| port_err("send", &self.name, e))?;
+        if let Some(w) = &self.wake {
+            notify(w);
+        }
+        Ok(n)
     }
 
     /// Publish `bytes` as they are (a gateway forwarding a sample); returns the receivers.
@@ -55,9 +53,9 @@ impl<T> Publisher<T> {
 }
 
 impl<T: Serialize> Publisher<T> {
-    /// Publish `body`; returns the number of receivers.
+    /// Publish `body`, encoded straight into the sample; returns the number of receivers.
     pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
-        self.send_encoded(run, body)
+        self.send_in_place(crate::encoded_len(run, body), |out| crate::encode_to_uninit(run, body, out))
     }
 }
 
@@ -69,10 +67,19 @@ impl<T> Publisher<T> {
     }
 }
 
-impl Publisher<crate::Stamped<crate::ToNeighbours<'static>>> {
-    /// [`Publisher::send`] for a neighbour message whose strips borrow from a buffer.
-    pub fn send_exchange(&self, run: u64, body: &crate::Stamped<crate::ToNeighbours<'_>>) -> Result<usize, IpcError> {
-        self.send_encoded(run, body)
+impl Publisher<crate::layout::ExchangeMsg> {
+    /// Publish a neighbour exchange, written into the sample in the layout of
+    /// [`crate::layout`]; returns the number of receivers.
+    pub fn send_exchange(
+        &self,
+        stamp: crate::layout::Stamp,
+        exchange: crate::Exchange,
+        from: crate::TileId,
+        moves: &[crate::Move],
+        strips: &[crate::Strip],
+    ) -> Result<usize, IpcError> {
+        let len = crate::layout::exchange_len(crate::layout::moves_len(moves), strips);
+        self.send_in_place(len, |out| crate::layout::write_exchange(out, stamp, exchange, from, moves, strips))
     }
 }
 
@@ -119,10 +126,10 @@ pub struct Client<Req, Resp> {
 impl<Req: Serialize, Resp> Client<Req, Resp> {
     /// Send a request; drop the [`Reply`] for fire-and-forget.
     pub fn request(&self, run: u64, body: &Req) -> Result<Reply<Resp>, IpcError> {
-        let pending = with_encoded(run, body, |bytes| {
-            let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
-            r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))
-        })?;
+        let mut r = self.port.loan_slice_uninit(crate::encoded_len(run, body)).map_err(|e| port_err("loan", &self.name, e))?;
+        crate::encode_to_uninit(run, body, r.payload_mut());
+        // SAFETY: `encode_to_uninit` wrote every byte (it asserts so).
+        let pending = unsafe { r.assume_init() }.send().map_err(|e| port_err("request", &self.name, e))?;
         Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
     }
 }
@@ -221,12 +228,28 @@ pub struct Request<Resp> {
 }
 
 impl<Resp: Serialize> Request<Resp> {
+    /// Answer with `body`, encoded straight into the response sample.
     pub fn respond(&self, run: u64, body: &Resp) -> Result<(), IpcError> {
-        with_encoded(run, body, |bytes| self.respond_bytes(bytes))
+        self.respond_in_place(crate::encoded_len(run, body), |out| crate::encode_to_uninit(run, body, out))
+    }
+}
+
+impl Request<crate::layout::WindowMsg> {
+    /// Answer with window `w` of epoch `epoch`, written into the response sample in the
+    /// layout of [`crate::layout`].
+    pub fn respond_window(&self, run: u64, epoch: u32, w: &crate::Window) -> Result<(), IpcError> {
+        self.respond_in_place(crate::layout::window_len_of(w), |out| crate::layout::write_window(out, run, epoch, w))
     }
 }
 
 impl<Resp> Request<Resp> {
+    fn respond_in_place(&self, len: usize, write: impl FnOnce(&mut [std::mem::MaybeUninit<u8>])) -> Result<(), IpcError> {
+        let mut r = self.active.loan_slice_uninit(len).map_err(|e| port_err("loan", &self.name, e))?;
+        write(r.payload_mut());
+        // SAFETY: every writer passed here writes all `len` bytes (they assert it).
+        unsafe { r.assume_init() }.send().map_err(|e| port_err("respond", &self.name, e))
+    }
+
     /// Answer with `bytes` as they are (a gateway forwarding a response).
     pub fn respond_bytes(&self, bytes: &[u8]) -> Result<(), IpcError> {
         let r = self.active.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;

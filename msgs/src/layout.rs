@@ -1,0 +1,851 @@
+//! The field payloads in a fixed little-endian layout: a tile's [`Window`]s to its UAVs and
+//! its neighbour exchange (the moves and one strip of `S(t-1)` per neighbour). They are most
+//! of the bytes a run moves. A sender writes them straight into the loaned shared-memory
+//! sample ([`Writer`]), and a receiver reads them where they lie ([`WindowRef`],
+//! [`ExchangeRef`], whose planes are [`F64s`] and [`Flags`] over the sample's bytes). The
+//! control and report messages stay postcard ([`crate::encode`]).
+//!
+//! Every payload starts with the same header of 24 bytes (all little-endian):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 2 | [`PROTOCOL_VERSION`] |
+//! | 2 | 1 | kind: 1 window, 2 exchange |
+//! | 3 | 1 | window: 1 if it carries the guiding field; exchange: 0 `Halo`, 1 `Step` |
+//! | 4 | 4 | epoch |
+//! | 8 | 8 | run id ([`crate::run_id`]) |
+//! | 16 | 4 | step |
+//! | 20 | 4 | length of the whole payload in bytes |
+//!
+//! **Window** (kind 1), after the header: `uav` u16, targets u16, peers u16, 0 u16,
+//! `center` 2 x i32, cells `n` u32, 0 u32; then the planes `tau`, `eps`, `sigma` (and the
+//! guiding field) of `n` f64 each, `obstacle` as `n` bytes 0 or 1, each target as
+//! `id` u16, 0 u16, `cell` 2 x i32 (12 bytes) and each peer as `uav` u16, 6 zero bytes,
+//! `pos` and `vel` 2 x f64 each (40 bytes).
+//!
+//! **Exchange** (kind 2), after the header: `from` 2 x u16, strips u16, 0 u16, the byte
+//! length of the moves u32, 0 u32; the moves (postcard `Vec<Move>`), zero bytes up to a
+//! multiple of 8; then every strip: `to` 2 x u16, 1 if it carries the guiding field u8,
+//! 0 u8, targets u16, `rect` 4 x i32 (`x0`, `y0`, `w`, `h`), the planes of `w * h` cells as
+//! in a window (`known` for `obstacle`), each target record in 24 bytes (`id` u16, flags
+//! u8: 1 found, 2 signal on; 0 u8, `cell` 2 x i32, `found`, `last_visit`, `signal` u32,
+//! 0 where absent), and zero bytes up to a multiple of 8.
+//!
+//! A reader checks the version, the run, the kind, that every count fits the length, that
+//! the length is exact (no trailing bytes), that every flag byte is 0 or 1 and every reserved
+//! or padding byte 0 (a payload has one spelling), before it hands out a view; what fails
+//! is a [`WireError`], counted and dropped by the caller.
+//! `golden_bytes_pin_the_layouts` pins the bytes.
+
+use crate::grid::{Cell, Rect, TileId};
+use crate::wire::dense::{F64s, Flags};
+use crate::wire::{Exchange, Move, Peer, SensedTarget, Strip, TargetRecord, Window};
+use crate::{WireError, PROTOCOL_VERSION};
+use glam::DVec2;
+use std::mem::MaybeUninit;
+
+/// Bytes of the common header.
+pub const HEADER: usize = 24;
+const WINDOW_HEAD: usize = 24;
+const EXCHANGE_HEAD: usize = 16;
+const STRIP_HEAD: usize = 24;
+const SENSED: usize = 12;
+const PEER: usize = 40;
+const RECORD: usize = 24;
+
+const KIND_WINDOW: u8 = 1;
+const KIND_EXCHANGE: u8 = 2;
+
+/// The message type of a service whose payload is a [`Window`] in this layout.
+#[derive(Debug, Clone, Copy)]
+pub enum WindowMsg {}
+
+/// The message type of a service whose payload is a neighbour exchange in this layout.
+#[derive(Debug, Clone, Copy)]
+pub enum ExchangeMsg {}
+
+/// What every payload's header says besides its kind and length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stamp {
+    pub run: u64,
+    pub epoch: u32,
+    pub step: u32,
+}
+
+fn pad8(n: usize) -> usize {
+    n.next_multiple_of(8)
+}
+
+fn planes_len(cells: usize, nav: bool) -> usize {
+    cells * 8 * if nav { 4 } else { 3 } + cells
+}
+
+/// The bytes of a window with `cells` cells, `targets` sensed targets and `peers` peers.
+pub fn window_len(cells: usize, nav: bool, targets: usize, peers: usize) -> usize {
+    HEADER + WINDOW_HEAD + planes_len(cells, nav) + targets * SENSED + peers * PEER
+}
+
+/// The bytes of `w` in this layout.
+pub fn window_len_of(w: &Window) -> usize {
+    window_len(w.tau.len(), !w.nav.is_empty(), w.targets.len(), w.peers.len())
+}
+
+/// The bytes of one strip of `cells` cells with `targets` target records.
+pub fn strip_len(cells: usize, nav: bool, targets: usize) -> usize {
+    pad8(STRIP_HEAD + planes_len(cells, nav) + targets * RECORD)
+}
+
+fn strip_len_of(s: &Strip) -> usize {
+    strip_len(s.tau.len(), !s.nav.is_empty(), s.targets.len())
+}
+
+/// The bytes of an exchange whose moves encode to `moves_len` bytes, with `strips`.
+pub fn exchange_len(moves_len: usize, strips: &[Strip]) -> usize {
+    HEADER + EXCHANGE_HEAD + pad8(moves_len) + strips.iter().map(strip_len_of).sum::<usize>()
+}
+
+/// The postcard bytes of `moves` inside an exchange.
+pub fn moves_len(moves: &[Move]) -> usize {
+    postcard::serialize_with_flavor(moves, postcard::ser_flavors::Size::default()).expect("sizing moves cannot fail")
+}
+
+/// Writes a payload into a buffer of exactly its length, front to back; the buffer may be
+/// uninitialised shared memory (every byte is written once).
+pub struct Writer<'a> {
+    buf: &'a mut [MaybeUninit<u8>],
+    at: usize,
+}
+
+impl<'a> Writer<'a> {
+    pub fn new(buf: &'a mut [MaybeUninit<u8>]) -> Writer<'a> {
+        Writer { buf, at: 0 }
+    }
+
+    fn put(&mut self, b: &[u8]) {
+        let dst = &mut self.buf[self.at..self.at + b.len()];
+        // SAFETY: `MaybeUninit<u8>` has the layout of `u8`; the ranges do not overlap (one
+        // is borrowed mutably) and have the same length.
+        unsafe { std::ptr::copy_nonoverlapping(b.as_ptr(), dst.as_mut_ptr().cast::<u8>(), b.len()) };
+        self.at += b.len();
+    }
+    fn zeros(&mut self, n: usize) {
+        for b in &mut self.buf[self.at..self.at + n] {
+            b.write(0);
+        }
+        self.at += n;
+    }
+    fn u8(&mut self, v: u8) {
+        self.put(&[v]);
+    }
+    fn u16(&mut self, v: u16) {
+        self.put(&v.to_le_bytes());
+    }
+    fn u32(&mut self, v: u32) {
+        self.put(&v.to_le_bytes());
+    }
+    fn i32(&mut self, v: i32) {
+        self.put(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.put(&v.to_le_bytes());
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        #[cfg(target_endian = "little")]
+        {
+            // SAFETY: f64 has no padding; the byte view covers exactly the slice's memory.
+            self.put(unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) });
+        }
+        #[cfg(not(target_endian = "little"))]
+        v.iter().for_each(|x| self.f64(*x));
+    }
+    fn flags(&mut self, v: &[bool]) {
+        // SAFETY: a bool is one byte, 0 or 1.
+        self.put(unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), v.len()) });
+    }
+    fn cell(&mut self, c: Cell) {
+        self.i32(c.x);
+        self.i32(c.y);
+    }
+    fn tile(&mut self, t: TileId) {
+        self.u16(t.tx);
+        self.u16(t.ty);
+    }
+    fn header(&mut self, kind: u8, aux: u8, s: Stamp, len: usize) {
+        self.u16(PROTOCOL_VERSION);
+        self.u8(kind);
+        self.u8(aux);
+        self.u32(s.epoch);
+        self.put(&s.run.to_le_bytes());
+        self.u32(s.step);
+        self.u32(len as u32);
+    }
+    fn pad_to(&mut self, n: usize) {
+        let n = n - self.at;
+        self.zeros(n);
+    }
+    /// Bytes written so far; a finished payload has written its whole buffer.
+    pub fn written(&self) -> usize {
+        self.at
+    }
+}
+
+/// Write `w` (of run and epoch `stamp`; its step is the window's) into `out`, whose length
+/// must be [`window_len_of`]`(w)`.
+pub fn write_window(out: &mut [MaybeUninit<u8>], run: u64, epoch: u32, w: &Window) {
+    let len = window_len_of(w);
+    assert_eq!(out.len(), len, "a window's buffer has its exact length");
+    let n = w.tau.len();
+    let nav = !w.nav.is_empty();
+    debug_assert!([w.eps.len(), w.sigma.len(), w.obstacle.len()].iter().all(|&l| l == n) && (!nav || w.nav.len() == n));
+    let mut o = Writer::new(out);
+    o.header(KIND_WINDOW, nav as u8, Stamp { run, epoch, step: w.step }, len);
+    o.u16(w.uav);
+    o.u16(w.targets.len() as u16);
+    o.u16(w.peers.len() as u16);
+    o.u16(0);
+    o.cell(w.center);
+    o.u32(n as u32);
+    o.u32(0);
+    o.f64s(&w.tau);
+    o.f64s(&w.eps);
+    o.f64s(&w.sigma);
+    if nav {
+        o.f64s(&w.nav);
+    }
+    o.flags(&w.obstacle);
+    for t in &w.targets {
+        o.u16(t.id);
+        o.u16(0);
+        o.cell(t.cell);
+    }
+    for p in &w.peers {
+        o.u16(p.uav);
+        o.zeros(6);
+        o.f64(p.pos.x);
+        o.f64(p.pos.y);
+        o.f64(p.vel.x);
+        o.f64(p.vel.y);
+    }
+    assert_eq!(o.written(), len);
+}
+
+/// Write an exchange into `out`, whose length must be [`exchange_len`] of the same moves
+/// and strips (each strip's fields must have its rectangle's cells).
+pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Exchange, from: TileId, moves: &[Move], strips: &[Strip]) {
+    let m = moves_len(moves);
+    let len = exchange_len(m, strips);
+    assert_eq!(out.len(), len, "an exchange's buffer has its exact length");
+    let mut o = Writer::new(out);
+    o.header(KIND_EXCHANGE, exchange_code(exchange), stamp, len);
+    o.tile(from);
+    o.u16(strips.len() as u16);
+    o.u16(0);
+    o.u32(m as u32);
+    o.u32(0);
+    let at = o.at;
+    // postcard into the (uninitialised) buffer: zero it first, then encode over it
+    o.zeros(pad8(m));
+    // SAFETY: the range was just initialised (zeroed).
+    let dst = unsafe { std::slice::from_raw_parts_mut(o.buf[at..at + m].as_mut_ptr().cast::<u8>(), m) };
+    postcard::to_slice(moves, dst).expect("the moves fit their own size");
+    for s in strips {
+        let start = o.at;
+        let n = s.tau.len();
+        let nav = !s.nav.is_empty();
+        debug_assert_eq!(n, s.rect.area());
+        o.tile(s.to);
+        o.u8(nav as u8);
+        o.u8(0);
+        o.u16(s.targets.len() as u16);
+        o.i32(s.rect.x0);
+        o.i32(s.rect.y0);
+        o.i32(s.rect.w);
+        o.i32(s.rect.h);
+        o.f64s(&s.tau);
+        o.f64s(&s.eps);
+        o.f64s(&s.sigma);
+        if nav {
+            o.f64s(&s.nav);
+        }
+        o.flags(&s.known);
+        for r in &s.targets {
+            o.u16(r.id);
+            o.u8(r.found.is_some() as u8 | (r.signal.is_some() as u8) << 1);
+            o.u8(0);
+            o.cell(r.cell);
+            o.u32(r.found.unwrap_or(0));
+            o.u32(r.last_visit);
+            o.u32(r.signal.unwrap_or(0));
+        }
+        o.pad_to(start + strip_len_of(s));
+    }
+    assert_eq!(o.written(), len);
+}
+
+fn exchange_code(e: Exchange) -> u8 {
+    match e {
+        Exchange::Halo => 0,
+        Exchange::Step => 1,
+    }
+}
+
+/// Reads a payload front to back, every read checked against its end.
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+fn malformed(what: impl std::fmt::Display) -> WireError {
+    WireError::Malformed(what.to_string())
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], WireError> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len()).ok_or_else(|| malformed(format!("{what} runs past the end")))?;
+        let s = &self.b[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u8(&mut self) -> Result<u8, WireError> {
+        Ok(self.take(1, "a byte")?[0])
+    }
+    /// `n` reserved or padding bytes, which must be 0 (so that a payload has one spelling).
+    fn zero(&mut self, n: usize, what: &str) -> Result<(), WireError> {
+        match self.take(n, what)?.iter().all(|&b| b == 0) {
+            true => Ok(()),
+            false => Err(malformed(format!("{what} not zero"))),
+        }
+    }
+    fn u16(&mut self) -> Result<u16, WireError> {
+        Ok(u16::from_le_bytes(self.take(2, "a u16")?.try_into().expect("2 bytes")))
+    }
+    fn u32(&mut self) -> Result<u32, WireError> {
+        Ok(u32::from_le_bytes(self.take(4, "a u32")?.try_into().expect("4 bytes")))
+    }
+    fn i32(&mut self) -> Result<i32, WireError> {
+        Ok(i32::from_le_bytes(self.take(4, "an i32")?.try_into().expect("4 bytes")))
+    }
+    fn u64(&mut self) -> Result<u64, WireError> {
+        Ok(u64::from_le_bytes(self.take(8, "a u64")?.try_into().expect("8 bytes")))
+    }
+    fn cell(&mut self) -> Result<Cell, WireError> {
+        Ok(Cell::new(self.i32()?, self.i32()?))
+    }
+    fn tile(&mut self) -> Result<TileId, WireError> {
+        Ok(TileId::new(self.u16()?, self.u16()?))
+    }
+    fn f64s(&mut self, n: usize, what: &str) -> Result<F64s<'a>, WireError> {
+        let bytes = n.checked_mul(8).ok_or_else(|| malformed(format!("{what}: {n} cells")))?;
+        Ok(F64s::new(self.take(bytes, what)?))
+    }
+    fn flags(&mut self, n: usize, what: &str) -> Result<Flags<'a>, WireError> {
+        let b = self.take(n, what)?;
+        Flags::new(b).ok_or_else(|| malformed(format!("{what}: a flag other than 0 or 1")))
+    }
+    /// The common header: checks version, kind and run; the length must be the payload's.
+    fn header(&mut self, kind: u8, run: u64) -> Result<(u8, Stamp), WireError> {
+        let version = self.u16()?;
+        if version != PROTOCOL_VERSION {
+            return Err(WireError::Version { got: version, expected: PROTOCOL_VERSION });
+        }
+        let k = self.u8()?;
+        if k != kind {
+            return Err(malformed(format!("payload of kind {k}, expected {kind}")));
+        }
+        let aux = self.u8()?;
+        let epoch = self.u32()?;
+        let got_run = self.u64()?;
+        if got_run != run {
+            return Err(WireError::OtherRun { got: got_run, expected: run });
+        }
+        let step = self.u32()?;
+        let len = self.u32()? as usize;
+        if len != self.b.len() {
+            return Err(if len < self.b.len() {
+                WireError::Trailing(self.b.len() - len)
+            } else {
+                malformed(format!("{len} bytes said, {} there", self.b.len()))
+            });
+        }
+        Ok((aux, Stamp { run, epoch, step }))
+    }
+    fn end(&self) -> Result<(), WireError> {
+        match self.b.len() - self.at {
+            0 => Ok(()),
+            n => Err(WireError::Trailing(n)),
+        }
+    }
+}
+
+/// Fixed-size records read where they lie: a window's sensed targets and peers, a strip's
+/// target records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Records<'a, T> {
+    bytes: &'a [u8],
+    _t: std::marker::PhantomData<T>,
+}
+
+/// A record of a fixed size in this layout.
+pub trait Record: Sized {
+    const SIZE: usize;
+    /// Read from exactly `SIZE` bytes that [`Record::check`] accepted.
+    fn read(b: &[u8]) -> Self;
+    /// Whether `b` (exactly `SIZE` bytes) holds a valid record.
+    fn check(_b: &[u8]) -> bool {
+        true
+    }
+}
+
+fn le_u16(b: &[u8], at: usize) -> u16 {
+    u16::from_le_bytes(b[at..at + 2].try_into().expect("2 bytes"))
+}
+fn le_u32(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes(b[at..at + 4].try_into().expect("4 bytes"))
+}
+fn le_i32(b: &[u8], at: usize) -> i32 {
+    i32::from_le_bytes(b[at..at + 4].try_into().expect("4 bytes"))
+}
+fn le_f64(b: &[u8], at: usize) -> f64 {
+    f64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"))
+}
+
+fn zeros(b: &[u8]) -> bool {
+    b.iter().all(|&x| x == 0)
+}
+
+impl Record for SensedTarget {
+    const SIZE: usize = SENSED;
+    fn read(b: &[u8]) -> Self {
+        SensedTarget { id: le_u16(b, 0), cell: Cell::new(le_i32(b, 4), le_i32(b, 8)) }
+    }
+    fn check(b: &[u8]) -> bool {
+        zeros(&b[2..4])
+    }
+}
+
+impl Record for Peer {
+    const SIZE: usize = PEER;
+    fn read(b: &[u8]) -> Self {
+        Peer { uav: le_u16(b, 0), pos: DVec2::new(le_f64(b, 8), le_f64(b, 16)), vel: DVec2::new(le_f64(b, 24), le_f64(b, 32)) }
+    }
+    fn check(b: &[u8]) -> bool {
+        zeros(&b[2..8])
+    }
+}
+
+impl Record for TargetRecord {
+    const SIZE: usize = RECORD;
+    fn read(b: &[u8]) -> Self {
+        let flags = b[2];
+        TargetRecord {
+            id: le_u16(b, 0),
+            cell: Cell::new(le_i32(b, 4), le_i32(b, 8)),
+            found: (flags & 1 != 0).then(|| le_u32(b, 12)),
+            last_visit: le_u32(b, 16),
+            signal: (flags & 2 != 0).then(|| le_u32(b, 20)),
+        }
+    }
+    fn check(b: &[u8]) -> bool {
+        b[2] <= 3 && b[3] == 0 && (b[2] & 1 != 0 || zeros(&b[12..16])) && (b[2] & 2 != 0 || zeros(&b[20..24]))
+    }
+}
+
+impl<'a, T: Record + 'a> Records<'a, T> {
+    fn take(r: &mut Reader<'a>, n: usize, what: &str) -> Result<Self, WireError> {
+        let bytes = r.take(n * T::SIZE, what)?;
+        if !bytes.chunks_exact(T::SIZE).all(T::check) {
+            return Err(malformed(format!("{what}: an invalid record")));
+        }
+        Ok(Records { bytes, _t: std::marker::PhantomData })
+    }
+    pub fn len(&self) -> usize {
+        self.bytes.len() / T::SIZE
+    }
+    pub fn is_empty(&self) -> bool {
+        self.bytes.is_empty()
+    }
+    pub fn iter(&self) -> impl Iterator<Item = T> + Clone + 'a {
+        self.bytes.chunks_exact(T::SIZE).map(T::read)
+    }
+}
+
+/// A [`Window`] read in place from a payload.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowRef<'a> {
+    pub epoch: u32,
+    pub step: u32,
+    pub uav: u16,
+    pub center: Cell,
+    pub tau: F64s<'a>,
+    pub eps: F64s<'a>,
+    pub sigma: F64s<'a>,
+    pub obstacle: Flags<'a>,
+    pub targets: Records<'a, SensedTarget>,
+    /// Empty unless the window carries the guiding field.
+    pub nav: F64s<'a>,
+    pub peers: Records<'a, Peer>,
+}
+
+impl<'a> WindowRef<'a> {
+    /// Read a window of run `run` (checked as the module says).
+    pub fn parse(run: u64, b: &'a [u8]) -> Result<WindowRef<'a>, WireError> {
+        let mut r = Reader { b, at: 0 };
+        let (aux, stamp) = r.header(KIND_WINDOW, run)?;
+        if aux > 1 {
+            return Err(malformed(format!("window flags {aux}")));
+        }
+        let uav = r.u16()?;
+        let (targets, peers) = (r.u16()? as usize, r.u16()? as usize);
+        r.zero(2, "a reserved field")?;
+        let center = r.cell()?;
+        let n = r.u32()? as usize;
+        r.zero(4, "a reserved field")?;
+        let (tau, eps, sigma) = (r.f64s(n, "tau")?, r.f64s(n, "eps")?, r.f64s(n, "sigma")?);
+        let nav = r.f64s(if aux == 1 { n } else { 0 }, "the guiding field")?;
+        let obstacle = r.flags(n, "obstacle")?;
+        let targets = Records::take(&mut r, targets, "targets")?;
+        let peers = Records::take(&mut r, peers, "peers")?;
+        r.end()?;
+        Ok(WindowRef { epoch: stamp.epoch, step: stamp.step, uav, center, tau, eps, sigma, obstacle, targets, nav, peers })
+    }
+
+    /// The window as a [`Window`], into `w`, reusing its vectors (no allocation once they
+    /// have grown to a window's size).
+    pub fn copy_into(&self, w: &mut Window) {
+        w.step = self.step;
+        w.uav = self.uav;
+        w.center = self.center;
+        let fill = |v: &mut Vec<f64>, x: &F64s| {
+            v.clear();
+            v.extend(x.iter());
+        };
+        fill(&mut w.tau, &self.tau);
+        fill(&mut w.eps, &self.eps);
+        fill(&mut w.sigma, &self.sigma);
+        fill(&mut w.nav, &self.nav);
+        w.obstacle.clear();
+        w.obstacle.extend(self.obstacle.iter());
+        w.targets.clear();
+        w.targets.extend(self.targets.iter());
+        w.peers.clear();
+        w.peers.extend(self.peers.iter());
+    }
+
+    /// The window as a new [`Window`].
+    pub fn to_window(&self) -> Window {
+        let mut w = crate::wire::empty_window();
+        self.copy_into(&mut w);
+        w
+    }
+}
+
+/// One strip of an exchange, read in place.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripRef<'a> {
+    pub to: TileId,
+    pub rect: Rect,
+    pub tau: F64s<'a>,
+    pub eps: F64s<'a>,
+    pub sigma: F64s<'a>,
+    pub known: Flags<'a>,
+    pub targets: Records<'a, TargetRecord>,
+    /// Empty unless the strip carries the guiding field.
+    pub nav: F64s<'a>,
+}
+
+impl StripRef<'_> {
+    /// The owned strip (the same values).
+    pub fn to_strip(&self) -> Strip {
+        Strip {
+            to: self.to,
+            rect: self.rect,
+            tau: self.tau.iter().collect(),
+            eps: self.eps.iter().collect(),
+            sigma: self.sigma.iter().collect(),
+            known: self.known.iter().collect(),
+            targets: self.targets.iter().collect(),
+            nav: self.nav.iter().collect(),
+        }
+    }
+}
+
+/// A neighbour exchange read in place: its header, its moves (decoded: the receiver keeps
+/// them) and its strips, all checked when it is parsed.
+#[derive(Debug, Clone)]
+pub struct ExchangeRef<'a> {
+    pub epoch: u32,
+    pub step: u32,
+    pub exchange: Exchange,
+    pub from: TileId,
+    pub moves: Vec<Move>,
+    /// The bytes of the strips, `n` of them, checked.
+    strips: &'a [u8],
+    n: usize,
+}
+
+impl<'a> ExchangeRef<'a> {
+    /// Read an exchange of run `run` (checked as the module says).
+    pub fn parse(run: u64, b: &'a [u8]) -> Result<ExchangeRef<'a>, WireError> {
+        let mut r = Reader { b, at: 0 };
+        let (aux, stamp) = r.header(KIND_EXCHANGE, run)?;
+        let exchange = match aux {
+            0 => Exchange::Halo,
+            1 => Exchange::Step,
+            e => return Err(malformed(format!("exchange kind {e}"))),
+        };
+        let from = r.tile()?;
+        let n = r.u16()? as usize;
+        r.zero(2, "a reserved field")?;
+        let m = r.u32()? as usize;
+        r.zero(4, "a reserved field")?;
+        let moves = r.take(m, "the moves")?;
+        let (moves, rest): (Vec<Move>, &[u8]) = postcard::take_from_bytes(moves).map_err(malformed)?;
+        if !rest.is_empty() {
+            return Err(WireError::Trailing(rest.len()));
+        }
+        r.zero(pad8(m) - m, "padding")?;
+        let at = r.at;
+        for _ in 0..n {
+            read_strip(&mut r)?;
+        }
+        r.end()?;
+        Ok(ExchangeRef { epoch: stamp.epoch, step: stamp.step, exchange, from, moves, strips: &b[at..], n })
+    }
+
+    /// Every strip, in the sender's order of its neighbours.
+    pub fn strips(&self) -> impl Iterator<Item = StripRef<'a>> + 'a {
+        let mut r = Reader { b: self.strips, at: 0 };
+        (0..self.n).map(move |_| read_strip(&mut r).expect("checked by parse"))
+    }
+
+    /// The strips addressed to `me`.
+    pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = StripRef<'a>> + 'a {
+        self.strips().filter(move |s| s.to == me)
+    }
+}
+
+fn read_strip<'a>(r: &mut Reader<'a>) -> Result<StripRef<'a>, WireError> {
+    let start = r.at;
+    let to = r.tile()?;
+    let nav = match r.u8()? {
+        f @ (0 | 1) => f == 1,
+        f => return Err(malformed(format!("strip flags {f}"))),
+    };
+    r.zero(1, "a reserved field")?;
+    let targets = r.u16()? as usize;
+    let rect = Rect::new(r.i32()?, r.i32()?, r.i32()?, r.i32()?);
+    if rect.w < 0 || rect.h < 0 {
+        return Err(malformed(format!("a strip of {} x {} cells", rect.w, rect.h)));
+    }
+    let cells = (rect.w as usize).checked_mul(rect.h as usize).ok_or_else(|| malformed("a strip too large"))?;
+    let (tau, eps, sigma) = (r.f64s(cells, "tau")?, r.f64s(cells, "eps")?, r.f64s(cells, "sigma")?);
+    let nav = r.f64s(if nav { cells } else { 0 }, "the guiding field")?;
+    let known = r.flags(cells, "known")?;
+    let targets = Records::take(r, targets, "target records")?;
+    let used = r.at - start;
+    r.zero(pad8(used) - used, "padding")?;
+    Ok(StripRef { to, rect, tau, eps, sigma, known, targets, nav })
+}
+
+/// An owned buffer of a payload (tests, the in-process checks): `write` fills it.
+pub fn to_vec(len: usize, write: impl FnOnce(&mut [MaybeUninit<u8>])) -> Vec<u8> {
+    let mut v: Vec<MaybeUninit<u8>> = vec![MaybeUninit::uninit(); len];
+    write(&mut v);
+    // SAFETY: every writer of this module writes every byte of its buffer (they assert it).
+    v.into_iter().map(|b| unsafe { b.assume_init() }).collect()
+}
+
+/// `w` in this layout, as a vector.
+pub fn window_bytes(run: u64, epoch: u32, w: &Window) -> Vec<u8> {
+    to_vec(window_len_of(w), |out| write_window(out, run, epoch, w))
+}
+
+/// An exchange in this layout, as a vector.
+pub fn exchange_bytes(stamp: Stamp, exchange: Exchange, from: TileId, moves: &[Move], strips: &[Strip]) -> Vec<u8> {
+    to_vec(exchange_len(moves_len(moves), strips), |out| write_exchange(out, stamp, exchange, from, moves, strips))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Heading, Mode, Nav};
+    use proptest::prelude::{any, prop_assert, prop_assert_eq, proptest};
+
+    fn window() -> Window {
+        Window {
+            step: 5,
+            uav: 3,
+            center: Cell::new(2, -1),
+            tau: vec![1.5, -0.25],
+            eps: vec![0.0, 2.0],
+            sigma: vec![0.5, 0.125],
+            obstacle: vec![false, true],
+            targets: vec![SensedTarget { id: 9, cell: Cell::new(3, 4) }],
+            nav: vec![],
+            peers: vec![],
+        }
+    }
+
+    fn le(v: &[f64]) -> Vec<u8> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    #[test]
+    fn golden_bytes_pin_the_layouts() {
+        let b = window_bytes(0x0102_0304_0506_0708, 2, &window());
+        // header: version 13, kind 1, no guiding field, epoch 2, run, step 5, length 110
+        let mut want = vec![13, 0, 1, 0, 2, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, 5, 0, 0, 0, 110, 0, 0, 0];
+        // uav 3, 1 target, 0 peers, 0; center (2, -1); 2 cells; 0
+        want.extend([3, 0, 1, 0, 0, 0, 0, 0, 2, 0, 0, 0, 0xff, 0xff, 0xff, 0xff, 2, 0, 0, 0, 0, 0, 0, 0]);
+        want.extend(le(&[1.5, -0.25, 0.0, 2.0, 0.5, 0.125]));
+        want.extend([0, 1]); // obstacle
+        want.extend([9, 0, 0, 0, 3, 0, 0, 0, 4, 0, 0, 0]); // target 9 at (3, 4)
+        assert_eq!(b, want);
+        assert_eq!(b.len(), window_len_of(&window()));
+        let r = WindowRef::parse(0x0102_0304_0506_0708, &b).unwrap();
+        assert_eq!((r.epoch, r.tau.get(1), r.obstacle.get(1), r.targets.len()), (2, -0.25, true, 1));
+        assert_eq!(r.to_window(), window());
+
+        let strip = Strip {
+            to: TileId::new(1, 0),
+            rect: Rect::new(2, 3, 1, 1),
+            tau: vec![1.0],
+            eps: vec![2.0],
+            sigma: vec![3.0],
+            known: vec![true],
+            targets: vec![TargetRecord { id: 4, cell: Cell::new(2, 3), found: Some(7), last_visit: 8, signal: None }],
+            nav: vec![],
+        };
+        let mv = Move {
+            step: 5,
+            uav: 1,
+            from: Cell::new(0, 0),
+            to: Cell::new(1, 0),
+            heading: Heading::NW,
+            mode: Mode::Info,
+            route: 0,
+            nav: None,
+        };
+        let b = exchange_bytes(Stamp { run: 7, epoch: 1, step: 5 }, Exchange::Step, TileId::new(0, 0), &[mv], std::slice::from_ref(&strip));
+        // header: version 13, kind 2, Step, epoch 1, run 7, step 5, length 136
+        let mut want = vec![13, 0, 2, 1, 1, 0, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0, 5, 0, 0, 0, 136, 0, 0, 0];
+        // from (0, 0), 1 strip, 0, 11 bytes of moves, 0
+        want.extend([0, 0, 0, 0, 1, 0, 0, 0, 11, 0, 0, 0, 0, 0, 0, 0]);
+        // the moves: postcard [move], then 5 bytes of padding
+        want.extend([1, 5, 1, 0, 0, 2, 0, 3, 1, 0, 0, 0, 0, 0, 0, 0]);
+        // strip: to (1, 0), no guiding field, 0, 1 target, rect (2, 3, 1, 1)
+        want.extend([1, 0, 0, 0, 0, 0, 1, 0, 2, 0, 0, 0, 3, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0]);
+        want.extend(le(&[1.0, 2.0, 3.0]));
+        want.push(1); // known
+                      // target 4, found, at (2, 3), found 7, last visit 8, no signal
+        want.extend([4, 0, 1, 0, 2, 0, 0, 0, 3, 0, 0, 0, 7, 0, 0, 0, 8, 0, 0, 0, 0, 0, 0, 0]);
+        want.extend([0; 7]); // padding to a multiple of 8
+        assert_eq!(b, want);
+        let r = ExchangeRef::parse(7, &b).unwrap();
+        assert_eq!((r.epoch, r.step, r.exchange, r.from, r.moves.clone()), (1, 5, Exchange::Step, TileId::new(0, 0), vec![mv]));
+        assert_eq!(r.strips_for(TileId::new(1, 0)).map(|s| s.to_strip()).collect::<Vec<_>>(), vec![strip]);
+        assert_eq!(r.strips_for(TileId::new(0, 1)).count(), 0);
+    }
+
+    #[test]
+    fn a_reader_refuses_what_is_not_exactly_a_payload() {
+        let good = window_bytes(7, 0, &window());
+        let err = |b: &[u8]| WindowRef::parse(7, b).err().expect("refused");
+        assert!(matches!(WindowRef::parse(8, &good), Err(WireError::OtherRun { got: 7, expected: 8 })));
+        let mut v = good.clone();
+        v[0] = (PROTOCOL_VERSION + 1) as u8;
+        assert!(matches!(err(&v), WireError::Version { got, .. } if got == PROTOCOL_VERSION + 1));
+        let mut long = good.clone();
+        long.push(0);
+        assert_eq!(err(&long), WireError::Trailing(1), "one byte more than the length field says");
+        let mut said = long.clone();
+        said[20] += 1;
+        assert_eq!(err(&said), WireError::Trailing(1), "one byte more than the planes and records");
+        let mut short = good.clone();
+        short[20] += 1;
+        assert!(matches!(err(&short), WireError::Malformed(m) if m.contains("111 bytes said, 110 there")));
+        assert!(matches!(err(&good[..good.len() - 1]), WireError::Malformed(_)));
+        let obstacle = HEADER + WINDOW_HEAD + 6 * 8 + 1;
+        let mut flag = good.clone();
+        flag[obstacle] = 2;
+        assert!(matches!(err(&flag), WireError::Malformed(m) if m.contains("flag")));
+        let mut pad = good.clone();
+        pad[HEADER + 6] = 1;
+        assert!(matches!(err(&pad), WireError::Malformed(m) if m.contains("not zero")));
+        let mut kind = good.clone();
+        kind[2] = 2;
+        assert!(ExchangeRef::parse(7, &good).is_err() && WindowRef::parse(7, &kind).is_err(), "a window is no exchange");
+        // a count far past the end is refused, not allocated or read
+        let mut cells = good.clone();
+        cells[HEADER + 16..HEADER + 20].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(err(&cells), WireError::Malformed(m) if m.contains("past the end")));
+    }
+
+    fn arb_strip(k: usize, seed: f64, nav: bool) -> Strip {
+        let v: Vec<f64> = (0..k).map(|i| seed * i as f64 - 1.0 / (i as f64 + 0.5)).collect();
+        Strip {
+            to: TileId::new(k as u16 % 3, 1),
+            rect: Rect::new(-3, 4, k as i32, 1),
+            tau: v.clone(),
+            eps: v.iter().map(|x| -x).collect(),
+            sigma: v.iter().map(|x| x * x).collect(),
+            known: v.iter().map(|x| *x > 0.0).collect(),
+            targets: (0..k % 3)
+                .map(|i| TargetRecord {
+                    id: i as u16,
+                    cell: Cell::new(i as i32, 4),
+                    found: (i % 2 == 0).then_some(k as u32),
+                    last_visit: 3,
+                    signal: (i == 1).then_some(9),
+                })
+                .collect(),
+            nav: if nav { v } else { vec![] },
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn windows_round_trip_bit_exact(vals in proptest::collection::vec(any::<f64>(), 0..60), run in any::<u64>(), epoch in any::<u32>(), nav in any::<bool>()) {
+            let w = Window {
+                step: 9, uav: 2, center: Cell::new(3, 4),
+                tau: vals.clone(), eps: vals.iter().map(|v| -v).collect(), sigma: vals.clone(),
+                obstacle: vals.iter().map(|v| *v > 0.0).collect(),
+                targets: vec![SensedTarget { id: 1, cell: Cell::new(5, 5) }],
+                nav: if nav { vals.clone() } else { vec![] },
+                peers: vec![Peer { uav: 4, pos: DVec2::new(vals.first().copied().unwrap_or(1.0), 2.0), vel: DVec2::ZERO }],
+            };
+            let b = window_bytes(run, epoch, &w);
+            let r = WindowRef::parse(run, &b).unwrap();
+            prop_assert_eq!(r.epoch, epoch);
+            let back = r.to_window();
+            for (a, b) in back.tau.iter().zip(&w.tau) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
+            for (a, b) in back.nav.iter().zip(&w.nav) { prop_assert_eq!(a.to_bits(), b.to_bits()); }
+            prop_assert_eq!(back.nav.len(), w.nav.len());
+            prop_assert_eq!(back.peers[0].pos.x.to_bits(), w.peers[0].pos.x.to_bits());
+            prop_assert_eq!(&back.obstacle, &w.obstacle);
+            // one spelling: what was read writes back to the same bytes
+            prop_assert_eq!(window_bytes(run, epoch, &back), b);
+        }
+
+        #[test]
+        fn exchanges_round_trip(sizes in proptest::collection::vec(0usize..40, 0..9), seed in -3.0f64..3.0, nav in any::<bool>(), run in any::<u64>(), step in any::<u32>(), halo in any::<bool>()) {
+            let strips: Vec<Strip> = sizes.iter().map(|&k| arb_strip(k, seed, nav)).collect();
+            let moves: Vec<Move> = (0..sizes.len() as u16)
+                .map(|u| Move { step, uav: u, from: Cell::new(-1, 2), to: Cell::new(0, 2), heading: Heading::E, mode: Mode::Random, route: u as u32, nav: (u % 2 == 0).then(|| Nav { pos: DVec2::new(seed, 1.0), vel: DVec2::ZERO, arrived: u == 2 }) })
+                .collect();
+            let exchange = if halo { Exchange::Halo } else { Exchange::Step };
+            let stamp = Stamp { run, epoch: 3, step };
+            let b = exchange_bytes(stamp, exchange, TileId::new(1, 2), &moves, &strips);
+            prop_assert_eq!(b.len() % 8, 0);
+            let r = ExchangeRef::parse(run, &b).unwrap();
+            prop_assert_eq!((r.epoch, r.step, r.exchange, r.from), (3, step, exchange, TileId::new(1, 2)));
+            prop_assert_eq!(&r.moves, &moves);
+            let back: Vec<Strip> = r.strips().map(|s| s.to_strip()).collect();
+            prop_assert_eq!(&back, &strips);
+            for s in &strips {
+                prop_assert!(r.strips_for(s.to).any(|t| t.to_strip() == *s));
+            }
+            prop_assert_eq!(exchange_bytes(stamp, exchange, TileId::new(1, 2), &r.moves, &back), b);
+        }
+    }
+}
