@@ -32,10 +32,11 @@ fn every_type(bytes: &[u8]) {
         assert_eq!(msgs::layout::window_bytes(RUN, w.epoch, &w.to_window()), bytes, "a parsed window writes back to other bytes");
     }
     if let Ok(m) = msgs::layout::ExchangeRef::parse(RUN, bytes) {
-        let strips: Vec<_> = m.strips().map(|s| s.to_strip()).collect();
-        let stamp = msgs::layout::Stamp { run: RUN, epoch: m.epoch, step: m.step };
-        let again = msgs::layout::exchange_bytes(stamp, m.exchange, m.from, &m.moves, &strips);
-        assert!(msgs::layout::ExchangeRef::parse(RUN, &again).is_ok(), "a parsed exchange writes back to bytes that do not parse");
+        if let Ok(strips) = m.strips().map(|s| s.map(|s| s.to_strip())).collect::<Result<Vec<_>, _>>() {
+            let stamp = msgs::layout::Stamp { run: RUN, epoch: m.epoch, step: m.step };
+            let again = msgs::layout::exchange_bytes(stamp, m.exchange, m.from, &m.moves, &strips);
+            assert!(msgs::layout::ExchangeRef::parse(RUN, &again).is_ok(), "a parsed exchange writes back to bytes that do not parse");
+        }
         let _ = m.strips_for(TileId::new(0, 0)).count();
     }
     one::<Stamped<Beacon>>(bytes);

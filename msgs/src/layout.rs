@@ -605,23 +605,55 @@ impl<'a> ExchangeRef<'a> {
         }
         r.zero(pad8(m) - m, "padding")?;
         let at = r.at;
+        // every strip's extent is checked here; its contents (flags, records, padding) when
+        // it is read: a receiver reads only the strips addressed to it
         for _ in 0..n {
-            read_strip(&mut r)?;
+            strip_extent(&mut r)?;
         }
         r.end()?;
         Ok(ExchangeRef { epoch: stamp.epoch, step: stamp.step, exchange, from, moves, strips: &b[at..], n })
     }
 
-    /// Every strip, in the sender's order of its neighbours.
-    pub fn strips(&self) -> impl Iterator<Item = StripRef<'a>> + 'a {
+    /// Every strip, in the sender's order of its neighbours, each checked as it is read.
+    pub fn strips(&self) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + 'a {
         let mut r = Reader { b: self.strips, at: 0 };
-        (0..self.n).map(move |_| read_strip(&mut r).expect("checked by parse"))
+        (0..self.n).map(move |_| {
+            let start = r.at;
+            let len = strip_extent(&mut r).expect("checked by parse");
+            read_strip(&mut Reader { b: &r.b[start..start + len], at: 0 })
+        })
     }
 
-    /// The strips addressed to `me`.
-    pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = StripRef<'a>> + 'a {
-        self.strips().filter(move |s| s.to == me)
+    /// The strips addressed to `me`, each checked as it is read (the others are skipped
+    /// unread).
+    pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + 'a {
+        let mut r = Reader { b: self.strips, at: 0 };
+        (0..self.n).filter_map(move |_| {
+            let start = r.at;
+            let len = strip_extent(&mut r).expect("checked by parse");
+            let to = TileId::new(le_u16(r.b, start), le_u16(r.b, start + 2));
+            (to == me).then(|| read_strip(&mut Reader { b: &r.b[start..start + len], at: 0 }))
+        })
     }
+}
+
+/// Skip one strip, reading only its head: its length in bytes.
+fn strip_extent(r: &mut Reader<'_>) -> Result<usize, WireError> {
+    let head = r.take(STRIP_HEAD, "a strip's head")?;
+    let nav = head[4] == 1;
+    let targets = le_u16(head, 6) as usize;
+    let (w, h) = (le_i32(head, 16), le_i32(head, 20));
+    if w < 0 || h < 0 {
+        return Err(malformed(format!("a strip of {w} x {h} cells")));
+    }
+    let cells = (w as usize).checked_mul(h as usize).ok_or_else(|| malformed("a strip too large"))?;
+    let len = cells
+        .checked_mul(if nav { 33 } else { 25 })
+        .and_then(|p| p.checked_add(STRIP_HEAD + targets * RECORD))
+        .map(pad8)
+        .ok_or_else(|| malformed("a strip too large"))?;
+    r.take(len - STRIP_HEAD, "a strip")?;
+    Ok(len)
 }
 
 fn read_strip<'a>(r: &mut Reader<'a>) -> Result<StripRef<'a>, WireError> {
@@ -644,6 +676,7 @@ fn read_strip<'a>(r: &mut Reader<'a>) -> Result<StripRef<'a>, WireError> {
     let targets = Records::take(r, targets, "target records")?;
     let used = r.at - start;
     r.zero(pad8(used) - used, "padding")?;
+    r.end()?;
     Ok(StripRef { to, rect, tau, eps, sigma, known, targets, nav })
 }
 
@@ -743,8 +776,23 @@ mod tests {
         assert_eq!(b, want);
         let r = ExchangeRef::parse(7, &b).unwrap();
         assert_eq!((r.epoch, r.step, r.exchange, r.from, r.moves.clone()), (1, 5, Exchange::Step, TileId::new(0, 0), vec![mv]));
-        assert_eq!(r.strips_for(TileId::new(1, 0)).map(|s| s.to_strip()).collect::<Vec<_>>(), vec![strip]);
+        assert_eq!(r.strips_for(TileId::new(1, 0)).map(|s| s.unwrap().to_strip()).collect::<Vec<_>>(), vec![strip.clone()]);
         assert_eq!(r.strips_for(TileId::new(0, 1)).count(), 0);
+
+        // A strip's contents are checked when it is read: a flag 2 in the strip for (1, 0)
+        // leaves the message and the other strips readable, and that strip an error.
+        let other = Strip { to: TileId::new(0, 1), ..strip.clone() };
+        let mut b = exchange_bytes(Stamp { run: 7, epoch: 1, step: 5 }, Exchange::Step, TileId::new(0, 0), &[mv], &[strip, other]);
+        let known = HEADER + EXCHANGE_HEAD + 16 + STRIP_HEAD + 3 * 8;
+        assert_eq!(b[known], 1);
+        b[known] = 2;
+        let r = ExchangeRef::parse(7, &b).expect("the message's extent is sound");
+        assert!(matches!(r.strips_for(TileId::new(1, 0)).next(), Some(Err(WireError::Malformed(m))) if m.contains("flag")));
+        assert!(r.strips_for(TileId::new(0, 1)).next().unwrap().is_ok());
+        // a strip whose extent runs past the message fails the message
+        let w = HEADER + EXCHANGE_HEAD + 16 + 16;
+        b[w..w + 4].copy_from_slice(&1000i32.to_le_bytes());
+        assert!(matches!(ExchangeRef::parse(7, &b), Err(WireError::Malformed(m)) if m.contains("past the end")));
     }
 
     #[test]
@@ -840,10 +888,10 @@ mod tests {
             let r = ExchangeRef::parse(run, &b).unwrap();
             prop_assert_eq!((r.epoch, r.step, r.exchange, r.from), (3, step, exchange, TileId::new(1, 2)));
             prop_assert_eq!(&r.moves, &moves);
-            let back: Vec<Strip> = r.strips().map(|s| s.to_strip()).collect();
+            let back: Vec<Strip> = r.strips().map(|s| s.unwrap().to_strip()).collect();
             prop_assert_eq!(&back, &strips);
             for s in &strips {
-                prop_assert!(r.strips_for(s.to).any(|t| t.to_strip() == *s));
+                prop_assert!(r.strips_for(s.to).any(|t| t.unwrap().to_strip() == *s));
             }
             prop_assert_eq!(exchange_bytes(stamp, exchange, TileId::new(1, 2), &r.moves, &back), b);
         }

@@ -663,7 +663,11 @@ pub mod dense {
     impl<'a> Flags<'a> {
         /// The flags in `b`, if every byte is 0 or 1.
         pub fn new(b: &'a [u8]) -> Option<Flags<'a>> {
-            b.iter().all(|&x| x <= 1).then_some(Flags(b))
+            // eight at a time: a byte is 0 or 1 when none of its bits 1-7 is set
+            let mut words = b.chunks_exact(8);
+            let ok = words.all(|w| u64::from_ne_bytes(w.try_into().expect("8 bytes")) & 0xfefe_fefe_fefe_fefe == 0)
+                && words.remainder().iter().all(|&x| x <= 1);
+            ok.then_some(Flags(b))
         }
     }
 

@@ -81,6 +81,13 @@ struct Agent {
     board_buf: Vec<Result<u64, msgs::WireError>>,
     /// The strips of the next exchange, one per neighbour (reused).
     strips: Vec<Strip>,
+    /// Reused by `announce` and `receive_control`: no allocation per step.
+    fresh: Vec<bool>,
+    others: Vec<u64>,
+    control: Vec<Result<Control, msgs::WireError>>,
+    /// UAVs about to enter this tile (a neighbour's move ends in it) that it has no
+    /// notifier to yet: opened while the tile waits (`open_ahead`), not when it serves them.
+    arriving: Vec<u16>,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -99,7 +106,18 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let tile = Tile::new(cfg, id)?;
     let ports = open_ports(&bus, &tile.cfg, id, &tile.neighbours)?;
     let listener = bus.listener(&service::tile_event(id)).context("tile listener")?;
-    let mut agent = Agent { run: bus.run, tile, messages: 0, wait_stats: WaitStats::default(), board_buf: Vec::new(), strips: Vec::new() };
+    let mut agent = Agent {
+        run: bus.run,
+        tile,
+        messages: 0,
+        wait_stats: WaitStats::default(),
+        board_buf: Vec::new(),
+        strips: Vec::new(),
+        fresh: Vec::new(),
+        others: Vec::new(),
+        control: Vec::new(),
+        arriving: Vec::new(),
+    };
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
@@ -183,6 +201,7 @@ impl Agent {
             }
             let before = tile.at();
             self.pump(bus, &mut ports)?;
+            self.open_ahead(bus, &mut ports)?;
             if self.tile.step != last_step {
                 last_step = self.tile.step;
                 last_progress = Instant::now();
@@ -235,9 +254,9 @@ impl Agent {
         // clock and then looks at the reports, or this read sees its clock (see the
         // supervisor's `advance_clock`).
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
-        let mut ctl: Vec<Result<Control, _>> = Vec::new();
+        let mut ctl = std::mem::take(&mut self.control);
         p.control.drain(self.run, &mut ctl)?;
-        for c in ctl {
+        for c in ctl.drain(..) {
             self.messages += 1;
             match c {
                 Ok(Control::RunUntil(s)) => self.tile.run_until = self.tile.run_until.max(s),
@@ -253,6 +272,7 @@ impl Agent {
                 Err(e) => self.tile.drop_msg("control", e),
             }
         }
+        self.control = ctl;
         Ok(())
     }
 
@@ -264,6 +284,7 @@ impl Agent {
         let (run, me, at) = (self.run, self.tile.id, self.tile.cursor());
         let (epoch, step) = (at.epoch, at.step);
         let (dropped, messages, inbox, model) = (&mut self.tile.dropped, &mut self.messages, &mut self.tile.inbox, &mut self.tile.model);
+        let (own, arriving) = (model.own(), &mut self.arriving);
         for (from, sub) in &p.neighbour_subs {
             if inbox.contains_key(&(epoch, exchange, step, *from)) {
                 continue;
@@ -281,17 +302,24 @@ impl Agent {
                     Sorted::Old => drop_old(dropped, "exchange", format!("of epoch {e} (now {epoch})")),
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
+                        arriving.extend(
+                            m.moves.iter().filter(|mv| own.contains(mv.to) && !p.uav_events.contains_key(&mv.uav)).map(|mv| mv.uav),
+                        );
                         for s in m.strips_for(me) {
-                            if !model.apply_strip_ref(&s) {
-                                drop_msg(dropped, "strip", format!("from {from} does not fit the halo"));
+                            match s {
+                                Ok(s) if model.apply_strip_ref(&s) => {}
+                                Ok(_) => drop_msg(dropped, "strip", format!("from {from} does not fit the halo")),
+                                Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
                             }
                         }
                         inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
                     }
-                    Sorted::Later => {
-                        let strips = m.strips_for(me).map(|s| s.to_strip()).collect();
-                        inbox.insert(key, Received { moves: m.moves, strips });
-                    }
+                    Sorted::Later => match m.strips_for(me).map(|s| s.map(|s| s.to_strip())).collect() {
+                        Ok(strips) => {
+                            inbox.insert(key, Received { moves: m.moves, strips });
+                        }
+                        Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                    },
                     Sorted::Stray => drop_msg(
                         dropped,
                         "exchange",
@@ -334,7 +362,9 @@ impl Agent {
         let published = |n: TileId| if inbox.contains_key(&(epoch, exchange, step, n)) { mine } else { 0 };
         // Read lazily: a neighbour that has not published this exchange rules itself out
         // before its own neighbours are read.
-        let mut fresh = vec![false; p.boards.len()];
+        let fresh = &mut self.fresh;
+        fresh.clear();
+        fresh.resize(p.boards.len(), false);
         let (run, dropped, buf, neighbours) = (self.run, &mut tile.dropped, &mut self.board_buf, &tile.neighbours);
         let mut read = |t: &TileId| -> Result<u64> {
             if neighbours.contains(t) {
@@ -365,12 +395,26 @@ impl Agent {
             if theirs < mine {
                 continue;
             }
-            let mut others = Vec::with_capacity(p.second[i].len());
+            let others = &mut self.others;
+            others.clear();
             for m in &p.second[i] {
                 others.push(read(m)?);
             }
-            if completes(mine, theirs, others) {
+            if completes(mine, theirs, others.iter().copied()) {
                 ipc::notify(&p.neighbour_events[i]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Open the notifier of one UAV about to arrive (see `arriving`), if any: called once
+    /// the tile can go no further, so that it never delays a step.
+    fn open_ahead(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
+        while let Some(k) = self.arriving.pop() {
+            if let std::collections::hash_map::Entry::Vacant(e) = p.uav_events.entry(k) {
+                e.insert(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+                tracing::debug!(uav = k, "opened the notifier of an arriving UAV");
+                return Ok(());
             }
         }
         Ok(())

@@ -769,7 +769,7 @@ mod tests {
         for &n in &neighbours {
             let want = tile.strip_for(n, &tiling.rect(n));
             assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
-            assert_eq!(wire.strips_for(n).map(|s| s.to_strip()).collect::<Vec<_>>(), vec![want]);
+            assert_eq!(wire.strips_for(n).map(|s| s.unwrap().to_strip()).collect::<Vec<_>>(), vec![want]);
         }
     }
 
@@ -782,7 +782,7 @@ mod tests {
         let mut refused = 0;
         for &n in &neighbours {
             let owned = tile.strip_for(n, &tiling.rect(n));
-            let by_ref = wire.strips_for(n).next().expect("one strip");
+            let by_ref = wire.strips_for(n).next().expect("one strip").unwrap();
             let mut a = TileModel::new(&s, &tiling, n);
             let mut b = a.clone();
             assert!(a.apply_strip(&owned) && b.apply_strip_ref(&by_ref));

@@ -218,6 +218,9 @@ impl Uav {
         self.on_beacons()?;
         let before = (self.step, std::mem::discriminant(&self.phase));
         self.advance(bus)?;
+        if matches!(self.phase, Phase::Querying { .. }) {
+            self.open_ahead(bus)?;
+        }
         Ok(if (self.step, std::mem::discriminant(&self.phase)) != before { Flow::Progressed } else { Flow::Continue })
     }
 
@@ -423,6 +426,24 @@ impl Uav {
         Ok((next, true))
     }
 
+    /// While the UAV waits for its window: open the ports to one tile it may enter with its
+    /// next move (the owner of a cell next to its own) that it has none to yet, so that the
+    /// step after never waits for them (opening costs about a millisecond of files and
+    /// mappings). One a wake-up, and none when every such tile is linked.
+    fn open_ahead(&mut self, bus: &RunBus) -> Result<()> {
+        let (c, map) = (self.state.cell, self.cfg.scenario.bounds());
+        let next = (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| c.offset(dx, dy)))
+            .filter(|n| map.contains(*n))
+            .map(|n| self.cfg.tiling.owner(n))
+            .find(|t| !self.links.has(*t));
+        if let Some(t) = next {
+            self.links.open_ahead(bus, &self.cfg.scenario, t)?;
+            debug!(tile = %t, "opened the ports to a tile ahead");
+        }
+        Ok(())
+    }
+
     fn publish_beacon(&self, step: u32) -> Result<()> {
         if let Radio::Leader { publisher, event } = &self.radio {
             publisher.send(self.run, &Stamped { epoch: self.epoch, body: Beacon { step, nav: self.state.nav } })?;
@@ -449,12 +470,33 @@ impl Links {
             // most recently used first; nothing moves when it is first already
             Some(i) => self.0[..=i].rotate_right(1),
             None => {
-                let client = bus.client(&service::tile_requests(scenario, tile)).with_context(|| format!("client of tile {tile}"))?;
-                let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
-                self.0.insert(0, (tile, Link { client, event }));
+                self.0.insert(0, (tile, Link::open(bus, scenario, tile)?));
                 self.0.truncate(Self::KEEP);
             }
         }
         Ok(&self.0[0].1)
+    }
+
+    fn has(&self, tile: TileId) -> bool {
+        self.0.iter().any(|(t, _)| *t == tile)
+    }
+
+    /// Open the ports to `tile` before they are needed: as the least recently used link
+    /// (replacing the oldest when all are taken), so that links in use stay.
+    fn open_ahead(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<()> {
+        let link = (tile, Link::open(bus, scenario, tile)?);
+        if self.0.len() >= Self::KEEP {
+            self.0.pop();
+        }
+        self.0.push(link);
+        Ok(())
+    }
+}
+
+impl Link {
+    fn open(bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<Link> {
+        let client = bus.client(&service::tile_requests(scenario, tile)).with_context(|| format!("client of tile {tile}"))?;
+        let event = bus.notifier(&service::tile_event(tile)).with_context(|| format!("notifier of tile {tile}"))?;
+        Ok(Link { client, event })
     }
 }
