@@ -118,6 +118,11 @@ pub fn run(args: AgentArgs) -> Result<()> {
         control: Vec::new(),
         arriving: Vec::new(),
     };
+    // the notifiers of the UAVs that start in the tile (or resume in it), before the clock runs
+    let mut ports = ports;
+    for &k in agent.tile.expected.keys() {
+        ports.uav_events.insert(k, bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+    }
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
@@ -515,19 +520,21 @@ impl Agent {
     fn serve_queries(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         let (run, epoch, messages) = (self.run, self.tile.epoch, &mut self.messages);
         self.tile.serve_queries(|state, w, active| {
-            if let Err(e) = active.respond_window(run, epoch, w) {
-                // the UAV died since it asked; its replacement will ask again
-                warn!(uav = state.uav, %e, "window not delivered");
-            }
-            drop(active);
-            *messages += 1;
+            // The notifier first (opening one takes up to a millisecond): the window and its
+            // notification go out back to back, so the UAV's tick can hardly fall between.
             let n = match p.uav_events.entry(state.uav) {
                 std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
                 std::collections::hash_map::Entry::Vacant(e) => {
                     e.insert(bus.notifier(&service::uav_event(state.uav)).context("uav notifier")?)
                 }
             };
+            if let Err(e) = active.respond_window(run, epoch, w) {
+                // the UAV died since it asked; its replacement will ask again
+                warn!(uav = state.uav, %e, "window not delivered");
+            }
             ipc::notify(n);
+            drop(active);
+            *messages += 1;
             Ok(())
         })
     }

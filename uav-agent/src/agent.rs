@@ -231,9 +231,10 @@ impl Uav {
         let now = self.clock();
         for c in ctl {
             match c {
-                Ok(Control::RunUntil(_)) => {
+                Ok(Control::RunUntil(s)) => {
                     self.last_clock = now;
-                    if matches!(self.phase, Phase::Idle) {
+                    // RunUntil(0) lets nothing run (the orchestrator's check of its connections)
+                    if s > 0 && matches!(self.phase, Phase::Idle) {
                         self.phase = Phase::Ready;
                     }
                 }

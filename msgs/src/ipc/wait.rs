@@ -36,14 +36,15 @@ pub struct WaitStats {
     /// Of which the interval fired.
     pub ticks: u64,
     /// Lost wake-ups a tick made up for: a tick without any notification on which the
-    /// process found work ([`Flow::Progressed`]), and whose notification never came. A
-    /// notification that arrives later and finds nothing left to do (or comes together with
-    /// another one) was the one of that work: the tick only came first (`early_ticks`).
-    /// Whether it came is known at the next wake-up; it is counted then.
+    /// process found work ([`Flow::Progressed`]), and whose notification never came. Until
+    /// the next tick the waiter counts the notifications that arrive and the wake-ups by
+    /// notification that find work: one notification more than those wake-ups needed was
+    /// the one of the tick's work, which the tick only found first (`early_ticks`). It is
+    /// counted at that next tick.
     pub healed: u64,
     /// Ticks that found work whose notification was on its way (pending once the work was
-    /// done, or arriving later with nothing left to do): the sender was between publishing
-    /// and notifying, so nothing was lost; not in `healed`.
+    /// done, or arriving later, one more than the work that came after needed): the sender
+    /// was between publishing and notifying, so nothing was lost; not in `healed`.
     pub early_ticks: u64,
     /// Listeners a tick found holding notifications although their descriptor was not
     /// readable, drained there: the stuck state of upstream iceoryx2's lost wake-up
@@ -158,38 +159,44 @@ impl Waiter {
         // the last wake-up came with a notification, and how many it drained
         let mut notified = false;
         let mut drained = 0u64;
-        // a tick found work whose notification had not come yet: whether it comes is seen on
-        // the next wake-up (then `early_ticks` if it came, else `healed`)
+        // A tick found work whose notification had not come yet (`suspect`). Until the next
+        // bare tick this counts the notifications drained and the wake-ups by notification
+        // that moved the process on: one notification more than those wake-ups needed was
+        // that work's (`early_ticks`); none more, and it never came (`healed`).
         let mut suspect = false;
+        let (mut notes, mut moved) = (0u64, 0u64);
+        // whether a notification is waiting now
+        let pending = |fds: &[libc::pollfd]| {
+            let mut probe: Vec<libc::pollfd> = fds.iter().map(|p| pollfd(p.fd)).collect();
+            // SAFETY: valid pollfds of descriptors this waiter holds; timeout 0.
+            unsafe { libc::poll(probe.as_mut_ptr(), probe.len() as libc::nfds_t, 0) > 0 }
+        };
         loop {
             let flow = on_wake(wake, &self.stats, &fired)?;
             if suspect && notified {
-                // The first wake-up by a notification since a tick found unannounced work. If
-                // it finds nothing to do, or it drained two notifications or more, one of them
-                // was that work's: the sender was caught between publishing and notifying.
-                // A single notification that brings new work is that work's, and the earlier
-                // one never came.
-                suspect = false;
-                if flow == Flow::Progressed && drained < 2 {
-                    self.heal();
-                } else {
-                    self.stats.early_ticks += 1;
-                }
+                notes += drained;
+                moved += u64::from(flow == Flow::Progressed);
             }
             match flow {
-                Flow::Stop => return Ok(Wake::Activity),
+                Flow::Stop => {
+                    if suspect {
+                        self.resolve(notes, moved);
+                    }
+                    return Ok(Wake::Activity);
+                }
                 Flow::Progressed if bare_tick => {
                     // Work on a tick that no notification came with. If a notification is
                     // pending now, the tick only came first (the sender notifies right after
-                    // it publishes). Otherwise the next wake-up tells. Either way the tick
+                    // it publishes). Otherwise the wake-ups until the next tick tell. Either way the tick
                     // stays short while it is what moves this process on.
-                    let mut probe: Vec<libc::pollfd> = fds[..self.listeners.len()].iter().map(|p| pollfd(p.fd)).collect();
-                    // SAFETY: valid pollfds of descriptors this waiter holds; timeout 0.
-                    let pending = unsafe { libc::poll(probe.as_mut_ptr(), probe.len() as libc::nfds_t, 0) } > 0;
-                    if pending {
+                    if pending(&fds[..self.listeners.len()]) {
                         self.stats.early_ticks += 1;
                     } else {
-                        suspect = true;
+                        if suspect {
+                            // a second tick with unannounced work before the first was told
+                            self.resolve(notes, moved);
+                        }
+                        (suspect, notes, moved) = (true, 0, 0);
                         active = true;
                         interval = self.tick;
                         next_tick = next_tick.min(Instant::now() + interval);
@@ -267,9 +274,9 @@ impl Waiter {
             }
             bare_tick = ticked && !notified;
             if bare_tick && suspect {
-                // a whole tick went by and the notification of that work never came
+                // a whole tick: whatever notification that work had has come by now
                 suspect = false;
-                self.heal();
+                self.resolve(notes, moved);
             }
             if ticked {
                 interval = if active { self.tick } else { (interval * 2).min(self.idle_tick) };
@@ -286,9 +293,15 @@ impl Waiter {
 }
 
 impl Waiter {
-    fn heal(&mut self) {
-        self.stats.healed += 1;
-        tracing::debug!(healed = self.stats.healed, "healed: a tick found work whose notification never came");
+    /// A tick found unannounced work; since then `notes` notifications came, on wake-ups of
+    /// which `moved` found work.
+    fn resolve(&mut self, notes: u64, moved: u64) {
+        if notes > moved {
+            self.stats.early_ticks += 1;
+        } else {
+            self.stats.healed += 1;
+            tracing::debug!(healed = self.stats.healed, notes, moved, "healed: a tick found work whose notification never came");
+        }
     }
 }
 
