@@ -798,7 +798,7 @@ mod tests {
     #[test]
     fn a_reader_refuses_what_is_not_exactly_a_payload() {
         let good = window_bytes(7, 0, &window());
-        let err = |b: &[u8]| WindowRef::parse(7, b).err().expect("refused");
+        let err = |b: &[u8]| WindowRef::parse(7, b).expect_err("refused");
         assert!(matches!(WindowRef::parse(8, &good), Err(WireError::OtherRun { got: 7, expected: 8 })));
         let mut v = good.clone();
         v[0] = (PROTOCOL_VERSION + 1) as u8;

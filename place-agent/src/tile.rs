@@ -805,6 +805,23 @@ mod tests {
     }
 
     #[test]
+    fn a_reused_window_equals_a_fresh_one() {
+        let (s, _, tile) = busy_tile();
+        let starts = start_states(&s);
+        let inside: Vec<_> = starts.iter().filter(|u| tile.own().contains(u.cell)).collect();
+        assert!(inside.len() >= 2, "two UAVs start in the tile");
+        // one buffer, filled for one UAV and then for another: the second equals a fresh one
+        let mut w = tile.window(3, inside[0]);
+        w.targets.push(SensedTarget { id: 99, cell: Cell::new(0, 0) });
+        w.peers.push(Peer { uav: 7, pos: msgs::DVec2::ZERO, vel: msgs::DVec2::ZERO });
+        tile.window_into(4, inside[1], &mut w);
+        assert_eq!(w, tile.window(4, inside[1]));
+        // and the window read back from its wire bytes is the same again
+        let bytes = msgs::layout::window_bytes(5, 2, &w);
+        assert_eq!(msgs::layout::WindowRef::parse(5, &bytes).unwrap().to_window(), w);
+    }
+
+    #[test]
     fn a_reused_checkpoint_equals_a_fresh_one() {
         let (s, tiling, tile) = busy_tile();
         let expected = start_states(&s)[..2].to_vec();
