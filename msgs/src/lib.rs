@@ -59,49 +59,6 @@ pub fn encode_into<T: Serialize>(run: u64, body: &T, buf: &mut Vec<u8>) {
     *buf = postcard::to_extend(&(PROTOCOL_VERSION, run, body), v).expect("postcard encoding to a Vec cannot fail");
 }
 
-/// The bytes [`encode`] gives for `body`, without encoding it.
-pub fn encoded_len<T: Serialize>(run: u64, body: &T) -> usize {
-    postcard::serialize_with_flavor(&(PROTOCOL_VERSION, run, body), postcard::ser_flavors::Size::default())
-        .expect("sizing a message cannot fail")
-}
-
-/// [`encode`] straight into `out` (a loaned shared-memory sample, uninitialised), whose
-/// length must be [`encoded_len`]: no buffer in between, every byte written once.
-pub fn encode_to_uninit<T: Serialize>(run: u64, body: &T, out: &mut [std::mem::MaybeUninit<u8>]) {
-    let len = out.len();
-    let written = postcard::serialize_with_flavor(&(PROTOCOL_VERSION, run, body), Uninit { buf: out, at: 0 })
-        .expect("a message fits the length encoded_len gave");
-    assert_eq!(written, len, "the sample has the message's exact length");
-}
-
-/// A postcard flavor over an uninitialised buffer; its output is the bytes written.
-struct Uninit<'a> {
-    buf: &'a mut [std::mem::MaybeUninit<u8>],
-    at: usize,
-}
-
-impl postcard::ser_flavors::Flavor for Uninit<'_> {
-    type Output = usize;
-
-    fn try_push(&mut self, b: u8) -> postcard::Result<()> {
-        self.buf.get_mut(self.at).ok_or(postcard::Error::SerializeBufferFull)?.write(b);
-        self.at += 1;
-        Ok(())
-    }
-
-    fn try_extend(&mut self, data: &[u8]) -> postcard::Result<()> {
-        let dst = self.buf.get_mut(self.at..self.at + data.len()).ok_or(postcard::Error::SerializeBufferFull)?;
-        // SAFETY: `MaybeUninit<u8>` has the layout of `u8`; same lengths, no overlap.
-        unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), dst.as_mut_ptr().cast::<u8>(), data.len()) };
-        self.at += data.len();
-        Ok(())
-    }
-
-    fn finalize(self) -> postcard::Result<usize> {
-        Ok(self.at)
-    }
-}
-
 /// Decode a message of run `run`: version, run and length are all checked. `T` may borrow
 /// from `bytes` (as a [`GatewayBatch`] does).
 pub fn decode<'a, T: serde::Deserialize<'a>>(run: u64, bytes: &'a [u8]) -> Result<T, WireError> {
@@ -238,30 +195,6 @@ mod tests {
         assert_eq!(flag[k], 0x01);
         flag[k] = 0x02;
         assert!(postcard::from_bytes::<Strip>(&flag).is_err());
-    }
-
-    #[test]
-    fn encode_to_uninit_writes_what_encode_returns() {
-        let m = ToOrchestrator::Located {
-            uav: 3,
-            step: 77,
-            state: UavState { uav: 3, cell: Cell::new(-4, 9), heading: Heading::N, route: 2, nav: None },
-        };
-        let n = encoded_len(9, &m);
-        let mut out = vec![std::mem::MaybeUninit::new(0xaau8); n];
-        encode_to_uninit(9, &m, &mut out);
-        // SAFETY: every byte was initialised above (and overwritten).
-        let bytes: Vec<u8> = out.iter().map(|b| unsafe { b.assume_init() }).collect();
-        assert_eq!(bytes, encode(9, &m));
-        assert_eq!(decode::<ToOrchestrator>(9, &bytes), Ok(m));
-    }
-
-    #[test]
-    #[should_panic(expected = "fits the length")]
-    fn encode_to_uninit_refuses_a_sample_too_short() {
-        let m = Control::Rollback { epoch: 3, step: 400 };
-        let mut out = vec![std::mem::MaybeUninit::new(0u8); encoded_len(9, &m) - 1];
-        encode_to_uninit(9, &m, &mut out);
     }
 
     #[test]

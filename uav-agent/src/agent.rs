@@ -231,10 +231,9 @@ impl Uav {
         let now = self.clock();
         for c in ctl {
             match c {
-                Ok(Control::RunUntil(s)) => {
+                Ok(Control::RunUntil(_)) => {
                     self.last_clock = now;
-                    // RunUntil(0) lets nothing run (the orchestrator's check of its connections)
-                    if s > 0 && matches!(self.phase, Phase::Idle) {
+                    if matches!(self.phase, Phase::Idle) {
                         self.phase = Phase::Ready;
                     }
                 }

@@ -1,6 +1,7 @@
-//! The typed ports: publishers, subscribers, clients and servers of postcard messages,
-//! encoded straight into the loaned shared-memory sample (sized by a first pass of the
-//! encoder), and of the field payloads of [`crate::layout`], written there in place; and
+//! The typed ports: publishers, subscribers, clients and servers of postcard messages (one
+//! copy into shared memory per message: encoding straight into the sample needs a sizing
+//! pass, which measured slower than the copy), and of the field payloads of
+//! [`crate::layout`], whose sizes are arithmetic, written into the sample in place; and
 //! waking a listener.
 
 use super::{ClientId, Listener, Notifier, PublisherId, Svc};
@@ -8,6 +9,20 @@ use crate::ipc::{port_err, IpcError};
 use crate::service::Raw;
 use crate::{decode, WireError};
 use serde::{de::DeserializeOwned, Serialize};
+
+thread_local! {
+    /// The encoding buffer of this thread's senders (see [`crate::encode_into`]).
+    static ENCODED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Call `f` with `body` encoded for run `run`, in this thread's reused buffer.
+fn with_encoded<T: Serialize, R>(run: u64, body: &T, f: impl FnOnce(&[u8]) -> R) -> R {
+    ENCODED.with(|b| {
+        let mut b = b.borrow_mut();
+        crate::encode_into(run, body, &mut b);
+        f(&b)
+    })
+}
 use std::marker::PhantomData;
 
 type RawPub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
@@ -32,8 +47,8 @@ impl<T> Publisher<T> {
     fn send_in_place(&self, len: usize, write: impl FnOnce(&mut [std::mem::MaybeUninit<u8>])) -> Result<usize, IpcError> {
         let mut s = self.port.loan_slice_uninit(len).map_err(|e| port_err("loan", &self.name, e))?;
         write(s.payload_mut());
-        // SAFETY: every writer passed here writes all `len` bytes (`encode_to_uninit` and the
-        // layout writers assert it).
+        // SAFETY: every writer passed here writes all `len` bytes (the layout writers assert
+        // it).
         let n = unsafe { s.assume_init() }.send().map_err(|e| port_err("send", &self.name, e))?;
         if let Some(w) = &self.wake {
             notify(w);
@@ -53,9 +68,9 @@ impl<T> Publisher<T> {
 }
 
 impl<T: Serialize> Publisher<T> {
-    /// Publish `body`, encoded straight into the sample; returns the number of receivers.
+    /// Publish `body`; returns the number of receivers.
     pub fn send(&self, run: u64, body: &T) -> Result<usize, IpcError> {
-        self.send_in_place(crate::encoded_len(run, body), |out| crate::encode_to_uninit(run, body, out))
+        with_encoded(run, body, |bytes| self.send_bytes(bytes))
     }
 }
 
@@ -126,10 +141,10 @@ pub struct Client<Req, Resp> {
 impl<Req: Serialize, Resp> Client<Req, Resp> {
     /// Send a request; drop the [`Reply`] for fire-and-forget.
     pub fn request(&self, run: u64, body: &Req) -> Result<Reply<Resp>, IpcError> {
-        let mut r = self.port.loan_slice_uninit(crate::encoded_len(run, body)).map_err(|e| port_err("loan", &self.name, e))?;
-        crate::encode_to_uninit(run, body, r.payload_mut());
-        // SAFETY: `encode_to_uninit` wrote every byte (it asserts so).
-        let pending = unsafe { r.assume_init() }.send().map_err(|e| port_err("request", &self.name, e))?;
+        let pending = with_encoded(run, body, |bytes| {
+            let r = self.port.loan_slice_uninit(bytes.len()).map_err(|e| port_err("loan", &self.name, e))?;
+            r.write_from_slice(bytes).send().map_err(|e| port_err("request", &self.name, e))
+        })?;
         Ok(Reply { pending, name: self.name.clone(), _t: PhantomData })
     }
 }
@@ -228,9 +243,8 @@ pub struct Request<Resp> {
 }
 
 impl<Resp: Serialize> Request<Resp> {
-    /// Answer with `body`, encoded straight into the response sample.
     pub fn respond(&self, run: u64, body: &Resp) -> Result<(), IpcError> {
-        self.respond_in_place(crate::encoded_len(run, body), |out| crate::encode_to_uninit(run, body, out))
+        with_encoded(run, body, |bytes| self.respond_bytes(bytes))
     }
 }
 

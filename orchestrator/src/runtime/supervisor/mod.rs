@@ -346,6 +346,9 @@ impl<'a> Supervisor<'a> {
         self.ports.control.send(self.bus.run, &c)?;
         match to {
             Audience::Tiles => self.ports.tile_events.iter().for_each(ipc::notify),
+            // The UAVs first: their tiles wake for their queries anyway, and 164
+            // notifications take a millisecond or more, during which the tiles woken first
+            // would take the CPUs from the orchestrator.
             Audience::All => self.ports.uav_events.iter().chain(&self.ports.tile_events).for_each(ipc::notify),
         }
         Ok(())
@@ -411,43 +414,10 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Every agent is ready: the clock starts, so no message is sent before its receivers exist.
-    /// The control publisher is connected to every agent's subscriber before the first clock
-    /// goes out: one it is not yet connected to would get the clock later, from the history,
-    /// with no notification (its agent would find it on a tick: a wake-up no event
-    /// announced). The connections are checked with `RunUntil(0)`, which lets nothing run;
-    /// then the clock is sent once and every agent woken at once, UAVs first.
     fn start_clock(&mut self) -> Result<()> {
         write_agents(&self.o.out, self.handshake.agents())?;
         let until = self.clock.start(Instant::now());
-        let plan = self.launcher.plan.as_ref();
-        let here = |r: &Role| match (plan, r) {
-            (Some(p), Role::Place(t)) => p.tile_host(*t) == 0,
-            (Some(p), Role::Uav(k)) => p.uav_host(*k) == 0,
-            _ => true,
-        };
-        // every agent of host 0, and each other host's gateway, which forwards it there
-        let expected = self.handshake.roles().iter().filter(|r| here(r)).count() + plan.map_or(0, |p| p.hosts() as usize - 1);
-        let deadline = Instant::now() + Duration::from_secs(2);
-        loop {
-            let receivers = self.ports.control.send(self.bus.run, &Control::RunUntil(0))?;
-            if receivers >= expected {
-                break;
-            }
-            if Instant::now() > deadline {
-                warn!(
-                    receivers,
-                    expected, "the control topic reaches fewer subscribers than there are agents; their ticks will find the clock"
-                );
-                break;
-            }
-            self.ports.control.update_connections();
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        self.ports.control.send(self.bus.run, &Control::RunUntil(until))?;
-        // The UAVs first: their tiles wake for their queries anyway, and 164 notifications
-        // take a millisecond or more, during which the tiles woken first would take the CPUs
-        // from the orchestrator; a UAV whose tick falls in between finds the clock first.
-        self.ports.uav_events.iter().chain(&self.ports.tile_events).for_each(ipc::notify);
+        self.broadcast(Control::RunUntil(until), Audience::All)?;
         self.handshake.complete();
         let (agents, ms) = (self.handshake.roles().len(), self.begin.elapsed().as_millis() as u64);
         info!(agents, ms, "start-up: every agent ready; clock started");
