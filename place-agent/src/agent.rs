@@ -4,7 +4,7 @@
 //! 1. **Serve** (once the orchestrator's clock allows `t`): answer the window query of every
 //!    UAV whose cell `p(t-1)` is in the tile, then collect each one's report of its move.
 //! 2. **Exchange**: publish the moves with the strips of `S(t-1)` to the neighbours
-//!    ([`ToNeighbours`], one message a step); wait for theirs.
+//!    (one message a step, in the layout of [`msgs::layout`]); wait for theirs.
 //! 3. **Update**: take the strips into the halo, then [`TileModel::step`](crate::tile::TileModel::step) with every move
 //!    that matters advances the tile and its halo band to `S(t)`. In the same wake-up step
 //!    `t+1` is served first (its UAVs wait for it), then the [`StepReport`] goes out.

@@ -721,7 +721,6 @@ mod tests {
         (s, tiling, tile)
     }
 
-    /// The `Step` exchange of `tile` with the strips `encode_strips` wrote into `buf`.
     /// The tile's strips for `neighbours` as the bytes of a neighbour exchange.
     fn exchange_of(tile: &TileModel, tiling: &Tiling, neighbours: &[TileId]) -> Vec<u8> {
         let mut strips = vec![empty_strip(); 2];
