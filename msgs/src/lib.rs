@@ -7,6 +7,7 @@
 //! little-endian layout with the same checks, written and read in shared memory in place
 //! ([`layout`]).
 
+pub mod alloc;
 #[cfg(feature = "ipc")]
 pub mod board;
 pub mod bounds;

@@ -127,8 +127,10 @@ pub fn run(args: AgentArgs) -> Result<()> {
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     info!(own = ?agent.tile.model.own(), neighbours = agent.tile.neighbours.len(), "ready");
+    let (first, allocs) = (agent.tile.step, msgs::alloc::allocations());
     let result = agent.event_loop(&bus, ports, listener);
-    info!(step = agent.tile.step, dropped = agent.tile.dropped, "exiting");
+    let allocations_per_step = msgs::alloc::per_step(allocs, msgs::alloc::allocations(), agent.tile.step.saturating_sub(first));
+    info!(step = agent.tile.step, dropped = agent.tile.dropped, ?allocations_per_step, "exiting");
     result
 }
 

@@ -146,7 +146,10 @@ pub fn run(args: AgentArgs) -> Result<()> {
     // A (re)started leader says where it is, for followers that wait on it.
     uav.publish_beacon(uav.step - 1)?;
     let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
+    let (first, allocs) = (uav.step, msgs::alloc::allocations());
     let end = waiter.run(|wake, stats| uav.on_wake(&bus, wake, stats))?;
+    let allocations_per_step = msgs::alloc::per_step(allocs, msgs::alloc::allocations(), uav.step.saturating_sub(first));
+    info!(step = uav.step, dropped = uav.dropped, ?allocations_per_step, "exiting");
     if end == Wake::Terminate {
         info!("termination requested");
     }

@@ -25,9 +25,10 @@ struct Cli {
 /// mimalloc: glibc's allocator costs about a tenth of a place agent's CPU (many small message
 /// vectors; docs/PERFORMANCE.md, "What was tried").
 #[global_allocator]
-static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOC: msgs::alloc::Counting<mimalloc::MiMalloc> = msgs::alloc::Counting::new(mimalloc::MiMalloc);
 
 fn main() -> ExitCode {
+    msgs::alloc::install(|| ALLOC.count());
     msgs::ipc::process_setup();
     let cli = Cli::parse();
     let run = cli.run.clone();
