@@ -81,6 +81,19 @@ fn parse(args: &[String]) -> Result<Layout, String> {
     Ok(Layout { tiling, uavs, steps, ports })
 }
 
+/// Counted, so that with `WAKE_CEILING_ALLOCS=1` each agent of the `ports` mode says how many
+/// allocations a step its ports cost (iceoryx2's own: these agents allocate nothing else per
+/// step), to set beside an agent's `allocations_per_step` in a run.
+#[global_allocator]
+static ALLOC: msgs::alloc::Counting<std::alloc::System> = msgs::alloc::Counting::new(std::alloc::System);
+
+/// With `WAKE_CEILING_ALLOCS=1`, one line on stderr: this agent's allocations a step.
+fn say_allocations(role: &str, i: usize, from: u64, steps: u64) {
+    if std::env::var_os("WAKE_CEILING_ALLOCS").is_some() {
+        eprintln!("allocations a step {role} {i}: {:.1}", (ALLOC.count() - from) as f64 / steps.max(1) as f64);
+    }
+}
+
 /// The map of `swarm-200`, whose payload sizes the `ports` mode sends.
 const SCALE: (i32, i32) = (200, 200);
 
@@ -364,10 +377,10 @@ fn ports_agent(role: &str, i: usize, l: &Layout, run: &str) -> Result<(), String
     let bus = bus(run, &format!("{}{i}", &role[2..]), l)?;
     let board = ProgressBoard::open(&bus.cfg.global.prefix.to_string(), l.slots()).map_err(|e| e.to_string())?;
     let main = bus.notifier(&service::orchestrator_event()).map_err(e)?;
-    if role == "--uav" {
-        return ports_uav(&bus, &board, &main, l, i, &s);
-    }
-    ports_tile(&bus, &board, &main, l, i, &s)
+    let from = ALLOC.count();
+    let r = if role == "--uav" { ports_uav(&bus, &board, &main, l, i, &s) } else { ports_tile(&bus, &board, &main, l, i, &s) };
+    say_allocations(&role[2..], i, from, l.steps);
+    r
 }
 
 /// UAV `i` of the `ports` mode: asks its tile, and once answered asks again (the report of

@@ -148,8 +148,18 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
     let (first, allocs) = (uav.step, msgs::alloc::allocations());
     let end = waiter.run(|wake, stats| uav.on_wake(&bus, wake, stats))?;
-    let allocations_per_step = msgs::alloc::per_step(allocs, msgs::alloc::allocations(), uav.step.saturating_sub(first));
-    info!(step = uav.step, dropped = uav.dropped, ?allocations_per_step, "exiting");
+    // the step's own allocations: those of opening links to tiles (first visits) apart
+    let opened = uav.links.1;
+    let allocations_per_step =
+        msgs::alloc::per_step(allocs.map(|a| a + opened.allocations), msgs::alloc::allocations(), uav.step.saturating_sub(first));
+    info!(
+        step = uav.step,
+        dropped = uav.dropped,
+        ?allocations_per_step,
+        links_opened = opened.links,
+        link_allocations = opened.allocations,
+        "exiting"
+    );
     if end == Wake::Terminate {
         info!("termination requested");
     }
@@ -463,7 +473,15 @@ impl Uav {
 /// are closed, so that a tile's server only ever has the nearby UAVs as clients and shared
 /// memory stays bounded however long the run.
 #[derive(Default)]
-struct Links(Vec<(TileId, Link)>);
+struct Links(Vec<(TileId, Link)>, Opened);
+
+/// The links opened so far, and the allocations opening them took (iceoryx2 opens a service
+/// with some thousands of them), kept apart from the step's own.
+#[derive(Default, Clone, Copy)]
+struct Opened {
+    links: u64,
+    allocations: u64,
+}
 
 impl Links {
     const KEEP: usize = 9;
@@ -473,25 +491,34 @@ impl Links {
             // most recently used first; nothing moves when it is first already
             Some(i) => self.0[..=i].rotate_right(1),
             None => {
-                self.0.insert(0, (tile, Link::open(bus, scenario, tile)?));
+                let link = self.open(bus, scenario, tile)?;
+                self.0.insert(0, (tile, link));
                 self.0.truncate(Self::KEEP);
             }
         }
         Ok(&self.0[0].1)
     }
 
+    fn open(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<Link> {
+        let before = msgs::alloc::allocations();
+        let link = Link::open(bus, scenario, tile)?;
+        self.1.links += 1;
+        self.1.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+        Ok(link)
+    }
+
     fn has(&self, tile: TileId) -> bool {
         self.0.iter().any(|(t, _)| *t == tile)
     }
 
-    /// Open the ports to `tile` before they are needed: as the least recently used link
-    /// (replacing the oldest when all are taken), so that links in use stay.
+    /// Open the ports to `tile` before they are needed: right after the link in use, so
+    /// that the oldest link goes when all are taken. (As the oldest itself, it went again at
+    /// the next opening: a UAV by a corner needs three tiles ahead, and with all nine links
+    /// taken it closed and reopened two of them every step, a thousand allocations a step.)
     fn open_ahead(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<()> {
-        let link = (tile, Link::open(bus, scenario, tile)?);
-        if self.0.len() >= Self::KEEP {
-            self.0.pop();
-        }
-        self.0.push(link);
+        let link = (tile, self.open(bus, scenario, tile)?);
+        self.0.insert(self.0.len().min(1), link);
+        self.0.truncate(Self::KEEP);
         Ok(())
     }
 }
