@@ -512,9 +512,9 @@ impl Links {
     }
 
     /// Open the ports to `tile` before they are needed: right after the link in use, so
-    /// that the oldest link goes when all are taken. (As the oldest itself, it went again at
-    /// the next opening: a UAV by a corner needs three tiles ahead, and with all nine links
-    /// taken it closed and reopened two of them every step, a thousand allocations a step.)
+    /// that the oldest link goes when all are taken. (As the oldest itself, it would go
+    /// again at the next opening: by a corner, with all nine links taken, two tiles ahead
+    /// would be closed and reopened in turn.)
     fn open_ahead(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<()> {
         let link = (tile, self.open(bus, scenario, tile)?);
         self.0.insert(self.0.len().min(1), link);
