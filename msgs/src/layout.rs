@@ -179,6 +179,14 @@ impl<'a> Writer<'a> {
         self.u32(s.step);
         self.u32(len as u32);
     }
+    /// A window's or a strip's planes: tau, eps, sigma, the guiding field where there is one
+    /// (`nav` empty: none), then the flags (obstacle or known).
+    fn planes(&mut self, [tau, eps, sigma, nav]: [&[f64]; 4], flags: &[bool]) {
+        for p in [tau, eps, sigma, nav] {
+            self.f64s(p);
+        }
+        self.flags(flags);
+    }
     fn pad_to(&mut self, n: usize) {
         let n = n - self.at;
         self.zeros(n);
@@ -206,13 +214,7 @@ pub fn write_window(out: &mut [MaybeUninit<u8>], run: u64, epoch: u32, w: &Windo
     o.cell(w.center);
     o.u32(n as u32);
     o.u32(0);
-    o.f64s(&w.tau);
-    o.f64s(&w.eps);
-    o.f64s(&w.sigma);
-    if nav {
-        o.f64s(&w.nav);
-    }
-    o.flags(&w.obstacle);
+    o.planes([&w.tau, &w.eps, &w.sigma, &w.nav], &w.obstacle);
     for t in &w.targets {
         o.u16(t.id);
         o.u16(0);
@@ -261,13 +263,7 @@ pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Excha
         o.i32(s.rect.y0);
         o.i32(s.rect.w);
         o.i32(s.rect.h);
-        o.f64s(&s.tau);
-        o.f64s(&s.eps);
-        o.f64s(&s.sigma);
-        if nav {
-            o.f64s(&s.nav);
-        }
-        o.flags(&s.known);
+        o.planes([&s.tau, &s.eps, &s.sigma, &s.nav], &s.known);
         for r in &s.targets {
             o.u16(r.id);
             o.u8(r.found.is_some() as u8 | (r.signal.is_some() as u8) << 1);
@@ -342,6 +338,12 @@ impl<'a> Reader<'a> {
         let b = self.take(n, what)?;
         Flags::new(b).ok_or_else(|| malformed(format!("{what}: a flag other than 0 or 1")))
     }
+    /// The planes [`Writer::planes`] writes, of `n` cells; `flags` names the flags plane.
+    fn planes(&mut self, n: usize, nav: bool, flags: &str) -> Result<Planes<'a>, WireError> {
+        let (tau, eps, sigma) = (self.f64s(n, "tau")?, self.f64s(n, "eps")?, self.f64s(n, "sigma")?);
+        let nav = self.f64s(if nav { n } else { 0 }, "the guiding field")?;
+        Ok(Planes { tau, eps, sigma, nav, flags: self.flags(n, flags)? })
+    }
     /// The common header: checks version, kind and run; the length must be the payload's.
     fn header(&mut self, kind: u8, run: u64) -> Result<(u8, Stamp), WireError> {
         let version = self.u16()?;
@@ -375,6 +377,15 @@ impl<'a> Reader<'a> {
             n => Err(WireError::Trailing(n)),
         }
     }
+}
+
+/// A window's or a strip's planes, read in place.
+struct Planes<'a> {
+    tau: F64s<'a>,
+    eps: F64s<'a>,
+    sigma: F64s<'a>,
+    nav: F64s<'a>,
+    flags: Flags<'a>,
 }
 
 /// Fixed-size records read where they lie: a window's sensed targets and peers, a strip's
@@ -500,9 +511,7 @@ impl<'a> WindowRef<'a> {
         let center = r.cell()?;
         let n = r.u32()? as usize;
         r.zero(4, "a reserved field")?;
-        let (tau, eps, sigma) = (r.f64s(n, "tau")?, r.f64s(n, "eps")?, r.f64s(n, "sigma")?);
-        let nav = r.f64s(if aux == 1 { n } else { 0 }, "the guiding field")?;
-        let obstacle = r.flags(n, "obstacle")?;
+        let Planes { tau, eps, sigma, nav, flags: obstacle } = r.planes(n, aux == 1, "obstacle")?;
         let targets = Records::take(&mut r, targets, "targets")?;
         let peers = Records::take(&mut r, peers, "peers")?;
         r.end()?;
@@ -670,9 +679,7 @@ fn read_strip<'a>(r: &mut Reader<'a>) -> Result<StripRef<'a>, WireError> {
         return Err(malformed(format!("a strip of {} x {} cells", rect.w, rect.h)));
     }
     let cells = (rect.w as usize).checked_mul(rect.h as usize).ok_or_else(|| malformed("a strip too large"))?;
-    let (tau, eps, sigma) = (r.f64s(cells, "tau")?, r.f64s(cells, "eps")?, r.f64s(cells, "sigma")?);
-    let nav = r.f64s(if nav { cells } else { 0 }, "the guiding field")?;
-    let known = r.flags(cells, "known")?;
+    let Planes { tau, eps, sigma, nav, flags: known } = r.planes(cells, nav, "known")?;
     let targets = Records::take(r, targets, "target records")?;
     let used = r.at - start;
     r.zero(pad8(used) - used, "padding")?;

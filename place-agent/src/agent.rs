@@ -121,7 +121,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     // the notifiers of the UAVs that start in the tile (or resume in it), before the clock runs
     let mut ports = ports;
     for &k in agent.tile.expected.keys() {
-        ports.uav_events.insert(k, bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+        uav_notifier(&bus, &mut ports.uav_events, k)?;
     }
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
@@ -182,6 +182,14 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
         second,
         orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
         uav_events: HashMap::new(),
+    })
+}
+
+/// The notifier that wakes UAV `k`, opened the first time it is needed.
+fn uav_notifier<'a>(bus: &RunBus, events: &'a mut HashMap<u16, Notifier>, k: u16) -> Result<&'a Notifier> {
+    Ok(match events.entry(k) {
+        std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+        std::collections::hash_map::Entry::Vacant(e) => e.insert(bus.notifier(&service::uav_event(k)).context("uav notifier")?),
     })
 }
 
@@ -418,8 +426,8 @@ impl Agent {
     /// the tile can go no further, so that it never delays a step.
     fn open_ahead(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         while let Some(k) = self.arriving.pop() {
-            if let std::collections::hash_map::Entry::Vacant(e) = p.uav_events.entry(k) {
-                e.insert(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+            if !p.uav_events.contains_key(&k) {
+                uav_notifier(bus, &mut p.uav_events, k)?;
                 tracing::debug!(uav = k, "opened the notifier of an arriving UAV");
                 return Ok(());
             }
@@ -524,12 +532,7 @@ impl Agent {
         self.tile.serve_queries(|state, w, active| {
             // The notifier first (opening one takes up to a millisecond): the window and its
             // notification go out back to back, so the UAV's tick can hardly fall between.
-            let n = match p.uav_events.entry(state.uav) {
-                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-                std::collections::hash_map::Entry::Vacant(e) => {
-                    e.insert(bus.notifier(&service::uav_event(state.uav)).context("uav notifier")?)
-                }
-            };
+            let n = uav_notifier(bus, &mut p.uav_events, state.uav)?;
             if let Err(e) = active.respond_window(run, epoch, w) {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");

@@ -1,7 +1,7 @@
 //! How a process sleeps: [`Waiter`], one `ppoll` over its listeners, a [`Doorbell`] and the
 //! [`termination_pipe`], with an interval tick.
 
-use super::{port_err, IpcError, Listener};
+use super::{drain_events, port_err, IpcError, Listener};
 use std::time::{Duration, Instant};
 
 /// The interval every process's [`Waiter`] also wakes on: it checks that the orchestrator
@@ -49,8 +49,9 @@ pub struct WaitStats {
     /// Listeners a tick found holding notifications although their descriptor was not
     /// readable, drained there: the stuck state of upstream iceoryx2's lost wake-up
     /// (`docs/upstream-iceoryx2-event-race.md`), or a notifier caught between activating its
-    /// event and sending its byte. Which one cannot be told from outside iceoryx2; a lost
-    /// wake-up shows in `healed` either way (its work is found on a tick).
+    /// event and sending its byte. Which one cannot be told from outside iceoryx2; either
+    /// way the notifications were made, so that tick counts as their wake-up, and what they
+    /// announced is not in `healed`.
     pub drained_on_tick: u64,
     /// Wall-clock time the process spent stopped or starved (SIGSTOP, Ctrl-Z, a machine too
     /// busy to run it): every gap between two returns beyond two ticks. Timeouts subtract
@@ -72,8 +73,7 @@ pub struct WaitStats {
 /// once). Each tick also drains every other listener ([`WaitStats::drained_on_tick`]): a
 /// listener left holding notifications without a readable descriptor by the upstream race
 /// would never wake the process again, so this bounds what any lost wake-up costs to one
-/// tick, whatever the iceoryx2 build; the work it held back is found on that tick and
-/// counted in [`WaitStats::healed`].
+/// tick, whatever the iceoryx2 build; the work it held back is found on that tick.
 pub struct Waiter {
     listeners: Vec<Listener>,
     /// Rung by other threads of the process (a gateway's Zenoh callbacks).
@@ -243,7 +243,7 @@ impl Waiter {
             drained = 0;
             for (l, f) in self.listeners.iter().zip(fired.iter_mut()) {
                 if *f {
-                    drained += drain_count(l);
+                    drained += drain_events(l);
                 } else if ticked {
                     // The tick may have come a moment before a notification's byte (the
                     // descriptor readable by now), or find a listener stuck (see
@@ -290,9 +290,7 @@ impl Waiter {
             wake = if ticked { Wake::Tick } else { Wake::Activity };
         }
     }
-}
 
-impl Waiter {
     /// A tick found unannounced work; since then `notes` notifications came, on wake-ups of
     /// which `moved` found work.
     fn resolve(&mut self, notes: u64, moved: u64) {
@@ -303,11 +301,6 @@ impl Waiter {
             tracing::debug!(healed = self.stats.healed, notes, moved, "healed: a tick found work whose notification never came");
         }
     }
-}
-
-/// Drain a listener's pending notifications; how many there were.
-fn drain_count(l: &Listener) -> u64 {
-    l.try_wait(|_| {}).unwrap_or(0)
 }
 
 /// The read end of the process's termination pipe, made on first use (every process's
@@ -382,7 +375,7 @@ fn drain_on_tick(l: &Listener) -> (u64, bool) {
         unsafe { libc::poll(&mut p, 1, 0) > 0 && p.revents & libc::POLLIN != 0 }
     };
     let was_readable = readable();
-    let n = drain_count(l);
+    let n = drain_events(l);
     if was_readable || n == 0 {
         return (n, false);
     }

@@ -292,7 +292,7 @@ pub fn notify(n: &Notifier) {
     let _ = n.notify();
 }
 
-/// Drain a listener's pending events without blocking.
-pub fn drain_events(l: &Listener) {
-    let _ = l.try_wait(|_| {});
+/// Drain a listener's pending events without blocking; how many notifications there were.
+pub fn drain_events(l: &Listener) -> u64 {
+    l.try_wait(|_| {}).unwrap_or(0)
 }
