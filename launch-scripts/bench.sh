@@ -20,35 +20,24 @@ case " $* " in
     *" --scale "*)
         out=$(mktemp)
         trap 'rm -f "$out"' EXIT
-        "$BIN/orchestrator" bench "$@" | tee "$out"
         # The same processes and wake-ups per step with no model: the fastest any run of
         # these sizes can be on this machine (msgs/examples/wake_ceiling.rs); `ports` also
         # sends a step's data over the run's own iceoryx2 services, at swarm-200's sizes.
         cargo build --release -p msgs --features ipc --example wake_ceiling || die "building the wake_ceiling example failed"
+        ceiling="$ROOT/target/release/examples/wake_ceiling"
+        # each multi-process run is followed by its own ceiling with ports (same minute of
+        # the machine): the run / ceiling table is the median of those pairs
+        "$BIN/orchestrator" bench "$@" --ceiling "$ceiling" | tee "$out"
         echo
         echo "wake-up ceiling (no model; 100 UAVs, 2000 steps), without payloads, then with ports:"
-        ratios=()
         for t in 2x2 4x4 8x8; do
             for mode in "" ports; do
                 printf '%s %-5s  ' "$t" "$mode"
                 # shellcheck disable=SC2086 # an empty mode is no argument
-                line=$("$ROOT/target/release/examples/wake_ceiling" "$t" 100 2000 $mode | sed -n '2,4p' | tr -s ' ' | paste -sd';')
+                line=$("$ceiling" "$t" 100 2000 $mode | sed -n '2,4p' | tr -s ' ' | paste -sd';')
                 echo "$line"
                 if [ "$t $mode" = "8x8 ports" ]; then ports8=$line; fi
-                if [ "$mode" = ports ]; then
-                    # the run's steps/s (the table above) over this ceiling, same call
-                    run=$(awk -F'|' -v t="$t" '$2 ~ "^ *"t" *$" {gsub(/ /, "", $7); print $7}' "$out" | tail -1)
-                    ceil=$(echo "$line" | sed -n 's/^steps\/s \([0-9]*\).*/\1/p')
-                    ratios+=("$t ${run:-?} ${ceil:-?}")
-                fi
             done
-        done
-        echo
-        echo "| tiles | run, steps/s | ceiling with ports, steps/s | run / ceiling |"
-        echo "|---|---|---|---|"
-        for r in "${ratios[@]}"; do
-            read -r t run ceil <<<"$r"
-            awk -v t="$t" -v r="$run" -v c="$ceil" 'BEGIN { if (r + 0 > 0 && c + 0 > 0) printf "| %s | %s | %s | %.2f |\n", t, r, c, r / c; else printf "| %s | %s | %s | ? |\n", t, r, c }'
         done
         # No run is faster than its own wake-ups and payloads plus its model: the 8x8 target
         # (200 steps/s) against this machine's CPU budget, from the ceiling with ports (CPU a

@@ -595,6 +595,12 @@ pub struct ExchangeRef<'a> {
 impl<'a> ExchangeRef<'a> {
     /// Read an exchange of run `run` (checked as the module says).
     pub fn parse(run: u64, b: &'a [u8]) -> Result<ExchangeRef<'a>, WireError> {
+        Self::parse_with(run, b, Vec::new())
+    }
+
+    /// [`parse`](Self::parse), its moves decoded into `moves` (cleared first): a receiver that
+    /// hands back the vectors of the exchanges it has used reads without allocating.
+    pub fn parse_with(run: u64, b: &'a [u8], mut moves: Vec<Move>) -> Result<ExchangeRef<'a>, WireError> {
         let mut r = Reader { b, at: 0 };
         let (aux, stamp) = r.header(KIND_EXCHANGE, run)?;
         let exchange = match aux {
@@ -607,8 +613,7 @@ impl<'a> ExchangeRef<'a> {
         r.zero(2, "a reserved field")?;
         let m = r.u32()? as usize;
         r.zero(4, "a reserved field")?;
-        let moves = r.take(m, "the moves")?;
-        let (moves, rest): (Vec<Move>, &[u8]) = postcard::take_from_bytes(moves).map_err(malformed)?;
+        let rest = decode_moves(r.take(m, "the moves")?, &mut moves)?;
         if !rest.is_empty() {
             return Err(WireError::Trailing(rest.len()));
         }
@@ -644,6 +649,21 @@ impl<'a> ExchangeRef<'a> {
             (to == me).then(|| read_strip(&mut Reader { b: &r.b[start..start + len], at: 0 }))
         })
     }
+}
+
+/// A postcard `Vec<Move>` (its length as a varint, then each move) decoded into `out`, which
+/// keeps its allocation; what follows it.
+fn decode_moves<'b>(b: &'b [u8], out: &mut Vec<Move>) -> Result<&'b [u8], WireError> {
+    out.clear();
+    // postcard writes a sequence's length as a varint usize: on the wire, a varint u64
+    let (n, mut rest): (u64, &[u8]) = postcard::take_from_bytes(b).map_err(malformed)?;
+    for _ in 0..n {
+        // every move takes at least one byte: a length past the bytes fails at their end
+        let (m, more): (Move, &[u8]) = postcard::take_from_bytes(rest).map_err(malformed)?;
+        out.push(m);
+        rest = more;
+    }
+    Ok(rest)
 }
 
 /// Skip one strip, reading only its head: its length in bytes.
@@ -900,7 +920,22 @@ mod tests {
             for s in &strips {
                 prop_assert!(r.strips_for(s.to).any(|t| t.unwrap().to_strip() == *s));
             }
-            prop_assert_eq!(exchange_bytes(stamp, exchange, TileId::new(1, 2), &r.moves, &back), b);
+            prop_assert_eq!(exchange_bytes(stamp, exchange, TileId::new(1, 2), &r.moves, &back), b.clone());
+            // the moves as postcard decodes a Vec<Move>, into a reused vector that keeps its
+            // allocation (and loses what it held)
+            let mut reused = Vec::with_capacity(16);
+            reused.push(moves.first().copied().unwrap_or(Move { step: 0, uav: 99, from: Cell::new(0, 0), to: Cell::new(0, 0), heading: Heading::N, mode: Mode::Stay, route: 0, nav: None }));
+            let ptr = reused.as_ptr();
+            let again = ExchangeRef::parse_with(run, &b, reused).unwrap();
+            prop_assert_eq!(&again.moves, &moves);
+            if moves.len() <= 16 { prop_assert_eq!(again.moves.as_ptr(), ptr); }
+            // the moves' bytes: after the 24-byte header, the sender, the strip count and the
+            // moves' length (at 32), from byte 40
+            let m = 40;
+            let len = u32::from_le_bytes(b[32..36].try_into().unwrap()) as usize;
+            let (plain, rest): (Vec<Move>, &[u8]) = postcard::take_from_bytes(&b[m..m + len]).unwrap();
+            prop_assert!(rest.is_empty());
+            prop_assert_eq!(plain, moves);
         }
     }
 }

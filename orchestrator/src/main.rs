@@ -215,6 +215,14 @@ struct BenchArgs {
     /// this process may use it): --runs rounds, the policies alternating in each.
     #[arg(long, conflicts_with_all = ["suite", "scale", "hosts", "sched"])]
     compare_sched: bool,
+    /// The built wake-up ceiling (`msgs/examples/wake_ceiling.rs`): run with ports after every
+    /// multi-process run, with the case's tiles and UAVs, to print `run / ceiling` pair by
+    /// pair (`bench.sh --scale` passes it).
+    #[arg(long, conflicts_with = "compare_sched")]
+    ceiling: Option<PathBuf>,
+    /// Steps of each ceiling measurement.
+    #[arg(long, default_value_t = 2000, requires = "ceiling")]
+    ceiling_steps: u32,
 }
 
 #[derive(clap::Args)]
@@ -574,7 +582,13 @@ fn bench_command(a: BenchArgs) -> Outcome {
     } else {
         (vec![(case(1), None)], Table::None)
     };
-    bench(cases, a.runs, table, a.keep)
+    let ceiling = match a.ceiling {
+        Some(exe) if !exe.is_file() => return Err(BadInput::new(format!("--ceiling {}: no such file", exe.display())).into()),
+        Some(_) if a.ceiling_steps == 0 => return Err(BadInput::new("--ceiling-steps must be at least 1, not 0").into()),
+        Some(exe) => Some(bench::Ceiling { exe, steps: a.ceiling_steps }),
+        None => None,
+    };
+    bench(cases, a.runs, table, a.keep, ceiling)
 }
 
 /// `bench --compare-sched`: one case under each policy this process may use.
@@ -605,13 +619,19 @@ fn bench_policies(case: &orchestrator::experiments::bench::Case, runs: usize, ke
     }
 }
 
-fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs: usize, table: Table, keep: Option<PathBuf>) -> Outcome {
+fn bench(
+    cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>,
+    runs: usize,
+    table: Table,
+    keep: Option<PathBuf>,
+    ceiling: Option<orchestrator::experiments::bench::Ceiling>,
+) -> Outcome {
     use orchestrator::experiments::bench;
     let (dir, remove) = bench::work_dir(keep.as_deref())?;
     let mut ok = true;
     let mut measured = Vec::new();
     for (i, (case, target)) in cases.iter().enumerate() {
-        match bench::measure(case, runs, &dir.join(format!("case-{i}"))) {
+        match bench::measure(case, runs, &dir.join(format!("case-{i}")), ceiling.as_ref()) {
             Ok(m) => {
                 ok &= m.diffs.iter().all(|d| d.is_empty());
                 println!("{}", bench::render(&m, *target));
@@ -629,6 +649,9 @@ fn bench(cases: Vec<(orchestrator::experiments::bench::Case, Option<f64>)>, runs
         Table::Growth => println!("{}", bench::growth(&measured)),
         Table::Hosts => println!("{}", bench::hosts_table(&measured)),
         Table::None => {}
+    }
+    if ceiling.is_some() {
+        println!("{}", bench::ceiling_table(&measured));
     }
     if remove {
         let _ = std::fs::remove_dir_all(&dir);

@@ -79,8 +79,9 @@ struct Agent {
     wait_stats: WaitStats,
     /// Reused for reading progress values.
     board_buf: Vec<Result<u64, msgs::WireError>>,
-    /// The strips of the next exchange, one per neighbour (reused).
+    /// The strips of the next exchange, one per neighbour, and its moves (reused).
     strips: Vec<Strip>,
+    moves: Vec<Move>,
     /// Reused by `announce` and `receive_control`: no allocation per step.
     fresh: Vec<bool>,
     others: Vec<u64>,
@@ -113,6 +114,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         wait_stats: WaitStats::default(),
         board_buf: Vec::new(),
         strips: Vec::new(),
+        moves: Vec::new(),
         fresh: Vec::new(),
         others: Vec::new(),
         control: Vec::new(),
@@ -280,7 +282,7 @@ impl Agent {
                 Ok(Control::Lost(k)) => self.tile.lose(k),
                 Ok(Control::Rollback { epoch, step }) => {
                     if self.tile.rollback(epoch, step)? {
-                        self.publish_exchange(p, Exchange::Halo, step, Vec::new())?;
+                        self.publish_exchange(p, Exchange::Halo, step, false)?;
                         info!(epoch, step, "rolled back");
                     }
                 }
@@ -298,23 +300,28 @@ impl Agent {
     fn receive_neighbours(&mut self, p: &Ports, exchange: Exchange) -> Result<()> {
         let (run, me, at) = (self.run, self.tile.id, self.tile.cursor());
         let (epoch, step) = (at.epoch, at.step);
-        let (dropped, messages, inbox, model) = (&mut self.tile.dropped, &mut self.messages, &mut self.tile.inbox, &mut self.tile.model);
-        let (own, arriving) = (model.own(), &mut self.arriving);
+        let tile = &mut self.tile;
+        let (messages, arriving) = (&mut self.messages, &mut self.arriving);
+        let own = tile.model.own();
         for (from, sub) in &p.neighbour_subs {
-            if inbox.contains_key(&(epoch, exchange, step, *from)) {
+            if tile.inbox.contains_key(&(epoch, exchange, step, *from)) {
                 continue;
             }
             sub.for_each_sample(|bytes| {
                 *messages += 1;
-                let m = match ExchangeRef::parse(run, bytes) {
+                // decoded into a vector handed back after use: no allocation
+                let m = match ExchangeRef::parse_with(run, bytes, tile.spare_moves()) {
                     Ok(m) => m,
-                    Err(e) => return drop_msg(dropped, "exchange", e),
+                    Err(e) => return drop_msg(&mut tile.dropped, "exchange", e),
                 };
                 let e = m.epoch;
                 let key = (e, m.exchange, m.step, *from);
                 match at.sort(*from, m.from, e, m.exchange, m.step) {
                     // sent before a roll-back: expected while a neighbour recovers, counted only
-                    Sorted::Old => drop_old(dropped, "exchange", format!("of epoch {e} (now {epoch})")),
+                    Sorted::Old => {
+                        drop_old(&mut tile.dropped, "exchange", format!("of epoch {e} (now {epoch})"));
+                        tile.give_back(m.moves);
+                    }
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
                         arriving.extend(
@@ -322,24 +329,30 @@ impl Agent {
                         );
                         for s in m.strips_for(me) {
                             match s {
-                                Ok(s) if model.apply_strip_ref(&s) => {}
-                                Ok(_) => drop_msg(dropped, "strip", format!("from {from} does not fit the halo")),
-                                Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                                Ok(s) if tile.model.apply_strip_ref(&s) => {}
+                                Ok(_) => drop_msg(&mut tile.dropped, "strip", format!("from {from} does not fit the halo")),
+                                Err(e) => drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}")),
                             }
                         }
-                        inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
+                        tile.inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
                     }
                     Sorted::Later => match m.strips_for(me).map(|s| s.map(|s| s.to_strip())).collect() {
                         Ok(strips) => {
-                            inbox.insert(key, Received { moves: m.moves, strips });
+                            tile.inbox.insert(key, Received { moves: m.moves, strips });
                         }
-                        Err(e) => drop_msg(dropped, "strip", format!("from {from}: {e}")),
+                        Err(e) => {
+                            drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
+                            tile.give_back(m.moves);
+                        }
                     },
-                    Sorted::Stray => drop_msg(
-                        dropped,
-                        "exchange",
-                        format!("{:?} from {} for step {} on the port of {from} (at step {step})", m.exchange, m.from, m.step),
-                    ),
+                    Sorted::Stray => {
+                        drop_msg(
+                            &mut tile.dropped,
+                            "exchange",
+                            format!("{:?} from {} for step {} on the port of {from} (at step {step})", m.exchange, m.from, m.step),
+                        );
+                        tile.give_back(m.moves);
+                    }
                 }
             })?;
         }
@@ -348,12 +361,20 @@ impl Agent {
 
     /// Publish this tile's message of `exchange` at `step`, with its strips (the phase that
     /// collects the neighbours' messages of it is set already: see [`Tile::cursor`]).
-    fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, moves: Vec<Move>) -> Result<()> {
+    /// `with_moves`: the moves of the step (the reports of `Exchange`), or none (`Halo`).
+    fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, with_moves: bool) -> Result<()> {
         // the strips of the tile as it is: S(step - 1) before a step, S(step) after a roll-back
         let t = &self.tile;
         t.model.strips_into(&t.cfg.tiling, &t.neighbours, &mut self.strips);
+        let mut moves = std::mem::take(&mut self.moves);
+        moves.clear();
+        if with_moves {
+            moves.extend(t.phase.reports().into_iter().flat_map(|r| r.values()));
+        }
         let stamp = Stamp { run: self.run, epoch: t.epoch, step };
-        p.neighbours_pub.send_exchange(stamp, exchange, t.id, &moves, &self.strips)?;
+        let sent = p.neighbours_pub.send_exchange(stamp, exchange, t.id, &moves, &self.strips);
+        self.moves = moves;
+        sent?;
         self.messages += 1;
         self.announce(p, exchange, step)
     }
@@ -511,12 +532,9 @@ impl Agent {
         let report = self.tile.take_pending_report();
         let moved_on = self.tile.clock_allows() && {
             self.serve_queries(bus, p)?;
-            match self.tile.finish_serving() {
-                Some(moves) => {
-                    self.publish_exchange(p, Exchange::Step, self.tile.step, moves)?;
-                    true
-                }
-                None => false,
+            self.tile.finish_serving() && {
+                self.publish_exchange(p, Exchange::Step, self.tile.step, true)?;
+                true
             }
         };
         let reported = report.is_some();

@@ -91,6 +91,9 @@ struct Uav {
     links: Links,
     radio: Radio,
     control: Subscriber<Control>,
+    /// Reused by `on_control` and `on_beacons`: no allocation per step.
+    control_buf: Vec<Result<Control, msgs::WireError>>,
+    beacon_buf: Vec<Result<Stamped<Beacon>, msgs::WireError>>,
     dropped: u32,
     /// The window being decided, copied out of its response (the sample goes back to the
     /// tile at once; a follower may hold the window while it waits for the beacon). Its
@@ -199,6 +202,8 @@ impl Uav {
             links: Links::default(),
             radio,
             control,
+            control_buf: Vec::new(),
+            beacon_buf: Vec::new(),
             dropped: 0,
             window: msgs::empty_window(),
             stats: WaitStats::default(),
@@ -239,10 +244,17 @@ impl Uav {
 
     /// Control messages: the clock, roll-backs, the leader's loss, shutdown.
     fn on_control(&mut self) -> Result<Flow> {
-        let mut ctl: Vec<Result<Control, _>> = Vec::new();
+        let mut ctl = std::mem::take(&mut self.control_buf);
         self.control.drain(self.run, &mut ctl)?;
+        let flow = self.take_control(&mut ctl);
+        ctl.clear();
+        self.control_buf = ctl;
+        flow
+    }
+
+    fn take_control(&mut self, ctl: &mut Vec<Result<Control, msgs::WireError>>) -> Result<Flow> {
         let now = self.clock();
-        for c in ctl {
+        for c in ctl.drain(..) {
             match c {
                 Ok(Control::RunUntil(_)) => {
                     self.last_clock = now;
@@ -291,9 +303,9 @@ impl Uav {
 
     fn on_beacons(&mut self) -> Result<()> {
         let Radio::Follower { subscriber } = &self.radio else { return Ok(()) };
-        let mut got: Vec<Result<Stamped<Beacon>, _>> = Vec::new();
+        let mut got = std::mem::take(&mut self.beacon_buf);
         subscriber.drain(self.run, &mut got)?;
-        for b in got {
+        for b in got.drain(..) {
             match b {
                 // The leader is deterministic: a beacon of any epoch holds the same state.
                 Ok(b) => {
@@ -305,6 +317,7 @@ impl Uav {
                 }
             }
         }
+        self.beacon_buf = got;
         let keep = self.step.saturating_sub(self.cfg.lookahead + 16);
         self.beacons.retain(|&t, _| t >= keep);
         Ok(())

@@ -106,31 +106,41 @@ pub enum WindowError {
     Size { got: usize, expected: usize },
 }
 
-/// The window laid over the full offset table: `idx[k]` is the window entry of offset `k`,
-/// `None` where the offset falls outside the map.
+/// The window laid over the full offset table. A window lists the cells of the offsets that
+/// fall inside the map, in offset order, so where the whole disc lies inside the map (`full`)
+/// offset `k` is window entry `k`, and elsewhere it is the count of inside offsets before `k`.
+/// No table is built: deciding a step allocates nothing.
 struct View<'a> {
     w: &'a Window,
-    idx: Vec<Option<usize>>,
     p: &'a UavParams,
+    full: bool,
 }
 
 impl<'a> View<'a> {
     fn new(p: &'a UavParams, w: &'a Window) -> Result<Self, WindowError> {
-        let mut idx = Vec::with_capacity(p.offsets.len());
-        let mut n = 0;
-        for &(dx, dy) in &p.offsets {
-            if p.map.contains(w.center.offset(dx, dy)) {
-                idx.push(Some(n));
-                n += 1;
-            } else {
-                idx.push(None);
-            }
-        }
+        let c = w.center;
+        let full = p.map.contains(c.offset(-p.sd, -p.sd)) && p.map.contains(c.offset(p.sd, p.sd));
+        let n = if full { p.offsets.len() } else { p.offsets.iter().filter(|&&(dx, dy)| p.map.contains(c.offset(dx, dy))).count() };
         let lens = [w.tau.len(), w.eps.len(), w.sigma.len(), w.obstacle.len()];
-        if lens.iter().any(|&l| l != n) {
-            return Err(WindowError::Size { got: *lens.iter().find(|&&l| l != n).unwrap(), expected: n });
+        if let Some(&got) = lens.iter().find(|&&l| l != n) {
+            return Err(WindowError::Size { got, expected: n });
         }
-        Ok(View { w, idx, p })
+        Ok(View { w, p, full })
+    }
+
+    /// Whether offset `k` lies inside the map.
+    fn inside(&self, k: usize) -> bool {
+        let (dx, dy) = self.p.offsets[k];
+        self.full || self.p.map.contains(self.w.center.offset(dx, dy))
+    }
+
+    /// The window entry of offset `k`, `None` where it falls outside the map.
+    fn index(&self, k: usize) -> Option<usize> {
+        match (self.full, self.inside(k)) {
+            (true, _) => Some(k),
+            (false, false) => None,
+            (false, true) => Some((0..k).filter(|&j| self.inside(j)).count()),
+        }
     }
 
     fn entry(&self, dx: i32, dy: i32) -> Option<usize> {
@@ -140,7 +150,7 @@ impl<'a> View<'a> {
         }
         // Position of (dx, dy) in the offset table: binary search on (dy, dx) order.
         let k = self.p.offsets.binary_search_by(|&(ox, oy)| (oy, ox).cmp(&(dy, dx))).ok()?;
-        self.idx[k]
+        self.index(k)
     }
 
     fn accessible(&self, h: Heading) -> bool {
@@ -151,16 +161,19 @@ impl<'a> View<'a> {
     /// Mean of tau, eps, sigma over the sensed cells of sector `h`.
     fn sector_means(&self, h: Heading) -> (f64, f64, f64) {
         let (mut t, mut e, mut s, mut n) = (0.0, 0.0, 0.0, 0u32);
+        // `i`: the window entry of offset `k`, counted along (see `View`)
+        let mut i = 0;
         for (k, sec) in self.p.sectors.iter().enumerate() {
-            if *sec != Some(h) {
+            if !self.inside(k) {
                 continue;
             }
-            if let Some(i) = self.idx[k] {
+            if *sec == Some(h) {
                 t += self.w.tau[i];
                 e += self.w.eps[i];
                 s += self.w.sigma[i];
                 n += 1;
             }
+            i += 1;
         }
         if n == 0 {
             return (0.0, 0.0, 0.0);
@@ -209,7 +222,17 @@ pub fn decide(p: &UavParams, route: Option<&Route>, w: &Window, state: UavState,
         });
     }
 
-    let forward: Vec<(Heading, i32)> = FORWARD.iter().map(|&t| (state.heading.turn(t), t)).filter(|&(h, _)| view.accessible(h)).collect();
+    // the accessible forward orientations, in FORWARD's order (on the stack)
+    let mut ahead = [(Heading::N, 0); FORWARD.len()];
+    let mut len = 0;
+    for &t in &FORWARD {
+        let h = state.heading.turn(t);
+        if view.accessible(h) {
+            ahead[len] = (h, t);
+            len += 1;
+        }
+    }
+    let forward = &ahead[..len];
     if forward.is_empty() {
         return Ok(match ESCAPE.iter().map(|&t| state.heading.turn(t)).find(|&h| view.accessible(h)) {
             Some(h) => done(here.step(h), h, Mode::Escape, state.route),
@@ -227,12 +250,16 @@ pub fn decide(p: &UavParams, route: Option<&Route>, w: &Window, state: UavState,
     let mut rng = step_rng(p.seed, state.uav, step);
     if unit(&mut rng) < p.p_random {
         // Random subgroup: physical costs only, P proportional to eta^beta.
-        let weights: Vec<f64> = forward.iter().map(|&(h, t)| eta(h, t).powf(p.beta)).collect();
+        let mut weights = [0.0; FORWARD.len()];
+        for (w, &(h, t)) in weights.iter_mut().zip(forward) {
+            *w = eta(h, t).powf(p.beta);
+        }
+        let weights = &weights[..len];
         let total: f64 = weights.iter().sum();
         let u = unit(&mut rng) * total;
         let mut acc = 0.0;
         let mut pick = forward[forward.len() - 1].0;
-        for (&(h, _), wgt) in forward.iter().zip(&weights) {
+        for (&(h, _), wgt) in forward.iter().zip(weights) {
             acc += wgt;
             if u < acc {
                 pick = h;
@@ -245,7 +272,7 @@ pub fn decide(p: &UavParams, route: Option<&Route>, w: &Window, state: UavState,
     // Information subgroup: the largest Eq. (9) numerator (ties: orientation order).
     let mut best = forward[0].0;
     let mut best_w = f64::NEG_INFINITY;
-    for &(h, t) in &forward {
+    for &(h, t) in forward {
         let wgt = info_weight(p, view.sector_means(h), eta(h, t));
         if wgt > best_w {
             best_w = wgt;
@@ -337,6 +364,39 @@ mod tests {
 
     fn state(c: Cell, h: Heading) -> UavState {
         UavState { uav: 0, cell: c, heading: h, route: 0, nav: None }
+    }
+
+    #[test]
+    fn the_view_finds_every_offset_where_a_table_would() {
+        let p = UavParams::from_scenario(&scenario());
+        let (w0, h0) = (p.map.x0 + p.map.w - 1, p.map.y0 + p.map.h - 1);
+        // interior, edges, corners and one cell in from them: full and partial discs
+        for c in [
+            Cell::new(20, 20),
+            Cell::new(0, 0),
+            Cell::new(1, 2),
+            Cell::new(w0, 10),
+            Cell::new(10, h0),
+            Cell::new(w0, h0),
+            Cell::new(3, h0 - 1),
+        ] {
+            let w = window(&p, c, &[], |q| (q.x as f64, q.y as f64, 1.0));
+            let view = View::new(&p, &w).unwrap();
+            // the table a window implies: entry n for the n-th offset inside the map
+            let mut n = 0;
+            for (k, &(dx, dy)) in p.offsets.iter().enumerate() {
+                let want = p.map.contains(c.offset(dx, dy)).then(|| {
+                    n += 1;
+                    n - 1
+                });
+                assert_eq!(view.index(k), want, "offset {k} ({dx}, {dy}) at {c}");
+                assert_eq!(view.entry(dx, dy), want);
+                if let Some(i) = want {
+                    assert_eq!((w.tau[i], w.eps[i]), ((c.x + dx) as f64, (c.y + dy) as f64));
+                }
+            }
+            assert_eq!(n, w.tau.len());
+        }
     }
 
     #[test]

@@ -68,6 +68,39 @@ pub struct Measured {
     pub multi: Vec<Value>,
     /// Per multi-process run: the files that differ from the in-process folder.
     pub diffs: Vec<Vec<String>>,
+    /// Per multi-process run, with a [`Ceiling`]: the ceiling's steps/s measured right after
+    /// it (the pair shares its minute of the machine).
+    pub ceilings: Vec<f64>,
+}
+
+/// The wake-up ceiling with ports (`msgs/examples/wake_ceiling.rs`), run after every
+/// multi-process run of a case with the case's tiles and UAVs, so that each run has its own
+/// ceiling from the same minute: `run / ceiling` is the median of those pairs' ratios.
+#[derive(Debug, Clone)]
+pub struct Ceiling {
+    /// The built `wake_ceiling` example.
+    pub exe: PathBuf,
+    /// Its steps (2,000 in `bench.sh --scale`).
+    pub steps: u32,
+}
+
+impl Ceiling {
+    /// One measurement of `tiles` with `uavs` UAVs: its steps/s.
+    fn measure(&self, tiles: &str, uavs: usize) -> Result<f64> {
+        let out = std::process::Command::new(&self.exe)
+            .args([tiles, &uavs.to_string(), &self.steps.to_string(), "ports"])
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .with_context(|| format!("starting the wake-up ceiling {}", self.exe.display()))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        anyhow::ensure!(out.status.success(), "the wake-up ceiling {} {tiles} ended with {}: {text}", self.exe.display(), out.status);
+        parse_ceiling(&text).with_context(|| format!("no `steps/s` line in the output of {}: {text}", self.exe.display()))
+    }
+}
+
+/// The steps/s of a `wake_ceiling` report (its line `steps/s  N (...)`).
+fn parse_ceiling(text: &str) -> Option<f64> {
+    text.lines().find_map(|l| l.strip_prefix("steps/s")?.split_whitespace().next()?.parse().ok())
 }
 
 fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> Result<crate::RunOptions> {
@@ -90,23 +123,27 @@ fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> 
     .map_err(|e| msgs::exit::BadInput::new(e).into())
 }
 
-/// Run one case: in-process once, then multi-process `runs` times, into `dir`.
-pub fn measure(c: &Case, runs: usize, dir: &Path) -> Result<Measured> {
+/// Run one case: in-process once, then multi-process `runs` times, into `dir`; with a
+/// `ceiling`, the ceiling after every multi-process run.
+pub fn measure(c: &Case, runs: usize, dir: &Path, ceiling: Option<&Ceiling>) -> Result<Measured> {
     let ref_dir = dir.join("in-process");
     let inproc = crate::runtime::run::run_in_process(&options(c, &ref_dir, true, None)?).context("the in-process run")?;
     let inproc = serde_json::to_value(&inproc.summary)?;
-    let mut multi = Vec::new();
-    let mut diffs = Vec::new();
+    let (mut multi, mut diffs, mut ceilings) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..runs {
         let out = dir.join(format!("multi-{i}"));
         let name = format!("bench{}_{}_{i}", std::process::id(), c.scenario.replace(|ch: char| !ch.is_ascii_alphanumeric(), ""));
-        let s = crate::runtime::multi::run_multi_process(&options(c, &out, false, Some(name))?)
+        let opts = options(c, &out, false, Some(name))?;
+        let s = crate::runtime::multi::run_multi_process(&opts)
             .with_context(|| format!("multi-process run {} of {} {}", i + 1, c.scenario, c.tiles))?;
         let s = serde_json::to_value(&s.summary)?;
         diffs.push(differences(&ref_dir, &out)?);
         multi.push(s);
+        if let Some(ceiling) = ceiling {
+            ceilings.push(ceiling.measure(&c.tiles, opts.scenario.n_uavs())?);
+        }
     }
-    Ok(Measured { case: c.clone(), inproc, multi, diffs })
+    Ok(Measured { case: c.clone(), inproc, multi, diffs, ceilings })
 }
 
 /// One case under several scheduling policies, side by side: the in-process run once, then
@@ -119,7 +156,13 @@ pub fn measure_policies(c: &Case, policies: &[SchedArg], runs: usize, dir: &Path
     let inproc = serde_json::to_value(&inproc.summary)?;
     let mut out: Vec<Measured> = policies
         .iter()
-        .map(|&p| Measured { case: Case { sched: p, ..c.clone() }, inproc: inproc.clone(), multi: Vec::new(), diffs: Vec::new() })
+        .map(|&p| Measured {
+            case: Case { sched: p, ..c.clone() },
+            inproc: inproc.clone(),
+            multi: Vec::new(),
+            diffs: Vec::new(),
+            ceilings: Vec::new(),
+        })
         .collect();
     for i in 0..runs {
         for m in out.iter_mut() {
@@ -154,6 +197,26 @@ pub fn policies_table(ms: &[Measured]) -> String {
             m.diffs.iter().filter(|d| d.is_empty()).count(),
             m.diffs.len()
         );
+    }
+    s
+}
+
+/// Each run's steps/s over the ceiling measured right after it, if the case has ceilings.
+fn ratios(m: &Measured) -> Option<Vec<f64>> {
+    (!m.ceilings.is_empty())
+        .then(|| m.multi.iter().zip(&m.ceilings).map(|(r, c)| r["runtime"]["steps_per_s"].as_f64().unwrap_or(f64::NAN) / c).collect())
+}
+
+/// `run / ceiling` a tiling, from [`Ceiling`] pairs: medians, and the ratio of each pair.
+pub fn ceiling_table(cases: &[Measured]) -> String {
+    let mut s = String::from(
+        "| tiles | run, steps/s | ceiling with ports, steps/s | run / ceiling (median of pairs) | each pair |\n|---|---|---|---|---|\n",
+    );
+    for m in cases {
+        let Some(r) = ratios(m) else { continue };
+        let run = median(m.multi.iter().map(|x| x["runtime"]["steps_per_s"].as_f64().unwrap_or(f64::NAN)).collect());
+        let each = r.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(s, "| {} | {run:.0} | {:.0} | {:.2} | {each} |", m.case.tiles, median(m.ceilings.clone()), median(r.clone()));
     }
     s
 }
@@ -207,6 +270,12 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         ("hosts".into(), hosts_row(m)),
         ("run folders identical".into(), format!("{same} of {} multi-process runs", m.diffs.len())),
     ];
+    if let Some(r) = ratios(m) {
+        let each = m.ceilings.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", ");
+        let pairs = r.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ");
+        rows.insert(2, ("ceiling with ports".into(), format!("{each} steps/s, each right after its run")));
+        rows.insert(3, ("run / ceiling".into(), format!("median {:.2} of {} pairs ({pairs})", median(r.clone()), r.len())));
+    }
     if let Some(t) = target {
         rows.insert(2, ("target".into(), format!("{t:.0} steps/s: {}", if med >= t { "met" } else { "missed" })));
     }
@@ -281,6 +350,29 @@ mod tests {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
         assert!(median(vec![]).is_nan());
+    }
+
+    #[test]
+    fn a_ceiling_report_gives_its_steps_per_second() {
+        let text = "processes                  164 (64 tiles, 100 UAVs)\nsteps/s                    218 (2000 steps in 9.19 s)\nCPU per step               9430 us\n";
+        assert_eq!(parse_ceiling(text), Some(218.0));
+        assert_eq!(parse_ceiling("processes 5\n"), None);
+        assert_eq!(parse_ceiling("steps/s  many\n"), None);
+    }
+
+    #[test]
+    fn run_over_ceiling_pairs_each_run_with_its_own_ceiling() {
+        let run = |sps: f64| serde_json::json!({ "runtime": { "steps_per_s": sps } });
+        let c = scale().remove(0).0;
+        let m = Measured {
+            case: c,
+            inproc: run(1.0),
+            multi: vec![run(100.0), run(50.0), run(90.0)],
+            diffs: vec![],
+            ceilings: vec![200.0, 200.0, 100.0],
+        };
+        assert_eq!(ratios(&m), Some(vec![0.5, 0.25, 0.9]));
+        assert!(ceiling_table(&[m]).contains("| 2x2 | 90 | 200 | 0.50 | 0.50, 0.25, 0.90 |"));
     }
 
     #[test]

@@ -156,6 +156,14 @@ pub(super) struct Tile<R> {
     window: Window,
     /// The queries of the step being served (reused).
     held: Vec<Held<R>>,
+    /// Vectors of moves handed back once used: a neighbour's exchange is decoded into one
+    /// (`spare_moves`), so that reading exchanges allocates nothing.
+    spare: Vec<Vec<Move>>,
+    /// Reused by `update` and `take_halo`: the neighbours' messages of the exchange, the
+    /// step's moves, and those the model needs.
+    got: Vec<(TileId, Received)>,
+    all: Vec<Move>,
+    wanted: Vec<Move>,
 }
 
 impl<R> Tile<R> {
@@ -201,6 +209,10 @@ impl<R> Tile<R> {
             dropped: 0,
             window: msgs::empty_window(),
             held: Vec::new(),
+            spare: Vec::new(),
+            got: Vec::new(),
+            all: Vec::new(),
+            wanted: Vec::new(),
             cfg,
         })
     }
@@ -299,25 +311,45 @@ impl<R> Tile<R> {
         Ok(())
     }
 
-    /// `Serve`: once every expected UAV has reported, on to `Exchange`; the moves to publish.
-    pub(super) fn finish_serving(&mut self) -> Option<Vec<Move>> {
-        let Phase::Serve { reports, .. } = &mut self.phase else { return None };
+    /// `Serve`: once every expected UAV has reported, on to `Exchange`, whose reports are the
+    /// moves to publish ([`Phase::reports`]); whether it moved on.
+    pub(super) fn finish_serving(&mut self) -> bool {
+        let Phase::Serve { reports, .. } = &mut self.phase else { return false };
         if reports.len() < self.expected.len() {
-            return None;
+            return false;
         }
         let reports = std::mem::take(reports);
-        let moves = reports.values().copied().collect();
         self.phase = Phase::Exchange { reports };
-        Some(moves)
+        true
     }
 
-    /// Every neighbour's message of `exchange` at the current step, if all have arrived.
-    fn take_inbox(&mut self, exchange: Exchange) -> Option<Vec<(TileId, Received)>> {
-        let key = |n: TileId| (self.epoch, exchange, self.step, n);
-        if !self.neighbours.iter().all(|&n| self.inbox.contains_key(&key(n))) {
-            return None;
+    /// An empty vector for the moves of a neighbour's exchange (one handed back, if any).
+    pub(super) fn spare_moves(&mut self) -> Vec<Move> {
+        self.spare.pop().unwrap_or_default()
+    }
+
+    /// Hand back the vector of moves of a message that was used or dropped.
+    pub(super) fn give_back(&mut self, mut moves: Vec<Move>) {
+        // as many as there can be messages in the inbox and in flight
+        if self.spare.len() < 4 * self.neighbours.len() + 4 {
+            moves.clear();
+            self.spare.push(moves);
         }
-        Some(self.neighbours.iter().map(|&n| (n, self.inbox.remove(&key(n)).expect("checked"))).collect())
+    }
+
+    /// Every neighbour's message of `exchange` at the current step into `got`, in the order
+    /// of `neighbours`, if all have arrived.
+    fn take_inbox(&mut self, exchange: Exchange) -> bool {
+        let (epoch, step) = (self.epoch, self.step);
+        let key = |n: TileId| (epoch, exchange, step, n);
+        if !self.neighbours.iter().all(|&n| self.inbox.contains_key(&key(n))) {
+            return false;
+        }
+        self.got.clear();
+        for &n in &self.neighbours {
+            self.got.push((n, self.inbox.remove(&key(n)).expect("checked")));
+        }
+        true
     }
 
     /// Take neighbour strips into the halo (one that does not fit is counted and dropped).
@@ -337,20 +369,29 @@ impl<R> Tile<R> {
             return false;
         }
         let t = self.step;
-        let Some(got) = self.take_inbox(Exchange::Step) else { return false };
-        let Phase::Exchange { reports } = std::mem::replace(&mut self.phase, Phase::Halo) else { unreachable!("checked") };
-        let mut all: Vec<Move> = reports.values().copied().collect();
-        for (n, r) in got {
-            self.apply_strips(n, &r.strips);
-            all.extend(r.moves);
+        if !self.take_inbox(Exchange::Step) {
+            return false;
         }
+        let Phase::Exchange { reports } = std::mem::replace(&mut self.phase, Phase::Halo) else { unreachable!("checked") };
+        let (mut got, mut all, mut wanted) =
+            (std::mem::take(&mut self.got), std::mem::take(&mut self.all), std::mem::take(&mut self.wanted));
+        all.clear();
+        all.extend(reports.values().copied());
+        for (n, r) in got.drain(..) {
+            self.apply_strips(n, &r.strips);
+            all.extend_from_slice(&r.moves);
+            self.give_back(r.moves);
+        }
+        // stable, and within its stack scratch for the moves of a step: no allocation
         all.sort_by_key(|m| m.uav);
         all.dedup_by_key(|m| m.uav);
         let own = self.model.own();
         self.expected =
             all.iter().filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav)).map(|m| (m.uav, m.state_after())).collect();
-        let wanted: Vec<Move> = all.into_iter().filter(|m| self.model.wants(m)).collect();
+        wanted.clear();
+        wanted.extend(all.iter().filter(|m| self.model.wants(m)));
         let out = self.model.step(t, &wanted);
+        (self.got, self.all, self.wanted) = (got, all, wanted);
         self.snapshot(t);
         self.next_step(Some(PendingReport { step: t, moves: reports.into_values().collect(), out }));
         true
@@ -378,10 +419,15 @@ impl<R> Tile<R> {
         if !matches!(self.phase, Phase::Halo) {
             return false;
         }
-        let Some(got) = self.take_inbox(Exchange::Halo) else { return false };
-        for (n, r) in got {
-            self.apply_strips(n, &r.strips);
+        if !self.take_inbox(Exchange::Halo) {
+            return false;
         }
+        let mut got = std::mem::take(&mut self.got);
+        for (n, r) in got.drain(..) {
+            self.apply_strips(n, &r.strips);
+            self.give_back(r.moves);
+        }
+        self.got = got;
         self.next_step(None);
         true
     }
@@ -535,7 +581,7 @@ mod tests {
         for s in &expected {
             assert!(t.take_report(north(s, step)));
         }
-        assert!(t.finish_serving().is_some());
+        assert!(t.finish_serving());
         for n in t.neighbours.clone() {
             receive(t, t.epoch, Exchange::Step, step, n, vec![]);
         }
@@ -564,7 +610,7 @@ mod tests {
         assert_eq!(t.early.iter().map(|q| q.reply).collect::<Vec<_>>(), vec![11], "the query of step 2 waits");
         assert_eq!(t.dropped, 2, "a query from another cell and one from a UAV not expected here");
         // nobody reported yet
-        assert!(t.finish_serving().is_none());
+        assert!(!t.finish_serving());
         assert_eq!(t.phase.name(), "Serve");
         assert_eq!(t.cursor().collecting, None);
     }
@@ -593,12 +639,13 @@ mod tests {
         t.take_advance(north(&starts[1], 1), 22);
         assert_eq!(t.early.len(), 1, "a refused Advance holds no query");
         assert!(t.take_report(north(&starts[2], 1)));
-        assert!(t.finish_serving().is_none(), "UAV 3 has not reported");
+        assert!(!t.finish_serving(), "UAV 3 has not reported");
         // UAV 3 is lost: nobody waits for it; UAV 0 is lost after reporting: its move stands
         t.lose(3);
         t.lose(0);
         assert_eq!(t.expected.keys().copied().collect::<Vec<_>>(), vec![0, 1, 2]);
-        let moves = t.finish_serving().expect("every expected UAV reported");
+        assert!(t.finish_serving(), "every expected UAV reported");
+        let moves: Vec<Move> = t.phase.reports().expect("Exchange").values().copied().collect();
         assert_eq!(moves, starts[..3].iter().map(|s| north(s, 1)).collect::<Vec<_>>());
         assert_eq!(t.phase.name(), "Exchange");
         assert_eq!(t.cursor(), Cursor { epoch: 0, step: 1, collecting: Some(Exchange::Step) });
@@ -615,7 +662,8 @@ mod tests {
         for s in &starts {
             t.take_report(north(s, 1));
         }
-        let own_moves = t.finish_serving().unwrap();
+        assert!(t.finish_serving());
+        let own_moves: Vec<Move> = t.phase.reports().expect("Exchange").values().copied().collect();
         assert!(!t.update(), "no neighbour has sent");
         receive(&mut t, 0, Exchange::Step, 1, EAST, vec![]);
         receive(&mut t, 0, Exchange::Step, 1, NORTH, vec![]);
@@ -650,7 +698,7 @@ mod tests {
         for s in t.expected.values().copied().collect::<Vec<_>>() {
             t.take_report(north(&s, 1));
         }
-        t.finish_serving().unwrap();
+        assert!(t.finish_serving());
         for n in [EAST, NORTH, CORNER] {
             receive(&mut t, 0, Exchange::Step, 1, n, vec![]);
         }
