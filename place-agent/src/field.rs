@@ -261,10 +261,25 @@ pub fn offsets_within(clip: &Rect, u: Cell, reach: i32) -> (std::ops::RangeInclu
 /// UAV id order (the summation order). `sigma` is laid out over `layout` (which holds `clip`)
 /// and updated in place; cells outside `clip` are left alone.
 pub fn path_update(layout: &Rect, clip: &Rect, sigma: &mut [f64], uavs: &[Cell], p: &PathParams) {
+    path_update_with(layout, clip, sigma, uavs, p, &mut PathScratch::default());
+}
+
+/// The sums of Eq. (7) over a clip and the cells they touched: [`path_update_with`] reuses
+/// them, so that a step allocates nothing once they have grown.
+#[derive(Debug, Default, Clone)]
+pub struct PathScratch {
+    delta: Vec<f64>,
+    touched: Vec<usize>,
+}
+
+/// [`path_update`] with its sums in `scratch` (what it held is overwritten).
+pub fn path_update_with(layout: &Rect, clip: &Rect, sigma: &mut [f64], uavs: &[Cell], p: &PathParams, scratch: &mut PathScratch) {
     debug_assert_eq!(sigma.len(), layout.area());
     let reach = p.d0.floor() as i32;
-    let mut delta = vec![0.0f64; clip.area()];
-    let mut touched = Vec::new();
+    let PathScratch { delta, touched } = scratch;
+    delta.clear();
+    delta.resize(clip.area(), 0.0);
+    touched.clear();
     // Each UAV adds to the cells within D0 of it; visiting UAVs in id order makes every
     // cell's sum run in id order, exactly as `sum over k` does.
     for &u in uavs {
@@ -300,7 +315,7 @@ pub fn path_update(layout: &Rect, clip: &Rect, sigma: &mut [f64], uavs: &[Cell],
     } else {
         // Without recovery an untouched cell keeps its value (it already lies in
         // [sigma_min, sigma0]), so only the touched cells need the update.
-        for k in touched {
+        for &k in touched.iter() {
             let c = Cell::new(clip.x0 + (k as i32 % clip.w), clip.y0 + (k as i32 / clip.w));
             let i = layout.index(c);
             sigma[i] = update(sigma[i], delta[k]);

@@ -24,7 +24,7 @@
 //! `S(t-1)` over `ext`, [`TileModel::step`] produces the same bits over `band` as the whole
 //! map in one tile does.
 
-use crate::field::{deposit, nav_warmup, path_update, Diffuser, Diffusion, PathParams};
+use crate::field::{deposit, nav_warmup, path_update_with, Diffuser, Diffusion, PathParams, PathScratch};
 use msgs::{
     window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId, Tiling,
     UavState, Window,
@@ -170,6 +170,9 @@ pub struct TileModel {
     pre_eps: Vec<f64>,
     new_tau: Vec<f64>,
     new_eps: Vec<f64>,
+    /// The UAVs' cells of the step and the sums of Eq. (7) (`path_update_with`).
+    uav_cells: Vec<Cell>,
+    path_scratch: PathScratch,
 }
 
 impl TileModel {
@@ -241,6 +244,8 @@ impl TileModel {
             nav_source,
             diffuse_nav,
             peers: Vec::new(),
+            uav_cells: Vec::new(),
+            path_scratch: PathScratch::default(),
             p,
         };
         if tile.p.nav.is_some() {
@@ -442,8 +447,11 @@ impl TileModel {
             }
             self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
         }
-        let uav_cells: Vec<Cell> = moves.iter().map(|m| m.to).collect();
-        path_update(&ext, &need, &mut self.sigma, &uav_cells, &self.p.path);
+        let mut uav_cells = std::mem::take(&mut self.uav_cells);
+        uav_cells.clear();
+        uav_cells.extend(moves.iter().map(|m| m.to));
+        path_update_with(&ext, &need, &mut self.sigma, &uav_cells, &self.p.path, &mut self.path_scratch);
+        self.uav_cells = uav_cells;
 
         // 5. Coverage (kept incrementally above) and targets found.
         let own = self.own;

@@ -385,9 +385,13 @@ impl<R> Tile<R> {
         // stable, and within its stack scratch for the moves of a step: no allocation
         all.sort_by_key(|m| m.uav);
         all.dedup_by_key(|m| m.uav);
-        let own = self.model.own();
-        self.expected =
-            all.iter().filter(|m| own.contains(m.to) && !self.lost.contains(&m.uav)).map(|m| (m.uav, m.state_after())).collect();
+        // the UAVs that end the step in the tile, updated in place: the map keeps its nodes
+        let (own, lost) = (self.model.own(), &self.lost);
+        let stays = |m: &Move| own.contains(m.to) && !lost.contains(&m.uav);
+        self.expected.retain(|k, _| all.binary_search_by_key(k, |m| m.uav).is_ok_and(|i| stays(&all[i])));
+        for m in all.iter().filter(|m| stays(m)) {
+            self.expected.insert(m.uav, m.state_after());
+        }
         wanted.clear();
         wanted.extend(all.iter().filter(|m| self.model.wants(m)));
         let out = self.model.step(t, &wanted);

@@ -1,0 +1,55 @@
+//! A tile's step, its windows and its strips allocate nothing once their buffers have grown
+//! (issue "Close to its own ceiling", "no allocation per step"). Counted with the allocator
+//! the agents run under (`msgs::alloc::Counting`); one test in this binary, so nothing else
+//! allocates while it counts.
+
+use msgs::{Cell, Heading, Mode, Move, Scenario, TileId, Tiling, UavState, Window};
+use place_agent::TileModel;
+
+#[global_allocator]
+static ALLOC: msgs::alloc::Counting<std::alloc::System> = msgs::alloc::Counting::new(std::alloc::System);
+
+/// UAV `uav` moving east from `from` at step `t`.
+fn east(t: u32, uav: u16, from: Cell) -> Move {
+    Move { step: t, uav, from, to: from.offset(1, 0), heading: Heading::E, mode: Mode::Info, route: 0, nav: None }
+}
+
+#[test]
+fn a_tile_step_and_what_it_serves_allocate_nothing() {
+    // swarm-200 without targets: a step without events (an event is a record the report
+    // carries away), with UAVs depositing, the fields diffusing and Eq. (7) summing
+    let mut s = Scenario::preset("swarm-200").expect("a preset");
+    s.targets.clear();
+    let tiling = Tiling::even(200, 200, 8, 8, 1).expect("8x8 tiles");
+    let id = TileId::new(3, 3);
+    let mut tile = TileModel::new(&s, &tiling, id);
+    let own = tiling.rect(id);
+    let neighbours = tiling.neighbours(id);
+    let (mut window, mut strips) = (msgs::empty_window(), Vec::new());
+    // two UAVs crossing the tile, one leaving it by the east border
+    let step = |tile: &mut TileModel, t: u32, window: &mut Window, strips: &mut Vec<_>| {
+        let a = Cell::new(own.x0 + (t as i32 % (own.w - 1)), own.y0 + 3);
+        let b = Cell::new(own.x0 + own.w - 1, own.y0 + 10);
+        let moves = [east(t, 1, a), east(t, 2, b)];
+        let out = tile.step(t, &moves);
+        assert!(out.events.is_empty(), "step {t} had events");
+        tile.window_into(t + 1, &UavState { uav: 1, cell: moves[0].to, heading: Heading::E, route: 0, nav: None }, window);
+        tile.strips_into(&tiling, &neighbours, strips);
+    };
+    // the buffers grow to their size in the first steps
+    step(&mut tile, 1, &mut window, &mut strips);
+    let first = window.clone();
+    for t in 2..=40 {
+        step(&mut tile, t, &mut window, &mut strips);
+    }
+    let before = ALLOC.count();
+    for t in 41..=240 {
+        step(&mut tile, t, &mut window, &mut strips);
+    }
+    let allocations = ALLOC.count() - before;
+    assert_eq!(allocations, 0, "200 steps made {allocations} allocations");
+    // the fields moved under the UAVs (the window is of the same offsets, further east)
+    assert_eq!(window.sigma.len(), first.sigma.len());
+    assert_ne!(window.sigma, first.sigma, "the path pheromone changed");
+    assert_eq!(strips.len(), neighbours.len());
+}
