@@ -25,7 +25,10 @@
 //!
 //! **Exchange** (kind 2), after the header: `from` 2 x u16, strips u16, 0 u16, the byte
 //! length of the moves u32, 0 u32; the moves (postcard `Vec<Move>`), zero bytes up to a
-//! multiple of 8; then every strip: `to` 2 x u16, 1 if it carries the guiding field u8,
+//! multiple of 8; the strip table, for every strip `to` 2 x u16 and its offset from the
+//! payload's start u32 (8 bytes each; a strip ends where the next begins, the last at the
+//! payload's end), so that a receiver goes straight to its own strip and touches no other;
+//! then every strip: `to` 2 x u16, 1 if it carries the guiding field u8,
 //! 0 u8, targets u16, `rect` 4 x i32 (`x0`, `y0`, `w`, `h`), the planes of `w * h` cells as
 //! in a window (`known` for `obstacle`), each target record in 24 bytes (`id` u16, flags
 //! u8: 1 found, 2 signal on; 0 u8, `cell` 2 x i32, `found`, `last_visit`, `signal` u32,
@@ -34,7 +37,9 @@
 //! A reader checks the version, the run, the kind, that every count fits the length, that
 //! the length is exact (no trailing bytes), that every flag byte is 0 or 1 and every reserved
 //! or padding byte 0 (a payload has one spelling), before it hands out a view; what fails
-//! is a [`WireError`], counted and dropped by the caller.
+//! is a [`WireError`], counted and dropped by the caller. An exchange's table is checked
+//! whole when it is parsed (offsets in order, each a multiple of 8, within the payload); a
+//! strip, its extent included, when it is read: a receiver reads only its own.
 //! `golden_bytes_pin_the_layouts` pins the bytes.
 
 use crate::grid::{Cell, Rect, TileId};
@@ -49,6 +54,8 @@ pub const HEADER: usize = 24;
 const WINDOW_HEAD: usize = 24;
 const EXCHANGE_HEAD: usize = 16;
 const STRIP_HEAD: usize = 24;
+/// One entry of an exchange's strip table: `to` and the strip's offset.
+const STRIP_ENTRY: usize = 8;
 const SENSED: usize = 12;
 const PEER: usize = 40;
 const RECORD: usize = 24;
@@ -101,7 +108,7 @@ fn strip_len_of(s: &Strip) -> usize {
 
 /// The bytes of an exchange whose moves encode to `moves_len` bytes, with `strips`.
 pub fn exchange_len(moves_len: usize, strips: &[Strip]) -> usize {
-    HEADER + EXCHANGE_HEAD + pad8(moves_len) + strips.iter().map(strip_len_of).sum::<usize>()
+    HEADER + EXCHANGE_HEAD + pad8(moves_len) + strips.len() * STRIP_ENTRY + strips.iter().map(strip_len_of).sum::<usize>()
 }
 
 /// The postcard bytes of `moves` inside an exchange.
@@ -250,6 +257,12 @@ pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Excha
     // SAFETY: the range was just initialised (zeroed).
     let dst = unsafe { std::slice::from_raw_parts_mut(o.buf[at..at + m].as_mut_ptr().cast::<u8>(), m) };
     postcard::to_slice(moves, dst).expect("the moves fit their own size");
+    let mut offset = o.at + strips.len() * STRIP_ENTRY;
+    for s in strips {
+        o.tile(s.to);
+        o.u32(offset as u32);
+        offset += strip_len_of(s);
+    }
     for s in strips {
         let start = o.at;
         let n = s.tau.len();
@@ -587,9 +600,9 @@ pub struct ExchangeRef<'a> {
     pub exchange: Exchange,
     pub from: TileId,
     pub moves: Vec<Move>,
-    /// The bytes of the strips, `n` of them, checked.
-    strips: &'a [u8],
-    n: usize,
+    /// The whole payload, and its strip table (checked: offsets in order, within `b`).
+    b: &'a [u8],
+    table: &'a [u8],
 }
 
 impl<'a> ExchangeRef<'a> {
@@ -618,36 +631,58 @@ impl<'a> ExchangeRef<'a> {
             return Err(WireError::Trailing(rest.len()));
         }
         r.zero(pad8(m) - m, "padding")?;
-        let at = r.at;
-        // every strip's extent is checked here; its contents (flags, records, padding) when
-        // it is read: a receiver reads only the strips addressed to it
-        for _ in 0..n {
-            strip_extent(&mut r)?;
+        // the table whole; each strip (its extent and contents) when it is read: a receiver
+        // reads only the strip addressed to it
+        let table = r.take(n * STRIP_ENTRY, "the strip table")?;
+        let mut next = r.at;
+        for (i, e) in table.chunks_exact(STRIP_ENTRY).enumerate() {
+            let off = le_u32(e, 4) as usize;
+            // the first strip right after the table, each after the one before it (at
+            // least its head), all within the payload
+            let fits = if i == 0 { off == next } else { off >= next } && off.is_multiple_of(8) && off + STRIP_HEAD <= b.len();
+            if !fits {
+                return Err(malformed(format!(
+                    "strip {i} at offset {off} (the one before ends no earlier than {next}, the payload at {})",
+                    b.len()
+                )));
+            }
+            next = off + STRIP_HEAD;
         }
-        r.end()?;
-        Ok(ExchangeRef { epoch: stamp.epoch, step: stamp.step, exchange, from, moves, strips: &b[at..], n })
+        if n == 0 {
+            r.end()?;
+        }
+        Ok(ExchangeRef { epoch: stamp.epoch, step: stamp.step, exchange, from, moves, b, table })
+    }
+
+    /// Strip `i` of the table, read and checked: its entry's `to`, and exactly its extent.
+    fn strip(&self, i: usize) -> Result<StripRef<'a>, WireError> {
+        let e = &self.table[i * STRIP_ENTRY..];
+        let start = le_u32(e, 4) as usize;
+        let end = self.table.get((i + 1) * STRIP_ENTRY..).filter(|t| !t.is_empty()).map_or(self.b.len(), |t| le_u32(t, 4) as usize);
+        let s = read_strip(&mut Reader { b: &self.b[start..end], at: 0 })?;
+        if s.to != TileId::new(le_u16(e, 0), le_u16(e, 2)) {
+            return Err(malformed(format!(
+                "strip {i} is for {} but its table entry names {}",
+                s.to,
+                TileId::new(le_u16(e, 0), le_u16(e, 2))
+            )));
+        }
+        Ok(s)
     }
 
     /// Every strip, in the sender's order of its neighbours, each checked as it is read.
-    pub fn strips(&self) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + 'a {
-        let mut r = Reader { b: self.strips, at: 0 };
-        (0..self.n).map(move |_| {
-            let start = r.at;
-            let len = strip_extent(&mut r).expect("checked by parse");
-            read_strip(&mut Reader { b: &r.b[start..start + len], at: 0 })
-        })
+    pub fn strips(&self) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + '_ {
+        (0..self.table.len() / STRIP_ENTRY).map(move |i| self.strip(i))
     }
 
-    /// The strips addressed to `me`, each checked as it is read (the others are skipped
-    /// unread).
-    pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + 'a {
-        let mut r = Reader { b: self.strips, at: 0 };
-        (0..self.n).filter_map(move |_| {
-            let start = r.at;
-            let len = strip_extent(&mut r).expect("checked by parse");
-            let to = TileId::new(le_u16(r.b, start), le_u16(r.b, start + 2));
-            (to == me).then(|| read_strip(&mut Reader { b: &r.b[start..start + len], at: 0 }))
-        })
+    /// The strips addressed to `me`, each checked as it is read (the others are not touched:
+    /// the table says where each strip lies).
+    pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + '_ {
+        self.table
+            .chunks_exact(STRIP_ENTRY)
+            .enumerate()
+            .filter(move |(_, e)| TileId::new(le_u16(e, 0), le_u16(e, 2)) == me)
+            .map(move |(i, _)| self.strip(i))
     }
 }
 
@@ -664,25 +699,6 @@ fn decode_moves<'b>(b: &'b [u8], out: &mut Vec<Move>) -> Result<&'b [u8], WireEr
         rest = more;
     }
     Ok(rest)
-}
-
-/// Skip one strip, reading only its head: its length in bytes.
-fn strip_extent(r: &mut Reader<'_>) -> Result<usize, WireError> {
-    let head = r.take(STRIP_HEAD, "a strip's head")?;
-    let nav = head[4] == 1;
-    let targets = le_u16(head, 6) as usize;
-    let (w, h) = (le_i32(head, 16), le_i32(head, 20));
-    if w < 0 || h < 0 {
-        return Err(malformed(format!("a strip of {w} x {h} cells")));
-    }
-    let cells = (w as usize).checked_mul(h as usize).ok_or_else(|| malformed("a strip too large"))?;
-    let len = cells
-        .checked_mul(if nav { 33 } else { 25 })
-        .and_then(|p| p.checked_add(STRIP_HEAD + targets * RECORD))
-        .map(pad8)
-        .ok_or_else(|| malformed("a strip too large"))?;
-    r.take(len - STRIP_HEAD, "a strip")?;
-    Ok(len)
 }
 
 fn read_strip<'a>(r: &mut Reader<'a>) -> Result<StripRef<'a>, WireError> {
@@ -753,8 +769,8 @@ mod tests {
     #[test]
     fn golden_bytes_pin_the_layouts() {
         let b = window_bytes(0x0102_0304_0506_0708, 2, &window());
-        // header: version 13, kind 1, no guiding field, epoch 2, run, step 5, length 110
-        let mut want = vec![13, 0, 1, 0, 2, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, 5, 0, 0, 0, 110, 0, 0, 0];
+        // header: version 14, kind 1, no guiding field, epoch 2, run, step 5, length 110
+        let mut want = vec![14, 0, 1, 0, 2, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, 5, 0, 0, 0, 110, 0, 0, 0];
         // uav 3, 1 target, 0 peers, 0; center (2, -1); 2 cells; 0
         want.extend([3, 0, 1, 0, 0, 0, 0, 0, 2, 0, 0, 0, 0xff, 0xff, 0xff, 0xff, 2, 0, 0, 0, 0, 0, 0, 0]);
         want.extend(le(&[1.5, -0.25, 0.0, 2.0, 0.5, 0.125]));
@@ -787,12 +803,14 @@ mod tests {
             nav: None,
         };
         let b = exchange_bytes(Stamp { run: 7, epoch: 1, step: 5 }, Exchange::Step, TileId::new(0, 0), &[mv], std::slice::from_ref(&strip));
-        // header: version 13, kind 2, Step, epoch 1, run 7, step 5, length 136
-        let mut want = vec![13, 0, 2, 1, 1, 0, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0, 5, 0, 0, 0, 136, 0, 0, 0];
+        // header: version 14, kind 2, Step, epoch 1, run 7, step 5, length 144
+        let mut want = vec![14, 0, 2, 1, 1, 0, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0, 5, 0, 0, 0, 144, 0, 0, 0];
         // from (0, 0), 1 strip, 0, 11 bytes of moves, 0
         want.extend([0, 0, 0, 0, 1, 0, 0, 0, 11, 0, 0, 0, 0, 0, 0, 0]);
         // the moves: postcard [move], then 5 bytes of padding
         want.extend([1, 5, 1, 0, 0, 2, 0, 3, 1, 0, 0, 0, 0, 0, 0, 0]);
+        // the strip table: the strip for (1, 0) at offset 64
+        want.extend([1, 0, 0, 0, 64, 0, 0, 0]);
         // strip: to (1, 0), no guiding field, 0, 1 target, rect (2, 3, 1, 1)
         want.extend([1, 0, 0, 0, 0, 0, 1, 0, 2, 0, 0, 0, 3, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0]);
         want.extend(le(&[1.0, 2.0, 3.0]));
@@ -810,16 +828,32 @@ mod tests {
         // leaves the message and the other strips readable, and that strip an error.
         let other = Strip { to: TileId::new(0, 1), ..strip.clone() };
         let mut b = exchange_bytes(Stamp { run: 7, epoch: 1, step: 5 }, Exchange::Step, TileId::new(0, 0), &[mv], &[strip, other]);
-        let known = HEADER + EXCHANGE_HEAD + 16 + STRIP_HEAD + 3 * 8;
+        let first = HEADER + EXCHANGE_HEAD + 16 + 2 * STRIP_ENTRY;
+        let known = first + STRIP_HEAD + 3 * 8;
         assert_eq!(b[known], 1);
         b[known] = 2;
         let r = ExchangeRef::parse(7, &b).expect("the message's extent is sound");
         assert!(matches!(r.strips_for(TileId::new(1, 0)).next(), Some(Err(WireError::Malformed(m))) if m.contains("flag")));
         assert!(r.strips_for(TileId::new(0, 1)).next().unwrap().is_ok());
-        // a strip whose extent runs past the message fails the message
-        let w = HEADER + EXCHANGE_HEAD + 16 + 16;
+        // a strip whose own extent disagrees with the table fails when it is read, alone
+        let w = first + 16;
         b[w..w + 4].copy_from_slice(&1000i32.to_le_bytes());
-        assert!(matches!(ExchangeRef::parse(7, &b), Err(WireError::Malformed(m)) if m.contains("past the end")));
+        let r = ExchangeRef::parse(7, &b).expect("the table is sound");
+        assert!(matches!(r.strips_for(TileId::new(1, 0)).next(), Some(Err(WireError::Malformed(_)))));
+        assert!(r.strips_for(TileId::new(0, 1)).next().unwrap().is_ok());
+        // a table entry that points past the message, or out of order, fails the message
+        let t = HEADER + EXCHANGE_HEAD + 16;
+        let mut past = b.clone();
+        past[t + 12..t + 16].copy_from_slice(&(b.len() as u32).to_le_bytes());
+        assert!(matches!(ExchangeRef::parse(7, &past), Err(WireError::Malformed(m)) if m.contains("offset")));
+        let mut unordered = b.clone();
+        unordered[t + 4..t + 8].copy_from_slice(&((first + 8) as u32).to_le_bytes());
+        assert!(ExchangeRef::parse(7, &unordered).is_err());
+        // a table entry that names another tile than its strip's head
+        let mut named = b.clone();
+        named[t + 8] = 5;
+        let r = ExchangeRef::parse(7, &named).expect("the table is sound");
+        assert!(matches!(r.strips_for(TileId::new(5, 1)).next(), Some(Err(WireError::Malformed(m))) if m.contains("table entry")));
     }
 
     #[test]

@@ -32,7 +32,7 @@ pub use wire::*;
 use serde::Serialize;
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 13;
+pub const PROTOCOL_VERSION: u16 = 14;
 
 /// Why a message was not accepted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -116,7 +116,7 @@ mod tests {
         // y -1 = zigzag 01, heading NW = 3, route 0, nav None = 0.
         assert_eq!(
             encode(run, &m),
-            vec![0x0d, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
+            vec![0x0e, 0x88, 0x8e, 0x98, 0xa8, 0xc0, 0xe0, 0x80, 0x81, 0x01, 0x01, 0xac, 0x02, 0x03, 0x02, 0x01, 0x03, 0x00, 0x00]
         );
         // a report with the next query: variant 2, step 4, uav 1, from (0, 0), to (1, 0) =
         // zigzag 02 00, heading NW = 3, mode Info = 1, route 0, nav None
@@ -130,13 +130,13 @@ mod tests {
             route: 0,
             nav: None,
         };
-        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0d, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
+        assert_eq!(encode(7, &UavRequest::Advance(m)), vec![0x0e, 0x07, 0x02, 0x04, 0x01, 0x00, 0x00, 0x02, 0x00, 0x03, 0x01, 0x00, 0x00]);
         let c = Control::RunUntil(5);
-        assert_eq!(encode(7, &c), vec![0x0d, 0x07, 0x00, 0x05]);
+        assert_eq!(encode(7, &c), vec![0x0e, 0x07, 0x00, 0x05]);
         // a beacon: version, run 7, step 9, Some, pos and vel as little-endian f64 pairs,
         // arrived = 1
         let b = Beacon { step: 9, nav: Some(Nav { pos: DVec2::new(1.5, -2.0), vel: DVec2::new(0.25, 0.0), arrived: true }) };
-        let mut want = vec![0x0d, 0x07, 0x09, 0x01];
+        let mut want = vec![0x0e, 0x07, 0x09, 0x01];
         for f in [1.5f64, -2.0, 0.25, 0.0] {
             want.extend(f.to_le_bytes());
         }
@@ -159,7 +159,7 @@ mod tests {
         };
         // version 13, run 7, from 1, pid 2, sent 3, 2 frames: Publish (0) Control (0) origin 4,
         // 2 bytes aa bb; Notify (4) Orchestrator (2)
-        assert_eq!(encode(7, &b), vec![0x0d, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
+        assert_eq!(encode(7, &b), vec![0x0e, 0x07, 0x01, 0x02, 0x03, 0x02, 0x00, 0x00, 0x04, 0x02, 0xaa, 0xbb, 0x04, 0x02]);
     }
 
     #[test]

@@ -307,12 +307,17 @@ impl Agent {
             if tile.inbox.contains_key(&(epoch, exchange, step, *from)) {
                 continue;
             }
-            sub.for_each_sample(|bytes| {
+            // up to the message of the exchange collected: what came after it stays queued
+            // (a neighbour is at most one exchange ahead), and no receive finds the port empty
+            sub.take_while(|bytes| {
                 *messages += 1;
                 // decoded into a vector handed back after use: no allocation
                 let m = match ExchangeRef::parse_with(run, bytes, tile.spare_moves()) {
                     Ok(m) => m,
-                    Err(e) => return drop_msg(&mut tile.dropped, "exchange", e),
+                    Err(e) => {
+                        drop_msg(&mut tile.dropped, "exchange", e);
+                        return true;
+                    }
                 };
                 let e = m.epoch;
                 let key = (e, m.exchange, m.step, *from);
@@ -335,6 +340,7 @@ impl Agent {
                             }
                         }
                         tile.inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
+                        return false;
                     }
                     Sorted::Later => match m.strips_for(me).map(|s| s.map(|s| s.to_strip())).collect() {
                         Ok(strips) => {
@@ -354,6 +360,7 @@ impl Agent {
                         tile.give_back(m.moves);
                     }
                 }
+                true
             })?;
         }
         Ok(())

@@ -112,6 +112,19 @@ impl<T> Subscriber<T> {
         self.for_each_sample_from(|_, bytes| f(bytes))
     }
 
+    /// Call `f` with the payload of each sample while it returns `true`: the samples after
+    /// the one it said `false` to stay queued (a receiver that has what it waits for saves
+    /// the receive that would find the port empty).
+    pub fn take_while(&self, mut f: impl FnMut(&[u8]) -> bool) -> Result<(), IpcError> {
+        loop {
+            match self.port.receive() {
+                Ok(Some(sample)) if f(sample.payload()) => {}
+                Ok(_) => return Ok(()),
+                Err(e) => return Err(port_err("receive", &self.name, e)),
+            }
+        }
+    }
+
     /// [`Subscriber::for_each_sample`], with the publisher each sample came from.
     pub fn for_each_sample_from(&self, mut f: impl FnMut(PublisherId, &[u8])) -> Result<(), IpcError> {
         loop {
