@@ -9,6 +9,23 @@ use std::sync::OnceLock;
 
 static INSTALLED: OnceLock<fn() -> u64> = OnceLock::new();
 
+thread_local! {
+    // const-initialised, no destructor: reading it never allocates (it is read from inside
+    // the allocator)
+    static THREAD: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// The allocations and reallocations this thread made so far through a [`Counting`]
+/// allocator: a test counts its own, whatever the test threads beside it do.
+pub fn this_thread() -> u64 {
+    THREAD.with(|c| c.get())
+}
+
+fn count_thread() {
+    // `try_with`: nothing to count once the thread's locals are gone
+    let _ = THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
 /// Say where this process's count is (`main`, once: `install(|| ALLOC.count())`).
 pub fn install(count: fn() -> u64) {
     let _ = INSTALLED.set(count);
@@ -46,11 +63,13 @@ impl<A> Counting<A> {
 unsafe impl<A: GlobalAlloc> GlobalAlloc for Counting<A> {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         self.count.fetch_add(1, Ordering::Relaxed);
+        count_thread();
         // SAFETY: the caller's contract is `inner`'s.
         unsafe { self.inner.alloc(layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
         self.count.fetch_add(1, Ordering::Relaxed);
+        count_thread();
         // SAFETY: as above.
         unsafe { self.inner.alloc_zeroed(layout) }
     }
@@ -60,6 +79,7 @@ unsafe impl<A: GlobalAlloc> GlobalAlloc for Counting<A> {
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         self.count.fetch_add(1, Ordering::Relaxed);
+        count_thread();
         // SAFETY: as above.
         unsafe { self.inner.realloc(ptr, layout, new_size) }
     }
@@ -86,5 +106,8 @@ mod tests {
             a.dealloc(z, layout);
         }
         assert_eq!(a.count(), 3, "alloc, realloc, alloc_zeroed; a free is no allocation");
+        // this thread's count has the same three (the test binary's own allocator is not a
+        // `Counting` one, so nothing else adds to it)
+        assert_eq!(this_thread(), 3);
     }
 }

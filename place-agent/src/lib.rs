@@ -10,3 +10,7 @@ pub use tile::{StepOutcome, TileModel, TileParams};
 /// The process: a thin iceoryx2 adapter around the model (feature `process`).
 #[cfg(feature = "process")]
 pub mod agent;
+
+/// Counted allocations of the model (unit tests under a counting allocator).
+#[cfg(test)]
+mod allocations;

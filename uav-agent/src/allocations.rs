@@ -1,11 +1,12 @@
 //! Deciding a step allocates nothing: a UAV's step stays off the allocator (issue "Close to
-//! its own ceiling", "no allocation per step"). Counted with the same allocator the agents
-//! run under (`msgs::alloc::Counting`); one test in this binary, so nothing else allocates
-//! while it counts.
+//! its own ceiling", "no allocation per step"). Counted with the allocator the agents
+//! run under (`msgs::alloc::Counting`), on the test's own thread
+//! (`msgs::alloc::this_thread`): the unit tests beside it do not count.
 
+use crate::{decide, UavParams};
 use msgs::{window_offsets, Cell, Heading, Scenario, SensedTarget, UavState, Window};
-use uav_agent::{decide, UavParams};
 
+/// The unit tests' allocator: counting, so that a test can count its own thread's.
 #[global_allocator]
 static ALLOC: msgs::alloc::Counting<std::alloc::System> = msgs::alloc::Counting::new(std::alloc::System);
 
@@ -49,11 +50,11 @@ fn deciding_a_step_allocates_nothing() {
         .collect();
     let mut modes = std::collections::BTreeSet::new();
     let mut moves = Vec::with_capacity(windows.len());
-    let before = ALLOC.count();
+    let before = msgs::alloc::this_thread();
     for (w, state) in &windows {
         moves.push(decide(&p, None, w, *state, w.step).expect("a window of the UAV's cell"));
     }
-    let allocations = ALLOC.count() - before;
+    let allocations = msgs::alloc::this_thread() - before;
     for m in &moves {
         modes.insert(m.mode.name());
     }

@@ -1,11 +1,12 @@
 //! A tile's step, its windows and its strips allocate nothing once their buffers have grown
 //! (issue "Close to its own ceiling", "no allocation per step"). Counted with the allocator
-//! the agents run under (`msgs::alloc::Counting`); one test in this binary, so nothing else
-//! allocates while it counts.
+//! the agents run under (`msgs::alloc::Counting`), on the test's own thread
+//! (`msgs::alloc::this_thread`): the unit tests beside it do not count.
 
+use crate::TileModel;
 use msgs::{Cell, Heading, Mode, Move, Scenario, TileId, Tiling, UavState, Window};
-use place_agent::TileModel;
 
+/// The unit tests' allocator: counting, so that a test can count its own thread's.
 #[global_allocator]
 static ALLOC: msgs::alloc::Counting<std::alloc::System> = msgs::alloc::Counting::new(std::alloc::System);
 
@@ -42,11 +43,11 @@ fn a_tile_step_and_what_it_serves_allocate_nothing() {
     for t in 2..=40 {
         step(&mut tile, t, &mut window, &mut strips);
     }
-    let before = ALLOC.count();
+    let before = msgs::alloc::this_thread();
     for t in 41..=240 {
         step(&mut tile, t, &mut window, &mut strips);
     }
-    let allocations = ALLOC.count() - before;
+    let allocations = msgs::alloc::this_thread() - before;
     assert_eq!(allocations, 0, "200 steps made {allocations} allocations");
     // the fields moved under the UAVs (the window is of the same offsets, further east)
     assert_eq!(window.sigma.len(), first.sigma.len());
