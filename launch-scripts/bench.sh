@@ -4,7 +4,7 @@
 # healed wake-ups, identity of the folders). Builds the release binaries if needed.
 #   launch-scripts/bench.sh                       paper-100 on 4x4 tiles, 2000 steps, 3 runs
 #   launch-scripts/bench.sh --suite               the three cases with targets
-#   launch-scripts/bench.sh --scale               swarm-200 on 2x2, 4x4, 8x8, the wake-up ceiling, the 8x8 CPU budget
+#   launch-scripts/bench.sh --scale               swarm-200 on 2x2, 4x4, 8x8, each run against its own wake-up ceiling, the 8x8 CPU budget
 #   launch-scripts/bench.sh --scenario paper-50 --tiles 2x2 --steps 3000 --runs 5
 #   launch-scripts/bench.sh --compare-sched --runs 5   one case under each scheduling policy
 # Every option is the orchestrator's: see `target/release/orchestrator bench --help`.

@@ -660,12 +660,8 @@ impl<'a> ExchangeRef<'a> {
         let start = le_u32(e, 4) as usize;
         let end = self.table.get((i + 1) * STRIP_ENTRY..).filter(|t| !t.is_empty()).map_or(self.b.len(), |t| le_u32(t, 4) as usize);
         let s = read_strip(&mut Reader { b: &self.b[start..end], at: 0 })?;
-        if s.to != TileId::new(le_u16(e, 0), le_u16(e, 2)) {
-            return Err(malformed(format!(
-                "strip {i} is for {} but its table entry names {}",
-                s.to,
-                TileId::new(le_u16(e, 0), le_u16(e, 2))
-            )));
+        if s.to != entry_tile(e) {
+            return Err(malformed(format!("strip {i} is for {} but its table entry names {}", s.to, entry_tile(e))));
         }
         Ok(s)
     }
@@ -678,12 +674,13 @@ impl<'a> ExchangeRef<'a> {
     /// The strips addressed to `me`, each checked as it is read (the others are not touched:
     /// the table says where each strip lies).
     pub fn strips_for(&self, me: TileId) -> impl Iterator<Item = Result<StripRef<'a>, WireError>> + '_ {
-        self.table
-            .chunks_exact(STRIP_ENTRY)
-            .enumerate()
-            .filter(move |(_, e)| TileId::new(le_u16(e, 0), le_u16(e, 2)) == me)
-            .map(move |(i, _)| self.strip(i))
+        self.table.chunks_exact(STRIP_ENTRY).enumerate().filter(move |(_, e)| entry_tile(e) == me).map(move |(i, _)| self.strip(i))
     }
+}
+
+/// The tile a strip-table entry names.
+fn entry_tile(e: &[u8]) -> TileId {
+    TileId::new(le_u16(e, 0), le_u16(e, 2))
 }
 
 /// A postcard `Vec<Move>` (its length as a varint, then each move) decoded into `out`, which

@@ -216,8 +216,9 @@ struct BenchArgs {
     #[arg(long, conflicts_with_all = ["suite", "scale", "hosts", "sched"])]
     compare_sched: bool,
     /// The built wake-up ceiling (`msgs/examples/wake_ceiling.rs`): run with ports after every
-    /// multi-process run, with the case's tiles and UAVs, to print `run / ceiling` pair by
-    /// pair (`bench.sh --scale` passes it).
+    /// multi-process run, with the case's tiles and UAVs (its payloads have swarm-200's
+    /// sizes, whatever the scenario), to print `run / ceiling` pair by pair (`bench.sh
+    /// --scale` passes it).
     #[arg(long, conflicts_with = "compare_sched")]
     ceiling: Option<PathBuf>,
     /// Steps of each ceiling measurement.

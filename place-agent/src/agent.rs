@@ -321,11 +321,13 @@ impl Agent {
                 };
                 let e = m.epoch;
                 let key = (e, m.exchange, m.step, *from);
-                match at.sort(*from, m.from, e, m.exchange, m.step) {
+                let sorted = at.sort(*from, m.from, e, m.exchange, m.step);
+                // the strips to keep with the message in the inbox, or none: it is dropped
+                let kept = match sorted {
                     // sent before a roll-back: expected while a neighbour recovers, counted only
                     Sorted::Old => {
                         drop_old(&mut tile.dropped, "exchange", format!("of epoch {e} (now {epoch})"));
-                        tile.give_back(m.moves);
+                        None
                     }
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
@@ -339,16 +341,13 @@ impl Agent {
                                 Err(e) => drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}")),
                             }
                         }
-                        tile.inbox.insert(key, Received { moves: m.moves, strips: Vec::new() });
-                        return false;
+                        Some(Vec::new())
                     }
                     Sorted::Later => match m.strips_for(me).map(|s| s.map(|s| s.to_strip())).collect() {
-                        Ok(strips) => {
-                            tile.inbox.insert(key, Received { moves: m.moves, strips });
-                        }
+                        Ok(strips) => Some(strips),
                         Err(e) => {
                             drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
-                            tile.give_back(m.moves);
+                            None
                         }
                     },
                     Sorted::Stray => {
@@ -357,10 +356,17 @@ impl Agent {
                             "exchange",
                             format!("{:?} from {} for step {} on the port of {from} (at step {step})", m.exchange, m.from, m.step),
                         );
-                        tile.give_back(m.moves);
+                        None
                     }
+                };
+                match kept {
+                    Some(strips) => {
+                        tile.inbox.insert(key, Received { moves: m.moves, strips });
+                    }
+                    None => tile.give_back(m.moves),
                 }
-                true
+                // the message collected ends the reading of this port
+                sorted != Sorted::Collecting
             })?;
         }
         Ok(())

@@ -447,11 +447,9 @@ impl TileModel {
             }
             self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
         }
-        let mut uav_cells = std::mem::take(&mut self.uav_cells);
-        uav_cells.clear();
-        uav_cells.extend(moves.iter().map(|m| m.to));
-        path_update_with(&ext, &need, &mut self.sigma, &uav_cells, &self.p.path, &mut self.path_scratch);
-        self.uav_cells = uav_cells;
+        self.uav_cells.clear();
+        self.uav_cells.extend(moves.iter().map(|m| m.to));
+        path_update_with(&ext, &need, &mut self.sigma, &self.uav_cells, &self.p.path, &mut self.path_scratch);
 
         // 5. Coverage (kept incrementally above) and targets found.
         let own = self.own;

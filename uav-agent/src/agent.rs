@@ -246,8 +246,8 @@ impl Uav {
     fn on_control(&mut self) -> Result<Flow> {
         let mut ctl = std::mem::take(&mut self.control_buf);
         self.control.drain(self.run, &mut ctl)?;
+        // drained by `take_control`, whether it stops early or not
         let flow = self.take_control(&mut ctl);
-        ctl.clear();
         self.control_buf = ctl;
         flow
     }
