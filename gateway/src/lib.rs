@@ -211,6 +211,9 @@ struct Gateway {
     /// hosts each is forwarded to.
     events: Vec<(EventRoute, Vec<u16>)>,
     proxy_pubs: HashMap<(TopicRoute, u16, u32), Kept<Publisher<Raw>>>,
+    /// This host's control board: every control message published here is counted on it,
+    /// as the orchestrator does on host 0 (`msgs::board::ControlGate`).
+    control_gate: msgs::board::ControlGate,
     proxy_clients: HashMap<(EndpointRoute, u16, u32), Kept<Client<Raw, Raw>>>,
     /// Requests sent here for another host: (its host, its sequence number, the reply).
     pending: Vec<(u16, u64, Reply<Raw>)>,
@@ -386,6 +389,7 @@ impl Gateway {
             next_seq: 1,
             events,
             proxy_pubs: HashMap::new(),
+            control_gate: msgs::board::ControlGate::open(&bus.cfg.global.prefix.to_string())?,
             proxy_clients: HashMap::new(),
             pending: Vec::new(),
             notifiers: HashMap::new(),
@@ -528,8 +532,12 @@ impl Gateway {
         let p = self.proxy_pubs.get_mut(&k).expect("inserted");
         p.used = self.clock;
         p.port.send_bytes(bytes)?;
-        if route == TopicRoute::Control && msgs::decode::<Control>(self.run, bytes) == Ok(Control::Shutdown) {
-            self.shutdown = true;
+        if route == TopicRoute::Control {
+            // counted after it is sent and before its audience is woken (below)
+            self.control_gate.sent();
+            if msgs::decode::<Control>(self.run, bytes) == Ok(Control::Shutdown) {
+                self.shutdown = true;
+            }
         }
         let (plan, host) = (&self.plan, self.host);
         let n = self.wake_lists.entry(route).or_insert_with(|| plan.wake_on_delivery(route, host)).len();

@@ -126,6 +126,47 @@ impl ProgressBoard {
     }
 }
 
+/// Whether the control topic (`service::control`) holds anything new, without touching it.
+///
+/// An empty `receive` on a subscriber walks a dozen cold cache lines of iceoryx2's state,
+/// and every agent read the control topic on every wake-up, although it carries a message
+/// only every few steps. So whoever publishes on it on a host (the orchestrator; on another
+/// host, its gateway) counts each message on the namespace's control board *after* sending
+/// it ([`ControlGate::sent`]), and a reader drains the topic only when the count moved
+/// since it last looked ([`ControlGate::moved`]).
+///
+/// Why nothing is missed: a count the reader sees covers every message sent before it, and
+/// a message whose count it has not seen yet is followed by its count, then by whatever
+/// the sender does next: the wake-ups of its audience, or (the clock) *count; fence; read
+/// the reports*, against the tile's *report; fence; look* (`supervisor::advance_clock`).
+/// A message that wakes no one (the clock said again while UAVs restart) is read on the
+/// reader's next tick, as before.
+pub struct ControlGate {
+    board: ProgressBoard,
+    seen: u64,
+}
+
+impl ControlGate {
+    /// Open (or create) the control board of the namespace `prefix`.
+    pub fn open(prefix: &str) -> Result<ControlGate, IpcError> {
+        Ok(ControlGate { board: ProgressBoard::open_named(crate::service::control_board(prefix), 1)?, seen: 0 })
+    }
+
+    /// The sender's half: one more message is on the topic (call after sending it).
+    pub fn sent(&self) {
+        self.board.add(0, 1);
+    }
+
+    /// The reader's half: whether messages were counted since the last call that returned
+    /// true (then drain the topic).
+    pub fn moved(&mut self) -> bool {
+        let now = self.board.read(0);
+        let moved = now != self.seen;
+        self.seen = now;
+        moved
+    }
+}
+
 impl Drop for ProgressBoard {
     fn drop(&mut self) {
         // SAFETY: the mapping made in `open`, unmapped once.
@@ -143,6 +184,26 @@ mod tests {
 
     fn remove(prefix: &str) {
         let _ = std::fs::remove_file(format!("/dev/shm/{}", crate::service::progress_board(prefix)));
+    }
+
+    #[test]
+    fn a_control_gate_moves_once_for_each_batch_of_messages_sent_before_it_looks() {
+        let p = prefix("control");
+        let sender = ControlGate::open(&p).unwrap();
+        let mut reader = ControlGate::open(&p).unwrap();
+        assert!(!reader.moved(), "nothing sent yet");
+        sender.sent();
+        assert!(reader.moved(), "one message counted");
+        assert!(!reader.moved(), "no message since");
+        sender.sent();
+        sender.sent();
+        assert!(reader.moved(), "two messages, one drain");
+        assert!(!reader.moved());
+        // a reader that opens late (a replacement) drains what is there at once
+        let mut late = ControlGate::open(&p).unwrap();
+        assert!(late.moved());
+        drop((sender, reader, late));
+        let _ = std::fs::remove_file(format!("/dev/shm/{}", crate::service::control_board(&p)));
     }
 
     #[test]

@@ -102,13 +102,81 @@ pub fn strip_len(cells: usize, nav: bool, targets: usize) -> usize {
     pad8(STRIP_HEAD + planes_len(cells, nav) + targets * RECORD)
 }
 
-fn strip_len_of(s: &Strip) -> usize {
-    strip_len(s.tau.len(), !s.nav.is_empty(), s.targets.len())
-}
-
 /// The bytes of an exchange whose moves encode to `moves_len` bytes, with `strips`.
 pub fn exchange_len(moves_len: usize, strips: &[Strip]) -> usize {
-    HEADER + EXCHANGE_HEAD + pad8(moves_len) + strips.len() * STRIP_ENTRY + strips.iter().map(strip_len_of).sum::<usize>()
+    exchange_len_from(moves_len, strips)
+}
+
+/// The bytes of an exchange whose moves encode to `moves_len` bytes, with the strips of `src`.
+pub fn exchange_len_from(moves_len: usize, src: &(impl StripSource + ?Sized)) -> usize {
+    HEADER + EXCHANGE_HEAD + pad8(moves_len) + src.count() * STRIP_ENTRY + (0..src.count()).map(|i| src.head(i).len()).sum::<usize>()
+}
+
+/// What one strip of an exchange is, before its cells: whom it is for, its rectangle,
+/// whether it carries the guiding field, and how many target records follow its cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StripHead {
+    pub to: TileId,
+    pub rect: crate::grid::Rect,
+    pub nav: bool,
+    pub targets: usize,
+}
+
+impl StripHead {
+    fn len(&self) -> usize {
+        strip_len(self.rect.area(), self.nav, self.targets)
+    }
+}
+
+/// Where an exchange's strips are written from: owned [`Strip`]s, or a tile's fields where
+/// they lie (the place agent writes its cells straight into the loaned sample, with no
+/// copy of its own in between). The bytes are the same either way.
+pub trait StripSource {
+    /// How many strips.
+    fn count(&self) -> usize;
+    /// Strip `i`'s head.
+    fn head(&self, i: usize) -> StripHead;
+    /// Strip `i`'s cells, row-major over its rectangle: tau, eps, sigma, then the guiding
+    /// field when the head says so, then the known-obstacle flags, each through `out`.
+    fn cells(&self, i: usize, out: &mut CellSink<'_, '_>);
+    /// Strip `i`'s target records (as many as its head says), each through `f`.
+    fn targets(&self, i: usize, f: &mut dyn FnMut(&TargetRecord));
+}
+
+impl StripSource for [Strip] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn head(&self, i: usize) -> StripHead {
+        let s = &self[i];
+        debug_assert_eq!(s.tau.len(), s.rect.area());
+        StripHead { to: s.to, rect: s.rect, nav: !s.nav.is_empty(), targets: s.targets.len() }
+    }
+    fn cells(&self, i: usize, out: &mut CellSink<'_, '_>) {
+        let s = &self[i];
+        out.planes([&s.tau, &s.eps, &s.sigma, &s.nav], &s.known);
+    }
+    fn targets(&self, i: usize, f: &mut dyn FnMut(&TargetRecord)) {
+        self[i].targets.iter().for_each(f);
+    }
+}
+
+/// The part of a [`Writer`] a [`StripSource`] writes its cells through: runs of `f64`s and
+/// of flags, little-endian, in the order the layout has them.
+pub struct CellSink<'w, 'a>(&'w mut Writer<'a>);
+
+impl CellSink<'_, '_> {
+    /// Values of one field plane (or a run of them: a row).
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.0.f64s(v);
+    }
+    /// Known-obstacle flags (or a run of them).
+    pub fn flags(&mut self, v: &[bool]) {
+        self.0.flags(v);
+    }
+    fn planes(&mut self, p: [&[f64]; 4], flags: &[bool]) {
+        self.0.planes(p, flags);
+    }
 }
 
 /// The postcard bytes of `moves` inside an exchange.
@@ -241,13 +309,27 @@ pub fn write_window(out: &mut [MaybeUninit<u8>], run: u64, epoch: u32, w: &Windo
 /// Write an exchange into `out`, whose length must be [`exchange_len`] of the same moves
 /// and strips (each strip's fields must have its rectangle's cells).
 pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Exchange, from: TileId, moves: &[Move], strips: &[Strip]) {
+    write_exchange_from(out, stamp, exchange, from, moves, strips)
+}
+
+/// [`write_exchange`] with the strips of `src`: `out`'s length must be
+/// [`exchange_len_from`]`(moves_len(moves), src)`.
+pub fn write_exchange_from(
+    out: &mut [MaybeUninit<u8>],
+    stamp: Stamp,
+    exchange: Exchange,
+    from: TileId,
+    moves: &[Move],
+    src: &(impl StripSource + ?Sized),
+) {
     let m = moves_len(moves);
-    let len = exchange_len(m, strips);
+    let len = exchange_len_from(m, src);
+    let strips = src.count();
     assert_eq!(out.len(), len, "an exchange's buffer has its exact length");
     let mut o = Writer::new(out);
     o.header(KIND_EXCHANGE, exchange_code(exchange), stamp, len);
     o.tile(from);
-    o.u16(strips.len() as u16);
+    o.u16(strips as u16);
     o.u16(0);
     o.u32(m as u32);
     o.u32(0);
@@ -257,27 +339,29 @@ pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Excha
     // SAFETY: the range was just initialised (zeroed).
     let dst = unsafe { std::slice::from_raw_parts_mut(o.buf[at..at + m].as_mut_ptr().cast::<u8>(), m) };
     postcard::to_slice(moves, dst).expect("the moves fit their own size");
-    let mut offset = o.at + strips.len() * STRIP_ENTRY;
-    for s in strips {
-        o.tile(s.to);
+    let mut offset = o.at + strips * STRIP_ENTRY;
+    for i in 0..strips {
+        let h = src.head(i);
+        o.tile(h.to);
         o.u32(offset as u32);
-        offset += strip_len_of(s);
+        offset += h.len();
     }
-    for s in strips {
+    for i in 0..strips {
+        let h = src.head(i);
         let start = o.at;
-        let n = s.tau.len();
-        let nav = !s.nav.is_empty();
-        debug_assert_eq!(n, s.rect.area());
-        o.tile(s.to);
-        o.u8(nav as u8);
+        o.tile(h.to);
+        o.u8(h.nav as u8);
         o.u8(0);
-        o.u16(s.targets.len() as u16);
-        o.i32(s.rect.x0);
-        o.i32(s.rect.y0);
-        o.i32(s.rect.w);
-        o.i32(s.rect.h);
-        o.planes([&s.tau, &s.eps, &s.sigma, &s.nav], &s.known);
-        for r in &s.targets {
+        o.u16(h.targets as u16);
+        o.i32(h.rect.x0);
+        o.i32(h.rect.y0);
+        o.i32(h.rect.w);
+        o.i32(h.rect.h);
+        src.cells(i, &mut CellSink(&mut o));
+        assert_eq!(o.at - start, STRIP_HEAD + planes_len(h.rect.area(), h.nav), "strip {i}'s cells fill its rectangle");
+        let mut records = 0;
+        src.targets(i, &mut |r| {
+            records += 1;
             o.u16(r.id);
             o.u8(r.found.is_some() as u8 | (r.signal.is_some() as u8) << 1);
             o.u8(0);
@@ -285,8 +369,9 @@ pub fn write_exchange(out: &mut [MaybeUninit<u8>], stamp: Stamp, exchange: Excha
             o.u32(r.found.unwrap_or(0));
             o.u32(r.last_visit);
             o.u32(r.signal.unwrap_or(0));
-        }
-        o.pad_to(start + strip_len_of(s));
+        });
+        assert_eq!(records, h.targets, "strip {i}'s target records are as many as its head says");
+        o.pad_to(start + h.len());
     }
     assert_eq!(o.written(), len);
 }

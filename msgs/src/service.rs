@@ -188,6 +188,11 @@ pub fn progress_board(prefix: &str) -> String {
     format!("{prefix}progress.board")
 }
 
+/// The control board of a namespace (`msgs::board::ControlGate`), in `/dev/shm`.
+pub fn control_board(prefix: &str) -> String {
+    format!("{prefix}control.board")
+}
+
 /// The heal board of a namespace (`msgs::board::ProgressBoard::open_heals`), in `/dev/shm`.
 pub fn heal_board(prefix: &str) -> String {
     format!("{prefix}heals.board")

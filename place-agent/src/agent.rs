@@ -22,11 +22,11 @@
 mod protocol;
 
 use anyhow::{bail, Context, Result};
-use msgs::board::ProgressBoard;
+use msgs::board::{ControlGate, ProgressBoard};
 use msgs::ipc::{self, Bus, Flow, Listener, Notifier, Publisher, Request, RunBus, Server, Subscriber, WaitStats, Waiter, Wake};
-use msgs::layout::{ExchangeMsg, ExchangeRef, Stamp, WindowMsg};
+use msgs::layout::{ExchangeMsg, ExchangeRef, Stamp, StripHead, WindowMsg};
 use msgs::progress::{completes, progress, Exchange};
-use msgs::{hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, Strip, TileId, ToOrchestrator, UavRequest};
+use msgs::{hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest};
 use protocol::{drop_msg, drop_old, Held, PendingReport, Phase, Received, Sorted, Tile};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -54,7 +54,12 @@ struct Ports {
     neighbours_pub: Publisher<ExchangeMsg>,
     report_pub: Publisher<ToOrchestrator>,
     control: Subscriber<Control>,
-    neighbour_subs: Vec<(TileId, Subscriber<ExchangeMsg>)>,
+    /// Whether `control` holds anything new (read in its place: `msgs::board::ControlGate`).
+    control_gate: ControlGate,
+    /// Each neighbour's exchange port, with its slot on this host's progress board when it
+    /// lives on this host (its progress is raised only after its exchange is sent, so a slot
+    /// below the exchange collected means an empty port: it is not read).
+    neighbour_subs: Vec<(TileId, Subscriber<ExchangeMsg>, Option<usize>)>,
     neighbour_events: Vec<Notifier>,
     /// This tile's progress: its slot on its host's board, and its topic when a tile two away
     /// lives on another host (the gateways carry that; `msgs::board`).
@@ -79,8 +84,8 @@ struct Agent {
     wait_stats: WaitStats,
     /// Reused for reading progress values.
     board_buf: Vec<Result<u64, msgs::WireError>>,
-    /// The strips of the next exchange, one per neighbour, and its moves (reused).
-    strips: Vec<Strip>,
+    /// The heads of the next exchange's strips, one per neighbour, and its moves (reused).
+    strips: Vec<StripHead>,
     moves: Vec<Move>,
     /// Reused by `announce` and `receive_control`: no allocation per step.
     fresh: Vec<bool>,
@@ -147,9 +152,13 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
         neighbours_pub: bus.publisher(&service::tile_neighbours(s, &cfg.tiling, id)).with_context(|| c("neighbours publisher"))?,
         report_pub: bus.publisher(&service::reports(s, &cfg.tiling)).with_context(|| c("report publisher"))?,
         control: bus.subscriber(&service::control()).with_context(|| c("control subscriber"))?,
+        control_gate: ControlGate::open(&bus.cfg.global.prefix.to_string()).with_context(|| c("control board"))?,
         neighbour_subs: neighbours
             .iter()
-            .map(|&n| Ok((n, bus.subscriber(&service::tile_neighbours(s, &cfg.tiling, n))?)))
+            .map(|&n| {
+                let local = plan.is_none_or(|plan| plan.tile_host(n) == bus.host);
+                Ok((n, bus.subscriber(&service::tile_neighbours(s, &cfg.tiling, n))?, local.then(|| cfg.tiling.slot(n))))
+            })
             .collect::<Result<_, ipc::IpcError>>()
             .with_context(|| c("neighbour subscribers"))?,
         neighbour_events: neighbours
@@ -210,7 +219,11 @@ impl Agent {
                 if !orchestrator.alive() {
                     bail!("tile {}: the orchestrator (pid {}) is gone; exiting", tile.id, tile.cfg.orchestrator_pid);
                 }
-                if last_progress.elapsed() > Duration::from_secs(10) && !matches!(tile.phase, Phase::Done { .. }) {
+                // the step is compared tick by tick: no clock read on the step path
+                if tile.step != last_step {
+                    last_step = tile.step;
+                    last_progress = Instant::now();
+                } else if last_progress.elapsed() > Duration::from_secs(10) && !matches!(tile.phase, Phase::Done { .. }) {
                     let (phase, expected, reports) = (tile.phase.name(), tile.expected.len(), tile.phase.reports().map_or(0, |r| r.len()));
                     warn!(step = tile.step, phase, expected, reports, "no progress for 10 s");
                     last_progress = Instant::now();
@@ -219,10 +232,6 @@ impl Agent {
             let before = tile.at();
             self.pump(bus, &mut ports)?;
             self.open_ahead(bus, &mut ports)?;
-            if self.tile.step != last_step {
-                last_step = self.tile.step;
-                last_progress = Instant::now();
-            }
             Ok(match (self.tile.shutdown, self.tile.at() != before) {
                 (true, _) => Flow::Stop,
                 (false, true) => Flow::Progressed,
@@ -271,6 +280,9 @@ impl Agent {
         // clock and then looks at the reports, or this read sees its clock (see the
         // supervisor's `advance_clock`).
         std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
+        if !p.control_gate.moved() {
+            return Ok(());
+        }
         let mut ctl = std::mem::take(&mut self.control);
         p.control.drain(self.run, &mut ctl)?;
         for c in ctl.drain(..) {
@@ -303,8 +315,15 @@ impl Agent {
         let tile = &mut self.tile;
         let (messages, arriving) = (&mut self.messages, &mut self.arriving);
         let own = tile.model.own();
-        for (from, sub) in &p.neighbour_subs {
+        let want = progress(epoch, step, exchange);
+        for (from, sub, slot) in &p.neighbour_subs {
             if tile.inbox.contains_key(&(epoch, exchange, step, *from)) {
+                continue;
+            }
+            // a neighbour on this host that has not published the exchange yet: its port
+            // holds nothing to collect (what it holds of older epochs waits there), and an
+            // empty receive touches a dozen cold lines of iceoryx2's state
+            if slot.is_some_and(|s| p.board.read(s) < want) {
                 continue;
             }
             // up to the message of the exchange collected: what came after it stays queued
@@ -378,14 +397,15 @@ impl Agent {
     fn publish_exchange(&mut self, p: &mut Ports, exchange: Exchange, step: u32, with_moves: bool) -> Result<()> {
         // the strips of the tile as it is: S(step - 1) before a step, S(step) after a roll-back
         let t = &self.tile;
-        t.model.strips_into(&t.cfg.tiling, &t.neighbours, &mut self.strips);
+        t.model.strip_heads_into(&t.cfg.tiling, &t.neighbours, &mut self.strips);
         let mut moves = std::mem::take(&mut self.moves);
         moves.clear();
         if with_moves {
             moves.extend(t.phase.reports().into_iter().flat_map(|r| r.values()));
         }
         let stamp = Stamp { run: self.run, epoch: t.epoch, step };
-        let sent = p.neighbours_pub.send_exchange(stamp, exchange, t.id, &moves, &self.strips);
+        // the cells go from the fields straight into the loaned sample
+        let sent = p.neighbours_pub.send_exchange(stamp, exchange, t.id, &moves, &t.model.strips(&self.strips));
         self.moves = moves;
         sent?;
         self.messages += 1;

@@ -26,31 +26,40 @@ fn a_tile_step_and_what_it_serves_allocate_nothing() {
     let mut tile = TileModel::new(&s, &tiling, id);
     let own = tiling.rect(id);
     let neighbours = tiling.neighbours(id);
-    let (mut window, mut strips) = (msgs::empty_window(), Vec::new());
-    // two UAVs crossing the tile, one leaving it by the east border
-    let step = |tile: &mut TileModel, t: u32, window: &mut Window, strips: &mut Vec<_>| {
+    let (mut window, mut heads, mut exchange) = (msgs::empty_window(), Vec::new(), Vec::new());
+    let stamp = msgs::layout::Stamp { run: 1, epoch: 0, step: 0 };
+    // two UAVs crossing the tile, one leaving it by the east border; the exchange written
+    // as the agent writes it (the cells from the fields into the sample's bytes)
+    let step = |tile: &mut TileModel, t: u32, window: &mut Window, heads: &mut Vec<_>, exchange: &mut Vec<_>| {
         let a = Cell::new(own.x0 + (t as i32 % (own.w - 1)), own.y0 + 3);
         let b = Cell::new(own.x0 + own.w - 1, own.y0 + 10);
         let moves = [east(t, 1, a), east(t, 2, b)];
         let out = tile.step(t, &moves);
         assert!(out.events.is_empty(), "step {t} had events");
         tile.window_into(t + 1, &UavState { uav: 1, cell: moves[0].to, heading: Heading::E, route: 0, nav: None }, window);
-        tile.strips_into(&tiling, &neighbours, strips);
+        tile.strip_heads_into(&tiling, &neighbours, heads);
+        let src = tile.strips(heads);
+        exchange.resize(msgs::layout::exchange_len_from(msgs::layout::moves_len(&moves), &src), std::mem::MaybeUninit::new(0u8));
+        msgs::layout::write_exchange_from(exchange, stamp, msgs::Exchange::Step, id, &moves, &src);
     };
     // the buffers grow to their size in the first steps
-    step(&mut tile, 1, &mut window, &mut strips);
+    step(&mut tile, 1, &mut window, &mut heads, &mut exchange);
     let first = window.clone();
     for t in 2..=40 {
-        step(&mut tile, t, &mut window, &mut strips);
+        step(&mut tile, t, &mut window, &mut heads, &mut exchange);
     }
     let before = msgs::alloc::this_thread();
     for t in 41..=240 {
-        step(&mut tile, t, &mut window, &mut strips);
+        step(&mut tile, t, &mut window, &mut heads, &mut exchange);
     }
     let allocations = msgs::alloc::this_thread() - before;
     assert_eq!(allocations, 0, "200 steps made {allocations} allocations");
     // the fields moved under the UAVs (the window is of the same offsets, further east)
     assert_eq!(window.sigma.len(), first.sigma.len());
     assert_ne!(window.sigma, first.sigma, "the path pheromone changed");
-    assert_eq!(strips.len(), neighbours.len());
+    assert_eq!(heads.len(), neighbours.len());
+    // SAFETY: every byte of the buffer is initialised (resized with zeros, then written)
+    let bytes: Vec<u8> = exchange.iter().map(|b| unsafe { b.assume_init() }).collect();
+    let parsed = msgs::layout::ExchangeRef::parse(1, &bytes).expect("the last exchange parses");
+    assert_eq!(parsed.moves.len(), 2);
 }

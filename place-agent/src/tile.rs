@@ -25,6 +25,7 @@
 //! map in one tile does.
 
 use crate::field::{deposit, nav_warmup, path_update_with, Diffuser, Diffusion, PathParams, PathScratch};
+use msgs::layout::{CellSink, StripHead, StripSource};
 use msgs::{
     window_offsets, Cell, CellFields, Event, Move, Peer, Rect, Scenario, SensedTarget, Strip, TargetRecord, TileCheckpoint, TileId, Tiling,
     UavState, Window,
@@ -511,6 +512,26 @@ impl TileModel {
         }
     }
 
+    /// The heads of every neighbour's strip of the current state (one per neighbour, in
+    /// `neighbours` order) into `heads`: with [`TileModel::strips`], what an exchange is
+    /// written from, the cells read where they lie.
+    pub fn strip_heads_into(&self, tiling: &Tiling, neighbours: &[TileId], heads: &mut Vec<StripHead>) {
+        heads.clear();
+        heads.extend(neighbours.iter().map(|&n| {
+            let rect = msgs::bounds::strip_rect(&self.own, &tiling.rect(n), self.p.halo + 1, &self.p.map);
+            // as `strip_into` has it: an empty strip carries no guiding field
+            let nav = self.p.nav.is_some() && rect.area() > 0;
+            StripHead { to: n, rect, nav, targets: self.targets.iter().filter(|r| rect.contains(r.cell)).count() }
+        }));
+    }
+
+    /// The strips of `heads` (from [`TileModel::strip_heads_into`]), read from this tile's
+    /// fields as an exchange is written: the same bytes as the strips of
+    /// [`TileModel::strips_into`], without the copy into them.
+    pub fn strips<'a>(&'a self, heads: &'a [StripHead]) -> StripsOf<'a> {
+        StripsOf { model: self, heads }
+    }
+
     /// Take a neighbour's strip into the halo. Returns false (and changes nothing) if the
     /// strip does not fit this tile's halo.
     pub fn apply_strip(&mut self, s: &Strip) -> bool {
@@ -648,6 +669,34 @@ fn gather<T: Copy>(layout: &Rect, part: &Rect, src: &[T], dst: &mut Vec<T>) {
     }
 }
 
+/// A tile's strips for its neighbours, read from its fields where they lie
+/// ([`TileModel::strips`]).
+pub struct StripsOf<'a> {
+    model: &'a TileModel,
+    heads: &'a [StripHead],
+}
+
+impl StripSource for StripsOf<'_> {
+    fn count(&self) -> usize {
+        self.heads.len()
+    }
+    fn head(&self, i: usize) -> StripHead {
+        self.heads[i]
+    }
+    fn cells(&self, i: usize, out: &mut CellSink<'_, '_>) {
+        let (m, h) = (self.model, &self.heads[i]);
+        let planes: [&[f64]; 4] = [&m.tau, &m.eps, &m.sigma, if h.nav { &m.nav } else { &[] }];
+        for p in planes.into_iter().filter(|p| !p.is_empty()) {
+            rows(&m.ext, &h.rect).for_each(|r| out.f64s(&p[r]));
+        }
+        rows(&m.ext, &h.rect).for_each(|r| out.flags(&m.known[r]));
+    }
+    fn targets(&self, i: usize, f: &mut dyn FnMut(&TargetRecord)) {
+        let rect = self.heads[i].rect;
+        self.model.targets.iter().filter(|r| rect.contains(r.cell)).for_each(f);
+    }
+}
+
 /// A strip with nothing in it, to be filled by [`TileModel::strip_into`].
 pub fn empty_strip() -> Strip {
     Strip {
@@ -776,6 +825,49 @@ mod tests {
             assert!(want.tau.iter().any(|&v| v != 0.0) || want.eps.iter().any(|&v| v != 0.0), "the strip for {n} carries something");
             assert_eq!(wire.strips_for(n).map(|s| s.unwrap().to_strip()).collect::<Vec<_>>(), vec![want]);
         }
+    }
+
+    /// The exchange written from the fields where they lie has the bytes of the one written
+    /// from gathered strips: with and without the guiding field, on an interior tile (eight
+    /// neighbours) and on edge and corner tiles, with targets in the strips.
+    #[test]
+    fn strips_written_in_place_are_the_bytes_of_gathered_strips() {
+        let stamp = msgs::layout::Stamp { run: 7, epoch: 2, step: 9 };
+        let nav = nav_scenario();
+        let nav_tiling = Tiling::even(100, 100, 3, 3, 1).unwrap();
+        let (s, tiling, busy) = busy_tile();
+        let mut cases = vec![(s, tiling, busy)];
+        for id in [TileId::new(1, 1), TileId::new(0, 2)] {
+            let mut t = TileModel::new(&nav, &nav_tiling, id);
+            let c = nav_tiling.rect(id).cells().nth(40).unwrap();
+            t.step(1, &[Move { step: 1, ..move_to(0, c, c.offset(1, 0)) }]);
+            cases.push((nav.clone(), nav_tiling.clone(), t));
+        }
+        // every tile of swarm-200 on 8x8: targets lie in some strips
+        let swarm = msgs::Scenario::preset("swarm-200").unwrap();
+        let swarm_tiling = Tiling::even(200, 200, 8, 8, 1).unwrap();
+        cases.extend(swarm_tiling.tiles().map(|id| (swarm.clone(), swarm_tiling.clone(), TileModel::new(&swarm, &swarm_tiling, id))));
+        let mut heads = Vec::new();
+        let mut carried = (0, 0);
+        for (_, tiling, tile) in &cases {
+            let neighbours = tiling.neighbours(tile.id);
+            let mut strips = Vec::new();
+            tile.strips_into(tiling, &neighbours, &mut strips);
+            let moves = [move_to(3, Cell::new(1, 1), Cell::new(2, 1))];
+            let want = msgs::layout::exchange_bytes(stamp, msgs::Exchange::Step, tile.id, &moves, &strips);
+            tile.strip_heads_into(tiling, &neighbours, &mut heads);
+            let src = tile.strips(&heads);
+            let len = msgs::layout::exchange_len_from(msgs::layout::moves_len(&moves), &src);
+            let mut got = vec![std::mem::MaybeUninit::new(0xAAu8); len];
+            msgs::layout::write_exchange_from(&mut got, stamp, msgs::Exchange::Step, tile.id, &moves, &src);
+            // SAFETY: initialised above (and every byte written since)
+            let got: Vec<u8> = got.into_iter().map(|b| unsafe { b.assume_init() }).collect();
+            assert_eq!(got, want, "tile {} ({} neighbours)", tile.id, neighbours.len());
+            carried.0 += strips.iter().filter(|s| !s.nav.is_empty()).count();
+            carried.1 += strips.iter().map(|s| s.targets.len()).sum::<usize>();
+        }
+        assert!(carried.0 > 0, "some strip carries the guiding field");
+        assert!(carried.1 > 0, "some strip carries target records");
     }
 
     #[test]

@@ -91,6 +91,8 @@ struct Uav {
     links: Links,
     radio: Radio,
     control: Subscriber<Control>,
+    /// Whether `control` holds anything new (read in its place: `msgs::board::ControlGate`).
+    control_gate: msgs::board::ControlGate,
     /// Reused by `on_control` and `on_beacons`: no allocation per step.
     control_buf: Vec<Result<Control, msgs::WireError>>,
     beacon_buf: Vec<Result<Stamped<Beacon>, msgs::WireError>>,
@@ -126,7 +128,10 @@ pub fn run(args: AgentArgs) -> Result<()> {
         bail!("uav {}: it lives on host {home}, not on host {} ({})", args.id, bus.host, ipc::HOST_VAR);
     }
     let bus = bus.for_run(&cfg);
-    let control = bus.subscriber(&service::control()).context("control subscriber")?;
+    let control = (
+        bus.subscriber(&service::control()).context("control subscriber")?,
+        msgs::board::ControlGate::open(&bus.cfg.global.prefix.to_string()).context("control board")?,
+    );
     let mut listeners = vec![bus.listener(&service::uav_event(args.id)).context("uav listener")?];
     let navigates = cfg.scenario.navigates();
     let radio = match (navigates, args.id == 0) {
@@ -174,7 +179,7 @@ impl Uav {
         args: &AgentArgs,
         cfg: RunConfig,
         run: u64,
-        control: Subscriber<Control>,
+        control: (Subscriber<Control>, msgs::board::ControlGate),
         radio: Radio,
         heals: msgs::board::ProgressBoard,
     ) -> Uav {
@@ -201,7 +206,8 @@ impl Uav {
             leader_lost: false,
             links: Links::default(),
             radio,
-            control,
+            control: control.0,
+            control_gate: control.1,
             control_buf: Vec::new(),
             beacon_buf: Vec::new(),
             dropped: 0,
@@ -244,6 +250,9 @@ impl Uav {
 
     /// Control messages: the clock, roll-backs, the leader's loss, shutdown.
     fn on_control(&mut self) -> Result<Flow> {
+        if !self.control_gate.moved() {
+            return Ok(Flow::Continue);
+        }
         let mut ctl = std::mem::take(&mut self.control_buf);
         self.control.drain(self.run, &mut ctl)?;
         // drained by `take_control`, whether it stops early or not

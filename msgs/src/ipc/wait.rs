@@ -152,7 +152,8 @@ impl Waiter {
         // supervision and every liveness check depend on it); `interval` grows while the
         // ticks find no notification in between, and shrinks back at the first one.
         let mut interval = self.tick;
-        let mut next_tick = Instant::now() + interval;
+        let mut woke_at = Instant::now();
+        let mut next_tick = woke_at + interval;
         let mut active = false;
         // the last wake-up was a tick that no notification came with
         let mut bare_tick = false;
@@ -205,7 +206,9 @@ impl Waiter {
                 Flow::Progressed | Flow::Continue => {}
             }
             fired.iter_mut().for_each(|f| *f = false);
-            let timeout = next_tick.saturating_duration_since(Instant::now());
+            // from the time the last wait returned, not read again: one clock read per
+            // wake-up (the callback's own time makes the tick at most that much late)
+            let timeout = next_tick.saturating_duration_since(woke_at);
             let ts = libc::timespec { tv_sec: timeout.as_secs() as libc::time_t, tv_nsec: timeout.subsec_nanos() as libc::c_long };
             fds.iter_mut().for_each(|p| p.revents = 0);
             // SAFETY: `fds` is a valid array of pollfds for its length; no signal mask is
@@ -228,6 +231,7 @@ impl Waiter {
                 return Ok(Wake::Terminate);
             }
             let now = Instant::now();
+            woke_at = now;
             let gap = now.duration_since(self.last_return);
             if gap > 2 * interval {
                 self.stats.paused += gap - 2 * interval;

@@ -91,10 +91,10 @@ impl Publisher<crate::layout::ExchangeMsg> {
         exchange: crate::Exchange,
         from: crate::TileId,
         moves: &[crate::Move],
-        strips: &[crate::Strip],
+        strips: &(impl crate::layout::StripSource + ?Sized),
     ) -> Result<usize, IpcError> {
-        let len = crate::layout::exchange_len(crate::layout::moves_len(moves), strips);
-        self.send_in_place(len, |out| crate::layout::write_exchange(out, stamp, exchange, from, moves, strips))
+        let len = crate::layout::exchange_len_from(crate::layout::moves_len(moves), strips);
+        self.send_in_place(len, |out| crate::layout::write_exchange_from(out, stamp, exchange, from, moves, strips))
     }
 }
 

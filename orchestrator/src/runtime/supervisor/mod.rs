@@ -73,6 +73,9 @@ struct Ports {
     uav_events: Vec<Notifier>,
     /// The UAVs' healed wake-ups (a place agent's come with its step reports).
     heals: msgs::board::ProgressBoard,
+    /// Counts every control message after it is sent, so that agents read the control
+    /// topic only when it holds something (`msgs::board::ControlGate`).
+    control_gate: msgs::board::ControlGate,
 }
 
 impl Ports {
@@ -91,6 +94,7 @@ impl Ports {
                 .collect::<Result<_, _>>()
                 .context("uav notifiers")?,
             heals: msgs::board::ProgressBoard::open_heals(&bus.cfg.global.prefix.to_string(), o.scenario.n_uavs()).context("heal board")?,
+            control_gate: msgs::board::ControlGate::open(&bus.cfg.global.prefix.to_string()).context("control board")?,
         })
     }
 }
@@ -341,9 +345,17 @@ impl<'a> Supervisor<'a> {
         Ok(Flow::Continue)
     }
 
+    /// Publish `c` on the control service, then count it on the control board (before any
+    /// wake-up or fence that follows: see `msgs::board::ControlGate`).
+    fn send_control(&self, c: &Control) -> Result<()> {
+        self.ports.control.send(self.bus.run, c)?;
+        self.ports.control_gate.sent();
+        Ok(())
+    }
+
     /// Publish `c` on the control service and wake its audience.
     fn broadcast(&self, c: Control, to: Audience) -> Result<()> {
-        self.ports.control.send(self.bus.run, &c)?;
+        self.send_control(&c)?;
         match to {
             Audience::Tiles => self.ports.tile_events.iter().for_each(ipc::notify),
             // The UAVs first: their tiles wake for their queries anyway, and 164
@@ -536,7 +548,7 @@ impl<'a> Supervisor<'a> {
     /// Open the clock further: publish it, and wake the tiles that wait for it.
     fn advance_clock(&mut self) -> Result<()> {
         let Some(a) = self.clock.advance() else { return Ok(()) };
-        self.ports.control.send(self.bus.run, &Control::RunUntil(a.until))?;
+        self.send_control(&Control::RunUntil(a.until))?;
         // Wake only the tiles that have reached the old limit: a tile reads the clock
         // after it publishes its report (with a fence between), and we read the reports
         // after publishing the clock, so a tile we do not see at the limit sees the new
@@ -562,7 +574,7 @@ impl<'a> Supervisor<'a> {
         // that as the run going on, not as a lost window (its query timeout counts from the
         // last clock message). The UAVs read it on their ticks; nothing is woken for it.
         if let Some(until) = self.clock.repeat(self.recovery.uavs_waiting(), Instant::now()) {
-            self.ports.control.send(self.bus.run, &Control::RunUntil(until))?;
+            self.send_control(&Control::RunUntil(until))?;
         }
         let now = Instant::now();
         if let Some(missing) = self.handshake.timed_out(now) {
