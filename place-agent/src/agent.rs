@@ -94,6 +94,8 @@ struct Agent {
     /// UAVs about to enter this tile (a neighbour's move ends in it) that it has no
     /// notifier to yet: opened while the tile waits (`open_ahead`), not when it serves them.
     arriving: Vec<u16>,
+    /// The step report's box, reused (the report goes out by reference).
+    report_box: Option<Box<StepReport>>,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -124,6 +126,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         others: Vec::new(),
         control: Vec::new(),
         arriving: Vec::new(),
+        report_box: None,
     };
     // the notifiers of the UAVs that start in the tile (or resume in it), before the clock runs
     let mut ports = ports;
@@ -618,12 +621,24 @@ impl Agent {
                 _ => None,
             },
         };
-        let mut msg = ToOrchestrator::Step { epoch: tile.epoch, report: Box::new(report) };
+        let boxed = match self.report_box.take() {
+            Some(mut b) => {
+                *b = report;
+                b
+            }
+            None => Box::new(report),
+        };
+        let mut msg = ToOrchestrator::Step { epoch: tile.epoch, report: boxed };
         let sent = p.report_pub.send(self.run, &msg);
-        if let (ToOrchestrator::Step { report, .. }, Some(s)) = (&mut msg, tile.snapshots.back_mut().filter(|s| s.step == t)) {
-            if let Some(cp) = report.checkpoint.take() {
+        // the checkpoint, the moves' vector and the box come back for later steps
+        if let ToOrchestrator::Step { report, .. } = &mut msg {
+            if let (Some(cp), Some(s)) = (report.checkpoint.take(), tile.snapshots.back_mut().filter(|s| s.step == t)) {
                 s.cp = cp;
             }
+            tile.give_back(std::mem::take(&mut report.moves));
+        }
+        if let ToOrchestrator::Step { report, .. } = msg {
+            self.report_box = Some(report);
         }
         sent?;
         self.messages += 1;

@@ -19,10 +19,10 @@ pub(super) enum Phase {
     /// out, `reports` their moves reported so far. `report` is the step before's, sent as soon
     /// as this step's windows are (its UAVs wait for those; the orchestrator is `lookahead`
     /// steps behind).
-    Serve { served: BTreeSet<u16>, reports: BTreeMap<u16, Move>, report: Option<PendingReport> },
+    Serve { served: Served, reports: Reports, report: Option<PendingReport> },
     /// The moves of step `step` (`reports`, every expected UAV's) are published with the strips
     /// of `S(step-1)`; collecting the neighbours' `Step` messages.
-    Exchange { reports: BTreeMap<u16, Move> },
+    Exchange { reports: Reports },
     /// Rolled back to the end of step `step`: its strips of `S(step)` are published; collecting
     /// the neighbours' `Halo` messages.
     Halo,
@@ -31,13 +31,62 @@ pub(super) enum Phase {
     Done { report: Option<PendingReport> },
 }
 
-impl Phase {
-    fn serving(report: Option<PendingReport>) -> Phase {
-        Phase::Serve { served: BTreeSet::new(), reports: BTreeMap::new(), report }
-    }
+/// The UAVs whose windows went out this step, as a sorted vector: unlike a `BTreeSet`, it
+/// keeps its allocation from one step to the next (the tile hands it on).
+#[derive(Debug, Default)]
+pub(super) struct Served(Vec<u16>);
 
+impl Served {
+    pub(super) fn contains(&self, k: &u16) -> bool {
+        self.0.binary_search(k).is_ok()
+    }
+    fn insert(&mut self, k: u16) {
+        if let Err(i) = self.0.binary_search(&k) {
+            self.0.insert(i, k);
+        }
+    }
+    fn remove(&mut self, k: &u16) {
+        if let Ok(i) = self.0.binary_search(k) {
+            self.0.remove(i);
+        }
+    }
+}
+
+/// The moves reported this step, one per UAV, sorted by UAV: the order a `BTreeMap` by UAV
+/// gave, in a vector that becomes the step report's moves and comes back for a later step
+/// (no allocation per step).
+#[derive(Debug, Default)]
+pub(super) struct Reports(Vec<Move>);
+
+impl Reports {
+    fn at(&self, k: u16) -> Result<usize, usize> {
+        self.0.binary_search_by_key(&k, |m| m.uav)
+    }
+    pub(super) fn len(&self) -> usize {
+        self.0.len()
+    }
+    pub(super) fn contains_key(&self, k: &u16) -> bool {
+        self.at(*k).is_ok()
+    }
+    pub(super) fn get(&self, k: &u16) -> Option<&Move> {
+        self.at(*k).ok().map(|i| &self.0[i])
+    }
+    /// `m` as UAV `m.uav`'s move (in place of one it had).
+    fn insert(&mut self, m: Move) {
+        match self.at(m.uav) {
+            Ok(i) => self.0[i] = m,
+            Err(i) => self.0.insert(i, m),
+        }
+    }
+    /// The moves in UAV order.
+    pub(super) fn values(&self) -> std::slice::Iter<'_, Move> {
+        self.0.iter()
+    }
+}
+
+impl Phase {
     /// The moves reported so far (`Serve`), or all of the step (`Exchange`).
-    pub(super) fn reports(&self) -> Option<&BTreeMap<u16, Move>> {
+    pub(super) fn reports(&self) -> Option<&Reports> {
         match self {
             Phase::Serve { reports, .. } | Phase::Exchange { reports } => Some(reports),
             Phase::Halo | Phase::Done { .. } => None,
@@ -159,6 +208,8 @@ pub(super) struct Tile<R> {
     /// Vectors of moves handed back once used: a neighbour's exchange is decoded into one
     /// (`spare_moves`), so that reading exchanges allocates nothing.
     spare: Vec<Vec<Move>>,
+    /// The vector of the UAVs served, handed from one step to the next.
+    spare_served: Vec<u16>,
     /// Reused by `update` and `take_halo`: the neighbours' messages of the exchange, the
     /// step's moves, and those the model needs.
     got: Vec<(TileId, Received)>,
@@ -197,7 +248,10 @@ impl<R> Tile<R> {
             neighbours,
             step: start_step + 1,
             // a replacement waits for the roll-back before it does anything
-            phase: if resumed { Phase::Done { report: None } } else { Phase::serving(None) },
+            phase: match resumed {
+                true => Phase::Done { report: None },
+                false => Phase::Serve { served: Served::default(), reports: Reports::default(), report: None },
+            },
             epoch: if resumed { cfg.epoch.saturating_sub(1) } else { cfg.epoch },
             run_until: 0,
             shutdown: false,
@@ -210,6 +264,7 @@ impl<R> Tile<R> {
             window: msgs::empty_window(),
             held: Vec::new(),
             spare: Vec::new(),
+            spare_served: Vec::new(),
             got: Vec::new(),
             all: Vec::new(),
             wanted: Vec::new(),
@@ -254,7 +309,7 @@ impl<R> Tile<R> {
         let cell = self.expected.get(&m.uav).map(|u| u.cell);
         if let Phase::Serve { served, reports, .. } = &mut self.phase {
             if m.step == self.step && served.contains(&m.uav) && !reports.contains_key(&m.uav) && cell == Some(m.from) {
-                reports.insert(m.uav, m);
+                reports.insert(m);
                 return true;
             }
         }
@@ -314,11 +369,12 @@ impl<R> Tile<R> {
     /// `Serve`: once every expected UAV has reported, on to `Exchange`, whose reports are the
     /// moves to publish ([`Phase::reports`]); whether it moved on.
     pub(super) fn finish_serving(&mut self) -> bool {
-        let Phase::Serve { reports, .. } = &mut self.phase else { return false };
+        let Phase::Serve { reports, served, .. } = &mut self.phase else { return false };
         if reports.len() < self.expected.len() {
             return false;
         }
         let reports = std::mem::take(reports);
+        self.spare_served = std::mem::take(&mut served.0);
         self.phase = Phase::Exchange { reports };
         true
     }
@@ -397,7 +453,8 @@ impl<R> Tile<R> {
         let out = self.model.step(t, &wanted);
         (self.got, self.all, self.wanted) = (got, all, wanted);
         self.snapshot(t);
-        self.next_step(Some(PendingReport { step: t, moves: reports.into_values().collect(), out }));
+        // the moves in UAV order, the reports' own vector (it comes back through `give_back`)
+        self.next_step(Some(PendingReport { step: t, moves: reports.0, out }));
         true
     }
 
@@ -438,7 +495,14 @@ impl<R> Tile<R> {
 
     fn next_step(&mut self, report: Option<PendingReport>) {
         self.step += 1;
-        self.phase = if self.step > self.cfg.steps { Phase::Done { report } } else { Phase::serving(report) };
+        self.phase = match self.step > self.cfg.steps {
+            true => Phase::Done { report },
+            false => {
+                let mut served = std::mem::take(&mut self.spare_served);
+                served.clear();
+                Phase::Serve { served: Served(served), reports: Reports(self.spare_moves()), report }
+            }
+        };
         debug!(step = self.step, "step complete");
     }
 
