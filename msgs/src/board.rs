@@ -128,9 +128,9 @@ impl ProgressBoard {
 
 /// Whether the control topic (`service::control`) holds anything new, without touching it.
 ///
-/// An empty `receive` on a subscriber walks a dozen cold cache lines of iceoryx2's state,
-/// and every agent read the control topic on every wake-up, although it carries a message
-/// only every few steps. So whoever publishes on it on a host (the orchestrator; on another
+/// An empty `receive` on a subscriber walks a dozen cold cache lines of iceoryx2's state;
+/// an agent looks for control messages on every wake-up, and the topic carries one only
+/// every few steps. So whoever publishes on it on a host (the orchestrator; on another
 /// host, its gateway) counts each message on the namespace's control board *after* sending
 /// it ([`ControlGate::sent`]), and a reader drains the topic only when the count moved
 /// since it last looked ([`ControlGate::moved`]).
