@@ -628,18 +628,15 @@ impl Agent {
             }
             None => Box::new(report),
         };
-        let mut msg = ToOrchestrator::Step { epoch: tile.epoch, report: boxed };
+        let msg = ToOrchestrator::Step { epoch: tile.epoch, report: boxed };
         let sent = p.report_pub.send(self.run, &msg);
         // the checkpoint, the moves' vector and the box come back for later steps
-        if let ToOrchestrator::Step { report, .. } = &mut msg {
-            if let (Some(cp), Some(s)) = (report.checkpoint.take(), tile.snapshots.back_mut().filter(|s| s.step == t)) {
-                s.cp = cp;
-            }
-            tile.give_back(std::mem::take(&mut report.moves));
+        let ToOrchestrator::Step { report: mut boxed, .. } = msg else { unreachable!("built above") };
+        if let (Some(cp), Some(s)) = (boxed.checkpoint.take(), tile.snapshots.back_mut().filter(|s| s.step == t)) {
+            s.cp = cp;
         }
-        if let ToOrchestrator::Step { report, .. } = msg {
-            self.report_box = Some(report);
-        }
+        tile.give_back(std::mem::take(&mut boxed.moves));
+        self.report_box = Some(boxed);
         sent?;
         self.messages += 1;
         // The orchestrator needs waking only every half lookahead, and when this tile is

@@ -482,12 +482,26 @@ impl TileModel {
 
     /// [`TileModel::strip_for`] into `s`, reusing its vectors.
     pub fn strip_into(&self, to: TileId, to_rect: &Rect, s: &mut Strip) {
-        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
+        let rect = self.strip_head(to, to_rect).rect;
         s.to = to;
         s.rect = rect;
         self.gather_fields(&rect, [&mut s.tau, &mut s.eps, &mut s.sigma, &mut s.nav], &mut s.known);
         s.targets.clear();
-        s.targets.extend(self.targets.iter().filter(|r| rect.contains(r.cell)).copied());
+        s.targets.extend(self.targets_in(rect).copied());
+    }
+
+    /// The head of the strip for neighbour `to` (with rectangle `to_rect`): its cells are
+    /// those within `R + 1` of it; an empty strip carries no guiding field (as
+    /// `gather_fields` leaves it).
+    fn strip_head(&self, to: TileId, to_rect: &Rect) -> StripHead {
+        let rect = msgs::bounds::strip_rect(&self.own, to_rect, self.p.halo + 1, &self.p.map);
+        let nav = self.p.nav.is_some() && rect.area() > 0;
+        StripHead { to, rect, nav, targets: self.targets_in(rect).count() }
+    }
+
+    /// The target records whose cell lies in `rect`.
+    fn targets_in(&self, rect: Rect) -> impl Iterator<Item = &TargetRecord> {
+        self.targets.iter().filter(move |r| rect.contains(r.cell))
     }
 
     /// The fields (tau, eps, sigma, and the guiding field when navigating, else nothing) and
@@ -517,17 +531,13 @@ impl TileModel {
     /// written from, the cells read where they lie.
     pub fn strip_heads_into(&self, tiling: &Tiling, neighbours: &[TileId], heads: &mut Vec<StripHead>) {
         heads.clear();
-        heads.extend(neighbours.iter().map(|&n| {
-            let rect = msgs::bounds::strip_rect(&self.own, &tiling.rect(n), self.p.halo + 1, &self.p.map);
-            // as `strip_into` has it: an empty strip carries no guiding field
-            let nav = self.p.nav.is_some() && rect.area() > 0;
-            StripHead { to: n, rect, nav, targets: self.targets.iter().filter(|r| rect.contains(r.cell)).count() }
-        }));
+        heads.extend(neighbours.iter().map(|&n| self.strip_head(n, &tiling.rect(n))));
     }
 
     /// The strips of `heads` (from [`TileModel::strip_heads_into`]), read from this tile's
     /// fields as an exchange is written: the same bytes as the strips of
-    /// [`TileModel::strips_into`], without the copy into them.
+    /// [`TileModel::strips_into`] (the reference the tests hold it to), without the copy
+    /// into them.
     pub fn strips<'a>(&'a self, heads: &'a [StripHead]) -> StripsOf<'a> {
         StripsOf { model: self, heads }
     }
@@ -685,15 +695,15 @@ impl StripSource for StripsOf<'_> {
     }
     fn cells(&self, i: usize, out: &mut CellSink<'_, '_>) {
         let (m, h) = (self.model, &self.heads[i]);
-        let planes: [&[f64]; 4] = [&m.tau, &m.eps, &m.sigma, if h.nav { &m.nav } else { &[] }];
-        for p in planes.into_iter().filter(|p| !p.is_empty()) {
-            rows(&m.ext, &h.rect).for_each(|r| out.f64s(&p[r]));
+        let nav: &[f64] = if h.nav { &m.nav } else { &[] };
+        // the layout's order: tau, eps, sigma, the guiding field if any, the flags
+        for plane in [&m.tau[..], &m.eps, &m.sigma].into_iter().chain(h.nav.then_some(nav)) {
+            rows(&m.ext, &h.rect).for_each(|r| out.f64s(&plane[r]));
         }
         rows(&m.ext, &h.rect).for_each(|r| out.flags(&m.known[r]));
     }
     fn targets(&self, i: usize, f: &mut dyn FnMut(&TargetRecord)) {
-        let rect = self.heads[i].rect;
-        self.model.targets.iter().filter(|r| rect.contains(r.cell)).for_each(f);
+        self.model.targets_in(self.heads[i].rect).for_each(f);
     }
 }
 
