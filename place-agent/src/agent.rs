@@ -28,7 +28,6 @@ use msgs::layout::{ExchangeMsg, ExchangeRef, Stamp, StripHead, WindowMsg};
 use msgs::progress::{completes, progress, Exchange};
 use msgs::{hosts::TopicRoute, service, Control, Move, Role, RunConfig, Stamped, StepReport, TileId, ToOrchestrator, UavRequest};
 use protocol::{drop_msg, drop_old, Held, PendingReport, Phase, Received, Sorted, Tile};
-use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use tracing::{info, warn};
@@ -72,7 +71,31 @@ struct Ports {
     /// For each neighbour (in `neighbours` order), its neighbours other than this tile.
     second: Vec<Vec<TileId>>,
     orchestrator_event: Notifier,
-    uav_events: HashMap<u16, Notifier>,
+    uav_events: UavEvents,
+}
+
+/// The notifiers that wake UAVs, indexed by UAV id: a lookup on the step path is one
+/// load, not a hash of the id and a probe of a table.
+#[derive(Default)]
+struct UavEvents(Vec<Option<Notifier>>);
+
+impl UavEvents {
+    fn has(&self, k: u16) -> bool {
+        self.0.get(usize::from(k)).is_some_and(Option::is_some)
+    }
+
+    /// The notifier that wakes UAV `k`, opened the first time it is needed.
+    fn get(&mut self, bus: &RunBus, k: u16) -> Result<&Notifier> {
+        let i = usize::from(k);
+        if self.0.len() <= i {
+            self.0.resize_with(i + 1, || None);
+        }
+        let slot = &mut self.0[i];
+        if slot.is_none() {
+            *slot = Some(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+        }
+        Ok(slot.as_ref().expect("opened above"))
+    }
 }
 
 /// One tile's process: its protocol state, and what only the ports need.
@@ -91,8 +114,10 @@ struct Agent {
     fresh: Vec<bool>,
     others: Vec<u64>,
     control: Vec<Result<Control, msgs::WireError>>,
-    /// UAVs about to enter this tile (a neighbour's move ends in it) that it has no
-    /// notifier to yet: opened while the tile waits (`open_ahead`), not when it serves them.
+    /// UAVs that may enter this tile with their next move (a neighbour's move ends within
+    /// one move of it, `TileModel::approach`) that it has no notifier to yet: opened while
+    /// the tile waits (`open_ahead`), a step before the UAV can ask, not when it serves
+    /// them (a move that ends in the tile itself asks in the same step).
     arriving: Vec<u16>,
     /// The step report's box, reused (the report goes out by reference).
     report_box: Option<Box<StepReport>>,
@@ -131,7 +156,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     // the notifiers of the UAVs that start in the tile (or resume in it), before the clock runs
     let mut ports = ports;
     for &k in agent.tile.expected.keys() {
-        uav_notifier(&bus, &mut ports.uav_events, k)?;
+        ports.uav_events.get(&bus, k)?;
     }
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
@@ -195,15 +220,7 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
             .with_context(|| c("progress subscribers"))?,
         second,
         orchestrator_event: bus.notifier(&service::orchestrator_event()).with_context(|| c("orchestrator event"))?,
-        uav_events: HashMap::new(),
-    })
-}
-
-/// The notifier that wakes UAV `k`, opened the first time it is needed.
-fn uav_notifier<'a>(bus: &RunBus, events: &'a mut HashMap<u16, Notifier>, k: u16) -> Result<&'a Notifier> {
-    Ok(match events.entry(k) {
-        std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-        std::collections::hash_map::Entry::Vacant(e) => e.insert(bus.notifier(&service::uav_event(k)).context("uav notifier")?),
+        uav_events: UavEvents::default(),
     })
 }
 
@@ -317,7 +334,7 @@ impl Agent {
         let (epoch, step) = (at.epoch, at.step);
         let tile = &mut self.tile;
         let (messages, arriving) = (&mut self.messages, &mut self.arriving);
-        let own = tile.model.own();
+        let approach = tile.model.approach();
         let want = progress(epoch, step, exchange);
         for (from, sub, slot) in &p.neighbour_subs {
             if tile.inbox.contains_key(&(epoch, exchange, step, *from)) {
@@ -353,9 +370,7 @@ impl Agent {
                     }
                     // nothing reads the halo until this tile moves on: the strips go in now
                     Sorted::Collecting => {
-                        arriving.extend(
-                            m.moves.iter().filter(|mv| own.contains(mv.to) && !p.uav_events.contains_key(&mv.uav)).map(|mv| mv.uav),
-                        );
+                        arriving.extend(m.moves.iter().filter(|mv| approach.contains(mv.to) && !p.uav_events.has(mv.uav)).map(|mv| mv.uav));
                         for s in m.strips_for(me) {
                             match s {
                                 Ok(s) if tile.model.apply_strip_ref(&s) => {}
@@ -483,8 +498,8 @@ impl Agent {
     /// the tile can go no further, so that it never delays a step.
     fn open_ahead(&mut self, bus: &RunBus, p: &mut Ports) -> Result<()> {
         while let Some(k) = self.arriving.pop() {
-            if !p.uav_events.contains_key(&k) {
-                uav_notifier(bus, &mut p.uav_events, k)?;
+            if !p.uav_events.has(k) {
+                p.uav_events.get(bus, k)?;
                 tracing::debug!(uav = k, "opened the notifier of an arriving UAV");
                 return Ok(());
             }
@@ -586,7 +601,11 @@ impl Agent {
         self.tile.serve_queries(|state, w, active| {
             // The notifier first (opening one takes up to a millisecond): the window and its
             // notification go out back to back, so the UAV's tick can hardly fall between.
-            let n = uav_notifier(bus, &mut p.uav_events, state.uav)?;
+            if !p.uav_events.has(state.uav) {
+                // not foreseen (`arriving`): a first window, a restart, a jump
+                tracing::debug!(uav = state.uav, "opened the notifier of a UAV while serving it");
+            }
+            let n = p.uav_events.get(bus, state.uav)?;
             if let Err(e) = active.respond_window(run, epoch, w) {
                 // the UAV died since it asked; its replacement will ask again
                 warn!(uav = state.uav, %e, "window not delivered");

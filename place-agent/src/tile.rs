@@ -106,6 +106,11 @@ impl TileParams {
         }
     }
 
+    /// The most cells (Chebyshev) one move covers.
+    pub fn hop(&self) -> i32 {
+        self.nav.as_ref().map_or(1, |n| n.max_speed.ceil() as i32)
+    }
+
     /// How far (Chebyshev) outside a tile a move's `from` may lie and still matter to it
     /// ([`TileModel::wants`]): within SD of `ext` (`R + 1` out), or one move from `ext`, or
     /// one move from D0 of `band` (`R` out); a navigating follower also within reach of its
@@ -113,8 +118,7 @@ impl TileParams {
     /// tile itself or to one of its 8 neighbours.
     pub fn move_margin(&self) -> i32 {
         let r = self.halo;
-        // the most cells (Chebyshev) one move covers
-        let hop = self.nav.as_ref().map_or(1, |n| n.max_speed.ceil() as i32);
+        let hop = self.hop();
         let detect = (r + 1 + self.sd).max(r + 1 + hop).max(r + self.path.d0.floor() as i32 + hop);
         match &self.nav {
             Some(n) => detect.max(n.reach() + n.max_speed.ceil() as i32 + 1),
@@ -267,6 +271,13 @@ impl TileModel {
 
     pub fn own(&self) -> Rect {
         self.own
+    }
+
+    /// The cells from which one move can reach `own`: `own` grown by [`TileParams::hop`],
+    /// clipped to the map. A UAV whose cell lies here may ask this tile for its window
+    /// after its next move.
+    pub fn approach(&self) -> Rect {
+        self.own.grow_clipped(self.p.hop(), &self.p.map)
     }
 
     pub fn params(&self) -> &TileParams {
@@ -797,6 +808,29 @@ mod tests {
 
     fn move_to(uav: u16, from: Cell, to: Cell) -> Move {
         Move { step: 1, uav, from, to, heading: msgs::Heading::E, mode: msgs::Mode::Info, route: 0, nav: None }
+    }
+
+    #[test]
+    fn the_approach_holds_every_cell_one_move_from_own_and_no_other() {
+        let s = msgs::scenario::paper_50();
+        let tiling = Tiling::even(50, 50, 2, 2, 1).unwrap();
+        for id in tiling.tiles() {
+            let tile = TileModel::new(&s, &tiling, id);
+            let (own, approach, map) = (tile.own(), tile.approach(), tile.p.map);
+            for c in map.cells() {
+                // a move without navigation goes to one of the 8 cells around (or stays)
+                let reaches = (-1..=1).any(|dy| (-1..=1).any(|dx| own.contains(c.offset(dx, dy))));
+                assert_eq!(approach.contains(c), reaches, "tile {id}, cell {c}");
+            }
+        }
+        // navigating UAVs move farther: the approach grows with the largest move
+        let nav = nav_scenario();
+        let tiling = Tiling::even(100, 100, 2, 2, 1).unwrap();
+        let tile = TileModel::new(&nav, &tiling, TileId::new(0, 0));
+        let hop = nav.max_speed().ceil() as i32;
+        assert!(hop > 1, "nav-100 moves more than a cell a step");
+        assert_eq!(tile.approach(), tile.own().grow_clipped(hop, &tile.p.map));
+        assert!(tile.approach().contains(Cell::new(tile.own().x0 + tile.own().w - 1 + hop, 0)));
     }
 
     #[test]
