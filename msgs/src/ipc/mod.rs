@@ -12,6 +12,7 @@
 //! run's files and what dead processes left), `handshake` (the run token and the hello that
 //! fetches the run's configuration). Every item is re-exported here.
 
+mod code_pages;
 mod files;
 mod handshake;
 mod os;
@@ -21,6 +22,7 @@ mod wait;
 pub use crate::service::Kind;
 pub use iceoryx2;
 
+pub use code_pages::{huge_code, pmd_mapped, HugeCode};
 pub use files::{
     census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files,
     shm_usage, status_path, status_paths, user_dir, Census, Member, RunLock,

@@ -88,7 +88,8 @@ pub(super) fn unlock(file: &std::fs::File) {
 /// handlers ([`super::termination_pipe`]: SIGINT, SIGTERM, SIGHUP and the timer signals stop
 /// it cleanly, also when it was started with them ignored), then tracing to stderr filtered
 /// by `RUST_LOG` (default: warnings, and iceoryx2's own log only for errors), in colour only
-/// on a terminal.
+/// on a terminal; then the executable's code in 2 MiB pages where the kernel allows
+/// ([`super::huge_code`]).
 pub fn process_setup() {
     use std::io::IsTerminal;
     ignore_stray_signals();
@@ -100,6 +101,8 @@ pub fn process_setup() {
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .init();
+    let code = super::huge_code();
+    tracing::debug!(%code, "code pages");
 }
 
 /// The signals that stop a run (see [`super::termination_pipe`]) are handled; of the others
