@@ -98,6 +98,8 @@ fn say_allocations(role: &str, i: usize, from: u64, steps: u64) {
 const SCALE: (i32, i32) = (200, 200);
 
 fn main() {
+    // the code in 2 MiB pages, as every process of a run has it (`msgs::ipc::process_setup`)
+    msgs::ipc::huge_code();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("--tile") | Some("--uav") => agent(&args),
