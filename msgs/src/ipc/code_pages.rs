@@ -76,7 +76,8 @@ pub(crate) fn parse_maps(text: &str) -> Vec<Mapping> {
 /// The range to ask huge pages for: the executable's code mapping `code` (2 MiB aligned in
 /// memory and in the file), extended to the next 2 MiB boundary when the file reaches that
 /// far (`file_len`) and no other mapping starts before it; else cut down to whole 2 MiB
-/// pages. `None` when not even one whole page fits.
+/// pages. An error says why not when not even one whole page fits, or the code is not
+/// aligned.
 pub(crate) fn plan(code: &Mapping, next_start: Option<usize>, file_len: usize) -> Result<(usize, usize), &'static str> {
     if !code.start.is_multiple_of(HUGE) || !code.offset.is_multiple_of(HUGE) {
         return Err("the binary's code is not aligned to 2 MiB (linked without .cargo/config.toml's flags)");
