@@ -121,7 +121,7 @@ impl TileParams {
         let hop = self.hop();
         let detect = (r + 1 + self.sd).max(r + 1 + hop).max(r + self.path.d0.floor() as i32 + hop);
         match &self.nav {
-            Some(n) => detect.max(n.reach() + n.max_speed.ceil() as i32 + 1),
+            Some(n) => detect.max(n.reach() + hop + 1),
             None => detect,
         }
     }
