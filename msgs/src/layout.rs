@@ -622,16 +622,19 @@ impl<'a> WindowRef<'a> {
         w.step = self.step;
         w.uav = self.uav;
         w.center = self.center;
+        // each plane one copy of its bytes into the reused vector
         let fill = |v: &mut Vec<f64>, x: &F64s| {
             v.clear();
-            v.extend(x.iter());
+            v.resize(x.len(), 0.0);
+            x.copy_to(0, v);
         };
         fill(&mut w.tau, &self.tau);
         fill(&mut w.eps, &self.eps);
         fill(&mut w.sigma, &self.sigma);
         fill(&mut w.nav, &self.nav);
         w.obstacle.clear();
-        w.obstacle.extend(self.obstacle.iter());
+        w.obstacle.resize(self.obstacle.len(), false);
+        self.obstacle.copy_to(0, &mut w.obstacle);
         w.targets.clear();
         w.targets.extend(self.targets.iter());
         w.peers.clear();
@@ -1016,6 +1019,28 @@ mod tests {
             prop_assert_eq!(&back.obstacle, &w.obstacle);
             // one spelling: what was read writes back to the same bytes
             prop_assert_eq!(window_bytes(run, epoch, &back), b);
+        }
+
+        #[test]
+        fn a_strips_runs_copy_out_as_its_cells_one_by_one(k in 0usize..40, seed in -3.0f64..3.0, nav in any::<bool>(), from in 0usize..40, len in 0usize..40) {
+            let strip = arb_strip(k, seed, nav);
+            let b = exchange_bytes(Stamp { run: 1, epoch: 0, step: 2 }, Exchange::Step, TileId::new(0, 0), &[], std::slice::from_ref(&strip));
+            let r = ExchangeRef::parse(1, &b).unwrap();
+            let s = r.strips().next().unwrap().unwrap();
+            let (from, len) = (from.min(k), len.min(k - from.min(k)));
+            let mut got = vec![f64::NAN; len];
+            let mut flags = vec![false; len];
+            for (plane, want) in [(s.tau, &strip.tau), (s.eps, &strip.eps), (s.sigma, &strip.sigma)] {
+                plane.copy_to(from, &mut got);
+                prop_assert_eq!(got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want[from..from + len].iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+                prop_assert!((0..len).all(|j| got[j].to_bits() == plane.get(from + j).to_bits()));
+            }
+            if nav {
+                s.nav.copy_to(from, &mut got);
+                prop_assert!((0..len).all(|j| got[j].to_bits() == strip.nav[from + j].to_bits()));
+            }
+            s.known.copy_to(from, &mut flags);
+            prop_assert_eq!(&flags[..], &strip.known[from..from + len]);
         }
 
         #[test]

@@ -654,6 +654,21 @@ pub mod dense {
         pub fn iter(&self) -> impl Iterator<Item = f64> + '_ {
             self.0.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
         }
+        /// Values `from..from + dst.len()` into `dst` (panics past the end, as a slice does):
+        /// one copy of the bytes on a little-endian machine.
+        pub fn copy_to(&self, from: usize, dst: &mut [f64]) {
+            let src = &self.0[8 * from..8 * (from + dst.len())];
+            #[cfg(target_endian = "little")]
+            // SAFETY: `src` is exactly `dst`'s size in bytes; every bit pattern is an f64; the
+            // ranges do not overlap (`dst` is borrowed mutably).
+            unsafe {
+                std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<u8>(), src.len())
+            };
+            #[cfg(not(target_endian = "little"))]
+            for (d, c) in dst.iter_mut().zip(src.chunks_exact(8)) {
+                *d = f64::from_le_bytes(c.try_into().expect("8 bytes"));
+            }
+        }
     }
 
     /// Flags 0 or 1, borrowed from a message ([`crate::layout`]).
@@ -683,6 +698,13 @@ pub mod dense {
         }
         pub fn iter(&self) -> impl Iterator<Item = bool> + '_ {
             self.0.iter().map(|&x| x == 1)
+        }
+        /// Flags `from..from + dst.len()` into `dst` (panics past the end, as a slice does).
+        pub fn copy_to(&self, from: usize, dst: &mut [bool]) {
+            let src = &self.0[from..from + dst.len()];
+            for (d, &x) in dst.iter_mut().zip(src) {
+                *d = x == 1;
+            }
         }
     }
 

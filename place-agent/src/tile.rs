@@ -557,26 +557,41 @@ impl TileModel {
     /// strip does not fit this tile's halo.
     pub fn apply_strip(&mut self, s: &Strip) -> bool {
         let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
-        self.apply_cells(s.rect, s.targets.iter().copied(), lens, |k| (s.tau[k], s.eps[k], s.sigma[k], s.known[k], s.nav.get(k).copied()))
+        self.apply_rows(s.rect, s.targets.iter().copied(), lens, |k, row| {
+            let w = row.tau.len();
+            row.tau.copy_from_slice(&s.tau[k..k + w]);
+            row.eps.copy_from_slice(&s.eps[k..k + w]);
+            row.sigma.copy_from_slice(&s.sigma[k..k + w]);
+            row.known.copy_from_slice(&s.known[k..k + w]);
+            if let Some(nav) = row.nav {
+                nav.copy_from_slice(&s.nav[k..k + w]);
+            }
+        })
     }
 
     /// [`Self::apply_strip`] straight from a received message's bytes.
     pub fn apply_strip_ref(&mut self, s: &msgs::layout::StripRef) -> bool {
         let lens = [s.tau.len(), s.eps.len(), s.sigma.len(), s.known.len(), s.nav.len()];
-        let nav = !s.nav.is_empty();
-        self.apply_cells(s.rect, s.targets.iter(), lens, |k| {
-            (s.tau.get(k), s.eps.get(k), s.sigma.get(k), s.known.get(k), nav.then(|| s.nav.get(k)))
+        self.apply_rows(s.rect, s.targets.iter(), lens, |k, row| {
+            s.tau.copy_to(k, row.tau);
+            s.eps.copy_to(k, row.eps);
+            s.sigma.copy_to(k, row.sigma);
+            s.known.copy_to(k, row.known);
+            if let Some(nav) = row.nav {
+                s.nav.copy_to(k, nav);
+            }
         })
     }
 
     /// The body of both `apply_strip`s: `lens` are the lengths of tau, eps, sigma, known and
-    /// nav; `cell(k)` is the strip's `k`-th cell (nav `None` without navigation).
-    fn apply_cells(
+    /// nav; `row(k, dst)` copies the strip's cells `k..k + w` (one row of its rectangle, `w`
+    /// its width) into the halo's row `dst` (nav `None` without navigation).
+    fn apply_rows(
         &mut self,
         rect: Rect,
         targets: impl Iterator<Item = TargetRecord> + Clone,
         lens: [usize; 5],
-        cell: impl Fn(usize) -> (f64, f64, f64, bool, Option<f64>),
+        row: impl Fn(usize, HaloRow<'_>),
     ) -> bool {
         let n = rect.area();
         let fits = rect.w >= 0
@@ -590,15 +605,21 @@ impl TileModel {
         if !fits {
             return false;
         }
-        for (k, c) in rect.cells().enumerate() {
-            let i = self.ext.index(c);
-            let (tau, eps, sigma, known, nav) = cell(k);
-            self.tau[i] = tau;
-            self.eps[i] = eps;
-            self.sigma[i] = sigma;
-            self.known[i] = known;
-            if let Some(v) = nav {
-                self.nav[i] = v;
+        if n > 0 {
+            let w = rect.w as usize;
+            for (r, y) in (rect.y0..rect.y0 + rect.h).enumerate() {
+                let i = self.ext.index(Cell::new(rect.x0, y));
+                let nav = (lens[4] > 0).then(|| &mut self.nav[i..i + w]);
+                row(
+                    r * w,
+                    HaloRow {
+                        tau: &mut self.tau[i..i + w],
+                        eps: &mut self.eps[i..i + w],
+                        sigma: &mut self.sigma[i..i + w],
+                        known: &mut self.known[i..i + w],
+                        nav,
+                    },
+                );
             }
         }
         for r in targets {
@@ -676,6 +697,15 @@ impl TileModel {
     pub fn own_targets(&self) -> impl Iterator<Item = &TargetRecord> {
         self.targets.iter().filter(|r| self.own.contains(r.cell))
     }
+}
+
+/// One row of a strip's rectangle in the halo's fields, as [`TileModel::apply_strip`] fills it.
+struct HaloRow<'a> {
+    tau: &'a mut [f64],
+    eps: &'a mut [f64],
+    sigma: &'a mut [f64],
+    known: &'a mut [bool],
+    nav: Option<&'a mut [f64]>,
 }
 
 pub use msgs::start_states_of as start_states;
@@ -929,6 +959,16 @@ mod tests {
             assert!(a.apply_strip(&owned) && b.apply_strip_ref(&by_ref));
             assert_eq!(format!("{a:?}"), format!("{b:?}"), "tile {n}");
             assert_ne!(format!("{a:?}"), format!("{:?}", TileModel::new(&s, &tiling, n)), "the strip for {n} changed its halo");
+            // every cell of the strip's rectangle now holds the sender's values there
+            assert!(owned.rect.area() > 0);
+            for c in owned.rect.cells() {
+                let (i, j) = (b.ext.index(c), tile.ext.index(c));
+                assert_eq!(
+                    (b.tau[i].to_bits(), b.eps[i].to_bits(), b.sigma[i].to_bits(), b.known[i]),
+                    (tile.tau[j].to_bits(), tile.eps[j].to_bits(), tile.sigma[j].to_bits(), tile.known[j]),
+                    "cell {c} of the strip for {n}"
+                );
+            }
             // on every tile of the map both take the strip, or both refuse it and change nothing
             for m in tiling.tiles() {
                 let fresh = TileModel::new(&s, &tiling, m);
