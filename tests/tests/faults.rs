@@ -44,7 +44,10 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
     let (d, a, b, run, mut g) = reference_then_start(test, seed, "700,1500");
     let mut rng = seed;
     let mut done = 0;
-    while done < kills {
+    // In a fast minute the run can end before every kill has landed: the kills stop there
+    // (the orchestrator's status is kept for `wait_run`), and at least one must have landed.
+    let started = Instant::now();
+    while done < kills && started.elapsed() < Duration::from_secs(60) && matches!(g.children[0].try_wait(), Ok(None)) {
         std::thread::sleep(Duration::from_millis(40 + lcg(&mut rng) % 120));
         let k = lcg(&mut rng) % 8;
         let Some(pid) = agent_pid(&b, "id", k.into()) else { continue };
@@ -61,6 +64,7 @@ fn kill_uavs_and_compare(test: &str, seed: u64, kills: usize) {
             std::thread::sleep(Duration::from_millis(10));
         }
     }
+    assert!(done >= 1, "the run ended before the first of {kills} kills");
     let st = wait_run(&mut g, &b, Duration::from_secs(120), "after the kills");
     let out = output_of(g.children.remove(0));
     assert!(st.success(), "{}", String::from_utf8_lossy(&out.stderr));
