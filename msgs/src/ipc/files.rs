@@ -100,9 +100,11 @@ pub fn status_paths() -> Result<Vec<PathBuf>, IpcError> {
 }
 
 /// The longest run name whose iceoryx2 paths fit on every host of a run over `hosts` hosts,
-/// for this user. The tightest is an event listener's Unix socket,
-/// `ROOT/PREFIX<listener id>.event`, whose path must fit `sun_path` (108 bytes with its
-/// NUL); the id is a `u128` in decimal, up to 39 digits.
+/// for this user. The tightest is an event listener's trigger, `ROOT/PREFIX<listener
+/// id>.event`, as a Unix socket, whose path must fit `sun_path` (108 bytes with its NUL);
+/// the id is a `u128` in decimal, up to 39 digits. On Linux the vendored iceoryx2-cal makes
+/// the trigger a FIFO, which only has to fit iceoryx2's 255-byte paths; the socket's bound
+/// is kept, as upstream iceoryx2 (its own tools, other systems) still makes it a socket.
 pub fn max_run_name_len(hosts: u16) -> usize {
     const SUN_PATH: usize = 108;
     const ID_DIGITS: usize = 39;
