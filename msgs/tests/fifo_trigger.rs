@@ -72,6 +72,9 @@ fn a_listener_waits_on_a_private_fifo_that_holds_one_byte_however_many_notify() 
     assert_eq!(mode, 0o600, "{} has mode {mode:o}", found[0].display());
 
     let fd = fd_of(&listener);
+    // SAFETY: F_GETFL on a live descriptor.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    assert!(flags & libc::O_NOATIME != 0, "the listener's reads update the FIFO's access time (flags {flags:o})");
     assert!(!readable(fd), "readable before any notification");
     assert_eq!(notifier.notify().unwrap(), 1, "one listener notified");
     assert!(readable(fd), "a notification leaves the descriptor readable");
