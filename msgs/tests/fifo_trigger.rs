@@ -103,6 +103,13 @@ fn a_listener_waits_on_a_private_fifo_that_holds_one_byte_however_many_notify() 
 fn a_notifier_that_outlives_its_listener_gets_no_signal_and_no_error() {
     // Writing to a FIFO without a reader raises SIGPIPE; the process must not die of it
     // (Rust ignores SIGPIPE) and the notifier must drop the connection, not fail.
+    // whatever the runtime set, a run's process ignores SIGPIPE (`ignore_stray_signals`)
+    // SAFETY: setting and reading a signal's disposition has no memory-safety preconditions.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    msgs::ipc::ignore_stray_signals();
+    // SAFETY: as above; the disposition is put back at once.
+    let was = unsafe { libc::signal(libc::SIGPIPE, libc::SIG_IGN) };
+    assert_eq!(was, libc::SIG_IGN, "SIGPIPE is not ignored after ignore_stray_signals");
     let run = format!("tfifogone{}", std::process::id());
     let _files = Files(run.clone());
     let bus = Bus::new_on(&run, "fifo-gone-test", 0).unwrap().with_limits(Limits::for_run(1, 1, 1));

@@ -108,10 +108,12 @@ pub fn process_setup() {
 /// The signals that stop a run (see [`super::termination_pipe`]) are handled; of the others
 /// whose default action would terminate a process, nobody means SIGUSR1 or SIGUSR2 as "stop
 /// the run": they are ignored. Stop and continue (Ctrl-Z, `fg`) and SIGURG keep their
-/// defaults, which pause or do nothing. Call it first thing in `main`; agents inherit it
-/// across `exec`.
+/// defaults, which pause or do nothing. SIGPIPE is ignored too, whatever the runtime did: a
+/// notification to a listener whose process died is a write to a FIFO without a reader (the
+/// vendored iceoryx2-cal's trigger), which must fail with `EPIPE`, not kill the notifier.
+/// Call it first thing in `main`; agents inherit it across `exec`.
 pub fn ignore_stray_signals() {
-    for sig in [libc::SIGUSR1, libc::SIGUSR2] {
+    for sig in [libc::SIGUSR1, libc::SIGUSR2, libc::SIGPIPE] {
         // SAFETY: setting a signal's disposition to SIG_IGN has no memory-safety preconditions.
         unsafe {
             libc::signal(sig, libc::SIG_IGN);
