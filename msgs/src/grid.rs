@@ -212,6 +212,12 @@ impl fmt::Display for TileId {
     }
 }
 
+/// The most tiles a UAV keeps its ports to (`uav-agent`, `Links`): the last ones it used, so
+/// that crossing borders back and forth opens nothing. Older ones are closed, so that a
+/// tile's server has only nearby UAVs as clients on a large tiling and shared memory stays
+/// bounded however long the run.
+pub const LINKED_TILES: usize = 16;
+
 /// A cut of the map into `nx x ny` rectangles along column and row boundaries.
 /// Cuts may be uneven; `xs` and `ys` hold the boundaries, `xs[0] = 0`, `xs[nx] = W`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -283,6 +289,15 @@ impl Tiling {
     /// The number of tiles.
     pub fn count(&self) -> usize {
         self.nx() * self.ny()
+    }
+
+    /// Whether every UAV links every tile, and every tile opens a notifier to every UAV,
+    /// before the clock: on a tiling of at most [`LINKED_TILES`] tiles, the most a UAV keeps
+    /// linked. A UAV then never opens ports during the run (opening them costs both sides
+    /// about a millisecond of files and mappings), and a tile's server has the clients a
+    /// long run would give it anyway.
+    pub fn links_all(&self) -> bool {
+        self.count() <= LINKED_TILES
     }
 
     /// Tile `t`'s place in [`Self::tiles`]'s order (row by row), `0..count()`.

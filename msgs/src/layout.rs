@@ -664,6 +664,27 @@ pub struct StripRef<'a> {
 }
 
 impl StripRef<'_> {
+    /// Into `dst`, which becomes the owned strip (the same values as [`StripRef::to_strip`]),
+    /// in `dst`'s vectors: no allocation once they have the room.
+    pub fn copy_into(&self, dst: &mut Strip) {
+        fn f64s(src: &F64s<'_>, dst: &mut Vec<f64>) {
+            dst.clear();
+            dst.resize(src.len(), 0.0);
+            src.copy_to(0, dst);
+        }
+        dst.to = self.to;
+        dst.rect = self.rect;
+        f64s(&self.tau, &mut dst.tau);
+        f64s(&self.eps, &mut dst.eps);
+        f64s(&self.sigma, &mut dst.sigma);
+        dst.known.clear();
+        dst.known.resize(self.known.len(), false);
+        self.known.copy_to(0, &mut dst.known);
+        dst.targets.clear();
+        dst.targets.extend(self.targets.iter());
+        f64s(&self.nav, &mut dst.nav);
+    }
+
     /// The owned strip (the same values).
     pub fn to_strip(&self) -> Strip {
         Strip {
@@ -1041,6 +1062,22 @@ mod tests {
             }
             s.known.copy_to(from, &mut flags);
             prop_assert_eq!(&flags[..], &strip.known[from..from + len]);
+        }
+
+        #[test]
+        fn a_strip_copied_into_a_reused_one_is_the_owned_strip(k in 0usize..40, before in 0usize..40, seed in -3.0f64..3.0, nav in any::<bool>(), nav_before in any::<bool>()) {
+            let strip = arb_strip(k, seed, nav);
+            let b = exchange_bytes(Stamp { run: 1, epoch: 0, step: 2 }, Exchange::Step, TileId::new(0, 0), &[], std::slice::from_ref(&strip));
+            let r = ExchangeRef::parse(1, &b).unwrap();
+            let s = r.strips().next().unwrap().unwrap();
+            // a strip that held another one, larger or smaller, with or without the guiding field
+            let mut reused = arb_strip(before, -seed, nav_before);
+            s.copy_into(&mut reused);
+            prop_assert_eq!(&reused, &s.to_strip());
+            prop_assert_eq!(&reused, &strip);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&reused.tau), bits(&strip.tau));
+            prop_assert_eq!(bits(&reused.nav), bits(&strip.nav));
         }
 
         #[test]

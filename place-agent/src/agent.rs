@@ -75,9 +75,11 @@ struct Ports {
 }
 
 /// The notifiers that wake UAVs, indexed by UAV id: a lookup on the step path is one
-/// load, not a hash of the id and a probe of a table.
+/// load, not a hash of the id and a probe of a table. With them, how many were opened and
+/// the allocations that took (iceoryx2 opens a service with some hundreds), kept apart
+/// from the step's own.
 #[derive(Default)]
-struct UavEvents(Vec<Option<Notifier>>);
+struct UavEvents(Vec<Option<Notifier>>, u64, u64);
 
 impl UavEvents {
     fn has(&self, k: u16) -> bool {
@@ -92,7 +94,10 @@ impl UavEvents {
         }
         let slot = &mut self.0[i];
         if slot.is_none() {
+            let before = msgs::alloc::allocations();
             *slot = Some(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+            self.1 += 1;
+            self.2 += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
         }
         Ok(slot.as_ref().expect("opened above"))
     }
@@ -153,19 +158,38 @@ pub fn run(args: AgentArgs) -> Result<()> {
         arriving: Vec::new(),
         report_box: None,
     };
-    // the notifiers of the UAVs that start in the tile (or resume in it), before the clock runs
+    // the notifiers of the UAVs that start in the tile (or resume in it), before the clock
+    // runs; on a small tiling those of every UAV, as every UAV links every tile
+    // (`Tiling::links_all`): none is opened in the run
     let mut ports = ports;
     for &k in agent.tile.expected.keys() {
         ports.uav_events.get(&bus, k)?;
+    }
+    if agent.tile.cfg.tiling.links_all() {
+        for k in 0..agent.tile.cfg.scenario.n_uavs() {
+            ports.uav_events.get(&bus, k as u16)?;
+        }
     }
     ipc::announce_ready(&config_client, &bus, Role::Place(id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     info!(own = ?agent.tile.model.own(), neighbours = agent.tile.neighbours.len(), "ready");
     let (first, allocs) = (agent.tile.step, msgs::alloc::allocations());
-    let result = agent.event_loop(&bus, ports, listener);
-    let allocations_per_step = msgs::alloc::per_step(allocs, msgs::alloc::allocations(), agent.tile.step.saturating_sub(first));
-    info!(step = agent.tile.step, dropped = agent.tile.dropped, ?allocations_per_step, "exiting");
+    let (opened_before, opening_before) = (ports.uav_events.1, ports.uav_events.2);
+    let mut at_end = None;
+    let result = agent.event_loop(&bus, ports, listener, &mut at_end);
+    // the step's own: those of opening notifiers to arriving UAVs apart
+    let (opened, opening) = at_end.map_or((0, 0), |e| (e.1 .0 - opened_before, e.1 .1 - opening_before));
+    let allocations_per_step =
+        msgs::alloc::per_step(allocs.map(|a| a + opening), at_end.map(|e| e.0), agent.tile.step.saturating_sub(first));
+    info!(
+        step = agent.tile.step,
+        dropped = agent.tile.dropped,
+        ?allocations_per_step,
+        notifiers_opened = opened,
+        notifier_allocations = opening,
+        "exiting"
+    );
     result
 }
 
@@ -227,7 +251,10 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
 impl Agent {
     /// Sleep on the tile's listener; after every wake take in what arrived and advance as
     /// far as the protocol allows. The tick checks that the orchestrator lives.
-    fn event_loop(&mut self, bus: &RunBus, mut ports: Ports, listener: Listener) -> Result<()> {
+    /// `at_end`: the allocations so far and the notifiers' (count, allocations), read when
+    /// the loop ends, before its ports are closed (thousands of allocations that are no
+    /// step's).
+    fn event_loop(&mut self, bus: &RunBus, mut ports: Ports, listener: Listener, at_end: &mut Option<(u64, (u64, u64))>) -> Result<()> {
         let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
         let mut last_progress = Instant::now();
         let mut last_step = 0;
@@ -257,8 +284,9 @@ impl Agent {
                 (false, true) => Flow::Progressed,
                 (false, false) => Flow::Continue,
             })
-        })?;
-        if end == Wake::Terminate {
+        });
+        *at_end = msgs::alloc::allocations().map(|a| (a, (ports.uav_events.1, ports.uav_events.2)));
+        if end? == Wake::Terminate {
             info!("termination requested");
         }
         Ok(())
@@ -380,13 +408,34 @@ impl Agent {
                         }
                         Some(Vec::new())
                     }
-                    Sorted::Later => match m.strips_for(me).map(|s| s.map(|s| s.to_strip())).collect() {
-                        Ok(strips) => Some(strips),
-                        Err(e) => {
-                            drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
-                            None
+                    // copied into strips handed back: no allocation
+                    Sorted::Later => {
+                        let (mut strips, spare) = tile.spare_strips();
+                        let mut bad = None;
+                        for s in m.strips_for(me) {
+                            match s {
+                                Ok(s) => strips.push(match spare.pop() {
+                                    Some(mut st) => {
+                                        s.copy_into(&mut st);
+                                        st
+                                    }
+                                    None => s.to_strip(),
+                                }),
+                                Err(e) => {
+                                    bad = Some(e);
+                                    break;
+                                }
+                            }
                         }
-                    },
+                        match bad {
+                            None => Some(strips),
+                            Some(e) => {
+                                tile.give_back_strips(strips);
+                                drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
+                                None
+                            }
+                        }
+                    }
                     Sorted::Stray => {
                         drop_msg(
                             &mut tile.dropped,

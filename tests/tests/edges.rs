@@ -311,14 +311,23 @@ fn no_file_of_a_run_is_writable_by_another_user() {
         assert!(private, "{f} lies in no private folder of this user");
     }
     if is_root() {
-        // and as another user: not one of them can be opened for writing
-        let list = files.iter().map(|f| format!("'{f}'")).collect::<Vec<_>>().join(" ");
-        let o = Command::new("sh")
-            .args(["-c", &format!("for f in {list}; do [ -w \"$f\" ] && echo \"$f\"; done; true")])
+        // and as another user: not one of them can be opened for writing (the names on
+        // standard input: a run has too many files for one argument)
+        use std::io::Write;
+        let mut sh = Command::new("sh")
+            .args(["-c", "while IFS= read -r f; do [ -w \"$f\" ] && echo \"$f\"; done; true"])
             .uid(NOBODY)
             .gid(NOBODY)
-            .output()
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
             .unwrap();
+        let mut stdin = sh.stdin.take().unwrap();
+        for f in &files {
+            writeln!(stdin, "{f}").unwrap();
+        }
+        drop(stdin);
+        let o = sh.wait_with_output().unwrap();
         let writable = String::from_utf8_lossy(&o.stdout);
         assert!(writable.trim().is_empty(), "another user may write: {writable}");
     }

@@ -197,3 +197,34 @@ fn two_runs_with_one_seed_write_identical_files() {
     assert_ne!(ta, tc, "another seed gave the same trajectories");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// On a tiling of up to 16 tiles no port is opened once the clock runs (`Tiling::links_all`):
+/// every UAV links every tile before it, and every tile opens a notifier to every UAV. Read
+/// from the agents' own exit lines (`RUST_LOG`): a UAV's links opened are the tiles, and no
+/// tile opened a notifier in the run. A paper-50 UAV crosses tiles within a few hundred
+/// steps, so without the links made up front the tiles would open notifiers as they come.
+#[test]
+fn on_a_small_tiling_no_port_is_opened_in_the_run() {
+    let d = tmp_dir("linksall");
+    let run = run_name("linksall");
+    let out = d.join("multi");
+    let mut cmd =
+        orchestrator(&["--scenario", "paper-50", "--tiles", "2x2", "--steps", "600", "--run-name", &run, "--out", out.to_str().unwrap()]);
+    cmd.env("RUST_LOG", "warn,uav_agent=info,place_agent=info");
+    let o = run_to_end(cmd, Duration::from_secs(300));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "run failed: {err}");
+    let exits: Vec<&str> = err.lines().filter(|l| l.contains("exiting")).collect();
+    let field = |l: &str, k: &str| -> Option<u64> {
+        let i = l.find(&format!("{k}="))? + k.len() + 1;
+        l[i..].split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+    };
+    let uavs: Vec<u64> = exits.iter().filter_map(|l| field(l, "links_opened")).collect();
+    let tiles: Vec<u64> = exits.iter().filter_map(|l| field(l, "notifiers_opened")).collect();
+    let n_uavs = summary(&out)["uavs"].as_u64().expect("the UAVs in summary.json") as usize;
+    assert_eq!(tiles.len(), 4, "four place agents' exit lines:\n{err}");
+    assert_eq!(uavs.len(), n_uavs, "every UAV's exit line:\n{err}");
+    assert!(uavs.iter().all(|&n| n == 4), "a UAV opened other links than the four tiles': {uavs:?}");
+    assert!(tiles.iter().all(|&n| n == 0), "a tile opened notifiers in the run: {tiles:?}");
+    assert!(leftover_shm(&run).is_empty(), "run {run} left iceoryx2 files: {:?}", leftover_shm(&run));
+}

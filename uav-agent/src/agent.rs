@@ -148,6 +148,10 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let sched = cfg.sched;
     let heals = msgs::board::ProgressBoard::open_heals(&bus.cfg.global.prefix.to_string(), cfg.scenario.n_uavs()).context("heal board")?;
     let mut uav = Uav::new(&args, cfg, bus.run, control, radio, heals);
+    // on a small tiling, the ports to every tile before the clock: none opened in the run
+    if uav.cfg.tiling.links_all() {
+        uav.link_all(&bus)?;
+    }
     ipc::announce_ready(&config_client, &bus, Role::Uav(args.id)).context("announcing readiness")?;
     // the run's policy once started up (see `ipc::set_sched`)
     ipc::set_sched(sched).with_context(|| format!("uav {}", args.id))?;
@@ -156,7 +160,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let mut waiter = Waiter::new(listeners, ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
     let (first, allocs) = (uav.step, msgs::alloc::allocations());
     let end = waiter.run(|wake, stats| uav.on_wake(&bus, wake, stats))?;
-    // the step's own allocations: those of opening links to tiles (first visits) apart
+    // the step's own allocations: those of opening and closing links to tiles apart
     let opened = uav.links.1;
     let allocations_per_step =
         msgs::alloc::per_step(allocs.map(|a| a + opened.allocations), msgs::alloc::allocations(), uav.step.saturating_sub(first));
@@ -479,6 +483,16 @@ impl Uav {
         Ok(())
     }
 
+    /// Open the ports to every tile of the run not linked yet ([`msgs::Tiling::links_all`]).
+    fn link_all(&mut self, bus: &RunBus) -> Result<()> {
+        let tiles: Vec<TileId> = self.cfg.tiling.tiles().filter(|t| !self.links.has(*t)).collect();
+        for t in tiles {
+            self.links.open_ahead(bus, &self.cfg.scenario, t)?;
+        }
+        debug!(links = self.links.0.len(), "linked every tile");
+        Ok(())
+    }
+
     fn publish_beacon(&self, step: u32) -> Result<()> {
         if let Radio::Leader { publisher, event } = &self.radio {
             publisher.send(self.run, &Stamped { epoch: self.epoch, body: Beacon { step, nav: self.state.nav } })?;
@@ -490,15 +504,17 @@ impl Uav {
 
 /// The ports to the tiles this UAV used last, newest first. A UAV needs two at a time
 /// (the tile that served its window and the owner of its new cell). Opening them costs
-/// about a millisecond (files, mappings), so the last nine are kept: a 3x3 block of tiles,
-/// within which a UAV crosses borders back and forth without opening anything. Older ones
-/// are closed, so that a tile's server only ever has the nearby UAVs as clients and shared
-/// memory stays bounded however long the run.
+/// about a millisecond (files, mappings), so the last [`msgs::grid::LINKED_TILES`] (16) are
+/// kept: more than a 3x3 block of tiles, within which a UAV crosses borders back and forth
+/// without opening anything, and every tile of a tiling of up to 4x4, which a UAV links
+/// before the clock ([`msgs::Tiling::links_all`]). Older ones are closed, so that a tile's
+/// server only ever has the nearby UAVs as clients and shared memory stays bounded however
+/// long the run.
 #[derive(Default)]
 struct Links(Vec<(TileId, Link)>, Opened);
 
-/// The links opened so far, and the allocations opening them took (iceoryx2 opens a service
-/// with some thousands of them), kept apart from the step's own.
+/// The links opened so far, and the allocations opening and closing them took (iceoryx2
+/// opens a service with some thousands of them), kept apart from the step's own.
 #[derive(Default, Clone, Copy)]
 struct Opened {
     links: u64,
@@ -506,7 +522,7 @@ struct Opened {
 }
 
 impl Links {
-    const KEEP: usize = 9;
+    const KEEP: usize = msgs::grid::LINKED_TILES;
 
     fn get(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<&Link> {
         match self.0.iter().position(|(t, _)| *t == tile) {
@@ -515,7 +531,7 @@ impl Links {
             None => {
                 let link = self.open(bus, scenario, tile)?;
                 self.0.insert(0, (tile, link));
-                self.0.truncate(Self::KEEP);
+                self.close_oldest();
             }
         }
         Ok(&self.0[0].1)
@@ -540,8 +556,16 @@ impl Links {
     fn open_ahead(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<()> {
         let link = (tile, self.open(bus, scenario, tile)?);
         self.0.insert(self.0.len().min(1), link);
-        self.0.truncate(Self::KEEP);
+        self.close_oldest();
         Ok(())
+    }
+
+    /// Close the links past the last [`Links::KEEP`]; what closing them allocates (iceoryx2
+    /// names the files it removes) counts with the openings, not with the steps.
+    fn close_oldest(&mut self) {
+        let before = msgs::alloc::allocations();
+        self.0.truncate(Self::KEEP);
+        self.1.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
     }
 }
 

@@ -208,6 +208,9 @@ pub(super) struct Tile<R> {
     /// Vectors of moves handed back once used: a neighbour's exchange is decoded into one
     /// (`spare_moves`), so that reading exchanges allocates nothing.
     spare: Vec<Vec<Move>>,
+    /// Strips handed back, and vectors of them: see [`Tile::spare_strips`].
+    spare_strips: Vec<Strip>,
+    spare_strip_vecs: Vec<Vec<Strip>>,
     /// The vector of the UAVs served, handed from one step to the next.
     spare_served: Vec<u16>,
     /// Reused by `update` and `take_halo`: the neighbours' messages of the exchange, the
@@ -264,6 +267,8 @@ impl<R> Tile<R> {
             window: msgs::empty_window(),
             held: Vec::new(),
             spare: Vec::new(),
+            spare_strips: Vec::new(),
+            spare_strip_vecs: Vec::new(),
             spare_served: Vec::new(),
             got: Vec::new(),
             all: Vec::new(),
@@ -393,6 +398,25 @@ impl<R> Tile<R> {
         }
     }
 
+    /// An empty vector for the strips of a message kept in the inbox, and strips to copy
+    /// them into (ones handed back, if any): a neighbour one exchange ahead costs no
+    /// allocation.
+    pub(super) fn spare_strips(&mut self) -> (Vec<Strip>, &mut Vec<Strip>) {
+        (self.spare_strip_vecs.pop().unwrap_or_default(), &mut self.spare_strips)
+    }
+
+    /// Hand back the strips of a message that was used or dropped, and their vector.
+    pub(super) fn give_back_strips(&mut self, mut strips: Vec<Strip>) {
+        // as many as there can be messages in the inbox and in flight, a strip or two each
+        let room = 4 * self.neighbours.len() + 4;
+        let keep = strips.len().min((2 * room).saturating_sub(self.spare_strips.len()));
+        self.spare_strips.extend(strips.drain(..keep));
+        strips.clear();
+        if strips.capacity() > 0 && self.spare_strip_vecs.len() < room {
+            self.spare_strip_vecs.push(strips);
+        }
+    }
+
     /// Every neighbour's message of `exchange` at the current step into `got`, in the order
     /// of `neighbours`, if all have arrived.
     fn take_inbox(&mut self, exchange: Exchange) -> bool {
@@ -437,6 +461,7 @@ impl<R> Tile<R> {
             self.apply_strips(n, &r.strips);
             all.extend_from_slice(&r.moves);
             self.give_back(r.moves);
+            self.give_back_strips(r.strips);
         }
         // stable, and within its stack scratch for the moves of a step: no allocation
         all.sort_by_key(|m| m.uav);
@@ -487,6 +512,7 @@ impl<R> Tile<R> {
         for (n, r) in got.drain(..) {
             self.apply_strips(n, &r.strips);
             self.give_back(r.moves);
+            self.give_back_strips(r.strips);
         }
         self.got = got;
         self.next_step(None);
