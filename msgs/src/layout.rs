@@ -623,18 +623,11 @@ impl<'a> WindowRef<'a> {
         w.uav = self.uav;
         w.center = self.center;
         // each plane one copy of its bytes into the reused vector
-        let fill = |v: &mut Vec<f64>, x: &F64s| {
-            v.clear();
-            v.resize(x.len(), 0.0);
-            x.copy_to(0, v);
-        };
-        fill(&mut w.tau, &self.tau);
-        fill(&mut w.eps, &self.eps);
-        fill(&mut w.sigma, &self.sigma);
-        fill(&mut w.nav, &self.nav);
-        w.obstacle.clear();
-        w.obstacle.resize(self.obstacle.len(), false);
-        self.obstacle.copy_to(0, &mut w.obstacle);
+        self.tau.read_into(&mut w.tau);
+        self.eps.read_into(&mut w.eps);
+        self.sigma.read_into(&mut w.sigma);
+        self.nav.read_into(&mut w.nav);
+        self.obstacle.read_into(&mut w.obstacle);
         w.targets.clear();
         w.targets.extend(self.targets.iter());
         w.peers.clear();
@@ -667,22 +660,15 @@ impl StripRef<'_> {
     /// Into `dst`, which becomes the owned strip (the same values as [`StripRef::to_strip`]),
     /// in `dst`'s vectors: no allocation once they have the room.
     pub fn copy_into(&self, dst: &mut Strip) {
-        fn f64s(src: &F64s<'_>, dst: &mut Vec<f64>) {
-            dst.clear();
-            dst.resize(src.len(), 0.0);
-            src.copy_to(0, dst);
-        }
         dst.to = self.to;
         dst.rect = self.rect;
-        f64s(&self.tau, &mut dst.tau);
-        f64s(&self.eps, &mut dst.eps);
-        f64s(&self.sigma, &mut dst.sigma);
-        dst.known.clear();
-        dst.known.resize(self.known.len(), false);
-        self.known.copy_to(0, &mut dst.known);
+        self.tau.read_into(&mut dst.tau);
+        self.eps.read_into(&mut dst.eps);
+        self.sigma.read_into(&mut dst.sigma);
+        self.known.read_into(&mut dst.known);
         dst.targets.clear();
         dst.targets.extend(self.targets.iter());
-        f64s(&self.nav, &mut dst.nav);
+        self.nav.read_into(&mut dst.nav);
     }
 
     /// The owned strip (the same values).

@@ -669,6 +669,12 @@ pub mod dense {
                 *d = f64::from_le_bytes(c.try_into().expect("8 bytes"));
             }
         }
+        /// All the values into `dst`, reused: no allocation once it has the room.
+        pub fn read_into(&self, dst: &mut Vec<f64>) {
+            dst.clear();
+            dst.resize(self.len(), 0.0);
+            self.copy_to(0, dst);
+        }
     }
 
     /// Flags 0 or 1, borrowed from a message ([`crate::layout`]).
@@ -705,6 +711,12 @@ pub mod dense {
             for (d, &x) in dst.iter_mut().zip(src) {
                 *d = x == 1;
             }
+        }
+        /// All the flags into `dst`, reused: no allocation once it has the room.
+        pub fn read_into(&self, dst: &mut Vec<bool>) {
+            dst.clear();
+            dst.resize(self.len(), false);
+            self.copy_to(0, dst);
         }
     }
 

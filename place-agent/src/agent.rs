@@ -79,25 +79,29 @@ struct Ports {
 /// the allocations that took (iceoryx2 opens a service with some hundreds), kept apart
 /// from the step's own.
 #[derive(Default)]
-struct UavEvents(Vec<Option<Notifier>>, u64, u64);
+struct UavEvents {
+    notifiers: Vec<Option<Notifier>>,
+    opened: u64,
+    allocations: u64,
+}
 
 impl UavEvents {
     fn has(&self, k: u16) -> bool {
-        self.0.get(usize::from(k)).is_some_and(Option::is_some)
+        self.notifiers.get(usize::from(k)).is_some_and(Option::is_some)
     }
 
     /// The notifier that wakes UAV `k`, opened the first time it is needed.
     fn get(&mut self, bus: &RunBus, k: u16) -> Result<&Notifier> {
         let i = usize::from(k);
-        if self.0.len() <= i {
-            self.0.resize_with(i + 1, || None);
+        if self.notifiers.len() <= i {
+            self.notifiers.resize_with(i + 1, || None);
         }
-        let slot = &mut self.0[i];
+        let slot = &mut self.notifiers[i];
         if slot.is_none() {
             let before = msgs::alloc::allocations();
             *slot = Some(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
-            self.1 += 1;
-            self.2 += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+            self.opened += 1;
+            self.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
         }
         Ok(slot.as_ref().expect("opened above"))
     }
@@ -175,13 +179,12 @@ pub fn run(args: AgentArgs) -> Result<()> {
     ipc::set_sched(agent.tile.cfg.sched).with_context(|| format!("place agent {}", args.tile))?;
     info!(own = ?agent.tile.model.own(), neighbours = agent.tile.neighbours.len(), "ready");
     let (first, allocs) = (agent.tile.step, msgs::alloc::allocations());
-    let (opened_before, opening_before) = (ports.uav_events.1, ports.uav_events.2);
+    let (opened_before, opening_before) = (ports.uav_events.opened, ports.uav_events.allocations);
     let mut at_end = None;
-    let result = agent.event_loop(&bus, ports, listener, &mut at_end);
+    let result = agent.event_loop(&bus, &mut ports, listener, &mut at_end);
     // the step's own: those of opening notifiers to arriving UAVs apart
-    let (opened, opening) = at_end.map_or((0, 0), |e| (e.1 .0 - opened_before, e.1 .1 - opening_before));
-    let allocations_per_step =
-        msgs::alloc::per_step(allocs.map(|a| a + opening), at_end.map(|e| e.0), agent.tile.step.saturating_sub(first));
+    let (opened, opening) = (ports.uav_events.opened - opened_before, ports.uav_events.allocations - opening_before);
+    let allocations_per_step = msgs::alloc::per_step(allocs.map(|a| a + opening), at_end, agent.tile.step.saturating_sub(first));
     info!(
         step = agent.tile.step,
         dropped = agent.tile.dropped,
@@ -251,10 +254,9 @@ fn open_ports(bus: &RunBus, cfg: &RunConfig, id: TileId, neighbours: &[TileId]) 
 impl Agent {
     /// Sleep on the tile's listener; after every wake take in what arrived and advance as
     /// far as the protocol allows. The tick checks that the orchestrator lives.
-    /// `at_end`: the allocations so far and the notifiers' (count, allocations), read when
-    /// the loop ends, before its ports are closed (thousands of allocations that are no
-    /// step's).
-    fn event_loop(&mut self, bus: &RunBus, mut ports: Ports, listener: Listener, at_end: &mut Option<(u64, (u64, u64))>) -> Result<()> {
+    /// `at_end`: the allocations so far, read when the loop ends, before its listener is
+    /// closed (the ports are the caller's).
+    fn event_loop(&mut self, bus: &RunBus, ports: &mut Ports, listener: Listener, at_end: &mut Option<u64>) -> Result<()> {
         let mut waiter = Waiter::new(vec![listener], ipc::AGENT_TICK)?.with_idle_backoff(ipc::IDLE_TICK);
         let mut last_progress = Instant::now();
         let mut last_step = 0;
@@ -277,15 +279,15 @@ impl Agent {
                 }
             }
             let before = tile.at();
-            self.pump(bus, &mut ports)?;
-            self.open_ahead(bus, &mut ports)?;
+            self.pump(bus, ports)?;
+            self.open_ahead(bus, ports)?;
             Ok(match (self.tile.shutdown, self.tile.at() != before) {
                 (true, _) => Flow::Stop,
                 (false, true) => Flow::Progressed,
                 (false, false) => Flow::Continue,
             })
         });
-        *at_end = msgs::alloc::allocations().map(|a| (a, (ports.uav_events.1, ports.uav_events.2)));
+        *at_end = msgs::alloc::allocations();
         if end? == Wake::Terminate {
             info!("termination requested");
         }
@@ -409,33 +411,13 @@ impl Agent {
                         Some(Vec::new())
                     }
                     // copied into strips handed back: no allocation
-                    Sorted::Later => {
-                        let (mut strips, spare) = tile.spare_strips();
-                        let mut bad = None;
-                        for s in m.strips_for(me) {
-                            match s {
-                                Ok(s) => strips.push(match spare.pop() {
-                                    Some(mut st) => {
-                                        s.copy_into(&mut st);
-                                        st
-                                    }
-                                    None => s.to_strip(),
-                                }),
-                                Err(e) => {
-                                    bad = Some(e);
-                                    break;
-                                }
-                            }
+                    Sorted::Later => match tile.keep_strips(m.strips_for(me)) {
+                        Ok(strips) => Some(strips),
+                        Err(e) => {
+                            drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
+                            None
                         }
-                        match bad {
-                            None => Some(strips),
-                            Some(e) => {
-                                tile.give_back_strips(strips);
-                                drop_msg(&mut tile.dropped, "strip", format!("from {from}: {e}"));
-                                None
-                            }
-                        }
-                    }
+                    },
                     Sorted::Stray => {
                         drop_msg(
                             &mut tile.dropped,

@@ -227,4 +227,5 @@ fn on_a_small_tiling_no_port_is_opened_in_the_run() {
     assert!(uavs.iter().all(|&n| n == 4), "a UAV opened other links than the four tiles': {uavs:?}");
     assert!(tiles.iter().all(|&n| n == 0), "a tile opened notifiers in the run: {tiles:?}");
     assert!(leftover_shm(&run).is_empty(), "run {run} left iceoryx2 files: {:?}", leftover_shm(&run));
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -8,8 +8,9 @@
 
 use crate::tile::{StepOutcome, TileModel};
 use anyhow::{bail, Result};
+use msgs::layout::StripRef;
 use msgs::progress::Exchange;
-use msgs::{Move, RunConfig, Strip, TileCheckpoint, TileId, UavState, Window};
+use msgs::{Move, RunConfig, Strip, TileCheckpoint, TileId, UavState, Window, WireError};
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use tracing::{debug, info, warn};
 
@@ -208,7 +209,7 @@ pub(super) struct Tile<R> {
     /// Vectors of moves handed back once used: a neighbour's exchange is decoded into one
     /// (`spare_moves`), so that reading exchanges allocates nothing.
     spare: Vec<Vec<Move>>,
-    /// Strips handed back, and vectors of them: see [`Tile::spare_strips`].
+    /// Strips handed back, and vectors of them: see [`Tile::keep_strips`].
     spare_strips: Vec<Strip>,
     spare_strip_vecs: Vec<Vec<Strip>>,
     /// The vector of the UAVs served, handed from one step to the next.
@@ -398,15 +399,34 @@ impl<R> Tile<R> {
         }
     }
 
-    /// An empty vector for the strips of a message kept in the inbox, and strips to copy
-    /// them into (ones handed back, if any): a neighbour one exchange ahead costs no
-    /// allocation.
-    pub(super) fn spare_strips(&mut self) -> (Vec<Strip>, &mut Vec<Strip>) {
-        (self.spare_strip_vecs.pop().unwrap_or_default(), &mut self.spare_strips)
+    /// The strips of a message kept in the inbox, copied into strips and a vector handed
+    /// back (if any): a neighbour one exchange ahead costs no allocation. The first strip
+    /// that does not parse drops them all.
+    pub(super) fn keep_strips<'a>(
+        &mut self,
+        strips: impl Iterator<Item = Result<StripRef<'a>, WireError>>,
+    ) -> Result<Vec<Strip>, WireError> {
+        let mut kept = self.spare_strip_vecs.pop().unwrap_or_default();
+        for s in strips {
+            match s {
+                Ok(s) => kept.push(match self.spare_strips.pop() {
+                    Some(mut st) => {
+                        s.copy_into(&mut st);
+                        st
+                    }
+                    None => s.to_strip(),
+                }),
+                Err(e) => {
+                    self.give_back_strips(kept);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(kept)
     }
 
     /// Hand back the strips of a message that was used or dropped, and their vector.
-    pub(super) fn give_back_strips(&mut self, mut strips: Vec<Strip>) {
+    fn give_back_strips(&mut self, mut strips: Vec<Strip>) {
         // as many as there can be messages in the inbox and in flight, a strip or two each
         let room = 4 * self.neighbours.len() + 4;
         let keep = strips.len().min((2 * room).saturating_sub(self.spare_strips.len()));
