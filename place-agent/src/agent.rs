@@ -74,6 +74,22 @@ struct Ports {
     uav_events: UavEvents,
 }
 
+impl Ports {
+    /// Connect every notifier to its listeners now, not at its first notification: the
+    /// notifiers opened before the clock may have been opened before their listeners (the
+    /// agents start side by side), and a tile notifies a UAV first when the UAV first
+    /// enters it, which on a small tiling can be any step of the run. What connecting
+    /// allocates counts with the notifiers' openings, not with the steps.
+    fn connect_notifiers(&mut self) {
+        let before = msgs::alloc::allocations();
+        let uavs = self.uav_events.notifiers.iter().flatten();
+        for n in self.neighbour_events.iter().chain([&self.orchestrator_event]).chain(uavs) {
+            ipc::connect(n);
+        }
+        self.uav_events.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+    }
+}
+
 /// The notifiers that wake UAVs, indexed by UAV id: a lookup on the step path is one
 /// load, not a hash of the id and a probe of a table. With them, how many were opened and
 /// the allocations that took (iceoryx2 opens a service with some hundreds), kept apart
@@ -128,8 +144,10 @@ struct Agent {
     /// the tile waits (`open_ahead`), a step before the UAV can ask, not when it serves
     /// them (a move that ends in the tile itself asks in the same step).
     arriving: Vec<u16>,
-    /// The step report's box, reused (the report goes out by reference).
+    /// The step report's box, reused (the report goes out by reference), and the vector of
+    /// its last field dump.
     report_box: Option<Box<StepReport>>,
+    spare_fields: Vec<msgs::CellFields>,
 }
 
 pub fn run(args: AgentArgs) -> Result<()> {
@@ -161,6 +179,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
         control: Vec::new(),
         arriving: Vec::new(),
         report_box: None,
+        spare_fields: Vec::new(),
     };
     // the notifiers of the UAVs that start in the tile (or resume in it), before the clock
     // runs; on a small tiling those of every UAV, as every UAV links every tile
@@ -338,7 +357,13 @@ impl Agent {
         for c in ctl.drain(..) {
             self.messages += 1;
             match c {
-                Ok(Control::RunUntil(s)) => self.tile.run_until = self.tile.run_until.max(s),
+                Ok(Control::RunUntil(s)) => {
+                    if self.tile.run_until == 0 {
+                        // The clock starts: every agent is up, with its listeners.
+                        p.connect_notifiers();
+                    }
+                    self.tile.run_until = self.tile.run_until.max(s);
+                }
                 Ok(Control::Shutdown) => self.tile.shutdown = true,
                 Ok(Control::Locate(k)) => self.locate(p, k)?,
                 Ok(Control::Lost(k)) => self.tile.lose(k),
@@ -660,7 +685,11 @@ impl Agent {
             events: out.events,
             covered_free: out.covered_free,
             found: out.found,
-            fields: dump.then(|| tile.model.fields()),
+            fields: dump.then(|| {
+                let mut v = std::mem::take(&mut self.spare_fields);
+                tile.model.fields_into(&mut v);
+                v
+            }),
             dropped: tile.dropped,
             messages: self.messages + 1,
             wakeups: self.wait_stats.wakeups,
@@ -686,6 +715,10 @@ impl Agent {
             s.cp = cp;
         }
         tile.give_back(std::mem::take(&mut boxed.moves));
+        tile.model.give_back_events(std::mem::take(&mut boxed.events));
+        if let Some(f) = boxed.fields.take() {
+            self.spare_fields = f;
+        }
         self.report_box = Some(boxed);
         sent?;
         self.messages += 1;

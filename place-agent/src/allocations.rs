@@ -63,3 +63,39 @@ fn a_tile_step_and_what_it_serves_allocate_nothing() {
     let parsed = msgs::layout::ExchangeRef::parse(1, &bytes).expect("the last exchange parses");
     assert_eq!(parsed.moves.len(), 2);
 }
+
+#[test]
+fn a_step_with_events_and_a_field_dump_allocates_nothing_once_their_vectors_come_back() {
+    // swarm-200 with its obstacles and targets: a UAV sweeping the tile row by row senses
+    // obstacles it marks (`ObstacleMarked`) and finds targets, step after step
+    let s = Scenario::preset("swarm-200").expect("a preset");
+    let tiling = Tiling::even(200, 200, 8, 8, 1).expect("8x8 tiles");
+    let id = TileId::new(3, 3);
+    let mut tile = TileModel::new(&s, &tiling, id);
+    let own = tiling.rect(id);
+    let at = |t: u32| Cell::new(own.x0 + (t as i32 % own.w), own.y0 + (t as i32 / own.w) % own.h);
+    let mut fields = Vec::new();
+    // the events of the step; the agent hands them back once the report went out, and dumps
+    // the fields into the vector of the last dump
+    let mut step = |tile: &mut TileModel, t: u32| -> usize {
+        let out = tile
+            .step(t, &[Move { step: t, uav: 1, from: at(t - 1), to: at(t), heading: Heading::E, mode: Mode::Info, route: 0, nav: None }]);
+        let n = out.events.len();
+        tile.give_back_events(out.events);
+        tile.fields_into(&mut fields);
+        n
+    };
+    // room for more events than a step can have
+    tile.give_back_events(Vec::with_capacity(64));
+    // the first two rows: the buffers grow as the UAV first reaches the tile's borders
+    for t in 1..=60 {
+        step(&mut tile, t);
+    }
+    let before = msgs::alloc::this_thread();
+    let counted: usize = (61..=460).map(|t| step(&mut tile, t)).sum();
+    let allocations = msgs::alloc::this_thread() - before;
+    assert!(counted > 0, "no event in the counted steps");
+    assert_eq!(allocations, 0, "400 steps with {counted} events and their field dumps made {allocations} allocations");
+    assert_eq!(fields.len(), own.area(), "a dump holds every own cell");
+    assert_eq!(fields, tile.fields(), "the reused dump is the dump");
+}

@@ -178,6 +178,9 @@ pub struct TileModel {
     /// The UAVs' cells of the step and the sums of Eq. (7) (`path_update_with`).
     uav_cells: Vec<Cell>,
     path_scratch: PathScratch,
+    /// The events' vector of a step whose report went out (`give_back_events`), for the
+    /// next step's.
+    spare_events: Vec<Event>,
 }
 
 impl TileModel {
@@ -251,6 +254,7 @@ impl TileModel {
             peers: Vec::new(),
             uav_cells: Vec::new(),
             path_scratch: PathScratch::default(),
+            spare_events: Vec::new(),
             p,
         };
         if tile.p.nav.is_some() {
@@ -267,6 +271,13 @@ impl TileModel {
         let nav = nav?;
         let reach = n.reach() as i64;
         (uav != 0 && self.own.dist2_to(cell) <= reach * reach).then_some(Peer { uav, pos: nav.pos, vel: nav.vel })
+    }
+
+    /// The events of a [`StepOutcome`] that is done with, for a later step to reuse.
+    pub fn give_back_events(&mut self, events: Vec<Event>) {
+        if events.capacity() > self.spare_events.capacity() {
+            self.spare_events = events;
+        }
     }
 
     pub fn own(&self) -> Rect {
@@ -375,7 +386,8 @@ impl TileModel {
     pub fn step(&mut self, t: u32, moves: &[Move]) -> StepOutcome {
         debug_assert!(moves.windows(2).all(|w| w[0].uav < w[1].uav), "moves must be in UAV id order");
         let sd2 = (self.p.sd * self.p.sd) as i64;
-        let mut events = Vec::new();
+        let mut events = std::mem::take(&mut self.spare_events);
+        events.clear();
 
         // 3. Mark, in UAV id order: obstacles sensed from p(t-1), then the visit at p(t).
         for m in moves {
@@ -457,7 +469,10 @@ impl TileModel {
             for (i, j) in rows(&ext, &need).zip(rows(&band, &need)) {
                 self.nav[i].copy_from_slice(&self.new_nav[j]);
             }
-            self.peers = moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())).collect();
+            let mut peers = std::mem::take(&mut self.peers);
+            peers.clear();
+            peers.extend(moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())));
+            self.peers = peers;
         }
         self.uav_cells.clear();
         self.uav_cells.extend(moves.iter().map(|m| m.to));
@@ -631,13 +646,18 @@ impl TileModel {
 
     /// The own cells' fields in row-major order.
     pub fn fields(&self) -> Vec<CellFields> {
-        self.own
-            .cells()
-            .map(|c| {
-                let i = self.ext.index(c);
-                CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i], nav: self.nav.get(i).copied().unwrap_or(0.0) }
-            })
-            .collect()
+        let mut out = Vec::new();
+        self.fields_into(&mut out);
+        out
+    }
+
+    /// [`TileModel::fields`] into `out`, reusing it.
+    pub fn fields_into(&self, out: &mut Vec<CellFields>) {
+        out.clear();
+        out.extend(self.own.cells().map(|c| {
+            let i = self.ext.index(c);
+            CellFields { tau: self.tau[i], eps: self.eps[i], sigma: self.sigma[i], nav: self.nav.get(i).copied().unwrap_or(0.0) }
+        }));
     }
 
     /// The own cells' state after step `step` (everything a replacement needs besides the

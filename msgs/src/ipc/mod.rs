@@ -33,9 +33,9 @@ pub use os::{
     ProcessWatch,
 };
 pub use ports::{
-    drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener, Notifier,
-    Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, PROXY_SPARE, SPARE, VIEW_BUFFER,
-    VIEW_WATCHERS,
+    connect, drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener,
+    Notifier, Publisher, PublisherId, Reply, Request, RunBus, Server, Subscriber, Svc, EVENT_ID_MAX, HOST_VAR, PROXY_SPARE, SPARE,
+    VIEW_BUFFER, VIEW_WATCHERS,
 };
 pub use wait::{
     termination_pipe, termination_requested, Doorbell, Flow, WaitStats, Waiter, Wake, AGENT_TICK, IDLE_TICK, TERMINATION_SIGNALS,

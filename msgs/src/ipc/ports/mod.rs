@@ -6,7 +6,7 @@ mod open;
 mod typed;
 
 pub use open::{EVENT_ID_MAX, VIEW_BUFFER, VIEW_WATCHERS};
-pub use typed::{drain_events, notify, Client, Incoming, Publisher, Reply, Request, Server, Subscriber};
+pub use typed::{connect, drain_events, notify, Client, Incoming, Publisher, Reply, Request, Server, Subscriber};
 
 use super::{port_err, IpcError};
 use crate::hosts::Plan;

@@ -305,6 +305,16 @@ pub fn notify(n: &Notifier) {
     let _ = n.notify();
 }
 
+/// Connect `n` to the listeners its service has now. iceoryx2 connects a notifier to the
+/// listeners that exist when it is created, and to later ones at its next `notify`, which
+/// then opens each one's trigger (some hundred allocations and an `open` a listener) on the
+/// way to a wake-up; this does it ahead of time.
+pub fn connect(n: &Notifier) {
+    use iceoryx2::port::update_connections::UpdateConnections;
+    // infallible for a notifier (iceoryx2 0.10)
+    let _ = n.update_connections();
+}
+
 /// Drain a listener's pending events without blocking; how many notifications there were.
 pub fn drain_events(l: &Listener) -> u64 {
     l.try_wait(|_| {}).unwrap_or(0)
