@@ -150,6 +150,8 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
         if (0..n).any(|p| board.read(l.ready(p)) == 0) {
             return Err("not every process was ready within 60 s".into());
         }
+        // the CPU the start-up took, left out of the CPU a step
+        let startup: f64 = kids.0.iter().filter_map(|c| ipc::cpu_of(c.id())).sum();
         let t0 = Instant::now();
         board.raise(l.go(), 1);
         for t in l.tiling.tiles() {
@@ -178,7 +180,7 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
                 + ru.ru_stime.tv_usec as f64 * 1e-6;
             switches += (ru.ru_nvcsw + ru.ru_nivcsw) as u64;
         }
-        print_figures(l, n, t0.elapsed().as_secs_f64(), cpu, switches);
+        print_figures(l, n, t0.elapsed().as_secs_f64(), (cpu - startup, cpu), switches);
         Ok(())
     })();
     ipc::remove_run_files(&run);
@@ -186,12 +188,17 @@ fn orchestrate(l: &Layout, args: &[String]) -> Result<(), String> {
 }
 
 /// The figures of a measurement: `n` processes ran `l.steps` steps in `s` seconds, using
-/// `cpu` seconds of CPU and `switches` context switches.
-fn print_figures(l: &Layout, n: usize, s: f64, cpu: f64, switches: u64) {
+/// `cpu` seconds of CPU (from the start, and with the start-up) and `switches` context
+/// switches.
+fn print_figures(l: &Layout, n: usize, s: f64, (cpu, with_startup): (f64, f64), switches: u64) {
     let steps = l.steps as f64;
     println!("processes                  {} ({} tiles, {} UAVs)", n, l.tiles(), l.uavs);
     println!("steps/s                    {:.0} ({} steps in {s:.2} s)", steps / s, l.steps);
-    println!("CPU per step               {:.0} us (start-up included)", cpu / steps * 1e6);
+    println!(
+        "CPU per step               {:.0} us (from the start; {:.0} us with the start-up)",
+        cpu / steps * 1e6,
+        with_startup / steps * 1e6
+    );
     println!("context switches per step  {:.0}", switches as f64 / steps);
     if l.ports {
         let s = scenario();

@@ -653,6 +653,8 @@ fn bench(
     }
     if ceiling.is_some() {
         println!("{}", bench::ceiling_table(&measured));
+        println!("where a step's CPU goes (medians; start-up left out; the model alone is the in-process run of the same tiling):");
+        println!("{}", bench::cpu_table(&measured));
     }
     if remove {
         let _ = std::fs::remove_dir_all(&dir);

@@ -248,6 +248,10 @@ pub struct MultiRuntime {
     /// iceoryx2 connections (sender-receiver pairs of ports) near the run's end
     /// (`msgs::ipc::census`).
     pub connections: u64,
+    /// CPU time a step (user and system, microseconds) from the clock's start to near the
+    /// run's end, of all the place agents, of all the UAVs, and of the orchestrator.
+    #[serde(default)]
+    pub cpu_per_step_us: CpuPerStep,
     /// Kill to detection, per chaos kill (ms).
     pub detection_ms: Vec<f64>,
     pub dropped_messages: u32,
@@ -300,10 +304,21 @@ pub struct HostsRuntime {
     pub hosts: u16,
 }
 
+/// [`MultiRuntime::cpu_per_step_us`]: where a step's CPU goes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct CpuPerStep {
+    pub orchestrator: f64,
+    pub place: f64,
+    pub uav: f64,
+}
+
 /// One agent's figures in [`MultiRuntime::agents`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AgentStats {
     pub context_switches: Option<u64>,
+    /// CPU time (user and system) it used from its start to near the run's end, in ms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_ms: Option<u64>,
     pub peak_rss_kib: Option<u64>,
     pub pid: u32,
     /// `place 1_0`, `uav 3`.
@@ -486,6 +501,7 @@ mod tests {
             agent_context_switches_per_step: 1.5,
             agents: vec![AgentStats {
                 context_switches: None,
+                cpu_ms: Some(12),
                 peak_rss_kib: Some(3),
                 pid: 7,
                 role: "uav 0".into(),
@@ -510,6 +526,7 @@ mod tests {
             services: 4,
             ports: 5,
             connections: 6,
+            cpu_per_step_us: CpuPerStep { orchestrator: 1.5, place: 20.25, uav: 8.0 },
             shm_bytes: 1,
             shm_files: 2,
             shm_mapped_bytes: 3,

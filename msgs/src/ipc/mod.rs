@@ -29,8 +29,8 @@ pub use files::{
 };
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
-    exe_name, ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of, set_sched, terminate,
-    ProcessWatch,
+    cpu_of, cpu_of_self, exe_name, ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of,
+    set_sched, terminate, ProcessWatch,
 };
 pub use ports::{
     connect, drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener,

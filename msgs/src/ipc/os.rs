@@ -144,6 +144,35 @@ pub fn terminate(pid: u32) -> std::io::Result<()> {
     Ok(())
 }
 
+/// The CPU time (user and system, seconds) process `pid` has used so far, from
+/// `/proc/PID/stat`, in the kernel's clock ticks (10 ms on Linux). `None` if it cannot be
+/// read (gone, or another user's).
+pub fn cpu_of(pid: u32) -> Option<f64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    cpu_from_stat(&s)
+}
+
+/// utime + stime of a `/proc/PID/stat` line, in seconds: the 14th and 15th fields, counted
+/// after the command name (which may hold spaces and parentheses: it ends at the last `)`).
+fn cpu_from_stat(stat: &str) -> Option<f64> {
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let mut fields = rest.split_whitespace().skip(11);
+    let (utime, stime): (u64, u64) = (fields.next()?.parse().ok()?, fields.next()?.parse().ok()?);
+    // SAFETY: sysconf has no preconditions.
+    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    (ticks > 0).then(|| (utime + stime) as f64 / ticks as f64)
+}
+
+/// The CPU time (user and system, seconds) this process has used so far, all its threads.
+pub fn cpu_of_self() -> f64 {
+    // SAFETY: a zeroed rusage is a valid out-parameter.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: RUSAGE_SELF and a valid pointer.
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(ru.ru_utime) + t(ru.ru_stime)
+}
+
 /// The file name of the executable of process `pid` (`/proc/PID/exe`), if it can be read.
 pub fn exe_name(pid: u32) -> Option<String> {
     let p = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
@@ -206,6 +235,21 @@ impl ProcessWatch {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_cpu_of_a_stat_line_is_its_utime_and_stime_after_the_command_name() {
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+        // a command name with a space and a parenthesis, utime 250 and stime 50 ticks
+        let line = "4242 (a (b) c) S 1 4242 4242 0 -1 4194560 100 0 0 0 250 50 0 0 20 0 1 0 77 1000 10";
+        assert_eq!(cpu_from_stat(line), Some(300.0 / hz));
+        assert_eq!(cpu_from_stat("4242 (cut) S 1 2"), None, "a line without the fields");
+        assert_eq!(cpu_from_stat("no parenthesis"), None);
+        // this process has used some CPU, and reads the same through both
+        let mine = cpu_of(std::process::id()).expect("this process's stat");
+        assert!(mine >= 0.0 && mine <= cpu_of_self() + 0.05, "{mine} against {}", cpu_of_self());
+    }
+
     use super::*;
     use std::time::Duration;
 

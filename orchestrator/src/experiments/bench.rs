@@ -71,6 +71,8 @@ pub struct Measured {
     /// Per multi-process run, with a [`Ceiling`]: the ceiling's steps/s measured right after
     /// it (the pair shares its minute of the machine).
     pub ceilings: Vec<f64>,
+    /// The same ceilings' CPU a step (microseconds, start-up left out; NaN if not printed).
+    pub ceiling_cpu_us: Vec<f64>,
 }
 
 /// The wake-up ceiling with ports (`msgs/examples/wake_ceiling.rs`), run after every
@@ -85,8 +87,8 @@ pub struct Ceiling {
 }
 
 impl Ceiling {
-    /// One measurement of `tiles` with `uavs` UAVs: its steps/s.
-    fn measure(&self, tiles: &str, uavs: usize) -> Result<f64> {
+    /// One measurement of `tiles` with `uavs` UAVs: its steps/s and its CPU a step (us).
+    fn measure(&self, tiles: &str, uavs: usize) -> Result<(f64, f64)> {
         let out = std::process::Command::new(&self.exe)
             .args([tiles, &uavs.to_string(), &self.steps.to_string(), "ports"])
             .stderr(std::process::Stdio::inherit())
@@ -94,13 +96,19 @@ impl Ceiling {
             .with_context(|| format!("starting the wake-up ceiling {}", self.exe.display()))?;
         let text = String::from_utf8_lossy(&out.stdout);
         anyhow::ensure!(out.status.success(), "the wake-up ceiling {} {tiles} ended with {}: {text}", self.exe.display(), out.status);
-        parse_ceiling(&text).with_context(|| format!("no `steps/s` line in the output of {}: {text}", self.exe.display()))
+        let sps = parse_ceiling(&text).with_context(|| format!("no `steps/s` line in the output of {}: {text}", self.exe.display()))?;
+        Ok((sps, parse_ceiling_cpu(&text).unwrap_or(f64::NAN)))
     }
 }
 
 /// The steps/s of a `wake_ceiling` report (its line `steps/s  N (...)`).
 fn parse_ceiling(text: &str) -> Option<f64> {
     text.lines().find_map(|l| l.strip_prefix("steps/s")?.split_whitespace().next()?.parse().ok())
+}
+
+/// The CPU a step of a `wake_ceiling` report, in microseconds (its line `CPU per step  N us ...`).
+fn parse_ceiling_cpu(text: &str) -> Option<f64> {
+    text.lines().find_map(|l| l.strip_prefix("CPU per step")?.split_whitespace().next()?.parse().ok())
 }
 
 fn options(c: &Case, out: &Path, in_process: bool, run_name: Option<String>) -> Result<crate::RunOptions> {
@@ -129,7 +137,7 @@ pub fn measure(c: &Case, runs: usize, dir: &Path, ceiling: Option<&Ceiling>) -> 
     let ref_dir = dir.join("in-process");
     let inproc = crate::runtime::run::run_in_process(&options(c, &ref_dir, true, None)?).context("the in-process run")?;
     let inproc = serde_json::to_value(&inproc.summary)?;
-    let (mut multi, mut diffs, mut ceilings) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut multi, mut diffs, mut ceilings, mut ceiling_cpu_us) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for i in 0..runs {
         let out = dir.join(format!("multi-{i}"));
         let name = format!("bench{}_{}_{i}", std::process::id(), c.scenario.replace(|ch: char| !ch.is_ascii_alphanumeric(), ""));
@@ -140,10 +148,12 @@ pub fn measure(c: &Case, runs: usize, dir: &Path, ceiling: Option<&Ceiling>) -> 
         diffs.push(differences(&ref_dir, &out)?);
         multi.push(s);
         if let Some(ceiling) = ceiling {
-            ceilings.push(ceiling.measure(&c.tiles, opts.scenario.n_uavs())?);
+            let (sps, cpu) = ceiling.measure(&c.tiles, opts.scenario.n_uavs())?;
+            ceilings.push(sps);
+            ceiling_cpu_us.push(cpu);
         }
     }
-    Ok(Measured { case: c.clone(), inproc, multi, diffs, ceilings })
+    Ok(Measured { case: c.clone(), inproc, multi, diffs, ceilings, ceiling_cpu_us })
 }
 
 /// One case under several scheduling policies, side by side: the in-process run once, then
@@ -162,6 +172,7 @@ pub fn measure_policies(c: &Case, policies: &[SchedArg], runs: usize, dir: &Path
             multi: Vec::new(),
             diffs: Vec::new(),
             ceilings: Vec::new(),
+            ceiling_cpu_us: Vec::new(),
         })
         .collect();
     for i in 0..runs {
@@ -221,6 +232,31 @@ pub fn ceiling_table(cases: &[Measured]) -> String {
     s
 }
 
+/// Where a step's CPU goes, a tiling (medians, ms a step, start-up left out): the run's by
+/// kind of process; its ceiling's (the same processes, wake-ups and payloads, no model);
+/// the model alone (the in-process run of the same tiling: one process, warm caches); and
+/// what is left, the agents' own handling of what they send and receive.
+pub fn cpu_table(cases: &[Measured]) -> String {
+    let mut s = String::from(
+        "| tiles | run: place agents + UAVs + orchestrator, ms a step | ceiling with ports | model alone (in-process) | left: the agents' own |\n|---|---|---|---|---|\n",
+    );
+    for m in cases.iter().filter(|m| !m.ceiling_cpu_us.is_empty()) {
+        let kind =
+            |k: &str| median(m.multi.iter().map(|x| x["runtime"]["cpu_per_step_us"][k].as_f64().unwrap_or(f64::NAN)).collect()) / 1e3;
+        let (place, uav, orch) = (kind("place"), kind("uav"), kind("orchestrator"));
+        let run = place + uav + orch;
+        let ceiling = median(m.ceiling_cpu_us.clone()) / 1e3;
+        let model = 1e3 / m.inproc["runtime"]["steps_per_s"].as_f64().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            s,
+            "| {} | {place:.2} + {uav:.2} + {orch:.2} = {run:.2} | {ceiling:.2} | {model:.2} | {:.2} |",
+            m.case.tiles,
+            run - ceiling - model
+        );
+    }
+    s
+}
+
 /// The median of the finite values (NaN: a figure a run did not have).
 fn median(v: Vec<f64>) -> f64 {
     crate::stats::median(&v.into_iter().filter(|x| x.is_finite()).collect::<Vec<_>>()).unwrap_or(f64::NAN)
@@ -255,6 +291,7 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         ("orchestrator wake-ups per step".into(), format!("{:.2}", median(col("orchestrator_wakeups_per_step")))),
         ("messages per step".into(), format!("{:.1}", median(col("messages_per_step")))),
         ("agent context switches per step".into(), format!("{:.1}", median(col("agent_context_switches_per_step")))),
+        ("CPU per step".into(), cpu_row(m)),
         ("healed lost wake-ups".into(), format!("{} (all runs)", col("healed_wakeups").iter().sum::<f64>())),
         ("start-up (hello to clock)".into(), format!("{:.2} s", median(col("setup_s")))),
         (
@@ -288,6 +325,13 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         let _ = writeln!(s, "{k:<w$}  {v}");
     }
     s
+}
+
+/// The CPU a step of the place agents, the UAVs and the orchestrator (medians over the runs).
+fn cpu_row(m: &Measured) -> String {
+    let kind = |k: &str| median(m.multi.iter().map(|x| x["runtime"]["cpu_per_step_us"][k].as_f64().unwrap_or(f64::NAN)).collect());
+    let (place, uav, orch) = (kind("place"), kind("uav"), kind("orchestrator"));
+    format!("{:.0} us: place agents {place:.0}, UAVs {uav:.0}, orchestrator {orch:.0} (from the clock's start)", place + uav + orch)
 }
 
 /// What crossed hosts (medians over the runs), or "1" on one host.
@@ -358,6 +402,8 @@ mod tests {
         assert_eq!(parse_ceiling(text), Some(218.0));
         assert_eq!(parse_ceiling("processes 5\n"), None);
         assert_eq!(parse_ceiling("steps/s  many\n"), None);
+        assert_eq!(parse_ceiling_cpu(text), Some(9430.0));
+        assert_eq!(parse_ceiling_cpu("steps/s 5\n"), None);
     }
 
     #[test]
@@ -370,9 +416,27 @@ mod tests {
             multi: vec![run(100.0), run(50.0), run(90.0)],
             diffs: vec![],
             ceilings: vec![200.0, 200.0, 100.0],
+            ceiling_cpu_us: vec![3000.0, 2000.0, 2500.0],
         };
         assert_eq!(ratios(&m), Some(vec![0.5, 0.25, 0.9]));
         assert!(ceiling_table(&[m]).contains("| 2x2 | 90 | 200 | 0.50 | 0.50, 0.25, 0.90 |"));
+    }
+
+    #[test]
+    fn the_cpu_table_splits_a_step_into_the_ceiling_the_model_and_the_rest() {
+        let run = |place: f64, uav: f64| serde_json::json!({ "runtime": { "steps_per_s": 100.0, "cpu_per_step_us": { "place": place, "uav": uav, "orchestrator": 500.0 } } });
+        let m = Measured {
+            case: scale().remove(0).0,
+            // the model alone: 1,000 steps/s in one process, 1 ms a step
+            inproc: serde_json::json!({ "runtime": { "steps_per_s": 1000.0 } }),
+            multi: vec![run(4000.0, 2000.0), run(5000.0, 3000.0), run(6000.0, 1000.0)],
+            diffs: vec![],
+            ceilings: vec![200.0, 200.0, 200.0],
+            ceiling_cpu_us: vec![3000.0, 2000.0, 2500.0],
+        };
+        // medians: place 5 ms, UAVs 2 ms, orchestrator 0.5 ms; ceiling 2.5 ms; model 1 ms
+        let t = cpu_table(&[m]);
+        assert!(t.contains("| 2x2 | 5.00 + 2.00 + 0.50 = 7.50 | 2.50 | 1.00 | 4.00 |"), "{t}");
     }
 
     #[test]

@@ -127,6 +127,10 @@ pub struct Supervisor<'a> {
     /// The deaths being recovered from (pid, status, step), for the one line that tells it.
     deaths: HashMap<Role, (u32, String, u32)>,
     begin: Instant,
+    /// This process's CPU time when the clock started (`ipc::cpu_of_self`), and each agent's
+    /// then, by pid: a step's CPU leaves the start-up out.
+    cpu_begin: f64,
+    cpu_at_clock: HashMap<u32, f64>,
 }
 
 /// iceoryx2's dead-node cleanup of every host's namespace of the run, as rounds.
@@ -243,6 +247,8 @@ impl<'a> Supervisor<'a> {
             run_cfg,
             view,
             begin,
+            cpu_begin: ipc::cpu_of_self(),
+            cpu_at_clock: HashMap::new(),
             tally: Tally::default(),
             stats: WaitStats::default(),
             pb: progress_bar(o.progress, o.steps),
@@ -431,6 +437,9 @@ impl<'a> Supervisor<'a> {
         let until = self.clock.start(Instant::now());
         self.broadcast(Control::RunUntil(until), Audience::All)?;
         self.handshake.complete();
+        // the CPU the start-up took, left out of the run's CPU a step
+        self.cpu_at_clock = self.handshake.agents().values().filter_map(|pid| Some((*pid, ipc::cpu_of(*pid)?))).collect();
+        self.cpu_begin = ipc::cpu_of_self();
         let (agents, ms) = (self.handshake.roles().len(), self.begin.elapsed().as_millis() as u64);
         info!(agents, ms, "start-up: every agent ready; clock started");
         Ok(())
@@ -752,6 +761,17 @@ impl<'a> Supervisor<'a> {
         let census = self.o.namespace.census();
         let hello = self.handshake.agents();
         let stats: HashMap<Role, (u64, u64)> = hello.iter().filter_map(|(role, pid)| Some((*role, proc_stats(*pid)?))).collect();
+        let cpu: HashMap<Role, f64> = hello.iter().filter_map(|(role, pid)| Some((*role, ipc::cpu_of(*pid)?))).collect();
+        // since the clock started (a replacement started later: all of it)
+        let since_clock = |kind: fn(&Role) -> bool| -> f64 {
+            hello
+                .iter()
+                .filter(|(r, _)| kind(r))
+                .filter_map(|(r, pid)| Some(cpu.get(r)? - self.cpu_at_clock.get(pid).copied().unwrap_or(0.0)))
+                .sum()
+        };
+        let kinds =
+            (ipc::cpu_of_self() - self.cpu_begin, since_clock(|r| matches!(r, Role::Place(_))), since_clock(|r| matches!(r, Role::Uav(_))));
         let scheds: HashMap<Role, msgs::Sched> = hello.iter().filter_map(|(role, pid)| Some((*role, ipc::sched_of(*pid)?))).collect();
         self.broadcast(Control::Shutdown, Audience::All)?;
         self.pb.finish_and_clear();
@@ -762,6 +782,7 @@ impl<'a> Supervisor<'a> {
                 let s = stats.get(role);
                 schema::AgentStats {
                     context_switches: s.map(|s| s.1),
+                    cpu_ms: cpu.get(role).map(|c| (c * 1e3).round() as u64),
                     peak_rss_kib: s.map(|s| s.0),
                     pid: *pid,
                     role: role_name(*role),
@@ -777,6 +798,7 @@ impl<'a> Supervisor<'a> {
             processes: (self.handshake.roles().len() + 1) as u32,
             agents,
             switches: stats.values().map(|s| s.1).sum(),
+            cpu: kinds,
             wakeups: self.stats.wakeups,
             healed: self.stats.healed + self.ports.heals.sum(),
             lost: self.recovery.lost(),

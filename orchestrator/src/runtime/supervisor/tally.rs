@@ -35,6 +35,9 @@ pub struct End<'a> {
     pub agents: Vec<schema::AgentStats>,
     /// The agents' context switches, all together.
     pub switches: u64,
+    /// CPU seconds since the clock started: the orchestrator's, all the place agents', all the
+    /// UAVs'.
+    pub cpu: (f64, f64, f64),
     /// The orchestrator's own wake-ups; the lost ones its and the UAVs' ticks made up for
     /// (the UAVs' from the heal board of host 0's namespace).
     pub wakeups: u64,
@@ -98,6 +101,11 @@ impl Tally {
             services: end.census.0,
             ports: end.census.1,
             connections: end.census.2,
+            cpu_per_step_us: schema::CpuPerStep {
+                orchestrator: per_step(end.cpu.0 * 1e6),
+                place: per_step(end.cpu.1 * 1e6),
+                uav: per_step(end.cpu.2 * 1e6),
+            },
             shm_bytes: end.shm.1,
             shm_files: end.shm.0 as u64,
             shm_mapped_bytes: end.shm.2,
@@ -135,6 +143,7 @@ mod tests {
             processes: 11,
             agents: Vec::new(),
             switches: 50,
+            cpu: (0.5, 2.0, 1.0),
             wakeups: 20,
             healed: 1,
             lost: &lost,
@@ -150,5 +159,7 @@ mod tests {
         assert_eq!((rt.restarts, rt.steps_per_s, rt.place_wakeups_per_step), (2, 5.0, 2.0));
         assert_eq!((rt.agent_context_switches_per_step, rt.lost_uavs.as_slice()), (5.0, &[7][..]));
         assert!(rt.hosts.is_none());
+        // 10 steps: the CPU seconds a step, in microseconds, by kind of process
+        assert_eq!(rt.cpu_per_step_us, schema::CpuPerStep { orchestrator: 50_000.0, place: 200_000.0, uav: 100_000.0 });
     }
 }
