@@ -144,10 +144,22 @@ pub fn terminate(pid: u32) -> std::io::Result<()> {
     Ok(())
 }
 
-/// The CPU time (user and system, seconds) process `pid` has used so far, from
-/// `/proc/PID/stat`, in the kernel's clock ticks (10 ms on Linux). `None` if it cannot be
-/// read (gone, or another user's).
+/// The CPU time (seconds) process `pid` has used so far: the time its threads ran, in
+/// nanoseconds, from each one's `/proc/PID/task/TID/schedstat`, or else user and system
+/// time from `/proc/PID/stat` in the kernel's clock ticks (10 ms, too coarse for a process
+/// that ran a few milliseconds). The precise figure leaves out threads that have ended (the
+/// agents' only threads end with them). `None` if neither can be read (gone, or another
+/// user's).
 pub fn cpu_of(pid: u32) -> Option<f64> {
+    let ran = |task: std::fs::DirEntry| -> Option<u64> {
+        std::fs::read_to_string(task.path().join("schedstat")).ok()?.split_whitespace().next()?.parse().ok()
+    };
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        let ns: Option<u64> = tasks.map(|t| ran(t.ok()?)).sum();
+        if let Some(ns) = ns {
+            return Some(ns as f64 * 1e-9);
+        }
+    }
     let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     cpu_from_stat(&s)
 }
