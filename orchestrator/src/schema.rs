@@ -249,7 +249,9 @@ pub struct MultiRuntime {
     /// (`msgs::ipc::census`).
     pub connections: u64,
     /// CPU time a step (user and system, microseconds) from the clock's start to near the
-    /// run's end, of all the place agents, of all the UAVs, and of the orchestrator.
+    /// run's end, of all the place agents, of all the UAVs, and of the orchestrator: of the
+    /// agents alive at the end (the CPU of one that died and was replaced goes with it; its
+    /// replacement's counts from its own start). Gateways are not counted.
     #[serde(default)]
     pub cpu_per_step_us: CpuPerStep,
     /// Kill to detection, per chaos kill (ms).
