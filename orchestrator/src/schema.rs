@@ -260,6 +260,12 @@ pub struct MultiRuntime {
     /// Lost wake-ups the place agents' and the orchestrator's ticks made up for: stuck
     /// listeners, and ticks without a notification that found work (`msgs::ipc::WaitStats`).
     pub healed_wakeups: u64,
+    /// The share of the machine's CPU time, from the clock's start to near the run's end,
+    /// that the hypervisor gave to other guests while this one wanted it (`steal` in
+    /// `/proc/stat`, 0 to 1; absent where it cannot be read). A run with a large share ran on
+    /// a machine that was not all its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host_steal: Option<f64>,
     /// A run over several hosts: what crossed between them (absent on one host).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hosts: Option<HostsRuntime>,
@@ -514,6 +520,7 @@ mod tests {
             detection_ms: vec![1.25],
             dropped_messages: 0,
             healed_wakeups: 0,
+            host_steal: Some(0.125),
             hosts: Some(HostsRuntime { batches_per_step: 1.0, bytes_per_step: 2.0, frames_per_step: 3.0, hop_latency_us: 4.0, hosts: 2 }),
             lost_uavs: vec![2],
             messages_per_step: 3.0,

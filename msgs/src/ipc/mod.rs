@@ -30,7 +30,7 @@ pub use files::{
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
     cpu_of, cpu_of_self, exe_name, ignore_stray_signals, kill_self, may_use, process_alive, process_setup, raise_this_thread, sched_of,
-    set_sched, terminate, ProcessWatch,
+    set_sched, terminate, MachineCpu, ProcessWatch,
 };
 pub use ports::{
     connect, drain_events, host_from_env, namespace, notify, run_config, run_config_on, Bus, Client, ClientId, Incoming, Limits, Listener,

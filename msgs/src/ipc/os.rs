@@ -175,6 +175,35 @@ fn cpu_from_stat(stat: &str) -> Option<f64> {
     (ticks > 0).then(|| (utime + stime) as f64 / ticks as f64)
 }
 
+/// The machine's CPU time so far, all CPUs together, in clock ticks: all of it and the part
+/// the hypervisor gave to others while this guest wanted it ("steal", `/proc/stat`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MachineCpu {
+    pub total: u64,
+    pub steal: u64,
+}
+
+impl MachineCpu {
+    /// Now, from `/proc/stat`; `None` if it cannot be read.
+    pub fn now() -> Option<MachineCpu> {
+        Self::parse(&std::fs::read_to_string("/proc/stat").ok()?)
+    }
+
+    /// The `cpu` line of a `/proc/stat` text: user, nice, system, idle, iowait, irq, softirq,
+    /// steal, ... (guest time is counted in user already).
+    fn parse(stat: &str) -> Option<MachineCpu> {
+        let line = stat.lines().find(|l| l.starts_with("cpu "))?;
+        let v: Vec<u64> = line.split_whitespace().skip(1).take(8).map(|x| x.parse().ok()).collect::<Option<_>>()?;
+        (v.len() == 8).then(|| MachineCpu { total: v.iter().sum(), steal: v[7] })
+    }
+
+    /// The share of the CPU time between `earlier` and this that was stolen, 0 to 1.
+    pub fn steal_since(&self, earlier: &MachineCpu) -> Option<f64> {
+        let total = self.total.checked_sub(earlier.total)?;
+        (total > 0).then(|| self.steal.saturating_sub(earlier.steal) as f64 / total as f64)
+    }
+}
+
 /// The CPU time (user and system, seconds) this process has used so far, all its threads.
 pub fn cpu_of_self() -> f64 {
     // SAFETY: a zeroed rusage is a valid out-parameter.
@@ -247,6 +276,18 @@ impl ProcessWatch {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_stolen_share_is_the_steal_column_over_all_the_time_that_passed() {
+        let a = MachineCpu::parse("cpu  100 0 50 800 0 0 0 50 0 0\ncpu0 1 2 3 4 5 6 7 8 9 10\n").unwrap();
+        assert_eq!(a, MachineCpu { total: 1000, steal: 50 });
+        let b = MachineCpu::parse("cpu  200 0 100 900 0 0 0 300 0 0\n").unwrap();
+        // 500 ticks passed, 250 of them stolen
+        assert_eq!(b.steal_since(&a), Some(0.5));
+        assert_eq!(a.steal_since(&a), None, "no time passed");
+        assert_eq!(MachineCpu::parse("cpu 1 2 3\n"), None, "a line without the steal column");
+        assert!(MachineCpu::now().is_some(), "this machine's /proc/stat");
+    }
 
     #[test]
     fn the_cpu_of_a_stat_line_is_its_utime_and_stime_after_the_command_name() {

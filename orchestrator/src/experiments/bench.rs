@@ -292,6 +292,10 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
         ("messages per step".into(), format!("{:.1}", median(col("messages_per_step")))),
         ("agent context switches per step".into(), format!("{:.1}", median(col("agent_context_switches_per_step")))),
         ("CPU per step".into(), cpu_row(m)),
+        (
+            "host CPU stolen".into(),
+            format!("{:.0} % of the machine's CPU time (median of the runs; the hypervisor's `steal`)", 100.0 * median(col("host_steal"))),
+        ),
         ("healed lost wake-ups".into(), format!("{} (all runs)", col("healed_wakeups").iter().sum::<f64>())),
         ("start-up (hello to clock)".into(), format!("{:.2} s", median(col("setup_s")))),
         (

@@ -131,6 +131,8 @@ pub struct Supervisor<'a> {
     /// then, by pid: a step's CPU leaves the start-up out.
     cpu_begin: f64,
     cpu_at_clock: HashMap<u32, f64>,
+    /// The machine's CPU time then: what the hypervisor took during the run.
+    machine_at_clock: Option<ipc::MachineCpu>,
 }
 
 /// iceoryx2's dead-node cleanup of every host's namespace of the run, as rounds.
@@ -249,6 +251,7 @@ impl<'a> Supervisor<'a> {
             begin,
             cpu_begin: ipc::cpu_of_self(),
             cpu_at_clock: HashMap::new(),
+            machine_at_clock: None,
             tally: Tally::default(),
             stats: WaitStats::default(),
             pb: progress_bar(o.progress, o.steps),
@@ -440,6 +443,7 @@ impl<'a> Supervisor<'a> {
         // the CPU the start-up took, left out of the run's CPU a step
         self.cpu_at_clock = self.handshake.agents().values().filter_map(|pid| Some((*pid, ipc::cpu_of(*pid)?))).collect();
         self.cpu_begin = ipc::cpu_of_self();
+        self.machine_at_clock = ipc::MachineCpu::now();
         let (agents, ms) = (self.handshake.roles().len(), self.begin.elapsed().as_millis() as u64);
         info!(agents, ms, "start-up: every agent ready; clock started");
         Ok(())
@@ -770,6 +774,7 @@ impl<'a> Supervisor<'a> {
                 .filter_map(|(r, pid)| Some(cpu.get(r)? - self.cpu_at_clock.get(pid).copied().unwrap_or(0.0)))
                 .sum()
         };
+        let steal = ipc::MachineCpu::now().zip(self.machine_at_clock).and_then(|(now, then)| now.steal_since(&then));
         let kinds =
             (ipc::cpu_of_self() - self.cpu_begin, since_clock(|r| matches!(r, Role::Place(_))), since_clock(|r| matches!(r, Role::Uav(_))));
         let scheds: HashMap<Role, msgs::Sched> = hello.iter().filter_map(|(role, pid)| Some((*role, ipc::sched_of(*pid)?))).collect();
@@ -799,6 +804,7 @@ impl<'a> Supervisor<'a> {
             agents,
             switches: stats.values().map(|s| s.1).sum(),
             cpu: kinds,
+            steal,
             wakeups: self.stats.wakeups,
             healed: self.stats.healed + self.ports.heals.sum(),
             lost: self.recovery.lost(),

@@ -38,6 +38,8 @@ pub struct End<'a> {
     /// CPU seconds since the clock started: the orchestrator's, all the place agents', all the
     /// UAVs'.
     pub cpu: (f64, f64, f64),
+    /// The share of the machine's CPU time the hypervisor took from the clock's start on.
+    pub steal: Option<f64>,
     /// The orchestrator's own wake-ups; the lost ones its and the UAVs' ticks made up for
     /// (the UAVs' from the heal board of host 0's namespace).
     pub wakeups: u64,
@@ -81,6 +83,7 @@ impl Tally {
             detection_ms: self.detections.clone(),
             dropped_messages: self.dropped_messages(),
             healed_wakeups: self.healed + end.healed,
+            host_steal: end.steal,
             hosts: end.hosts.map(|hosts| schema::HostsRuntime {
                 batches_per_step: per_step(sum(|s| s.batches_out)),
                 bytes_per_step: per_step(sum(|s| s.bytes_out)),
@@ -144,6 +147,7 @@ mod tests {
             agents: Vec::new(),
             switches: 50,
             cpu: (0.5, 2.0, 1.0),
+            steal: Some(0.25),
             wakeups: 20,
             healed: 1,
             lost: &lost,
@@ -159,6 +163,7 @@ mod tests {
         assert_eq!((rt.restarts, rt.steps_per_s, rt.place_wakeups_per_step), (2, 5.0, 2.0));
         assert_eq!((rt.agent_context_switches_per_step, rt.lost_uavs.as_slice()), (5.0, &[7][..]));
         assert!(rt.hosts.is_none());
+        assert_eq!(rt.host_steal, Some(0.25));
         // 10 steps: the CPU seconds a step, in microseconds, by kind of process
         assert_eq!(rt.cpu_per_step_us, schema::CpuPerStep { orchestrator: 50_000.0, place: 200_000.0, uav: 100_000.0 });
     }
