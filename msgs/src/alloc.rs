@@ -36,6 +36,14 @@ pub fn allocations() -> Option<u64> {
     INSTALLED.get().map(|f| f())
 }
 
+/// `f`'s result and the allocations the process made while it ran (0 without a
+/// [`Counting`] allocator installed): what opening a port costs, kept apart from a step's.
+pub fn counted<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = allocations();
+    let r = f();
+    (r, allocations().zip(before).map_or(0, |(a, b)| a - b))
+}
+
 /// Allocations a step between two readings of [`allocations`] `steps` steps apart.
 pub fn per_step(from: Option<u64>, to: Option<u64>, steps: u32) -> Option<f64> {
     Some(to?.saturating_sub(from?) as f64 / f64::from(steps.max(1)))

@@ -81,12 +81,13 @@ impl Ports {
     /// enters it, which on a small tiling can be any step of the run. What connecting
     /// allocates counts with the notifiers' openings, not with the steps.
     fn connect_notifiers(&mut self) {
-        let before = msgs::alloc::allocations();
         let uavs = self.uav_events.notifiers.iter().flatten();
-        for n in self.neighbour_events.iter().chain([&self.orchestrator_event]).chain(uavs) {
-            ipc::connect(n);
-        }
-        self.uav_events.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+        let ((), n) = msgs::alloc::counted(|| {
+            for n in self.neighbour_events.iter().chain([&self.orchestrator_event]).chain(uavs) {
+                ipc::connect(n);
+            }
+        });
+        self.uav_events.allocations += n;
     }
 }
 
@@ -114,10 +115,10 @@ impl UavEvents {
         }
         let slot = &mut self.notifiers[i];
         if slot.is_none() {
-            let before = msgs::alloc::allocations();
-            *slot = Some(bus.notifier(&service::uav_event(k)).context("uav notifier")?);
+            let (notifier, n) = msgs::alloc::counted(|| bus.notifier(&service::uav_event(k)));
+            *slot = Some(notifier.context("uav notifier")?);
             self.opened += 1;
-            self.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+            self.allocations += n;
         }
         Ok(slot.as_ref().expect("opened above"))
     }

@@ -538,10 +538,10 @@ impl Links {
     }
 
     fn open(&mut self, bus: &RunBus, scenario: &msgs::Scenario, tile: TileId) -> Result<Link> {
-        let before = msgs::alloc::allocations();
-        let link = Link::open(bus, scenario, tile)?;
+        let (link, n) = msgs::alloc::counted(|| Link::open(bus, scenario, tile));
+        let link = link?;
         self.1.links += 1;
-        self.1.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+        self.1.allocations += n;
         Ok(link)
     }
 
@@ -563,9 +563,8 @@ impl Links {
     /// Close the links past the last [`Links::KEEP`]; what closing them allocates (iceoryx2
     /// names the files it removes) counts with the openings, not with the steps.
     fn close_oldest(&mut self) {
-        let before = msgs::alloc::allocations();
-        self.0.truncate(Self::KEEP);
-        self.1.allocations += msgs::alloc::allocations().zip(before).map_or(0, |(a, b)| a - b);
+        let ((), n) = msgs::alloc::counted(|| self.0.truncate(Self::KEEP));
+        self.1.allocations += n;
     }
 }
 

@@ -177,7 +177,7 @@ fn cpu_from_stat(stat: &str) -> Option<f64> {
 
 /// The machine's CPU time so far, all CPUs together, in clock ticks: all of it and the part
 /// the hypervisor gave to others while this guest wanted it ("steal", `/proc/stat`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MachineCpu {
     pub total: u64,
     pub steal: u64,
@@ -276,6 +276,8 @@ impl ProcessWatch {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use std::time::Duration;
 
     #[test]
     fn the_stolen_share_is_the_steal_column_over_all_the_time_that_passed() {
@@ -302,9 +304,6 @@ mod tests {
         let mine = cpu_of(std::process::id()).expect("this process's stat");
         assert!(mine >= 0.0 && mine <= cpu_of_self() + 0.05, "{mine} against {}", cpu_of_self());
     }
-
-    use super::*;
-    use std::time::Duration;
 
     #[test]
     fn a_killed_child_is_not_alive_before_it_is_reaped() {

@@ -241,9 +241,7 @@ pub fn cpu_table(cases: &[Measured]) -> String {
         "| tiles | run: place agents + UAVs + orchestrator, ms a step | ceiling with ports | model alone (in-process) | left: the agents' own |\n|---|---|---|---|---|\n",
     );
     for m in cases.iter().filter(|m| !m.ceiling_cpu_us.is_empty()) {
-        let kind =
-            |k: &str| median(m.multi.iter().map(|x| x["runtime"]["cpu_per_step_us"][k].as_f64().unwrap_or(f64::NAN)).collect()) / 1e3;
-        let (place, uav, orch) = (kind("place"), kind("uav"), kind("orchestrator"));
+        let [place, uav, orch] = cpu_per_step_us(m).map(|us| us / 1e3);
         let run = place + uav + orch;
         let ceiling = median(m.ceiling_cpu_us.clone()) / 1e3;
         let model = 1e3 / m.inproc["runtime"]["steps_per_s"].as_f64().unwrap_or(f64::NAN);
@@ -331,10 +329,16 @@ pub fn render(m: &Measured, target: Option<f64>) -> String {
     s
 }
 
+/// The median over the runs of the CPU a step (us) of the place agents, the UAVs and the
+/// orchestrator (`runtime.cpu_per_step_us`).
+fn cpu_per_step_us(m: &Measured) -> [f64; 3] {
+    ["place", "uav", "orchestrator"]
+        .map(|k| median(m.multi.iter().map(|x| x["runtime"]["cpu_per_step_us"][k].as_f64().unwrap_or(f64::NAN)).collect()))
+}
+
 /// The CPU a step of the place agents, the UAVs and the orchestrator (medians over the runs).
 fn cpu_row(m: &Measured) -> String {
-    let kind = |k: &str| median(m.multi.iter().map(|x| x["runtime"]["cpu_per_step_us"][k].as_f64().unwrap_or(f64::NAN)).collect());
-    let (place, uav, orch) = (kind("place"), kind("uav"), kind("orchestrator"));
+    let [place, uav, orch] = cpu_per_step_us(m);
     format!("{:.0} us: place agents {place:.0}, UAVs {uav:.0}, orchestrator {orch:.0} (from the clock's start)", place + uav + orch)
 }
 
