@@ -138,13 +138,21 @@ impl Diffuser {
     /// neighbour, so the same bits. Cells with all 8 neighbours in the map take a loop over
     /// whole row segments that the compiler vectorises.
     pub fn apply_part(&mut self, pre: &[f64], out: &mut [f64], part: &Rect) {
+        let or = self.out_rect;
+        self.apply_part_into(pre, out, &or, part);
+    }
+
+    /// [`Diffuser::apply_part`] into `out` laid out over `layout` (a rectangle holding
+    /// `part`) instead of `out_rect`: a tile diffuses straight into its field, whose
+    /// deposits were taken out into `pre` first, with no copy back. Each cell gets the same
+    /// bits as from `apply`; the cells of `out` outside `part` are left as they are.
+    pub fn apply_part_into(&mut self, pre: &[f64], out: &mut [f64], layout: &Rect, part: &Rect) {
         let (pr, or, map) = (self.pre_rect, self.out_rect, self.map);
         debug_assert_eq!(pre.len(), pr.area());
-        debug_assert_eq!(out.len(), or.area());
-        debug_assert!(
-            part.area() == 0
-                || (or.contains(Cell::new(part.x0, part.y0)) && or.contains(Cell::new(part.x0 + part.w - 1, part.y0 + part.h - 1)))
-        );
+        debug_assert_eq!(out.len(), layout.area());
+        let inside =
+            |r: &Rect| r.contains(Cell::new(part.x0, part.y0)) && r.contains(Cell::new(part.x0 + part.w - 1, part.y0 + part.h - 1));
+        debug_assert!(part.area() == 0 || (inside(&or) && inside(layout)));
         if part.area() == 0 {
             return;
         }
@@ -165,7 +173,7 @@ impl Diffuser {
         let keep_at = &self.keep_at[..];
         let (px0, px1) = (part.x0, part.x0 + part.w);
         for y in part.y0..part.y0 + part.h {
-            let start = or.index(Cell::new(part.x0, y));
+            let start = layout.index(Cell::new(part.x0, y));
             let out_row = &mut out[start..start + part.w as usize];
             // the cells of this row with all 8 neighbours in the map: `fx0..fx1`
             let (fx0, fx1) = if y > my0 && y < my1 - 1 { (px0.max(mx0 + 1), px1.min(mx1 - 1)) } else { (px1, px1) };
@@ -204,7 +212,7 @@ impl Diffuser {
         }
         for &c in &self.hold_nothing {
             if part.contains(c) {
-                out[or.index(c)] = 0.0;
+                out[layout.index(c)] = 0.0;
             }
         }
     }
@@ -533,6 +541,30 @@ mod tests {
                     prop_assert_eq!(a.to_bits(), b.to_bits(), "cell {}", c);
                 } else {
                     prop_assert_eq!(b, -1.0, "cell {} outside the part was written", c);
+                }
+            }
+        }
+
+        /// `apply_part_into` a field laid out over a larger rectangle (a tile's `ext` around
+        /// its `band`) writes the bits `apply_part` gives, at the cells of the part, and
+        /// leaves every other cell of the field alone.
+        #[test]
+        fn diffusing_into_a_larger_layout_gives_the_bits_of_the_part(w in 3i32..10, h in 3i32..10, seed in proptest::collection::vec(0.0f64..10.0, 100), px in 0i32..9, py in 0i32..9, pw in 0i32..9, ph in 0i32..9, e in 0.0f64..0.99, g in 0.0f64..0.99) {
+            let map = Rect::new(0, 0, w, h);
+            let out_rect = Rect::new(1, 1, w - 2, h - 2).grow_clipped(1, &map);
+            let part = Rect::new(px, py, pw, ph).grow_clipped(0, &out_rect);
+            let pre = &seed[..map.area()];
+            let mut d = Diffuser::new(&map, &map, &out_rect, Diffusion { e, g, d: 0.0 });
+            let mut some = vec![-1.0; out_rect.area()];
+            d.apply_part(pre, &mut some, &part);
+            let mut field = vec![-2.0; map.area()];
+            d.apply_part_into(pre, &mut field, &map, &part);
+            for c in map.cells() {
+                let b = field[map.index(c)];
+                if part.contains(c) {
+                    prop_assert_eq!(b.to_bits(), some[out_rect.index(c)].to_bits(), "cell {}", c);
+                } else {
+                    prop_assert_eq!(b, -2.0, "cell {} outside the part was written", c);
                 }
             }
         }

@@ -164,17 +164,14 @@ pub struct TileModel {
     nav_source: Vec<bool>,
     diffuse_nav: Option<Diffuser>,
     pre_nav: Vec<f64>,
-    new_nav: Vec<f64>,
     /// Navigating followers within reach of the tile at `S(t)`, by UAV id.
     peers: Vec<Peer>,
     offsets: Vec<(i32, i32)>,
     diffuse_tau: Diffuser,
     diffuse_eps: Diffuser,
-    /// Scratch buffers, kept to avoid allocation per step.
+    /// The deposits of the step (`pre_j` of Eq. 1), kept to avoid allocation per step.
     pre_tau: Vec<f64>,
     pre_eps: Vec<f64>,
-    new_tau: Vec<f64>,
-    new_eps: Vec<f64>,
     /// The UAVs' cells of the step and the sums of Eq. (7) (`path_update_with`).
     uav_cells: Vec<Cell>,
     path_scratch: PathScratch,
@@ -242,12 +239,9 @@ impl TileModel {
             offsets: window_offsets(p.sd),
             pre_tau: vec![0.0; ext.area()],
             pre_eps: vec![0.0; ext.area()],
-            new_tau: vec![0.0; band.area()],
-            new_eps: vec![0.0; band.area()],
             diffuse_tau: Diffuser::new(&map, &ext, &band, p.tau),
             diffuse_eps: Diffuser::new(&map, &ext, &band, p.eps),
             pre_nav: vec![0.0; nav_len(ext.area())],
-            new_nav: vec![0.0; nav_len(band.area())],
             nav,
             nav_source,
             diffuse_nav,
@@ -446,7 +440,7 @@ impl TileModel {
 
         // 4. Fields from S(t-1): deposit, then diffuse into the cells of `band` that are read
         // before the next exchange overwrites the halo (see `TileModel::needed`).
-        let (ext, band) = (self.ext, self.band);
+        let ext = self.ext;
         let need = self.needed(moves);
         // the diffusion into `need` reads the deposits one ring further out
         let pre = need.grow_clipped(1, &ext);
@@ -455,20 +449,15 @@ impl TileModel {
             self.pre_tau[i] = deposit(self.tau[i], signal, self.p.tau.d);
             self.pre_eps[i] = deposit(self.eps[i], self.known[i], self.p.eps.d);
         }
-        self.diffuse_tau.apply_part(&self.pre_tau, &mut self.new_tau, &need);
-        self.diffuse_eps.apply_part(&self.pre_eps, &mut self.new_eps, &need);
-        for (i, j) in rows(&ext, &need).zip(rows(&band, &need)) {
-            self.tau[i.clone()].copy_from_slice(&self.new_tau[j.clone()]);
-            self.eps[i].copy_from_slice(&self.new_eps[j]);
-        }
+        // S(t-1) of `pre` now lives in the deposits, so the diffusion writes S(t) straight
+        // into the fields
+        self.diffuse_tau.apply_part_into(&self.pre_tau, &mut self.tau, &ext, &need);
+        self.diffuse_eps.apply_part_into(&self.pre_eps, &mut self.eps, &ext, &need);
         if let (Some(np), Some(diffuse)) = (&self.p.nav, &mut self.diffuse_nav) {
             for i in rows(&ext, &pre).flatten() {
                 self.pre_nav[i] = deposit(self.nav[i], self.nav_source[i], np.field.d);
             }
-            diffuse.apply_part(&self.pre_nav, &mut self.new_nav, &need);
-            for (i, j) in rows(&ext, &need).zip(rows(&band, &need)) {
-                self.nav[i].copy_from_slice(&self.new_nav[j]);
-            }
+            diffuse.apply_part_into(&self.pre_nav, &mut self.nav, &ext, &need);
             let mut peers = std::mem::take(&mut self.peers);
             peers.clear();
             peers.extend(moves.iter().filter_map(|m| self.peer_of(m.uav, m.to, m.nav.as_ref())));
