@@ -7,7 +7,7 @@
 #![cfg(feature = "ipc")]
 
 use msgs::ipc::{self, Bus, Limits};
-use msgs::{service, Scenario, TileId, Tiling};
+use msgs::{service, Scenario, TileId};
 
 /// Removes the run's iceoryx2 files when the test ends, also by a panic.
 struct Files(String);
@@ -23,7 +23,6 @@ fn every_answer_reaches_the_client_that_asked_while_clients_come_and_go() {
     let run = format!("tresp{}", std::process::id());
     let _files = Files(run.clone());
     let s = Scenario::preset("paper-50").expect("a preset");
-    let tiling = Tiling::even(s.width, s.height, 1, 1, 1).expect("1x1 tiles");
     let bus = Bus::new_on(&run, "responses", 0).unwrap().with_limits(Limits::for_run(1, 24, 8));
     let endpoint = service::tile_requests(&s, TileId::new(0, 0));
     let server = bus.server(&endpoint).unwrap();
@@ -35,7 +34,7 @@ fn every_answer_reaches_the_client_that_asked_while_clients_come_and_go() {
         let mut asked = Vec::new();
         for (k, c) in clients.iter().enumerate().rev() {
             if let Some(c) = c {
-                if (k as u32 + round) % 2 == 0 {
+                if (k as u32 + round).is_multiple_of(2) {
                     let id = (k as u32) << 8 | round;
                     asked.push((id, c.request_bytes(&id.to_le_bytes()).unwrap()));
                 }
@@ -58,9 +57,9 @@ fn every_answer_reaches_the_client_that_asked_while_clients_come_and_go() {
         for k in [(round as usize * 5) % clients.len(), (round as usize * 7 + 3) % clients.len()] {
             clients[k] = None;
         }
-        for k in 0..clients.len() {
-            if clients[k].is_none() && next < 12 + 2 * (round + 1) {
-                clients[k] = Some(bus.client(&endpoint).unwrap());
+        for c in clients.iter_mut().filter(|c| c.is_none()) {
+            if next < 12 + 2 * (round + 1) {
+                *c = Some(bus.client(&endpoint).unwrap());
                 next += 1;
             }
         }
