@@ -671,9 +671,9 @@ pub mod dense {
         }
         /// All the values into `dst`, reused: no allocation once it has the room.
         pub fn read_into(&self, dst: &mut Vec<f64>) {
+            // written once: no zeroing of the room first
             dst.clear();
-            dst.resize(self.len(), 0.0);
-            self.copy_to(0, dst);
+            dst.extend(self.iter());
         }
     }
 
@@ -715,8 +715,7 @@ pub mod dense {
         /// All the flags into `dst`, reused: no allocation once it has the room.
         pub fn read_into(&self, dst: &mut Vec<bool>) {
             dst.clear();
-            dst.resize(self.len(), false);
-            self.copy_to(0, dst);
+            dst.extend(self.iter());
         }
     }
 
