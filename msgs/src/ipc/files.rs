@@ -112,50 +112,85 @@ pub fn max_run_name_len(hosts: u16) -> usize {
     (SUN_PATH - 1).saturating_sub(root.len() + prefix.len() + ID_DIGITS + ".event".len())
 }
 
+/// Whether `file`, locked, is still the file at `path`. A lock file is removed by the
+/// process that holds it exclusively once it is done ([`RunLock`]'s drop, the last
+/// [`Member`] out), so one that opened it just before the removal and locked it just after
+/// holds a lock on a file nobody else can open any more: it must open the path again. With
+/// that check, removing a held lock file keeps every lock exclusive
+/// (`msgs/tests/run_locks.rs`), and `locks/` holds a file only for a run that is live or
+/// whose last process was killed.
+fn is_current(file: &std::fs::File, path: &Path) -> bool {
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
 /// The exclusive right to run `run_name`: an advisory lock (`flock`) on
 /// `user_dir()/locks/<run>.lock`, which the kernel releases when the holder dies, so a
-/// name freed by a SIGKILL can be reused at once. The file is never removed (removing a
-/// lock file races with the next locker); [`remove_run_files`] does not touch it.
+/// name freed by a SIGKILL can be reused at once. The holder removes the file when it lets
+/// go (see [`is_current`]); one a killed holder left is taken over as it is.
+/// [`remove_run_files`] does not touch it.
 pub struct RunLock {
-    _file: std::fs::File,
+    file: std::fs::File,
+    path: PathBuf,
 }
 
 impl RunLock {
     pub fn acquire(run_name: &str) -> Result<RunLock, IpcError> {
-        let (file, _) = lock_file(run_name, "lock")?;
-        if !super::os::try_lock_exclusive(&file) {
-            return Err(IpcError::RunInUse { run: run_name.to_string() });
+        loop {
+            let (file, path) = lock_file(run_name, "lock")?;
+            if !super::os::try_lock_exclusive(&file) {
+                return Err(IpcError::RunInUse { run: run_name.to_string() });
+            }
+            if is_current(&file, &path) {
+                return Ok(RunLock { file, path });
+            }
+            // its last holder removed it between the open and the lock: open it again
         }
-        Ok(RunLock { _file: file })
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        // removed while still held: whoever opened it meanwhile sees that it is gone
+        let _ = std::fs::remove_file(&self.path);
+        super::os::unlock(&self.file);
     }
 }
 
 /// A process's membership of run `run_name`: a shared `flock` on `locks/<run>.members`, held
 /// for as long as the process may have a node in the run. Dropped (after the process's
 /// [`Bus`] is gone), it lets go and tries the lock exclusively: only the last member gets it,
-/// and then, unless a live run holds the name ([`RunLock`]), it removes the run's files. So
-/// whatever ends a run, its last process out leaves nothing behind.
+/// and then, unless a live run holds the name ([`RunLock`]), it removes the run's files and
+/// the members file. So whatever ends a run, its last process out leaves nothing behind.
 pub struct Member {
     file: Option<std::fs::File>,
+    path: PathBuf,
     run: String,
 }
 
 impl Member {
     pub fn join(run_name: &str) -> Result<Member, IpcError> {
-        let (file, path) = lock_file(run_name, "members")?;
-        // the last member out holds it exclusively for a moment while it tidies
         let t = std::time::Instant::now();
-        while !super::os::try_lock_shared(&file) {
-            if t.elapsed() > std::time::Duration::from_secs(5) {
-                return Err(IpcError::Port {
-                    what: "members lock",
-                    name: path.display().to_string(),
-                    detail: "held exclusively for 5 s".into(),
-                });
+        loop {
+            let (file, path) = lock_file(run_name, "members")?;
+            // the last member out holds it exclusively for a moment while it tidies
+            while !super::os::try_lock_shared(&file) {
+                if t.elapsed() > std::time::Duration::from_secs(5) {
+                    return Err(IpcError::Port {
+                        what: "members lock",
+                        name: path.display().to_string(),
+                        detail: "held exclusively for 5 s".into(),
+                    });
+                }
+                std::thread::sleep(std::time::Duration::from_millis(5));
             }
-            std::thread::sleep(std::time::Duration::from_millis(5));
+            if is_current(&file, &path) {
+                return Ok(Member { file: Some(file), path, run: run_name.to_string() });
+            }
+            // the last member out removed it while this process waited: open it again
         }
-        Ok(Member { file: Some(file), run: run_name.to_string() })
     }
 }
 
@@ -163,11 +198,16 @@ impl Drop for Member {
     fn drop(&mut self) {
         let Some(file) = self.file.take() else { return };
         super::os::unlock(&file);
-        if super::os::try_lock_exclusive(&file) {
+        // the last member, of the file that is still the run's (another last member may
+        // have tidied and removed it between the unlock and this lock)
+        if super::os::try_lock_exclusive(&file) && is_current(&file, &self.path) {
+            // the run's files only if no run holds the name (the orchestrator, the last
+            // member of its own run, removes them itself while it holds it)
             if let Ok(_lock) = RunLock::acquire(&self.run) {
                 let n = remove_run_files(&self.run);
                 tracing::debug!(run = %self.run, removed = n, "the last process of the run removed its files");
             }
+            let _ = std::fs::remove_file(&self.path);
         }
     }
 }
