@@ -6,6 +6,9 @@
 
 #![cfg(feature = "ipc")]
 
+mod common;
+
+use common::Files;
 use msgs::ipc::iceoryx2::port::update_connections::UpdateConnections;
 use msgs::ipc::{Bus, Limits, Listener};
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
@@ -47,14 +50,6 @@ fn fd_of(l: &Listener) -> i32 {
     use msgs::ipc::iceoryx2::prelude::FileDescriptorBased;
     // SAFETY: only read while the listener lives.
     unsafe { l.file_descriptor().native_handle() }
-}
-
-/// Removes the run's files however the test ends.
-struct Files(String);
-impl Drop for Files {
-    fn drop(&mut self) {
-        msgs::ipc::remove_run_files(&self.0);
-    }
 }
 
 #[test]

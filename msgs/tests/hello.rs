@@ -4,6 +4,9 @@
 
 #![cfg(feature = "ipc")]
 
+mod common;
+
+use common::Files;
 use msgs::ipc::{self, Bus};
 use msgs::{service, RunConfig, Scenario, Tiling};
 use std::time::{Duration, Instant};
@@ -26,15 +29,6 @@ fn config() -> RunConfig {
         lose_uavs: vec![],
         hosts: 1,
         sched: msgs::Sched::Batch,
-    }
-}
-
-/// Removes the run's iceoryx2 files when the test ends, also by a panic.
-struct Files(String);
-
-impl Drop for Files {
-    fn drop(&mut self) {
-        ipc::remove_run_files(&self.0);
     }
 }
 

@@ -8,6 +8,9 @@
 
 #![cfg(feature = "ipc")]
 
+mod common;
+
+use common::Files;
 use msgs::ipc::iceoryx2::prelude::*;
 use msgs::ipc::{self, Bus, Limits};
 use msgs::{service, Scenario, TileId, Tiling};
@@ -15,15 +18,6 @@ use std::path::{Path, PathBuf};
 
 #[global_allocator]
 static ALLOC: msgs::alloc::Counting<std::alloc::System> = msgs::alloc::Counting::new(std::alloc::System);
-
-/// Removes the run's iceoryx2 files when the test ends, also by a panic.
-struct Files(String);
-
-impl Drop for Files {
-    fn drop(&mut self) {
-        ipc::remove_run_files(&self.0);
-    }
-}
 
 /// Every file of run `run` under the user's iceoryx2 root.
 fn files(run: &str) -> Vec<PathBuf> {

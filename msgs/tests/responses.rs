@@ -6,17 +6,11 @@
 
 #![cfg(feature = "ipc")]
 
-use msgs::ipc::{self, Bus, Limits};
+mod common;
+
+use common::Files;
+use msgs::ipc::{Bus, Limits};
 use msgs::{service, Scenario, TileId};
-
-/// Removes the run's iceoryx2 files when the test ends, also by a panic.
-struct Files(String);
-
-impl Drop for Files {
-    fn drop(&mut self) {
-        ipc::remove_run_files(&self.0);
-    }
-}
 
 #[test]
 fn every_answer_reaches_the_client_that_asked_while_clients_come_and_go() {

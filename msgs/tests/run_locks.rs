@@ -11,11 +11,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-/// `locks/<run>.<what>`, as `msgs::ipc::files` names it.
 fn lock_path(run: &str, what: &str) -> PathBuf {
-    let prefix = msgs::service::iox_prefix(run);
-    let name = prefix.strip_prefix("iox2_").and_then(|p| p.strip_suffix('_')).unwrap_or(&prefix).to_string();
-    PathBuf::from(ipc::user_dir()).join("locks").join(format!("{name}.{what}"))
+    ipc::lock_path(run, what).unwrap()
 }
 
 #[test]

@@ -523,7 +523,8 @@ mod tests {
         }
 
         /// `apply_part` writes the cells of the part, with the bits `apply` gives them, and
-        /// leaves every other cell alone.
+        /// leaves every other cell alone; so does `apply_part_into` a field laid out over a
+        /// larger rectangle (a tile's `ext` around its `band`).
         #[test]
         fn diffusing_a_part_gives_the_bits_of_the_whole(w in 3i32..10, h in 3i32..10, seed in proptest::collection::vec(0.0f64..10.0, 100), px in 0i32..9, py in 0i32..9, pw in 0i32..9, ph in 0i32..9, e in 0.0f64..0.99, g in 0.0f64..0.99) {
             let map = Rect::new(0, 0, w, h);
@@ -535,6 +536,8 @@ mod tests {
             d.apply(pre, &mut whole);
             let mut some = vec![-1.0; out_rect.area()];
             d.apply_part(pre, &mut some, &part);
+            let mut field = vec![-2.0; map.area()];
+            d.apply_part_into(pre, &mut field, &map, &part);
             for c in out_rect.cells() {
                 let (a, b) = (whole[out_rect.index(c)], some[out_rect.index(c)]);
                 if part.contains(c) {
@@ -543,28 +546,12 @@ mod tests {
                     prop_assert_eq!(b, -1.0, "cell {} outside the part was written", c);
                 }
             }
-        }
-
-        /// `apply_part_into` a field laid out over a larger rectangle (a tile's `ext` around
-        /// its `band`) writes the bits `apply_part` gives, at the cells of the part, and
-        /// leaves every other cell of the field alone.
-        #[test]
-        fn diffusing_into_a_larger_layout_gives_the_bits_of_the_part(w in 3i32..10, h in 3i32..10, seed in proptest::collection::vec(0.0f64..10.0, 100), px in 0i32..9, py in 0i32..9, pw in 0i32..9, ph in 0i32..9, e in 0.0f64..0.99, g in 0.0f64..0.99) {
-            let map = Rect::new(0, 0, w, h);
-            let out_rect = Rect::new(1, 1, w - 2, h - 2).grow_clipped(1, &map);
-            let part = Rect::new(px, py, pw, ph).grow_clipped(0, &out_rect);
-            let pre = &seed[..map.area()];
-            let mut d = Diffuser::new(&map, &map, &out_rect, Diffusion { e, g, d: 0.0 });
-            let mut some = vec![-1.0; out_rect.area()];
-            d.apply_part(pre, &mut some, &part);
-            let mut field = vec![-2.0; map.area()];
-            d.apply_part_into(pre, &mut field, &map, &part);
             for c in map.cells() {
-                let b = field[map.index(c)];
+                let f = field[map.index(c)];
                 if part.contains(c) {
-                    prop_assert_eq!(b.to_bits(), some[out_rect.index(c)].to_bits(), "cell {}", c);
+                    prop_assert_eq!(f.to_bits(), some[out_rect.index(c)].to_bits(), "cell {} of the larger field", c);
                 } else {
-                    prop_assert_eq!(b, -2.0, "cell {} outside the part was written", c);
+                    prop_assert_eq!(f, -2.0, "cell {} of the larger field outside the part was written", c);
                 }
             }
         }

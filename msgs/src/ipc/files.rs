@@ -62,12 +62,17 @@ fn locks_dir() -> Result<PathBuf, IpcError> {
     Ok(dir)
 }
 
-/// A lock file of run `run_name` (`locks/<run>.<what>`, outside iceoryx2's names, so that no
-/// clean-up by prefix removes it), opened (made 0600 if missing).
-fn lock_file(run_name: &str, what: &str) -> Result<(std::fs::File, PathBuf), IpcError> {
+/// Where run `run_name` keeps its lock file `what` (`lock`, `members`, `status`):
+/// `locks/<run>.<what>`, outside iceoryx2's names, so that no clean-up by prefix removes it.
+pub fn lock_path(run_name: &str, what: &str) -> Result<PathBuf, IpcError> {
     let prefix = service::iox_prefix(run_name);
     let name = prefix.strip_prefix("iox2_").and_then(|p| p.strip_suffix('_')).unwrap_or(&prefix);
-    let path = locks_dir()?.join(format!("{name}.{what}"));
+    Ok(locks_dir()?.join(format!("{name}.{what}")))
+}
+
+/// The lock file `what` of run `run_name` ([`lock_path`]), opened (made 0600 if missing).
+fn lock_file(run_name: &str, what: &str) -> Result<(std::fs::File, PathBuf), IpcError> {
+    let path = lock_path(run_name, what)?;
     let file = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
@@ -82,9 +87,7 @@ fn lock_file(run_name: &str, what: &str) -> Result<(std::fs::File, PathBuf), Ipc
 /// Where a live run says how it is (`locks/<run>.status`, written by its orchestrator; see
 /// `orchestrator ps`).
 pub fn status_path(run_name: &str) -> Result<PathBuf, IpcError> {
-    let prefix = service::iox_prefix(run_name);
-    let name = prefix.strip_prefix("iox2_").and_then(|p| p.strip_suffix('_')).unwrap_or(&prefix);
-    Ok(locks_dir()?.join(format!("{name}.status")))
+    lock_path(run_name, "status")
 }
 
 /// Every run status file of this user (live runs, and any a killed orchestrator left).

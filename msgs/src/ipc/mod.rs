@@ -24,8 +24,8 @@ pub use iceoryx2;
 
 pub use code_pages::{huge_code, pmd_mapped, HugeCode};
 pub use files::{
-    census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, max_run_name_len, remove_run_files,
-    shm_usage, status_path, status_paths, user_dir, Census, Member, RunLock,
+    census, claim_namespace, cleanup_dead_in, ensure_private_dir, ensure_user_dir, foreign_files, lock_path, max_run_name_len,
+    remove_run_files, shm_usage, status_path, status_paths, user_dir, Census, Member, RunLock,
 };
 pub use handshake::{announce_ready, fetch_config, new_run_token, run_token, TOKEN_VAR};
 pub use os::{
